@@ -1,0 +1,5 @@
+import sys
+
+from robochat.cli import main
+
+sys.exit(main())

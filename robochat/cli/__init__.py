@@ -1,0 +1,71 @@
+"""The ``robochat`` command: a thin layer over the library.
+
+Each part registers its subcommands from its own module here (``language``, ``interpreter``,
+``gestures``, ``vision``). A subcommand is a function ``(args) -> int``. Our error branches
+map to exit codes: a user's error in their input is 1, a usage or I/O error is 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+from robochat import __version__
+from robochat.errors import ExecutionError, InputError, PositionalError, RoboChatError, SourceError
+
+__all__ = ["main"]
+
+EXIT_OK = 0
+EXIT_INPUT = 1
+EXIT_USAGE = 2
+
+
+def _build_parser() -> argparse.ArgumentParser:
+    from robochat.cli import gestures, interpreter, language, vision
+
+    parser = argparse.ArgumentParser(
+        prog="robochat", description="Program an underwater robot with marker cards and gestures."
+    )
+    parser.add_argument("--version", action="version", version=f"robochat {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for module in (language, interpreter, gestures, vision):
+        module.register(sub)
+    return parser
+
+
+def report(err: RoboChatError) -> None:
+    """Print an error the way every subcommand does."""
+    text = err.describe() if isinstance(err, PositionalError) else str(err)
+    print(f"error: {text}", file=sys.stderr)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = _build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # argparse exits 2 on usage errors, 0 on --help
+        return int(exc.code or 0)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return EXIT_USAGE
+    try:
+        return int(args.func(args))
+    except SourceError as err:
+        report(err)
+        return EXIT_USAGE
+    except (InputError, ExecutionError) as err:
+        report(err)
+        return EXIT_INPUT
+    except RoboChatError as err:
+        report(err)
+        return EXIT_INPUT
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        return EXIT_OK
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
