@@ -1,0 +1,192 @@
+"""The live composer: a program built one token (card or gesture) at a time.
+
+Every token is checked the moment it arrives: syntax through Lark's interactive parser, and
+the checks that need no robot (ranges, REPEAT limit, unknown macros, recursion) through the
+same rules as :mod:`robochat.language.checker`. A rejected token changes nothing, and the
+diver is told why and which tokens would fit. DELETE undoes the last token, CLEAR discards
+the unfinished program, EXECUTE hands back the checked program.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
+
+from lark.exceptions import UnexpectedToken
+
+from robochat.errors import RoboChatError, RoboChatSemanticError, RoboChatSyntaxError
+from robochat.language.checker import (
+    check_program,
+    macro_calls,
+    rule_macro_def,
+    rule_param,
+    rule_repeat,
+    rule_run,
+)
+from robochat.language.explain import expand_expected, explain_unexpected, number_text
+from robochat.language.grammar import lark_parser
+from robochat.language.lexer import Tok, describe_word
+from robochat.language.nodes import MacroDef, Pos, Program
+from robochat.language.parser import _program, to_lark
+from robochat.language.profile import EDITING, OUT_OF_BAND, Profile, default_profile
+
+__all__ = ["Composer", "Feedback"]
+
+
+@dataclass(frozen=True)
+class Feedback:
+    """What happened to one fed token."""
+
+    token: str
+    accepted: bool
+    reason: str = ""
+    expected: tuple[str, ...] = ()
+    pending: tuple[str, ...] = ()
+    program: Program | None = None
+    error: RoboChatError | None = None
+
+    def __bool__(self) -> bool:
+        return self.accepted
+
+
+@dataclass(frozen=True)
+class _Block:
+    kind: str  # REPEAT or MACRO
+    number: int
+    runs: frozenset[int] = frozenset()
+
+
+@dataclass(frozen=True)
+class _State:
+    """Everything the composer knows after a prefix of tokens (immutable but for the parser)."""
+
+    parser: object  # lark InteractiveParser, copied before every feed
+    toks: tuple[Tok, ...] = ()
+    blocks: tuple[_Block, ...] = ()
+    graph: Mapping[int, frozenset[int]] = field(default_factory=dict)
+
+
+class Composer:
+    """Feed tokens with :meth:`feed`; on EXECUTE the returned :class:`Feedback` holds the program.
+
+    ``macros`` is the session's macro table (macro number -> definition); the composer updates
+    its own copy whenever a program is handed back, so macros persist across programs.
+    """
+
+    def __init__(self, profile: Profile | None = None, macros: Mapping[int, MacroDef] | None = None) -> None:
+        self.profile = profile or default_profile()
+        self.macros: dict[int, MacroDef] = dict(macros or {})
+        self._words = self.profile.words()
+        self._stack: list[_State] = [self._fresh()]
+
+    def _fresh(self) -> _State:
+        graph = {n: macro_calls(m.body) for n, m in self.macros.items()}
+        return _State(lark_parser().parse_interactive(start="live"), (), (), graph)
+
+    @property
+    def pending(self) -> tuple[str, ...]:
+        """The unfinished program's tokens."""
+        return tuple(t.word for t in self._stack[-1].toks)
+
+    def expected(self) -> tuple[str, ...]:
+        """The tokens the grammar would accept next (semantic checks may still refuse one)."""
+        return expand_expected(self._stack[-1].parser.accepts(), self.profile)  # type: ignore[attr-defined]
+
+    def clear(self) -> None:
+        """Discard the unfinished program."""
+        self._stack = [self._fresh()]
+
+    def _reject(self, word: str, reason: str, err: RoboChatError | None = None) -> Feedback:
+        return Feedback(word, False, reason, self.expected(), self.pending, None, err)
+
+    def _ok(self, word: str, program: Program | None = None, reason: str = "") -> Feedback:
+        return Feedback(word, True, reason, self.expected(), self.pending, program)
+
+    def feed(self, word: str) -> Feedback:
+        """Offer one token. Never raises for bad tokens: the feedback says what was wrong."""
+        w = str(word).strip().upper()
+        if w == "DELETE":
+            if len(self._stack) == 1:
+                return self._reject(w, "DELETE: there is no token to delete")
+            gone = self._stack.pop().toks[-1].word
+            return self._ok(w, reason=f"deleted {gone}")
+        if w == "CLEAR":
+            self.clear()
+            return self._ok(w, reason="cleared the unfinished program")
+        if w in OUT_OF_BAND:
+            return self._reject(w, f"{w} is out of band: route it to the emergency-stop channel")
+        state = self._stack[-1]
+        index = len(state.toks)
+        kind = "DIGIT" if len(w) == 1 and w.isdigit() else self._words.get(w, "")
+        if not kind or kind in EDITING:
+            problem = describe_word(w, self.profile) or f"unknown token {w!r}"
+            err: RoboChatError = RoboChatSyntaxError(problem, token=w, index=index, tokens=self._words_with(w))
+            return self._reject(w, problem, err)
+        tok = Tok(kind, w, index, text=w)
+        toks = state.toks + (tok,)
+        parser = state.parser.copy()  # type: ignore[attr-defined]
+        try:
+            parser.feed_token(to_lark(tok))
+        except UnexpectedToken as exc:
+            reason, _at = explain_unexpected(toks, index, set(exc.expected or ()), self.profile)
+            err = RoboChatSyntaxError(
+                reason, token=w, index=index, tokens=self._words_with(w),
+                expected=expand_expected(exc.expected or (), self.profile),
+            )  # fmt: skip
+            return self._reject(w, reason, err)
+        new, problem = self._semantics(state, tok, toks)
+        if problem:
+            err = RoboChatSemanticError(problem, token=w, index=index, tokens=self._words_with(w))
+            return self._reject(w, problem, err)
+        assert new is not None
+        new = replace(new, parser=parser, toks=toks)
+        if kind == "EXECUTE":
+            return self._execute(w, new)
+        self._stack.append(new)
+        return self._ok(w)
+
+    def _words_with(self, word: str) -> list[str]:
+        return [*self.pending, word]
+
+    def _semantics(self, state: _State, tok: Tok, toks: tuple[Tok, ...]) -> tuple[_State | None, str | None]:
+        """Apply the checker's rules to the token that just parsed; the new state or a problem."""
+        blocks, graph = state.blocks, state.graph
+        num = number_text(toks, tok.index)
+        defining = next((b.number for b in blocks if b.kind == "MACRO"), None)
+        problem: str | None = None
+        if tok.kind == "PARAM":
+            problem = rule_param(tok.word, float(num), self.profile)
+        elif tok.kind == "REPEAT":
+            problem = rule_repeat(int(num), self.profile)
+            blocks = blocks + (_Block("REPEAT", int(num)),)
+        elif tok.kind == "MACRO":
+            inside = None
+            if blocks:
+                inside = "a REPEAT" if blocks[0].kind == "REPEAT" else f"MACRO {blocks[0].number}"
+            problem = rule_macro_def(int(num), inside)
+            blocks = blocks + (_Block("MACRO", int(num)),)
+        elif tok.kind == "RUN":
+            problem = rule_run(int(num), graph, defining)
+            blocks = tuple(replace(b, runs=b.runs | {int(num)}) if b.kind == "MACRO" else b for b in blocks)
+        elif tok.kind == "END" and blocks:
+            closed, blocks = blocks[-1], blocks[:-1]
+            if closed.kind == "MACRO":
+                graph = {**graph, closed.number: closed.runs}
+        if problem:
+            return None, problem
+        return _State(state.parser, toks, blocks, graph), None
+
+    def _execute(self, word: str, state: _State) -> Feedback:
+        parser = state.parser
+        tree = parser.feed_eof()  # type: ignore[attr-defined]
+        program = _program(tree.children[0], Pos(0))
+        tokens = [t.word for t in state.toks]
+        try:  # the incremental rules already passed; this is the batch checker's word on it
+            macros = check_program(program, profile=self.profile, macros=self.macros, tokens=tokens)
+        except RoboChatSemanticError as err:
+            return self._reject(word, err.message, err)
+        self.macros = macros
+        self._stack = [self._fresh()]
+        return Feedback(word, True, "program complete", self.expected(), (), program)
+
+

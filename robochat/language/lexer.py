@@ -1,0 +1,111 @@
+"""Words to tokens: text files and token streams become one kind of token list.
+
+Text: words separated by whitespace, case-insensitive, ``#`` starts a comment to the end of the
+line; a word of digits (``90``) or a decimal (``2.5``) stands for its digit and POINT tokens.
+A token stream (cards, gestures) is a sequence of words, one token each.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+
+from robochat.errors import RoboChatSyntaxError
+from robochat.language.profile import EDITING, OUT_OF_BAND, Profile, default_profile
+
+__all__ = ["Tok", "describe_word", "tokenize", "tokenize_words"]
+
+_NUMBER = re.compile(r"\d+(?:\.\d+)?\Z")
+
+
+@dataclass(frozen=True)
+class Tok:
+    """One token. ``kind`` is the grammar terminal, ``word`` the canonical upper-case word.
+
+    ``index`` is the position in the token list (0-based). ``line``/``column`` (1-based) are
+    set for text; ``text`` is what the source said (``90`` yields two tokens with text "90").
+    """
+
+    kind: str
+    word: str
+    index: int
+    line: int | None = None
+    column: int | None = None
+    text: str = ""
+
+
+def describe_word(word: str, profile: Profile) -> str | None:
+    """Why a word cannot be a token of a program, or None when it can."""
+    if word in EDITING:
+        return f"{word} is an editing token of the live composer; it cannot appear in a file"
+    if word in OUT_OF_BAND:
+        return f"{word} is out of band: it goes to the emergency-stop channel, never into a program"
+    if word.isdigit() and len(word) == 1:
+        return None
+    if word in profile.words():
+        return None
+    return f"unknown token {word!r}: not in the vocabulary of profile {profile.name!r}"
+
+
+def _classify(word: str, profile: Profile, words: dict[str, str]) -> str:
+    if len(word) == 1 and word.isdigit():
+        return "DIGIT"
+    return words.get(word, "")
+
+
+def tokenize(
+    source: str, *, profile: Profile | None = None, filename: str | None = None, allow_editing: bool = False
+) -> list[Tok]:
+    """Split program text into tokens with line and column.
+
+    Raises :class:`RoboChatSyntaxError` at the first unknown word. Editing and out-of-band
+    words are errors in text unless ``allow_editing`` (then they come back with their own kind).
+    """
+    prof = profile or default_profile()
+    words = prof.words()
+    out: list[Tok] = []
+    for lineno, line in enumerate(source.splitlines(), start=1):
+        code = line.split("#", 1)[0]
+        for m in re.finditer(r"\S+", code):
+            raw = m.group(0)
+            col = m.start() + 1
+            word = raw.upper()
+            if _NUMBER.match(word):
+                offset = 0
+                for ch in word:
+                    kind = "POINT" if ch == "." else "DIGIT"
+                    out.append(Tok(kind, "POINT" if ch == "." else ch, len(out), lineno, col + offset, raw))
+                    offset += 1
+                continue
+            kind = _classify(word, prof, words)
+            problem = None if kind else describe_word(word, prof)
+            if kind in EDITING + OUT_OF_BAND and not allow_editing:
+                problem = describe_word(word, prof)
+            if problem:
+                raise RoboChatSyntaxError(
+                    problem, token=raw, index=len(out), line=lineno, column=col, source=source,
+                    expected=(), filename=filename,
+                )  # fmt: skip
+            out.append(Tok(kind, word, len(out), lineno, col, raw))
+    return out
+
+
+def tokenize_words(
+    words: Iterable[str], *, profile: Profile | None = None, allow_editing: bool = False
+) -> list[Tok]:
+    """Tokens of a stream of words (one token per word; ``90`` is not split here)."""
+    prof = profile or default_profile()
+    table = prof.words()
+    seq: Sequence[str] = [str(w) for w in words]
+    out: list[Tok] = []
+    for i, raw in enumerate(seq):
+        word = raw.strip().upper()
+        kind = _classify(word, prof, table)
+        problem = None if kind else describe_word(word, prof)
+        if kind in EDITING + OUT_OF_BAND and not allow_editing:
+            problem = describe_word(word, prof)
+        if problem:
+            raise RoboChatSyntaxError(problem, token=raw, index=i, tokens=seq)
+        out.append(Tok(kind, word, i, text=raw))
+    return out
