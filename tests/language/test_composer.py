@@ -1,0 +1,67 @@
+"""The live composer, as a diver experiences it."""
+
+from __future__ import annotations
+
+from robochat.errors import RoboChatSemanticError, RoboChatSyntaxError
+from robochat.language import Action, Composer, MacroDef, parse_program
+
+
+def feed_all(c: Composer, text: str) -> list:  # type: ignore[type-arg]
+    return [c.feed(w) for w in text.split()]
+
+
+def test_fig1_token_by_token_hands_back_the_checked_program() -> None:
+    c = Composer()
+    fbs = feed_all(c, "4 REPEAT 9 0 ANGLE 2 DURATION TURN_LEFT MOVE_FORWARD END EXECUTE")
+    assert all(fb.accepted for fb in fbs)
+    assert [fb.program for fb in fbs[:-1]] == [None] * 10
+    assert fbs[-1].program == parse_program("4 REPEAT 9 0 ANGLE 2 DURATION TURN_LEFT MOVE_FORWARD END")
+    assert c.pending == ()
+
+
+def test_a_token_that_cannot_fit_is_rejected_at_once_with_reasons_and_choices() -> None:
+    c = Composer()
+    feed_all(c, "4 REPEAT 9 0")
+    fb = c.feed("TURN_LEFT")
+    assert not fb.accepted
+    assert "the number 90 must be followed by a parameter, REPEAT, MACRO or RUN" in fb.reason
+    assert {"ANGLE", "DURATION", "POINT"} <= set(fb.expected)
+    assert c.pending == ("4", "REPEAT", "9", "0")
+    assert isinstance(fb.error, RoboChatSyntaxError) and fb.error.index == 4
+
+
+def test_semantic_checks_happen_at_the_token() -> None:
+    c = Composer()
+    fb = feed_all(c, "4 0 0 ANGLE")[-1]
+    assert not fb.accepted and "outside the allowed range" in fb.reason
+    assert isinstance(fb.error, RoboChatSemanticError)
+    c.clear()
+    assert not feed_all(c, "7 RUN")[-1].accepted
+
+
+def test_execute_with_an_open_block_is_refused_and_the_program_kept() -> None:
+    c = Composer()
+    feed_all(c, "2 REPEAT HOVER")
+    fb = c.feed("EXECUTE")
+    assert not fb.accepted and "REPEAT is never closed" in fb.reason
+    assert c.pending == ("2", "REPEAT", "HOVER")
+    assert "END" in fb.expected
+
+
+def test_delete_and_clear() -> None:
+    c = Composer()
+    feed_all(c, "4 REPEAT 9")
+    assert c.feed("DELETE").reason == "deleted 9"
+    assert c.pending == ("4", "REPEAT")
+    assert c.feed("CLEAR").accepted and c.pending == ()
+    assert not c.feed("DELETE").accepted
+
+
+def test_macros_persist_across_programs_and_estop_never_enters() -> None:
+    c = Composer()
+    feed_all(c, "1 MACRO TAKE_PICTURE END EXECUTE")
+    assert c.macros == {1: MacroDef(1, (Action("TAKE_PICTURE"),))}
+    assert feed_all(c, "1 RUN EXECUTE")[-1].program is not None
+    fb = c.feed("ESTOP")
+    assert not fb.accepted and "out of band" in fb.reason
+    assert Composer(macros=c.macros).feed("1").accepted

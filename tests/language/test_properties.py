@@ -1,0 +1,108 @@
+"""Properties of the language front end, found with hypothesis."""
+
+from __future__ import annotations
+
+from hypothesis import given
+from hypothesis import strategies as st
+
+from robochat.errors import PositionalError, RoboChatError
+from robochat.language import Composer, check_script, parse, parse_tokens, render, render_pretty, render_text
+from robochat.testing import scripts, words
+
+word_lists = st.lists(words(), max_size=25)
+
+
+@given(scripts())
+def test_render_parse_round_trip(script) -> None:  # type: ignore[no-untyped-def]
+    assert parse_tokens(render(script)) == script
+    assert parse(render_text(script)) == script
+    assert parse(render_pretty(script)) == script
+    check_script(script)  # generated scripts are valid
+
+
+@given(st.lists(st.one_of(words(editing=True), st.text(max_size=6)), max_size=25))
+def test_any_token_sequence_raises_only_robochat_errors_pointing_inside(seq: list[str]) -> None:
+    seq = [w for w in seq if w.strip() and not any(c.isspace() for c in w)]
+    try:
+        check_script(parse_tokens(seq), tokens=seq)
+    except PositionalError as err:
+        assert 0 <= err.index <= len(seq)
+        assert err.context()  # always shows where
+    except RoboChatError:
+        raise AssertionError("batch errors on tokens are always positional") from None
+
+
+@given(st.lists(st.one_of(words(), st.sampled_from(["1 2", "#", "x y", "2.5", "07"])), max_size=20))
+def test_text_errors_point_inside_the_text(parts: list[str]) -> None:
+    text = " ".join(parts)
+    try:
+        check_script(parse(text), source=text)
+    except PositionalError as err:
+        lines = text.splitlines() or [""]
+        assert err.line is not None and 1 <= err.line <= len(lines)
+        assert err.column is not None and 1 <= err.column <= len(lines[err.line - 1]) + 2
+
+
+def _batch_ok(seq: list[str]) -> bool:
+    try:
+        check_script(parse_tokens(seq))
+    except RoboChatError:
+        return False
+    return True
+
+
+@given(word_lists)
+def test_composer_accepts_exactly_what_the_batch_parser_accepts(seq: list[str]) -> None:
+    seq = seq + ["EXECUTE"]
+    composer = Composer()
+    first_rejected = next((i for i, w in enumerate(seq) if not composer.feed(w).accepted), None)
+    assert (first_rejected is None) == _batch_ok(seq)
+    if first_rejected is not None:  # every token before the rejected one fits some valid program
+        assert composer.pending == tuple(_pending_after(seq[:first_rejected]))
+
+
+def _pending_after(prefix: list[str]) -> list[str]:
+    out: list[str] = []
+    for w in prefix:
+        out = [] if w == "EXECUTE" else [*out, w]
+    return out
+
+
+@given(scripts())
+def test_composer_accepts_every_valid_script_token_by_token(script) -> None:  # type: ignore[no-untyped-def]
+    composer = Composer()
+    got = []
+    for w in render(script):
+        fb = composer.feed(w)
+        assert fb.accepted, fb.reason
+        if fb.program is not None:
+            got.append(fb.program)
+    assert tuple(got) == script.programs
+
+
+def _state(c: Composer) -> tuple[object, ...]:
+    return (c.pending, c.expected(), dict(c.macros))
+
+
+@given(word_lists, words())
+def test_delete_after_any_accepted_token_restores_the_previous_state(prefix: list[str], extra: str) -> None:
+    composer = Composer()
+    for w in prefix:
+        composer.feed(w)
+    before = _state(composer)
+    fb = composer.feed(extra)
+    if fb.accepted and fb.program is None:
+        assert composer.feed("DELETE").accepted
+    assert _state(composer) == before or fb.program is not None
+
+
+@given(word_lists, words())
+def test_a_rejected_token_changes_nothing(prefix: list[str], extra: str) -> None:
+    composer = Composer()
+    for w in prefix:
+        composer.feed(w)
+    before = _state(composer)
+    fb = composer.feed(extra)
+    if not fb.accepted:
+        assert _state(composer) == before
+        assert fb.reason and fb.error is not None
