@@ -35,8 +35,8 @@ class Tok:
     text: str = ""
 
 
-def describe_word(word: str, profile: Profile) -> str | None:
-    """Why a word cannot be a token of a program, or None when it can."""
+def describe_word(word: str, profile: Profile, shown: str | None = None) -> str | None:
+    """Why a word cannot be a token of a program, or None when it can (``shown``: as written)."""
     if word in EDITING:
         return f"{word} is an editing token of the live composer; it cannot appear in a file"
     if word in OUT_OF_BAND:
@@ -45,7 +45,7 @@ def describe_word(word: str, profile: Profile) -> str | None:
         return None
     if word in profile.words():
         return None
-    return f"unknown token {word!r}: not in the vocabulary of profile {profile.name!r}"
+    return f"unknown token {shown or word!r}: not in the vocabulary of profile {profile.name!r}"
 
 
 def _classify(word: str, profile: Profile, words: dict[str, str]) -> str:
@@ -79,7 +79,7 @@ def tokenize(
                     offset += 1
                 continue
             kind = _classify(word, prof, words)
-            problem = None if kind else describe_word(word, prof)
+            problem = None if kind else describe_word(word, prof, raw)
             if kind in EDITING + OUT_OF_BAND and not allow_editing:
                 problem = describe_word(word, prof)
             if problem:
@@ -102,7 +102,7 @@ def tokenize_words(
     for i, raw in enumerate(seq):
         word = raw.strip().upper()
         kind = _classify(word, prof, table)
-        problem = None if kind else describe_word(word, prof)
+        problem = None if kind else describe_word(word, prof, raw)
         if kind in EDITING + OUT_OF_BAND and not allow_editing:
             problem = describe_word(word, prof)
         if problem:
