@@ -134,8 +134,9 @@ class Composer:
                 expected=expand_expected(exc.expected or (), self.profile),
             )  # fmt: skip
             return self._reject(w, reason, err)
-        new, problem = self._semantics(state, tok, toks)
-        if problem:
+        new, trouble = self._semantics(state, tok, toks)
+        if trouble:
+            problem = trouble
             err = RoboChatSemanticError(problem, token=w, index=index, tokens=self._words_with(w))
             return self._reject(w, problem, err)
         assert new is not None

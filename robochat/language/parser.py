@@ -38,8 +38,9 @@ def to_lark(t: Tok) -> Token:
     return Token(t.kind, t.word, start_pos=t.index, line=t.line, column=t.column)
 
 
-def _pos(tok: Token) -> Pos:
-    return Pos(int(tok.start_pos or 0), tok.line, tok.column)
+def _pos(tok: Tree | Token) -> Pos:
+    t = _first(tok)
+    return Pos(int(t.start_pos or 0), t.line, t.column)
 
 
 def _first(tree: Tree | Token) -> Token:
@@ -71,14 +72,14 @@ def _stmt(tree: Tree) -> Stmt:
     if kind == "setter":
         num, param = ch
         value = float(_whole(num)) if num.data == "whole" else _decimal(num)
-        return SetParam(str(param), value, _pos(_first(num)), _pos(param))
+        return SetParam(str(param), value, _pos(num), _pos(param))
     if kind in ("repeat", "macro"):
         num, keyword, *body, _end = ch
         cls = Repeat if kind == "repeat" else MacroDef
-        return cls(_whole(num), _stmts(body), _pos(_first(num)), _pos(keyword))
+        return cls(_whole(num), _stmts(body), _pos(num), _pos(keyword))
     if kind == "run":
         num, keyword = ch
-        return RunMacro(_whole(num), _pos(_first(num)), _pos(keyword))
+        return RunMacro(_whole(num), _pos(num), _pos(keyword))
     raise AssertionError(f"grammar rule {kind!r} has no AST node")  # pragma: no cover
 
 
