@@ -1,0 +1,83 @@
+"""The robot backend protocol, and loading a user's backend from ``module:Class``.
+
+A backend is anything with ``perform(command)`` and ``stop()``. The interpreter calls
+``perform`` once per planned action, in order, from the thread that runs the program, and
+expects it to return when the action is over (or was cut short). ``stop()`` is called from
+*another* thread by the emergency stop (the diver's ESTOP card, SIGINT, an API call) while
+``perform`` may be running: it must halt the robot at once, make the running ``perform``
+return promptly, and be safe to call more than once.
+
+Optional hooks, used when present:
+
+* ``connect()`` / ``close()``: open and release the hardware (constructors touch none);
+* ``resume()``: the interpreter calls it before each program; undo the effect of ``stop()``;
+* ``pose`` (a :class:`~robochat.interpreter.model.Pose` or 4-tuple): the measured pose after
+  each action, written to the trace instead of the planned one;
+* ``perform_partial(command, elapsed)``: in the externally clocked mode
+  (:meth:`~robochat.interpreter.session.Session.start`) actions complete when the source's
+  clock passes their end, and an e-stop mid-action calls this with the seconds the action
+  had run;
+* ``clock``: ``"simulated"`` when ``perform`` takes no real time (the trace then uses the
+  planned times); anything else, or no attribute, means real time (the trace is measured).
+
+Stop latency is the backend's business: the interpreter calls ``stop()`` within
+microseconds of a trigger (see ``benchmarks/interpreter_bench.py``), but a real thruster
+controller may need tens of milliseconds to act on it. Document yours.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any, Protocol, runtime_checkable
+
+from robochat.errors import SourceError
+from robochat.interpreter.model import Command
+
+__all__ = ["Backend", "BackendSpecError", "load_backend"]
+
+
+@runtime_checkable
+class Backend(Protocol):
+    """What the interpreter needs from a robot."""
+
+    def perform(self, command: Command) -> None:
+        """Carry out one action; return when it is over or :meth:`stop` cut it short."""
+        ...
+
+    def stop(self) -> None:
+        """Halt now (called from another thread while :meth:`perform` may run)."""
+        ...
+
+
+class BackendSpecError(SourceError):
+    """``--backend module:Class`` cannot be imported or built (a usage error: exit 2)."""
+
+
+def load_backend(spec: str, **kwargs: Any) -> Backend:
+    """Build the backend named by ``spec``: ``sim`` or ``module:Class`` (called with no
+    arguments, or ``kwargs``). The module is imported from ``sys.path`` (the CLI adds the
+    current directory)."""
+    if spec == "sim":
+        from robochat.interpreter.sim import SimRobot
+
+        return SimRobot(**kwargs)
+    module_name, sep, attr = spec.partition(":")
+    if not sep or not module_name or not attr:
+        raise BackendSpecError(f"backend {spec!r}: expected 'sim' or 'module:Class'")
+    try:
+        module = importlib.import_module(module_name)
+    except ImportError as exc:
+        raise BackendSpecError(f"backend {spec!r}: cannot import {module_name} ({exc})") from exc
+    obj: Any = module
+    for part in attr.split("."):
+        try:
+            obj = getattr(obj, part)
+        except AttributeError:
+            raise BackendSpecError(f"backend {spec!r}: {module_name} has no {attr}") from None
+    try:
+        backend = obj(**kwargs)
+    except Exception as exc:  # a user's constructor: report it as a bad spec
+        raise BackendSpecError(f"backend {spec!r}: constructing {attr} failed: {exc}") from exc
+    if not callable(getattr(backend, "perform", None)) or not callable(getattr(backend, "stop", None)):
+        raise BackendSpecError(f"backend {spec!r}: {attr} has no perform(command) and stop() methods")
+    return backend  # type: ignore[no-any-return]

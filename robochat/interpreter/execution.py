@@ -1,0 +1,341 @@
+"""Running one planned program on a backend: inline, on a worker thread, or stepped by an
+external clock.
+
+Clocks. Every event and trace record is stamped on the session clock:
+
+* ``simulated`` backends (the default simulator, the recording backend): the planned times,
+  continuing from where the previous program of the session ended;
+* real-time backends (anything else): measured, seconds since the session was created;
+* externally clocked runs (:meth:`Execution.advance`): the source's clock, e.g. a video's
+  frame times. "Everything downstream of a source runs on the source's clock": an action
+  completes when the source time passes its planned end, and an e-stop at source time t cuts
+  the running action at exactly t, on any machine.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+from robochat.errors import EmergencyStopped, ExecutionError
+from robochat.interpreter.estop import EStop
+from robochat.interpreter.events import (
+    ActionFinished,
+    ActionStarted,
+    Event,
+    EventBus,
+    ProgramEmergencyStopped,
+    ProgramFailed,
+    ProgramFinished,
+    ProgramStarted,
+)
+from robochat.interpreter.model import Command, Pose, advance
+from robochat.interpreter.plan import Plan
+from robochat.interpreter.trace import TraceWriter
+
+if TYPE_CHECKING:  # pragma: no cover
+    from robochat.interpreter.backend import Backend
+
+__all__ = ["Execution", "RunResult", "FINISHED", "FAILED", "ESTOPPED", "PENDING", "RUNNING"]
+
+PENDING, RUNNING, FINISHED, FAILED, ESTOPPED = "pending", "running", "finished", "failed", "estopped"
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """How a program ended. ``status`` is ``finished``, ``failed`` or ``estopped``;
+    ``n_done`` counts the actions completed in full, ``cut`` is the seq (within the program,
+    from 1) of the action the e-stop cut short (0: none was running); ``error`` is set unless
+    finished. Times are on the session clock."""
+
+    program: int
+    status: str
+    n_planned: int
+    n_done: int
+    t_start: float
+    t_end: float
+    pose: Pose
+    cut: int = 0
+    error: ExecutionError | None = None
+
+    @property
+    def ok(self) -> bool:
+        return self.status == FINISHED
+
+    @property
+    def n_started(self) -> int:
+        return self.n_done + (1 if self.cut else 0)
+
+    def raise_for_status(self) -> RunResult:
+        if self.error is not None:
+            raise self.error
+        return self
+
+
+class Execution:
+    """One program running (or about to run) on a backend. Built by
+    :class:`~robochat.interpreter.session.Session`; use :meth:`run` (blocking), or
+    :meth:`advance` / :meth:`emergency_stop` for the externally clocked mode, or
+    :meth:`wait` when the session started it on a worker thread."""
+
+    def __init__(
+        self,
+        plan: Plan,
+        *,
+        backend: Backend,
+        estop: EStop,
+        bus: EventBus,
+        trace: TraceWriter | None,
+        program: int,
+        seq_offset: int,
+        t0: float,
+        clock: Callable[[], float] | None,
+        on_done: Callable[[Execution, RunResult], None],
+    ) -> None:
+        self.plan = plan
+        self.backend = backend
+        self.estop = estop
+        self.bus = bus
+        self.trace = trace
+        self.program = program
+        self.seq_offset = seq_offset
+        self.t0 = t0
+        self._clock = clock  # None: planned times; else the real clock of the session
+        self._on_done = on_done
+        self.state = PENDING
+        self.result: RunResult | None = None
+        self._done = threading.Event()
+        self.thread: threading.Thread | None = None
+        # externally clocked mode
+        self._i = 0
+        self._started_i = False
+        self._t_last = t0
+
+    # -- shared helpers ------------------------------------------------------------------
+    def _emit(self, ev: Event, out: list[Event] | None = None) -> None:
+        if out is not None:
+            out.append(ev)
+        if self.bus:
+            self.bus.emit(ev)
+
+    def _backend_pose(self, fallback: Pose) -> Pose:
+        p = getattr(self.backend, "pose", None)
+        if p is None:
+            return fallback
+        return p if isinstance(p, Pose) else Pose(*p)
+
+    def _pose_before(self, i: int) -> Pose:
+        return self.plan.poses[i - 1] if i else self.plan.start_pose
+
+    def _t_start(self, i: int) -> float:
+        return self.plan.t_end[i - 1] if i else 0.0
+
+    def _begin(self, out: list[Event] | None = None) -> None:
+        self.state = RUNNING
+        self._emit(ProgramStarted(self.program, self.t0, len(self.plan), self.plan.duration), out)
+
+    def _finish(self, result: RunResult, out: list[Event] | None = None) -> RunResult:
+        self.result = result
+        self.state = result.status
+        p, t = self.program, result.t_end
+        if result.status == FINISHED:
+            self._emit(ProgramFinished(p, t, result.n_done, result.pose), out)
+        elif result.status == FAILED:
+            self._emit(ProgramFailed(p, t, result.n_done + 1, str(result.error)), out)
+        else:
+            seq = self.seq_offset + result.cut if result.cut else 0
+            self._emit(ProgramEmergencyStopped(p, t, seq, result.n_done, self.estop.reason, result.pose), out)
+        self._on_done(self, result)
+        self._done.set()
+        return result
+
+    def _failed(self, i: int, cmd: Command, exc: BaseException, t: float, pose: Pose) -> RunResult:
+        try:  # the robot must not keep doing whatever it was doing
+            self.backend.stop()
+        except Exception:  # noqa: BLE001 - the original failure is what the user needs
+            pass
+        err = ExecutionError(f"action {self.seq_offset + i + 1} ({cmd.name}) failed: {type(exc).__name__}: {exc}")
+        err.__cause__ = exc
+        return RunResult(self.program, FAILED, len(self.plan), i, self.t0, t, pose, 0, err)
+
+    def _estopped(self, n_done: int, cut: int, t: float, pose: Pose) -> RunResult:
+        where = f"action {self.seq_offset + cut} cut short" if cut else f"after {n_done} actions"
+        err = EmergencyStopped(f"emergency stop ({self.estop.reason}): program {self.program} aborted, {where}")
+        return RunResult(self.program, ESTOPPED, len(self.plan), n_done, self.t0, t, pose, cut, err)
+
+    # -- inline / worker thread --------------------------------------------------------------
+    def run(self) -> RunResult:
+        """Run the whole program on the calling thread and return how it ended."""
+        if self.state != PENDING:
+            raise ExecutionError(f"program {self.program} has already been run")
+        self._begin()
+        if self._clock is None and not self.bus and self.trace is None:
+            return self._finish(self._run_fast())
+        return self._finish(self._run_general())
+
+    def _run_fast(self) -> RunResult:
+        # The dry run: planned times, nobody listening. A tight loop, no per-action objects.
+        plan = self.plan
+        perform = self.backend.perform
+        latched = self.estop.is_set
+        i = 0
+        cmd: Command | None = None
+        try:
+            for cmd in plan.commands:
+                if latched():
+                    break
+                perform(cmd)
+                i += 1
+        except Exception as exc:  # noqa: BLE001 - any backend failure fails the program
+            assert cmd is not None
+            t = self.t0 + self._t_start(i)
+            return self._failed(i, cmd, exc, t, self._backend_pose(self._pose_before(i)))
+        t = self.t0 + self._t_start(i)
+        pose = self._backend_pose(self._pose_before(i))
+        if i < len(plan.commands) or latched():
+            return self._estopped(i, 0, t, pose)
+        return RunResult(self.program, FINISHED, len(plan), i, self.t0, t, pose)
+
+    def _run_general(self) -> RunResult:
+        plan = self.plan
+        perform = self.backend.perform
+        latched = self.estop.is_set
+        clock = self._clock
+        bus, trace, prog, off, t0 = self.bus, self.trace, self.program, self.seq_offset, self.t0
+        ts = t0 if clock is None else clock()
+        for i, cmd in enumerate(plan.commands):
+            if latched():
+                return self._estopped(i, 0, ts, self._backend_pose(self._pose_before(i)))
+            seq = off + i + 1
+            if bus:
+                bus.emit(ActionStarted(prog, ts, seq, cmd.name, cmd.params))
+            try:
+                perform(cmd)
+            except Exception as exc:  # noqa: BLE001
+                return self._failed(i, cmd, exc, ts if clock is None else clock(), self._pose_before(i))
+            cut = latched()
+            if clock is None:
+                te = t0 + plan.t_end[i]
+                pose = self._backend_pose(plan.poses[i])
+            else:
+                te = clock()
+                if cut:  # a real-time action cut short: where did it stop?
+                    frac = min(1.0, (te - ts) / cmd.duration) if cmd.duration > 0 else 1.0
+                    pose = self._backend_pose(advance(self._pose_before(i), cmd, frac))
+                else:
+                    pose = self._backend_pose(plan.poses[i])
+            if trace is not None:
+                trace.write(seq, cmd, ts, te, pose)
+            if cut:
+                if clock is None:  # instant actions cannot be cut: this one completed
+                    if bus:
+                        bus.emit(ActionFinished(prog, te, seq, cmd.name, cmd.params, ts, pose))
+                    return self._estopped(i + 1, 0, te, pose)
+                return self._estopped(i, i + 1, te, pose)
+            if bus:
+                bus.emit(ActionFinished(prog, te, seq, cmd.name, cmd.params, ts, pose))
+            ts = te
+        return RunResult(prog, FINISHED, len(plan), len(plan), t0, ts, self._backend_pose(plan.end_pose))
+
+    def wait(self, timeout: float | None = None) -> RunResult | None:
+        """Block until the program ends (or ``timeout`` s); its result, or None on timeout."""
+        self._done.wait(timeout)
+        return self.result
+
+    @property
+    def done(self) -> bool:
+        return self._done.is_set()
+
+    # -- externally clocked ------------------------------------------------------------------
+    def advance(self, t: float) -> list[Event]:
+        """Move the program on to source time ``t`` (seconds, the same clock as the ``t0``
+        given to ``Session.start``; never decreasing): complete every action that ends by
+        ``t``, start the next, and, if the e-stop is latched, cut the running action at the
+        trigger's ``at`` time (clamped to the times already advanced through; the last advanced
+        time when the trigger gave none). Returns the events that happened, in order (they
+        also go to the session's subscribers)."""
+        out: list[Event] = []
+        if self.done:
+            return out
+        if self.state == PENDING:
+            self._begin(out)
+        t = max(t, self._t_last)
+        stop_t: float | None = None
+        if self.estop.is_set():
+            at = self.estop.at
+            stop_t = self._t_last if at is None else min(max(at, self._t_last), t)
+        horizon = stop_t if stop_t is not None else t
+        rel = horizon - self.t0
+        plan, n = self.plan, len(self.plan)
+        while self._i < n and plan.t_end[self._i] <= rel:
+            i = self._i
+            cmd = plan.commands[i]
+            seq = self.seq_offset + i + 1
+            ts, te = self.t0 + self._t_start(i), self.t0 + plan.t_end[i]
+            if not self._started_i:
+                self._emit(ActionStarted(self.program, ts, seq, cmd.name, cmd.params), out)
+            try:
+                self.backend.perform(cmd)
+            except Exception as exc:  # noqa: BLE001
+                self._finish(self._failed(i, cmd, exc, ts, self._pose_before(i)), out)
+                return out
+            pose = self._backend_pose(plan.poses[i])
+            if self.trace is not None:
+                self.trace.write(seq, cmd, ts, te, pose)
+            self._emit(ActionFinished(self.program, te, seq, cmd.name, cmd.params, ts, pose), out)
+            self._i += 1
+            self._started_i = False
+        i = self._i
+        if stop_t is not None:
+            running = i < n and rel > self._t_start(i)
+            if running:
+                cmd = plan.commands[i]
+                seq = self.seq_offset + i + 1
+                ts = self.t0 + self._t_start(i)
+                if not self._started_i:
+                    self._emit(ActionStarted(self.program, ts, seq, cmd.name, cmd.params), out)
+                elapsed = rel - self._t_start(i)
+                frac = min(1.0, elapsed / cmd.duration) if cmd.duration > 0 else 1.0
+                planned = advance(self._pose_before(i), cmd, frac)
+                partial = getattr(self.backend, "perform_partial", None)
+                if partial is not None:
+                    partial(cmd, elapsed)
+                pose = self._backend_pose(planned)
+                if self.trace is not None:
+                    self.trace.write(seq, cmd, ts, stop_t, pose)
+                self._finish(self._estopped(i, i + 1, stop_t, pose), out)
+            else:
+                self._finish(self._estopped(i, 0, stop_t, self._backend_pose(self._pose_before(i))), out)
+            self._t_last = t
+            return out
+        if i == n:
+            self._finish(
+                RunResult(self.program, FINISHED, n, n, self.t0, self.t0 + plan.duration,
+                          self._backend_pose(plan.end_pose)),
+                out,
+            )  # fmt: skip
+        elif not self._started_i and rel >= self._t_start(i):
+            cmd = plan.commands[i]
+            ts = self.t0 + self._t_start(i)
+            self._emit(ActionStarted(self.program, ts, self.seq_offset + i + 1, cmd.name, cmd.params), out)
+            self._started_i = True
+        self._t_last = t
+        return out
+
+    def emergency_stop(self, t: float, reason: str = "emergency stop") -> list[Event]:
+        """Externally clocked e-stop at source time ``t``: advance to ``t``, trigger the
+        session's e-stop (``backend.stop()`` is called, the channel latches) and cut the
+        running action at exactly ``t``. Returns the events."""
+        out = self.advance(t)
+        self.estop.trigger(reason, at=t)
+        return out + self.advance(t)
+
+    def pose_at(self, t: float) -> Pose:
+        """The planned pose at source/session time ``t`` (interpolated mid-action)."""
+        return self.plan.pose_at(t - self.t0)
+
+    def __repr__(self) -> str:
+        return f"<Execution program={self.program} state={self.state} actions={len(self.plan)}>"
+

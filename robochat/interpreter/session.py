@@ -1,0 +1,255 @@
+"""A RoboChat session: one robot, its parameters and macros, its e-stop, its programs.
+
+Nothing here is global: two sessions in one process share nothing. Parameters start at the
+profile's defaults and persist from program to program; so do macros. A program is planned
+(and refused, with nothing moved, if it breaks the envelope) before its first action runs.
+
+>>> from robochat.interpreter import Session
+>>> s = Session()                                         # the simulated robot, dry run
+>>> r = s.run("4 REPEAT 9 0 ANGLE 2 DURATION TURN_LEFT MOVE_FORWARD END EXECUTE")
+>>> r.status, r.n_done, s.params["ANGLE"]
+('finished', 8, 90.0)
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import IO, Any
+
+from robochat.errors import ExecutionError
+from robochat.interpreter.backend import Backend
+from robochat.interpreter.estop import EStop
+from robochat.interpreter.events import EventBus, Subscriber
+from robochat.interpreter.execution import RUNNING, Execution, RunResult
+from robochat.interpreter.model import ORIGIN, Pose
+from robochat.interpreter.plan import Plan, plan_program, state_after
+from robochat.interpreter.sim import SimRobot
+from robochat.interpreter.trace import TraceWriter
+from robochat.language.nodes import MacroDef, Program, Script
+from robochat.language.profile import Profile, default_profile
+
+__all__ = ["ProgramLike", "Session"]
+
+#: What :meth:`Session.run` accepts: program text (one program), a parsed
+#: :class:`~robochat.language.nodes.Program`, or the composer's output (anything with a
+#: ``program`` attribute holding one, e.g. :class:`robochat.language.Feedback`).
+ProgramLike = str | Program | Any
+
+
+class Session:
+    """A robot session. ``backend`` defaults to a dry-run :class:`SimRobot`; ``trace`` is a
+    path or text stream that receives the JSON-lines trace of every program.
+
+    State: :attr:`params`, :attr:`macros` (persist across programs), :attr:`pose`,
+    :attr:`time` (session clock, s), :attr:`state` (``idle``, ``running``, ``estopped``),
+    :attr:`estop` (the channel; ``session.estop.trigger(reason)`` from any thread),
+    :attr:`last_result`.
+    """
+
+    def __init__(
+        self,
+        backend: Backend | None = None,
+        *,
+        profile: Profile | None = None,
+        trace: str | Path | IO[str] | TraceWriter | None = None,
+        subscribers: tuple[Subscriber, ...] = (),
+    ) -> None:
+        self.profile = profile or default_profile()
+        self.backend: Backend = backend if backend is not None else SimRobot()
+        self.estop = EStop()
+        self.estop.attach(self.backend)
+        self.bus = EventBus()
+        for fn in subscribers:
+            self.bus.subscribe(fn)
+        if trace is None or isinstance(trace, TraceWriter):
+            self.trace = trace
+        else:
+            self.trace = TraceWriter(trace)
+        self.params: dict[str, float] = self.profile.defaults()
+        self.macros: dict[int, MacroDef] = {}
+        start = getattr(self.backend, "pose", None)
+        self.pose: Pose = Pose(*start) if start is not None else ORIGIN
+        self.time = 0.0
+        self.programs = 0
+        self.actions = 0  # actions executed (trace records) so far: the trace's seq
+        self.last_result: RunResult | None = None
+        self._current: Execution | None = None
+        self._lock = threading.Lock()
+        self._origin = time.monotonic()
+        self._connected = False
+
+    # -- state -------------------------------------------------------------------------------
+    @property
+    def state(self) -> str:
+        cur = self._current
+        if cur is not None and cur.state == RUNNING:
+            return "running"
+        if self.estop.latched:
+            return "estopped"
+        return "idle"
+
+    @property
+    def current(self) -> Execution | None:
+        """The execution running now (or last started), if any."""
+        return self._current
+
+    def subscribe(self, fn: Subscriber) -> Callable[[], None]:
+        """Deliver every event to ``fn`` (on the thread running the program); returns the
+        function that unsubscribes."""
+        return self.bus.subscribe(fn)
+
+    def release(self) -> bool:
+        """Release the e-stop latch on purpose (the RESUME card, an operator)."""
+        return self.estop.release()
+
+    def reset(self) -> None:
+        """Parameters back to the profile's defaults (what the RESET token does)."""
+        self.params = self.profile.defaults()
+
+    # -- backend lifetime ------------------------------------------------------------------
+    def connect(self) -> None:
+        if not self._connected:
+            fn = getattr(self.backend, "connect", None)
+            if fn is not None:
+                fn()
+            self._connected = True
+
+    def close(self) -> None:
+        cur = self._current
+        if cur is not None and cur.thread is not None:
+            cur.thread.join()
+        if self._connected:
+            fn = getattr(self.backend, "close", None)
+            if fn is not None:
+                fn()
+            self._connected = False
+        if self.trace is not None:
+            self.trace.close()
+
+    def __enter__(self) -> Session:
+        self.connect()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # -- programs ------------------------------------------------------------------------------
+    def program(
+        self, program: ProgramLike, *, source: str | None = None, filename: str | None = None
+    ) -> tuple[Program, str | None]:
+        """The :class:`Program` in ``program`` (parsed and checked against this session's
+        macros when it is text), and its source text if any."""
+        from robochat.language import check_program, parse_program
+
+        if isinstance(program, str):
+            source = program
+            program = parse_program(program, profile=self.profile, filename=filename)
+        elif not isinstance(program, Program):
+            inner = getattr(program, "program", None)
+            if isinstance(program, Script) or not isinstance(inner, Program):
+                raise TypeError(
+                    f"expected program text, a Program or the composer's output, got {type(program).__name__}"
+                )
+            program = inner
+        check_program(program, profile=self.profile, macros=self.macros, source=source, filename=filename)
+        return program, source
+
+    def plan(self, program: ProgramLike, *, source: str | None = None, filename: str | None = None) -> Plan:
+        """Expand and check ``program`` from the session's current state; moves nothing.
+        Raises the language's syntax/semantic errors or :class:`~robochat.errors.EnvelopeError`
+        (``source``, the text a parsed program came from, lets the error show the line)."""
+        prog, source = self.program(program, source=source, filename=filename)
+        return plan_program(
+            prog, profile=self.profile, macros=self.macros, params=self.params, pose=self.pose,
+            source=source, filename=filename,
+        )  # fmt: skip
+
+    def _execution(self, plan: Plan, t0: float | None, *, stepped: bool) -> Execution:
+        with self._lock:
+            cur = self._current
+            if cur is not None and not cur.done:
+                raise ExecutionError(f"program {cur.program} is still running: one program at a time")
+            resume = getattr(self.backend, "resume", None)
+            if resume is not None:
+                resume()
+            # After resume(): a trigger from now on halts the backend and is seen below or by
+            # the executor between actions.
+            self.estop.check()
+            self.connect()
+            if stepped:
+                if getattr(self.backend, "clock", "real") != "simulated":
+                    raise ExecutionError(
+                        "the externally clocked mode needs an instant backend (clock = 'simulated'), "
+                        "e.g. SimRobot() without realtime"
+                    )
+                clock = None
+                start = self.time if t0 is None else float(t0)
+            elif getattr(self.backend, "clock", "real") == "simulated":
+                clock = None
+                start = self.time
+            else:
+                clock = self._real_clock
+                start = clock()
+            self.programs += 1
+            ex = Execution(
+                plan, backend=self.backend, estop=self.estop, bus=self.bus, trace=self.trace,
+                program=self.programs, seq_offset=self.actions, t0=start, clock=clock, on_done=self._commit,
+            )  # fmt: skip
+            self._current = ex
+            return ex
+
+    def _real_clock(self) -> float:
+        return time.monotonic() - self._origin
+
+    def _commit(self, ex: Execution, result: RunResult) -> None:
+        # The parameters and macros persist as far as the program actually got.
+        self.params, self.macros = state_after(ex.plan, result.n_started)
+        self.time = result.t_end
+        self.pose = result.pose
+        self.actions += result.n_started
+        self.last_result = result
+
+    def run(self, program: ProgramLike | Plan, *, filename: str | None = None) -> RunResult:
+        """Plan and run ``program`` on the calling thread; returns how it ended (``status``
+        finished / failed / estopped; ``result.raise_for_status()`` raises the error). Input
+        errors and a latched e-stop raise before anything moves."""
+        plan = program if isinstance(program, Plan) else self.plan(program, filename=filename)
+        return self._execution(plan, None, stepped=False).run()
+
+    def run_async(self, program: ProgramLike | Plan, *, filename: str | None = None) -> Execution:
+        """Plan ``program`` here (errors raise here), then run it on a worker thread; returns
+        the :class:`Execution` (``.wait()`` for the result)."""
+        plan = program if isinstance(program, Plan) else self.plan(program, filename=filename)
+        ex = self._execution(plan, None, stepped=False)
+        ex.thread = threading.Thread(target=ex.run, name=f"robochat-program-{ex.program}", daemon=True)
+        ex.thread.start()
+        return ex
+
+    def start(self, program: ProgramLike | Plan, t0: float | None = None, *, filename: str | None = None) -> Execution:
+        """Externally clocked run: the program begins at source time ``t0`` (default: the
+        session clock) and moves only when you call ``execution.advance(t)`` with the source's
+        times; ``execution.emergency_stop(t)`` (or ``session.estop.trigger(reason, at=t)``) cuts
+        it at exactly ``t``. Nothing depends on the machine's clock."""
+        plan = program if isinstance(program, Plan) else self.plan(program, filename=filename)
+        return self._execution(plan, t0, stepped=True)
+
+    def run_script(self, programs: Script | str, *, filename: str | None = None) -> list[RunResult]:
+        """Run every program of a script (a file's text, or a parsed Script) in order, stopping
+        after the first that does not finish. Each is planned just before it runs."""
+        from robochat.language import parse
+
+        source = programs if isinstance(programs, str) else None
+        script = parse(programs, profile=self.profile, filename=filename) if isinstance(programs, str) else programs
+        results: list[RunResult] = []
+        for prog in script.programs:
+            results.append(self.run(self.plan(prog, source=source, filename=filename)))
+            if not results[-1].ok:
+                break
+        return results
+
+    def __repr__(self) -> str:
+        return f"<Session {self.state} programs={self.programs} pose={tuple(round(v, 3) for v in self.pose)}>"
+

@@ -1,0 +1,92 @@
+"""The execution trace: JSON lines, one object per executed action, flushed per line so
+nothing is lost if the process dies. Exactly these keys::
+
+    {"seq": 1, "action": "TURN_LEFT", "params": {"angle": 90.0, "duration": 2.0},
+     "t_start": 0.0, "t_end": 2.0, "pose": {"x": 0.0, "y": 0.0, "depth": 0.0, "heading": 90.0}}
+
+Metres, degrees, seconds; ``params`` holds exactly the parameters the action reads
+(lower-case); ``pose`` is the pose after the action (for an action cut by the e-stop, where it
+was cut). ``seq`` counts the actions of the session from 1, so a file with several programs
+stays one sequence.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterator
+from pathlib import Path
+from typing import IO, Any
+
+from robochat.errors import DataFileError, SourceError
+from robochat.interpreter.model import Command, Pose
+
+__all__ = ["TRACE_KEYS", "TraceWriter", "read_trace", "trace_record"]
+
+TRACE_KEYS = ("seq", "action", "params", "t_start", "t_end", "pose")
+
+
+def trace_record(seq: int, command: Command, t_start: float, t_end: float, pose: Pose) -> dict[str, Any]:
+    """The trace object of one executed action."""
+    return {
+        "seq": seq,
+        "action": command.name,
+        "params": {k: float(v) for k, v in command.params.items()},
+        "t_start": float(t_start),
+        "t_end": float(t_end),
+        "pose": {"x": float(pose[0]), "y": float(pose[1]), "depth": float(pose[2]), "heading": float(pose[3])},
+    }
+
+
+class TraceWriter:
+    """Writes trace records to a path (created/truncated) or an open text stream."""
+
+    def __init__(self, target: str | Path | IO[str]) -> None:
+        if isinstance(target, str | Path):
+            try:
+                self._fh: IO[str] = open(target, "w", encoding="utf-8")  # noqa: SIM115
+            except OSError as exc:
+                raise SourceError(f"{target}: cannot write the trace ({exc.strerror or exc})") from exc
+            self._owned = True
+        else:
+            self._fh = target
+            self._owned = False
+        self.count = 0
+
+    def write(self, seq: int, command: Command, t_start: float, t_end: float, pose: Pose) -> None:
+        self._fh.write(json.dumps(trace_record(seq, command, t_start, t_end, pose)) + "\n")
+        self._fh.flush()
+        self.count += 1
+
+    def close(self) -> None:
+        if self._owned:
+            self._fh.close()
+
+    def __enter__(self) -> TraceWriter:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def read_trace(path: str | Path) -> list[dict[str, Any]]:
+    """Read a trace file back; a malformed line is reported with its line number."""
+    return list(iter_trace(path))
+
+
+def iter_trace(path: str | Path) -> Iterator[dict[str, Any]]:
+    p = Path(path)
+    try:
+        fh = p.open(encoding="utf-8")
+    except OSError as exc:
+        raise SourceError(f"{p}: cannot read the trace ({exc.strerror or exc})") from exc
+    with fh:
+        for n, line in enumerate(fh, 1):
+            if not line.strip():
+                continue
+            try:
+                rec = json.loads(line)
+            except json.JSONDecodeError as exc:
+                raise DataFileError(f"not JSON: {exc.msg}", path=str(p), line=n) from None
+            if not isinstance(rec, dict) or set(rec) != set(TRACE_KEYS):
+                raise DataFileError(f"expected an object with keys {', '.join(TRACE_KEYS)}", path=str(p), line=n)
+            yield rec
