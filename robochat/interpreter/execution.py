@@ -227,7 +227,10 @@ class Execution:
                 else:
                     pose = self._backend_pose(plan.poses[i])
             if trace is not None:
-                trace.write(seq, cmd, ts, te, pose)
+                try:
+                    trace.write(seq, cmd, ts, te, pose)
+                except (OSError, ValueError) as exc:  # disk full, closed: stop rather than lose it
+                    return self._failed(i, cmd, exc, te, pose)
             if cut:
                 if clock is None:  # instant actions cannot be cut: this one completed
                     if bus:
