@@ -1,0 +1,120 @@
+"""The session journal: every event as one JSON line, flushed as it happens.
+
+The first record describes the session (``{"type": "session", "version": 1, ...}``); then
+come, in source-time order, the inputs (``card``: a counted card; ``gesture``: a captured
+gesture with its full observation) and what they caused (``token``, ``program``, ``action``,
+``estop``, ``resume``); the last is ``{"type": "end", "t": ...}`` when the source ended.
+Each line is flushed on its own, so a crash loses nothing before it.
+
+:func:`replay` re-runs a session from its inputs alone: cards as they were counted, gestures
+re-recognised from their stored observations (with another gesture database, say).
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import IO, Any
+
+from robochat.errors import DataFileError, SourceError
+from robochat.vision.feedback import VisionEvent, observation_from_json
+
+__all__ = ["JOURNAL_VERSION", "Journal", "JournalInput", "iter_inputs", "read_journal"]
+
+JOURNAL_VERSION = 1
+
+
+class Journal:
+    """Appends records to a JSON-lines file (created/truncated) or a text stream."""
+
+    def __init__(self, target: str | Path | IO[str]) -> None:
+        if isinstance(target, str | Path):
+            try:
+                Path(target).parent.mkdir(parents=True, exist_ok=True)
+                self._fh: IO[str] = open(target, "w", encoding="utf-8")  # noqa: SIM115
+            except OSError as exc:
+                raise SourceError(f"{target}: cannot write the journal ({exc.strerror or exc})") from exc
+            self._owned = True
+        else:
+            self._fh = target
+            self._owned = False
+        self.count = 0
+
+    def header(self, **info: Any) -> None:
+        self.write({"type": "session", "version": JOURNAL_VERSION, **info})
+
+    def write(self, record: dict[str, Any]) -> None:
+        self._fh.write(json.dumps(record, separators=(",", ":")) + "\n")
+        self._fh.flush()
+        self.count += 1
+
+    def event(self, event: VisionEvent) -> None:
+        self.write(event.to_json())
+
+    def close(self) -> None:
+        if self._owned:
+            self._fh.close()
+
+    def __enter__(self) -> Journal:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def read_journal(path: str | Path) -> list[dict[str, Any]]:
+    """Every record; :class:`DataFileError` names the line of a bad one."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise SourceError(f"{p}: cannot read the journal ({exc.strerror or exc})") from exc
+    out: list[dict[str, Any]] = []
+    for number, line in enumerate(text.splitlines(), start=1):
+        if not line.strip():
+            continue
+        try:
+            rec = json.loads(line)
+        except json.JSONDecodeError as exc:
+            if number == len(text.splitlines()) and not text.endswith("\n"):
+                break  # the last line of a session that died mid-write: keep what came before
+            raise DataFileError(f"not JSON ({exc.msg})", path=str(p), line=number) from None
+        if not isinstance(rec, dict) or not isinstance(rec.get("type"), str):
+            raise DataFileError('expected an object with a "type"', path=str(p), line=number)
+        if rec["type"] != "session" and not isinstance(rec.get("t"), int | float):
+            raise DataFileError(f'a {rec["type"]!r} record needs a numeric "t"', path=str(p), line=number)
+        out.append(rec)
+    if not out or out[0].get("type") != "session":
+        raise DataFileError(
+            'not a RoboChat journal: the first record must be {"type": "session", ...}', path=str(p), line=1
+        )
+    if out[0].get("version") != JOURNAL_VERSION:
+        raise DataFileError(
+            f"journal version {out[0].get('version')!r}; this RoboChat reads version {JOURNAL_VERSION}",
+            path=str(p),
+            line=1,
+        )
+    return out
+
+
+class JournalInput:
+    """One input of a journal: a ``card``, a ``gesture`` (observation decoded) or the ``end``."""
+
+    def __init__(self, record: dict[str, Any]) -> None:
+        self.record = record
+        self.type: str = record["type"]
+        self.t: float = float(record["t"])
+        obs = record.get("observation")
+        self.observation = observation_from_json(obs) if self.type == "gesture" and obs else None
+
+
+def iter_inputs(
+    records: list[dict[str, Any]], *, on_skip: Callable[[dict[str, Any]], None] | None = None
+) -> Iterator[JournalInput]:
+    """The inputs of a journal, in the order they were processed (source-time order)."""
+    for rec in records:
+        if rec["type"] in ("card", "gesture", "end"):
+            yield JournalInput(rec)
+        elif on_skip is not None:
+            on_skip(rec)

@@ -1,0 +1,518 @@
+"""Rendered diver scenes: a script of cards and gestures over time, turned into a video.
+
+A :class:`Script` says what the diver shows and when: token cards (``cards("4 REPEAT")``)
+and gestures drawn with the two gesture cards (``gesture("two")``), the latter along the
+tracks of the simulated divers of :mod:`robochat.gestures.simulate`. :class:`SceneRenderer`
+draws every frame: a water background with a sandy floor and marine snow, each card held by
+an arm, perspective-warped, with its white quiet zone and label, then the water itself (a
+blue-green colour cast, haze that lowers contrast), lens blur, motion blur on fast cards,
+sensor noise and a slow camera drift. Videos are MJPG ``.avi`` or mp4v ``.mp4`` (the
+headless OpenCV wheel has no H.264 encoder), or a folder of PNG frames.
+
+Everything is drawn from one seeded generator: the same script and seed give the same video.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from robochat.errors import InputError, SourceError
+from robochat.gestures.simulate import SimulatedDiver, simulate, simulate_noise
+from robochat.vision.deck import Deck, default_deck
+from robochat.vision.markers import marker_image
+
+__all__ = [
+    "CardShot",
+    "GestureShot",
+    "RenderResult",
+    "SceneRenderer",
+    "Script",
+    "Water",
+    "render_video",
+    "write_video",
+]
+
+
+@dataclass(frozen=True)
+class Water:
+    """How the water and the camera spoil the picture.
+
+    ``transmission`` is the fraction of each B, G, R channel that survives the path through
+    the water (red goes first); what is lost is replaced by the ``haze`` colour (BGR),
+    which also lowers contrast. ``blur`` is the lens blur (Gaussian sigma, px at 640 px
+    width), ``noise`` the sensor noise (std, grey levels), ``drift`` the camera's slow
+    wander (px at 640 px width), ``motion_blur`` the exposure as a fraction of a frame.
+    """
+
+    transmission: tuple[float, float, float] = (0.80, 0.70, 0.38)
+    haze: tuple[float, float, float] = (150.0, 118.0, 40.0)
+    blur: float = 0.9
+    noise: float = 5.0
+    drift: float = 12.0
+    motion_blur: float = 0.5
+    snow: int = 40
+
+    @classmethod
+    def clear(cls) -> Water:
+        """A swimming pool: little cast, no haze, no noise (for measurements)."""
+        return cls(transmission=(1.0, 1.0, 1.0), haze=(0, 0, 0), blur=0.0, noise=0.0, drift=0.0, snow=0)
+
+
+@dataclass(frozen=True)
+class CardShot:
+    """A token card held up from ``t`` for ``duration`` seconds."""
+
+    token: str
+    t: float
+    duration: float
+
+
+@dataclass(frozen=True)
+class GestureShot:
+    """A gesture (or a non-gesture, ``gesture="_noise"`` with a ``kind``) drawn from ``t``."""
+
+    gesture: str
+    t: float
+    duration: float
+    options: tuple[tuple[str, object], ...] = ()
+    kind: str | None = None
+
+
+@dataclass
+class Script:
+    """What the diver shows, built step by step; the cursor ``t`` advances as you add.
+
+    ``hold`` is how long each card is held up, ``gap`` the pause between showings (longer
+    than the card debouncer's release, so a repeated card counts twice), ``settle`` the
+    pause after a gesture (longer than the capture timeout).
+    """
+
+    hold: float = 0.7
+    gap: float = 0.4
+    settle: float = 0.8
+    t: float = 0.5
+    shots: list[CardShot | GestureShot] = field(default_factory=list)
+
+    def cards(self, text: str, *, hold: float | None = None, gap: float | None = None) -> Script:
+        for word in text.split():
+            h = self.hold if hold is None else hold
+            self.shots.append(CardShot(word.upper(), self.t, h))
+            self.t += h + (self.gap if gap is None else gap)
+        return self
+
+    def gesture(self, name: str, **options: object) -> Script:
+        """Draw ``name`` with the simulated diver; options go to ``simulate`` (e.g. rotation_deg)."""
+        # The drawing takes as long as the simulated diver needs: the renderer moves later shots.
+        self.shots.append(GestureShot(name, self.t, 0.0, tuple(sorted(options.items()))))
+        return self
+
+    def noise(self, kind: str = "scribble", **options: object) -> Script:
+        """Draw a non-gesture (scribble, near_line, circle, spiral, wander) with the gesture cards."""
+        self.shots.append(GestureShot("_noise", self.t, 0.0, tuple(sorted(options.items())), kind=kind))
+        return self
+
+    def pause(self, seconds: float) -> Script:
+        self.t += seconds
+        return self
+
+
+@dataclass(frozen=True)
+class RenderResult:
+    """What was rendered: the frame count and the shots with their final times."""
+
+    path: Path
+    frames: int
+    fps: float
+    size: tuple[int, int]
+    shots: tuple[CardShot | GestureShot, ...]
+
+    @property
+    def duration(self) -> float:
+        return self.frames / self.fps
+
+
+@dataclass(frozen=True, eq=False)
+class _Track:
+    """A held card: marker id, label, times (n,), centre x, y (n, 2), side (px), pose angles."""
+
+    marker: int
+    label: str
+    times: np.ndarray
+    xy: np.ndarray
+    side: float
+    roll: float
+    yaw: float
+    pitch: float
+    arm_from: tuple[float, float]
+
+    def at(self, t: float) -> tuple[float, float] | None:
+        if t < self.times[0] or t > self.times[-1]:
+            return None
+        return float(np.interp(t, self.times, self.xy[:, 0])), float(np.interp(t, self.times, self.xy[:, 1]))
+
+    def speed(self, t: float, dt: float) -> tuple[float, float]:
+        a, b = self.at(max(self.times[0], t - dt)), self.at(min(self.times[-1], t + dt))
+        if a is None or b is None:
+            return 0.0, 0.0
+        return (b[0] - a[0]) / 2.0, (b[1] - a[1]) / 2.0
+
+
+_CARD_PX = 96  # marker pixels on the printed card texture
+
+
+def _card_texture(marker: int, label: str, dictionary: str) -> np.ndarray:
+    """A white card (BGR): the marker, a quiet zone of one marker cell... and a label below."""
+    m = marker_image(marker, _CARD_PX, dictionary)
+    quiet = _CARD_PX // 4
+    label_h = _CARD_PX // 3
+    h, w = _CARD_PX + 2 * quiet + label_h, _CARD_PX + 2 * quiet
+    card = np.full((h, w), 246, np.uint8)
+    card[quiet : quiet + _CARD_PX, quiet : quiet + _CARD_PX] = m
+    font = cv2.FONT_HERSHEY_DUPLEX
+    scale = 0.7
+    (tw, th), _ = cv2.getTextSize(label, font, scale, 1)
+    if tw > w - 8:
+        scale *= (w - 8) / tw
+        (tw, th), _ = cv2.getTextSize(label, font, scale, 1)
+    org = ((w - tw) // 2, quiet + _CARD_PX + (label_h + quiet + th) // 2 - 2)
+    cv2.putText(card, label, org, font, scale, 30, 1, cv2.LINE_AA)
+    return cv2.cvtColor(card, cv2.COLOR_GRAY2BGR)
+
+
+class SceneRenderer:
+    """Renders a :class:`Script` frame by frame (see the module docstring)."""
+
+    def __init__(
+        self,
+        script: Script,
+        *,
+        deck: Deck | None = None,
+        size: tuple[int, int] = (320, 240),
+        fps: float = 15.0,
+        seed: int = 0,
+        water: Water | None = None,
+        diver: SimulatedDiver | None = None,
+        card_side: float | None = None,
+        gesture_side: float | None = None,
+        tail: float = 1.0,
+    ) -> None:
+        self.deck = deck or default_deck()
+        self.size = (int(size[0]), int(size[1]))
+        self.fps = float(fps)
+        self.water = water or Water()
+        self._scale = self.size[0] / 640.0
+        self._rng = np.random.default_rng(seed)
+        base = diver or SimulatedDiver.random(np.random.default_rng([seed, 1]), "scene-diver")
+        # The simulated divers are built for 640x480; shrink their sizes to this frame.
+        self.diver = dataclasses.replace(
+            base,
+            size_px=base.size_px * self._scale * 1.15,
+            card_side_px=(gesture_side or 64.0) * self._scale,
+            drift_px=base.drift_px * self._scale,
+            tremor_px=base.tremor_px * self._scale,
+            origin_drift_px=base.origin_drift_px * self._scale,
+            lead_out_prob=0.0,
+            edge_entry_prob=0.0,
+        )
+        self.card_side = (card_side or 72.0) * self._scale
+        self._textures: dict[tuple[int, str], np.ndarray] = {}
+        self.tracks: list[_Track] = []
+        self.shots: list[CardShot | GestureShot] = []
+        self._layout(script)
+        end = max((float(tr.times[-1]) for tr in self.tracks), default=0.0)
+        self.frames = int(math.ceil((max(end, self._end) + tail) * self.fps))
+        self._background = self._make_background()
+        self._snow = self._rng.uniform(0, 1, (self.water.snow, 4))
+
+    # -- layout -------------------------------------------------------------------------
+
+    def _layout(self, script: Script) -> None:
+        w, h = self.size
+        shift = 0.0  # gestures take as long as the diver needs: later shots move on
+        self._end = script.t
+        rng = self._rng
+        for shot in script.shots:
+            if isinstance(shot, CardShot):
+                t0 = shot.t + shift
+                self.shots.append(dataclasses.replace(shot, t=t0))
+                self.tracks.append(self._card_track(shot.token, t0, shot.duration))
+                continue
+            t0 = shot.t + shift
+            opts = dict(shot.options)
+            common: dict[str, object] = {
+                "origin_marker": self.deck.origin,
+                "free_marker": self.deck.free,
+                "fps": self.fps,
+                "frame": (w, h),
+                "t0": t0,
+            }
+            grng = np.random.default_rng(rng.integers(0, 2**32))
+            try:
+                if shot.gesture == "_noise":
+                    drawing = simulate_noise(grng, self.diver, kind=shot.kind, **common, **opts)  # type: ignore[arg-type]
+                else:
+                    drawing = simulate(shot.gesture, grng, self.diver, **common, **opts)  # type: ignore[arg-type]
+            except ValueError as exc:
+                raise InputError(f"cannot draw gesture {shot.gesture!r}: {exc}") from None
+            side = self.diver.card_side_px
+            free_track = drawing.free_track
+            origin_track = self._clear_of(drawing.origin_track, free_track, side)
+            for marker, label, track in (
+                (self.deck.origin, "ORIGIN", origin_track),
+                (self.deck.free, "FREE", free_track),
+            ):
+                if len(track) < 2:
+                    continue
+                arm = (float(track[0, 1]), float(h + 20)) if marker == self.deck.origin else (float(w + 20), float(h))
+                self.tracks.append(
+                    _Track(
+                        marker, label, track[:, 0], track[:, 1:3], side,
+                        roll=float(rng.normal(0, 8)), yaw=float(rng.normal(0, 12)),
+                        pitch=float(rng.normal(0, 10)), arm_from=arm,
+                    )
+                )
+            end = float(drawing.observation.points[:, 0].max())
+            duration = end - t0
+            self.shots.append(dataclasses.replace(shot, t=t0, duration=duration))
+            shift += duration + script.settle
+        self._end = script.t + shift
+
+    def _clear_of(self, origin: np.ndarray, free: np.ndarray, side: float) -> np.ndarray:
+        """Move the origin card (track (M, 3)) beside the drawing so the free card never covers it.
+
+        The simulated divers place the origin card by the marker alone; our cards are taller
+        (quiet zone and label), so on a small frame the drawing could pass over the origin.
+        Moving the origin as a whole changes nothing the recognizer sees but a translation.
+        """
+        if len(origin) == 0 or len(free) == 0:
+            return origin
+        w, h = self.size
+        # Keep the whole card, quiet zone and label, inside the frame whatever the drift.
+        edge = np.array([1.0, 0.8]) * side + self.water.drift * self._scale
+        low_edge = 1.3 * side + self.water.drift * self._scale
+        centre = origin[:, 1:3].mean(axis=0)
+        inside = np.clip(centre, edge, [w - edge[0], h - low_edge])
+        origin = origin.copy()
+        origin[:, 1:3] += inside - centre
+        lo, hi = free[:, 1:3].min(axis=0), free[:, 1:3].max(axis=0)
+        here = origin[:, 1:3].mean(axis=0)
+        # Two cards overlap when their centres are closer than a card (label included).
+        half = np.array([1.6, 1.95]) * side
+        if np.any(here < lo - half) or np.any(here > hi + half):
+            return origin
+        mid = float((lo[1] + hi[1]) / 2)
+        spots = [
+            (lo[0] - half[0] - 4, mid), (hi[0] + half[0] + 4, mid),
+            ((lo[0] + hi[0]) / 2, hi[1] + half[1] + 4), ((lo[0] + hi[0]) / 2, lo[1] - half[1] - 4),
+        ]
+        inside = [p for p in spots if edge[0] <= p[0] <= w - edge[0] and edge[1] <= p[1] <= h - low_edge]
+        if not inside:
+            return origin
+        target = np.array(inside[0])
+        out = origin.copy()
+        out[:, 1:3] += target - here
+        return out
+
+    def _card_track(self, token: str, t0: float, duration: float) -> _Track:
+        w, h = self.size
+        rng = self._rng
+        marker = self.deck.marker_for(token)
+        n = max(2, int(math.ceil(duration * self.fps)) + 1)
+        times = t0 + np.linspace(0.0, duration, n)
+        cx = w / 2 + rng.normal(0, 0.08 * w)
+        cy = h / 2 + rng.normal(0, 0.06 * h) - 0.05 * h
+        # A hand-held card sways a little and comes to rest after being raised.
+        phase = rng.uniform(0, 2 * math.pi, 2)
+        s = np.linspace(0.0, duration, n)
+        sway = 2.5 * self._scale * np.column_stack([np.sin(2.1 * s + phase[0]), np.sin(1.7 * s + phase[1])])
+        rise = (np.clip(1.0 - s / 0.15, 0, 1) ** 2)[:, None] * np.array([0.0, 0.12 * h])
+        xy = np.array([cx, cy]) + sway + rise
+        side = self.card_side * math.exp(rng.normal(0, 0.1))
+        arm = (float(cx + rng.normal(0, 0.2 * w)), float(h + 20))
+        return _Track(
+            marker, token, times, xy, side,
+            roll=float(rng.normal(0, 10)), yaw=float(rng.normal(0, 15)), pitch=float(rng.normal(0, 12)),
+            arm_from=arm,
+        )
+
+    # -- drawing ------------------------------------------------------------------------
+
+    def _make_background(self) -> np.ndarray:
+        """Water above, a sandy floor below; larger than the frame so the camera can drift."""
+        w, h = self.size
+        pad = int(math.ceil(self.water.drift * self._scale)) + 4
+        H, W = h + 2 * pad, w + 2 * pad
+        y = np.linspace(0.0, 1.0, H)[:, None]
+        x = np.linspace(0.0, 1.0, W)[None, :]
+        light = 1.0 - 0.35 * y - 0.1 * (x - 0.5) ** 2
+        water = np.stack([200 * light, 185 * light, 150 * light], axis=-1)
+        horizon = 0.72 + 0.04 * np.sin(6.0 * x + self._rng.uniform(0, 6))
+        sand = np.array([150.0, 175.0, 190.0])
+        grain = self._rng.normal(0.0, 1.0, (H, W))
+        grain = cv2.GaussianBlur(grain, (0, 0), 2.0 * max(self._scale, 0.5)) * 25.0
+        ripples = 12.0 * np.sin(40.0 * y + 7.0 * np.sin(9.0 * x))
+        floor = sand * (0.8 + 0.2 * (y - 0.7) / 0.3)[..., None] + (grain + ripples)[..., None]
+        mask = np.clip((y - horizon) * 40.0, 0.0, 1.0)[..., None]
+        img = water * (1 - mask) + floor * mask
+        self._pad = pad
+        return np.clip(img, 0, 255).astype(np.uint8)
+
+    def _texture(self, marker: int, label: str) -> np.ndarray:
+        key = (marker, label)
+        if key not in self._textures:
+            self._textures[key] = _card_texture(marker, label, self.deck.dictionary)
+        return self._textures[key]
+
+    def _quad(self, track: _Track, centre: tuple[float, float]) -> np.ndarray:
+        """Image corners (4, 2) of the whole card: pinhole projection of a tilted card."""
+        tex = self._texture(track.marker, track.label)
+        th, tw = tex.shape[:2]
+        quiet = _CARD_PX // 4
+        k = track.side / _CARD_PX  # image px per texture px, at the card's centre
+        mx, my = quiet + _CARD_PX / 2, quiet + _CARD_PX / 2  # the marker centre on the texture
+        pts = np.array([[0, 0], [tw, 0], [tw, th], [0, th]], float) - [mx, my]
+        yaw, pitch, roll = (math.radians(a) for a in (track.yaw, track.pitch, track.roll))
+        cy, sy = math.cos(yaw), math.sin(yaw)
+        cp, sp = math.cos(pitch), math.sin(pitch)
+        cr, sr = math.cos(roll), math.sin(roll)
+        r_yaw = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
+        r_pitch = np.array([[1, 0, 0], [0, cp, -sp], [0, sp, cp]])
+        r_roll = np.array([[cr, -sr, 0], [sr, cr, 0], [0, 0, 1]])
+        p3 = np.column_stack([pts * k, np.zeros(4)]) @ (r_roll @ r_pitch @ r_yaw).T
+        f = 2.5 * self.size[0]  # focal length: a moderate wide angle
+        z = f + p3[:, 2]
+        return np.column_stack([centre[0] + f * p3[:, 0] / z, centre[1] + f * p3[:, 1] / z])
+
+    def _paste(self, frame: np.ndarray, tex: np.ndarray, quad: np.ndarray, blur: tuple[float, float]) -> None:
+        h, w = frame.shape[:2]
+        x0, y0 = np.floor(quad.min(axis=0)).astype(int) - 2
+        x1, y1 = np.ceil(quad.max(axis=0)).astype(int) + 2
+        x0, y0, x1, y1 = max(x0, 0), max(y0, 0), min(x1, w), min(y1, h)
+        if x1 <= x0 or y1 <= y0:
+            return
+        th, tw = tex.shape[:2]
+        src = np.array([[0, 0], [tw, 0], [tw, th], [0, th]], np.float32)
+        H = cv2.getPerspectiveTransform(src, (quad - [x0, y0]).astype(np.float32))
+        size = (x1 - x0, y1 - y0)
+        warped = cv2.warpPerspective(tex, H, size, flags=cv2.INTER_AREA)
+        alpha = cv2.warpPerspective(np.full((th, tw), 255, np.uint8), H, size, flags=cv2.INTER_LINEAR)
+        vx, vy = blur
+        length = math.hypot(vx, vy) * self.water.motion_blur
+        if length >= 1.5:
+            # Motion blur along the card's velocity: what makes a fast card undetectable.
+            n = int(min(length, 31)) | 1
+            kernel = np.zeros((n, n), np.float32)
+            c = n // 2
+            ang = math.atan2(vy, vx)
+            cv2.line(kernel, (int(c - c * math.cos(ang)), int(c - c * math.sin(ang))),
+                     (int(c + c * math.cos(ang)), int(c + c * math.sin(ang))), 1.0, 1)
+            kernel /= max(kernel.sum(), 1e-6)
+            warped = cv2.filter2D(warped, -1, kernel)
+            alpha = cv2.filter2D(alpha, -1, kernel)
+        roi = frame[y0:y1, x0:x1]
+        a = alpha.astype(np.float32)[..., None] / 255.0
+        roi[:] = (warped * a + roi * (1.0 - a)).astype(np.uint8)
+
+    def _arm(self, frame: np.ndarray, track: _Track, quad: np.ndarray) -> None:
+        """The diver's forearm (a dark wetsuit) reaching for the card's lower edge."""
+        hand = (quad[2] + quad[3]) / 2.0
+        start = np.array(track.arm_from)
+        thick = max(3, int(track.side * 0.45))
+        cv2.line(frame, tuple(int(v) for v in start), tuple(int(v) for v in hand), (48, 44, 40), thick, cv2.LINE_AA)
+        cv2.circle(frame, tuple(int(v) for v in hand), max(2, thick // 2 + 1), (60, 58, 62), -1, cv2.LINE_AA)
+
+    def frame(self, index: int) -> np.ndarray:
+        """Frame ``index`` (H, W, 3) BGR uint8."""
+        w, h = self.size
+        t = index / self.fps
+        rng = np.random.default_rng([index, 7])
+        d = self.water.drift * self._scale
+        dx = d * math.sin(0.23 * t) + 0.5 * d * math.sin(0.71 * t + 1.0)
+        dy = 0.6 * d * math.sin(0.31 * t + 2.0)
+        p = self._pad
+        ox, oy = int(round(p + dx)), int(round(p + dy))
+        img = self._background[oy : oy + h, ox : ox + w].copy()
+        held = []
+        for track in self.tracks:
+            c = track.at(t)
+            if c is not None:
+                held.append((track, self._quad(track, (c[0] + dx, c[1] + dy))))
+        # Arms first: an arm passes behind the other hand's card, never over it.
+        for track, quad in held:
+            self._arm(img, track, quad)
+        for track, quad in held:
+            self._paste(img, self._texture(track.marker, track.label), quad, track.speed(t, 1.0 / self.fps))
+        return self._water(img, t, rng)
+
+    def _water(self, img: np.ndarray, t: float, rng: np.random.Generator) -> np.ndarray:
+        wat = self.water
+        h, w = img.shape[:2]
+        out = img.astype(np.float32)
+        trans = np.array(wat.transmission, np.float32)
+        out = out * trans + np.array(wat.haze, np.float32) * (1.0 - trans)
+        for sx, sy, r, v in self._snow:  # marine snow, drifting down
+            x = int((sx * w + 8 * t) % w)
+            y = int((sy * h + 5 * t * (0.5 + v)) % h)
+            cv2.circle(out, (x, y), 1 if r < 0.8 else 2, (190.0, 200.0, 190.0), -1, cv2.LINE_AA)
+        if wat.blur > 0:
+            out = cv2.GaussianBlur(out, (0, 0), max(0.3, wat.blur * self._scale))
+        if wat.noise > 0:
+            out += rng.normal(0.0, wat.noise, out.shape).astype(np.float32)
+        return np.clip(out, 0, 255).astype(np.uint8)
+
+    def __iter__(self) -> Iterator[np.ndarray]:
+        for i in range(self.frames):
+            yield self.frame(i)
+
+
+def write_video(frames: Sequence[np.ndarray] | Iterator[np.ndarray], path: str | Path, fps: float) -> int:
+    """Write frames (H, W, 3) BGR to ``.avi`` (MJPG), ``.mp4`` (mp4v) or a folder of PNGs."""
+    p = Path(path)
+    suffix = p.suffix.lower()
+    count = 0
+    if suffix in ("", ".d") or p.is_dir():
+        p.mkdir(parents=True, exist_ok=True)
+        for count, img in enumerate(frames, start=1):
+            cv2.imwrite(str(p / f"{count - 1:05d}.png"), img)
+        return count
+    fourcc = {".avi": "MJPG", ".mp4": "mp4v"}.get(suffix)
+    if fourcc is None:
+        raise InputError(f"{p}: cannot write {suffix!r} videos; use .avi (MJPG), .mp4 (mp4v) or a folder")
+    p.parent.mkdir(parents=True, exist_ok=True)
+    writer: cv2.VideoWriter | None = None
+    try:
+        for img in frames:
+            if writer is None:
+                writer = cv2.VideoWriter(str(p), cv2.VideoWriter_fourcc(*fourcc), fps, (img.shape[1], img.shape[0]))
+                if not writer.isOpened():
+                    raise SourceError(f"{p}: cannot open for writing with {fourcc}")
+            writer.write(img)
+            count += 1
+    finally:
+        if writer is not None:
+            writer.release()
+    return count
+
+
+def render_video(
+    script: Script,
+    path: str | Path,
+    *,
+    deck: Deck | None = None,
+    size: tuple[int, int] = (320, 240),
+    fps: float = 15.0,
+    seed: int = 0,
+    water: Water | None = None,
+    diver: SimulatedDiver | None = None,
+) -> RenderResult:
+    """Render ``script`` into ``path`` (see :func:`write_video`); returns what was drawn."""
+    r = SceneRenderer(script, deck=deck, size=size, fps=fps, seed=seed, water=water, diver=diver)
+    n = write_video(iter(r), path, fps)
+    return RenderResult(path=Path(path), frames=n, fps=fps, size=r.size, shots=tuple(r.shots))

@@ -1,0 +1,154 @@
+"""Frame sources: a video file, a folder of images, or a camera, each with its own clock.
+
+Every frame carries its source time ``t`` (s): for a video or an image folder the frame index
+divided by the frame rate (so a run is the same on any machine, however fast it is
+processed), for a camera the wall time since the camera opened. Everything downstream runs
+on this clock. A missing or unreadable source is a :class:`SourceError` (exit code 2).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from robochat.errors import SourceError
+
+__all__ = ["IMAGE_SUFFIXES", "Frame", "Source", "open_source"]
+
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp")
+
+
+@dataclass(frozen=True, eq=False)
+class Frame:
+    """One frame: ``image`` (H, W, 3) BGR uint8 at source time ``t`` (s)."""
+
+    index: int
+    t: float
+    image: np.ndarray
+
+
+class Source:
+    """An iterable of :class:`Frame`. ``fps`` is the nominal rate, ``live`` is True for cameras."""
+
+    name: str = "source"
+    fps: float = 30.0
+    live: bool = False
+    size: tuple[int, int] = (0, 0)
+    frame_count: int | None = None  # None when unknown (cameras)
+
+    def __iter__(self) -> Iterator[Frame]:  # pragma: no cover - interface
+        raise NotImplementedError
+
+    def close(self) -> None:
+        """Release the device or file."""
+
+    @property
+    def frame_interval(self) -> float:
+        return 1.0 / self.fps if self.fps > 0 else 0.0
+
+
+class VideoSource(Source):
+    def __init__(self, path: Path, fps: float | None = None) -> None:
+        self.name = str(path)
+        if not path.is_file():
+            raise SourceError(f"{path}: no such video file")
+        self._cap = cv2.VideoCapture(str(path))
+        if not self._cap.isOpened():
+            raise SourceError(f"{path}: cannot open as a video (corrupt, or not a format OpenCV reads)")
+        ok, first = self._cap.read()
+        if not ok or first is None:
+            self._cap.release()
+            raise SourceError(f"{path}: no frame can be decoded (corrupt or empty video)")
+        self._first: np.ndarray | None = first
+        native = float(self._cap.get(cv2.CAP_PROP_FPS) or 0.0)
+        self.fps = float(fps) if fps else (native if 0 < native < 1000 else 30.0)
+        self.size = (int(first.shape[1]), int(first.shape[0]))
+        count = int(self._cap.get(cv2.CAP_PROP_FRAME_COUNT) or 0)
+        self.frame_count = count if count > 0 else None
+
+    def __iter__(self) -> Iterator[Frame]:
+        index = 0
+        if self._first is not None:
+            yield Frame(0, 0.0, self._first)
+            self._first = None
+            index = 1
+        while True:
+            ok, image = self._cap.read()
+            if not ok or image is None:
+                return
+            yield Frame(index, index / self.fps, image)
+            index += 1
+
+    def close(self) -> None:
+        self._cap.release()
+
+
+class FolderSource(Source):
+    def __init__(self, path: Path, fps: float | None = None) -> None:
+        self.name = str(path)
+        self.fps = float(fps) if fps else 15.0
+        self._files = sorted(p for p in path.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES)
+        if not self._files:
+            raise SourceError(f"{path}: no images ({', '.join(IMAGE_SUFFIXES)}) in this folder")
+        self.frame_count = len(self._files)
+        first = self._read(self._files[0])
+        self.size = (int(first.shape[1]), int(first.shape[0]))
+
+    @staticmethod
+    def _read(p: Path) -> np.ndarray:
+        image = cv2.imread(str(p), cv2.IMREAD_COLOR)
+        if image is None:
+            raise SourceError(f"{p}: cannot read as an image (corrupt or unsupported)")
+        return image
+
+    def __iter__(self) -> Iterator[Frame]:
+        for index, p in enumerate(self._files):
+            yield Frame(index, index / self.fps, self._read(p))
+
+
+class CameraSource(Source):
+    live = True
+
+    def __init__(self, index: int) -> None:
+        self.name = f"camera {index}"
+        self._cap = cv2.VideoCapture(index)
+        if not self._cap.isOpened():
+            raise SourceError(f"camera {index}: cannot open (no such device, or it is busy)")
+        native = float(self._cap.get(cv2.CAP_PROP_FPS) or 0.0)
+        self.fps = native if 0 < native < 1000 else 30.0
+        self.size = (
+            int(self._cap.get(cv2.CAP_PROP_FRAME_WIDTH)),
+            int(self._cap.get(cv2.CAP_PROP_FRAME_HEIGHT)),
+        )
+
+    def __iter__(self) -> Iterator[Frame]:
+        t0 = time.monotonic()
+        index = 0
+        while True:
+            ok, image = self._cap.read()
+            if not ok or image is None:
+                if index == 0:
+                    raise SourceError(f"{self.name}: opened, but delivers no frames")
+                return
+            yield Frame(index, time.monotonic() - t0, image)
+            index += 1
+
+    def close(self) -> None:
+        self._cap.release()
+
+
+def open_source(spec: str | Path | int, *, fps: float | None = None) -> Source:
+    """A video file, a folder of images (at ``fps``, default 15) or a camera index."""
+    if isinstance(spec, int) or (isinstance(spec, str) and spec.strip().isdigit()):
+        return CameraSource(int(spec))
+    path = Path(spec)
+    if path.is_dir():
+        return FolderSource(path, fps)
+    if not path.exists():
+        raise SourceError(f"{path}: no such file or folder (expected a video, an image folder or a camera index)")
+    return VideoSource(path, fps)

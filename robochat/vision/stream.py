@@ -1,0 +1,246 @@
+"""One token stream: cards and gestures, in source-time order, into the composer and the robot.
+
+:class:`TokenStream` receives the session's inputs already merged in time order (the frame
+loop of :mod:`robochat.vision.frontend`, or a journal being replayed) and does the rest:
+
+* ESTOP goes straight to the interpreter's e-stop channel (it never enters a program), RESUME
+  releases the latch; every other token goes to the live :class:`~robochat.language.Composer`.
+* A gesture's tokens (e.g. ``9 0 ANGLE TURN_LEFT``) are all or nothing: if one is rejected,
+  those already accepted are taken back, and the program is as before the gesture.
+* An accepted EXECUTE hands the program to the robot at that source time. With an instant
+  backend (the simulator) the program is clocked by the source: :meth:`advance` moves it, so
+  an ESTOP at 12.0 s cuts a program that began at 10.0 s at exactly 12.0 s, on every run.
+  A program shown while another runs waits its turn; an e-stop drops the waiting ones.
+
+Every event goes to ``on_event`` subscribers (the CLI's printer, the journal, the backend's
+optional ``feedback(event)``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from collections.abc import Callable, Sequence
+from typing import Any
+
+from robochat.errors import RoboChatError
+from robochat.gestures.observation import Observation
+from robochat.interpreter import (
+    ActionFinished,
+    Event,
+    Execution,
+    ProgramEmergencyStopped,
+    ProgramFailed,
+    ProgramFinished,
+    ProgramStarted,
+    Session,
+)
+from robochat.language import Composer, Program, render_text
+from robochat.vision.feedback import (
+    ActionEvent,
+    CardEvent,
+    EStopEvent,
+    GestureEvent,
+    ProgramEvent,
+    ResumeEvent,
+    TokenEvent,
+    VisionEvent,
+)
+
+__all__ = ["TokenStream"]
+
+Subscriber = Callable[[VisionEvent], None]
+
+
+class TokenStream:
+    """Feeds the composer and the robot from time-ordered inputs (see the module docstring)."""
+
+    def __init__(
+        self, session: Session, *, composer: Composer | None = None, subscribers: Sequence[Subscriber] = ()
+    ) -> None:
+        self.session = session
+        self.composer = composer or Composer(session.profile)
+        self._subs: list[Subscriber] = list(subscribers)
+        fb = getattr(session.backend, "feedback", None)
+        if callable(fb):
+            self._subs.append(fb)
+        self.stepped = getattr(session.backend, "clock", "real") == "simulated"
+        self.t = 0.0
+        self.programs: list[Program] = []
+        self.events: list[VisionEvent] = []
+        self._queue: deque[tuple[float, Program]] = deque()
+        self._current: Execution | None = None
+
+    def subscribe(self, fn: Subscriber) -> None:
+        self._subs.append(fn)
+
+    def _emit(self, ev: VisionEvent) -> None:
+        self.events.append(ev)
+        for fn in self._subs:
+            fn(ev)
+
+    # -- inputs ------------------------------------------------------------------------------
+    def card(self, t: float, token: str, marker: int = -1, since: float | None = None) -> None:
+        """A counted card at source time ``t``."""
+        self.advance(t)
+        self._emit(CardEvent(t=t, token=token, marker=marker, since=t if since is None else since))
+        word = token.upper()
+        if word == "ESTOP":
+            self.estop(t, "ESTOP card")
+        elif word == "RESUME":
+            self._emit(ResumeEvent(t=t, released=self.session.release()))
+        else:
+            self._feed(t, [word], "card")
+
+    def gesture(
+        self, t: float, t_start: float, observation: Observation, recognition: Any, tokens: Sequence[str]
+    ) -> None:
+        """A recognised (or rejected: falsy ``recognition``) gesture that ended at ``t``."""
+        self.advance(t)
+        rec = recognition.to_json() if hasattr(recognition, "to_json") else dict(recognition or {})
+        ok = bool(recognition)
+        reason = "" if ok else (getattr(recognition, "reason", "") or rec.get("reason") or "no gesture")
+        self._emit(
+            GestureEvent(
+                t=t, t_start=t_start, gesture=rec.get("gesture") if ok else None, tokens=tuple(tokens) if ok else (),
+                reason=str(reason), recognition=rec, observation=observation,
+            )
+        )  # fmt: skip
+        if ok and tokens:
+            self._feed(t, [w.upper() for w in tokens], "gesture")
+
+    def estop(self, t: float, reason: str = "ESTOP card") -> None:
+        """The emergency stop at source time ``t``: at once, whatever the composer holds."""
+        self.advance(t)
+        self._queue.clear()
+        self._emit(EStopEvent(t=t, reason=reason))
+        cur = self._current
+        if cur is not None and not cur.done and self.stepped:
+            self._robot(cur.emergency_stop(t, reason))
+        else:
+            self.session.estop.trigger(reason, at=t)
+            if cur is not None and not cur.done:
+                cur.wait(5.0)
+                self._robot_result(cur)
+
+    def advance(self, t: float) -> None:
+        """Move the robot on to source time ``t`` (never backwards)."""
+        t = max(float(t), self.t)
+        self.t = t
+        while True:
+            cur = self._current
+            if cur is not None and not cur.done:
+                if not self.stepped:
+                    return
+                self._robot(cur.advance(t))
+                if not cur.done:
+                    return
+            if not self._queue:
+                return
+            t_exec, program = self._queue.popleft()
+            end = cur.result.t_end if cur is not None and cur.result is not None else t_exec
+            self._start(max(t_exec, end), program)
+
+    def finish(self, t: float) -> None:
+        """The source ended at ``t``: let the robot complete what it was given."""
+        self.advance(t)
+        for _ in range(100_000):  # one turn per queued program; the cap guards a bug, not the user
+            if self.done:
+                return
+            cur = self._current
+            if cur is not None and not cur.done:
+                if self.stepped:
+                    self.advance(cur.t0 + cur.plan.duration)
+                    continue
+                cur.wait()
+                self._robot_result(cur)
+            self.advance(self.t)
+
+    # -- composing ---------------------------------------------------------------------------
+    def _feed(self, t: float, words: list[str], source: str) -> None:
+        accepted: list[str] = []
+        for word in words:
+            fb = self.composer.feed(word)
+            if not fb.accepted:
+                for _ in accepted:  # a gesture is all or nothing
+                    self.composer.feed("DELETE")
+                what = f"{word} (from the gesture {' '.join(words)})" if source == "gesture" else word
+                self._emit(
+                    TokenEvent(t=t, token=what, source=source, accepted=False, reason=fb.reason,
+                               expected=tuple(fb.expected), pending=self.composer.pending)
+                )  # fmt: skip
+                return
+            accepted.append(word)
+            self._emit(TokenEvent(t=t, token=word, source=source, accepted=True, reason=fb.reason, pending=fb.pending))
+            if fb.program is not None:
+                self._execute(t, fb.program)
+
+    def _execute(self, t: float, program: Program) -> None:
+        self.programs.append(program)
+        text = render_text(program)
+        cur = self._current
+        if cur is not None and not cur.done:
+            self._queue.append((t, program))
+            self._emit(ProgramEvent(t=t, status="queued", text=text, message="waits for the running program"))
+            return
+        self._start(t, program)
+
+    def _start(self, t: float, program: Program) -> None:
+        text = render_text(program)
+        try:
+            if self.stepped:
+                ex = self.session.start(program, t0=t)
+            else:
+                ex = self.session.run_async(program)
+        except RoboChatError as err:
+            msg = err.describe() if hasattr(err, "describe") else str(err)
+            self._emit(ProgramEvent(t=t, status="refused", text=text, message=msg.splitlines()[0]))
+            return
+        self._current = ex
+        self._emit(ProgramEvent(t=t, status="running", program=ex.program, text=text,
+                                message=f"{len(ex.plan)} actions, {ex.plan.duration:g} s"))  # fmt: skip
+        if self.stepped:
+            self._robot(ex.advance(t))
+
+    # -- robot events ------------------------------------------------------------------------
+    def _robot(self, events: list[Event]) -> None:
+        cur = self._current
+        text = render_text(cur.plan.program) if cur is not None else ""
+        for ev in events:
+            if isinstance(ev, ActionFinished):
+                self._emit(
+                    ActionEvent(t=ev.t, seq=ev.seq, action=ev.name, params=dict(ev.params or {}),
+                                t_start=ev.t_start, pose=tuple(ev.pose) if ev.pose is not None else (0, 0, 0, 0))
+                )  # fmt: skip
+            elif isinstance(ev, ProgramFinished):
+                self._emit(ProgramEvent(t=ev.t, status="finished", program=ev.program, text=text,
+                                        message=f"{ev.n_actions} actions"))  # fmt: skip
+            elif isinstance(ev, ProgramEmergencyStopped):
+                self._emit(
+                    ProgramEvent(t=ev.t, status="estopped", program=ev.program, text=text,
+                                 message=(f"action {ev.seq} cut, {ev.n_done} done" if ev.seq
+                                          else f"{ev.n_done} actions done"))
+                )  # fmt: skip
+            elif isinstance(ev, ProgramFailed):
+                self._emit(ProgramEvent(t=ev.t, status="failed", program=ev.program, text=text, message=ev.error))
+            elif isinstance(ev, ProgramStarted):
+                pass  # announced as "running" when handed over
+
+    def _robot_result(self, ex: Execution) -> None:
+        r = ex.result
+        if r is None:
+            return
+        self._emit(ProgramEvent(t=r.t_end, status=r.status, program=r.program, text=render_text(ex.plan.program),
+                                message=f"{r.n_done} actions done"))  # fmt: skip
+
+    @property
+    def done(self) -> bool:
+        return (self._current is None or self._current.done) and not self._queue
+
+    @property
+    def end_time(self) -> float:
+        """When the robot will be done with what it has (the source time)."""
+        cur = self._current
+        if cur is None or cur.done:
+            return self.t if cur is None or cur.result is None else max(self.t, cur.result.t_end)
+        return cur.t0 + cur.plan.duration if self.stepped else math.inf

@@ -1,0 +1,219 @@
+"""Watching a source end to end, and replaying a session from its journal.
+
+:func:`watch` opens a source, runs every frame through the :class:`~.frontend.FrontEnd`, the
+token stream and the robot (on the source's clock), and writes the optional annotated video,
+trace and journal. :func:`replay` re-runs a journal's inputs through the same stream,
+re-recognising each gesture from its stored observation, possibly with another database.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import cv2
+
+from robochat.errors import DataFileError, SourceError
+from robochat.gestures import GestureDatabase, Recognizer, Vocabulary, default_database, default_vocabulary
+from robochat.interpreter import Pose, Session, SimRobot, load_backend
+from robochat.language import Profile, Program, default_profile
+from robochat.vision.annotate import Annotator
+from robochat.vision.deck import Deck, default_deck, load_deck
+from robochat.vision.feedback import VisionEvent
+from robochat.vision.frontend import FrontEnd
+from robochat.vision.journal import Journal, iter_inputs, read_journal
+from robochat.vision.markers import MarkerDetector
+from robochat.vision.sources import Source, open_source
+from robochat.vision.stream import TokenStream
+
+__all__ = ["SessionResult", "load_database", "make_session", "replay", "watch"]
+
+Progress = Callable[[int, int | None, float], None]
+
+
+@dataclass(frozen=True, eq=False)
+class SessionResult:
+    """How a watched (or replayed) session went. Times are source seconds."""
+
+    frames: int
+    duration: float
+    programs: tuple[Program, ...]
+    events: tuple[VisionEvent, ...]
+    pose: Pose
+    elapsed: float
+    session: Session
+
+    def of(self, kind: str) -> list[VisionEvent]:
+        return [e for e in self.events if e.kind == kind]
+
+
+def load_database(db: str | Path | GestureDatabase | None) -> GestureDatabase:
+    """A gesture database from a path, or the shipped default."""
+    if isinstance(db, GestureDatabase):
+        return db
+    if db is None:
+        return default_database()
+    return GestureDatabase.load(db)
+
+
+def make_session(
+    backend: str | Any | None = None, *, profile: Profile | None = None, trace: str | Path | None = None
+) -> Session:
+    """A robot session; ``backend`` is ``"sim"`` (default), ``module:Class`` or an object."""
+    if backend is None or backend == "sim":
+        robot: Any = SimRobot()
+    elif isinstance(backend, str):
+        robot = load_backend(backend)
+    else:
+        robot = backend
+    return Session(robot, profile=profile or default_profile(), trace=trace)
+
+
+def watch(
+    source: str | Path | int | Source,
+    *,
+    deck: Deck | str | Path | None = None,
+    database: str | Path | GestureDatabase | None = None,
+    vocabulary: Vocabulary | None = None,
+    backend: str | Any | None = None,
+    profile: Profile | None = None,
+    annotate: str | Path | None = None,
+    trace: str | Path | None = None,
+    journal: str | Path | None = None,
+    on_event: Callable[[VisionEvent], None] | None = None,
+    progress: Progress | None = None,
+    fps: float | None = None,
+    hold: float = 0.3,
+    release: float = 0.25,
+    timeout: float = 0.5,
+    detector_mode: str = "default",
+    threaded: bool = True,
+) -> SessionResult:
+    """Run a source through the whole pipeline; see the module docstring."""
+    prof = profile or default_profile()
+    dk = deck if isinstance(deck, Deck) else (load_deck(deck, profile=prof) if deck else default_deck())
+    db = load_database(database)
+    vocab = vocabulary or default_vocabulary()
+    src = source if isinstance(source, Source) else open_source(source, fps=fps)
+    session = make_session(backend, profile=prof, trace=trace)
+    stream = TokenStream(session)
+    jr = Journal(journal) if journal else None
+    annotator = Annotator(dk) if annotate else None
+    writer: cv2.VideoWriter | None = None
+    if on_event is not None:
+        stream.subscribe(on_event)
+    if jr is not None:
+        jr.header(
+            source=src.name, fps=src.fps, deck=dk.path, dictionary=dk.dictionary,
+            database=str(database) if database is not None and not isinstance(database, GestureDatabase) else None,
+            hold=hold, release=release, timeout=timeout,
+        )  # fmt: skip
+        stream.subscribe(jr.event)
+    if annotator is not None:
+        stream.subscribe(annotator.on_event)
+    recognizer = Recognizer(db)
+    front = FrontEnd(
+        dk, stream, recognizer.recognize, vocab.tokens_for,
+        detector=MarkerDetector(dk.dictionary, mode=detector_mode),  # type: ignore[arg-type]
+        frame_interval=src.frame_interval, hold=hold, release=release, timeout=timeout, threaded=threaded,
+    )  # fmt: skip
+    total = getattr(src, "frame_count", None)
+    started = time.perf_counter()
+    frames = 0
+    try:
+        for frame in src:
+            info = front.process(frame.image, frame.t)
+            frames += 1
+            if annotator is not None and annotate is not None:
+                if writer is None:
+                    writer = _video_writer(Path(annotate), src.fps, frame.image.shape[1], frame.image.shape[0])
+                writer.write(annotator.draw(frame.image, info))
+            if progress is not None:
+                progress(frames, total, frame.t)
+        front.drain()
+        if jr is not None:
+            jr.write({"type": "end", "t": round(front.t, 6), "frames": frames})
+        stream.finish(front.t)
+    finally:
+        src.close()
+        if writer is not None:
+            writer.release()
+        session.close()
+        if jr is not None:
+            jr.close()
+    return SessionResult(
+        frames=frames, duration=front.t, programs=tuple(stream.programs), events=tuple(stream.events),
+        pose=session.pose, elapsed=time.perf_counter() - started, session=session,
+    )  # fmt: skip
+
+
+def _video_writer(path: Path, fps: float, w: int, h: int) -> cv2.VideoWriter:
+    fourcc = {".avi": "MJPG", ".mp4": "mp4v"}.get(path.suffix.lower())
+    if fourcc is None:
+        raise SourceError(f"{path}: the annotated video must be .avi (MJPG) or .mp4 (mp4v)")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*fourcc), fps, (w, h))
+    if not writer.isOpened():
+        raise SourceError(f"{path}: cannot write a {fourcc} video here")
+    return writer
+
+
+def replay(
+    path: str | Path,
+    *,
+    database: str | Path | GestureDatabase | None = None,
+    vocabulary: Vocabulary | None = None,
+    backend: str | Any | None = None,
+    profile: Profile | None = None,
+    trace: str | Path | None = None,
+    journal: str | Path | None = None,
+    on_event: Callable[[VisionEvent], None] | None = None,
+) -> SessionResult:
+    """Re-run a journal: its cards as counted, its gestures re-recognised (see the module docstring)."""
+    records = read_journal(path)
+    head = records[0]
+    db = load_database(database)
+    vocab = vocabulary or default_vocabulary()
+    recognizer = Recognizer(db)
+    session = make_session(backend, profile=profile, trace=trace)
+    stream = TokenStream(session)
+    jr = Journal(journal) if journal else None
+    if on_event is not None:
+        stream.subscribe(on_event)
+    if jr is not None:
+        jr.header(**{k: v for k, v in head.items() if k not in ("type", "version")}, replay_of=str(path))
+        stream.subscribe(jr.event)
+    started = time.perf_counter()
+    t_end = 0.0
+    frames = 0
+    try:
+        for item in iter_inputs(records):
+            rec = item.record
+            t_end = max(t_end, item.t)
+            if item.type == "card":
+                token = rec.get("token")
+                if not isinstance(token, str):
+                    raise DataFileError(f"a card record at t={item.t} has no token", path=str(path))
+                stream.card(item.t, token, int(rec.get("marker", -1)), float(rec.get("since", item.t)))
+            elif item.type == "gesture":
+                if item.observation is None:
+                    raise DataFileError(f"the gesture at t={item.t} has no observation", path=str(path))
+                result = recognizer.recognize(item.observation)
+                tokens = tuple(vocab.tokens_for(result)) if result else ()
+                stream.gesture(item.t, float(rec.get("t_start", item.t)), item.observation, result, tokens)
+            else:  # end
+                frames = int(rec.get("frames", 0))
+                if jr is not None:
+                    jr.write({"type": "end", "t": item.t, "frames": frames})
+        stream.finish(t_end)
+    finally:
+        session.close()
+        if jr is not None:
+            jr.close()
+    return SessionResult(
+        frames=frames, duration=t_end, programs=tuple(stream.programs), events=tuple(stream.events),
+        pose=session.pose, elapsed=time.perf_counter() - started, session=session,
+    )  # fmt: skip
