@@ -83,7 +83,8 @@ class ActionFinished(Event):
 
     def describe(self) -> str:
         where = f"  -> {_pose(self.pose)}" if self.pose is not None else ""
-        return f"{self.t:9.2f} s  [{self.seq}] {self.name} done{where}"
+        what = f"{self.name} {_params(self.params or {})}".rstrip()
+        return f"{self.t:9.2f} s  [{self.seq}] {what}{where}"
 
 
 @dataclass(frozen=True)

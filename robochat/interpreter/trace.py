@@ -38,10 +38,17 @@ def trace_record(seq: int, command: Command, t_start: float, t_end: float, pose:
 
 
 class TraceWriter:
-    """Writes trace records to a path (created/truncated) or an open text stream."""
+    """Writes trace records to a path (created/truncated) or an open text stream; with
+    ``keep=True`` (or no target) it also keeps them in :attr:`records`, e.g. for a plot."""
 
-    def __init__(self, target: str | Path | IO[str]) -> None:
-        if isinstance(target, str | Path):
+    def __init__(self, target: str | Path | IO[str] | None = None, *, keep: bool = False) -> None:
+        self.records: list[dict[str, Any]] = []
+        self._keep = keep or target is None
+        self._fh: IO[str] | None
+        if target is None:
+            self._fh = None
+            self._owned = False
+        elif isinstance(target, str | Path):
             try:
                 self._fh: IO[str] = open(target, "w", encoding="utf-8")  # noqa: SIM115
             except OSError as exc:
@@ -53,12 +60,16 @@ class TraceWriter:
         self.count = 0
 
     def write(self, seq: int, command: Command, t_start: float, t_end: float, pose: Pose) -> None:
-        self._fh.write(json.dumps(trace_record(seq, command, t_start, t_end, pose)) + "\n")
-        self._fh.flush()
+        rec = trace_record(seq, command, t_start, t_end, pose)
+        if self._fh is not None:
+            self._fh.write(json.dumps(rec) + "\n")
+            self._fh.flush()
+        if self._keep:
+            self.records.append(rec)
         self.count += 1
 
     def close(self) -> None:
-        if self._owned:
+        if self._owned and self._fh is not None:
             self._fh.close()
 
     def __enter__(self) -> TraceWriter:

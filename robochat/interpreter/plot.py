@@ -1,0 +1,190 @@
+"""Draw a trace: the path seen from above, and depth over time, with the actions labelled.
+
+Uses matplotlib's Agg backend (no display needed). Input is trace records (the JSON objects
+of :mod:`robochat.interpreter.trace`) and the pose the robot started from.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from robochat.errors import SourceError
+from robochat.interpreter.model import ORIGIN, Pose
+
+__all__ = ["plot_trace"]
+
+# One colour per kind of motion, read from the pose change (so a user's actions get one too).
+_KIND_COLOURS = {
+    "swim": "#1f77b4",
+    "turn": "#ff7f0e",
+    "vertical": "#2ca02c",
+    "still": "#7f7f7f",
+}
+_MAX_LABELS = 40
+
+
+def _kind(before: Pose, after: Pose) -> str:
+    if abs(after.x - before.x) + abs(after.y - before.y) > 1e-9:
+        return "swim"
+    if abs(after.depth - before.depth) > 1e-9:
+        return "vertical"
+    if abs(after.heading - before.heading) > 1e-9:
+        return "turn"
+    return "still"
+
+
+_SHORT = {
+    "MOVE_FORWARD": "fwd", "MOVE_BACKWARD": "back", "TURN_LEFT": "left", "TURN_RIGHT": "right",
+    "TAKE_PICTURE": "photo", "GOTO_DEPTH": "goto", "ASCEND": "up", "DESCEND": "down",
+}  # fmt: skip
+
+
+def _short(name: str) -> str:
+    return _SHORT.get(name, name.replace("_", " ").lower())
+
+
+def plot_trace(
+    records: Sequence[Mapping[str, Any]],
+    path: str | Path,
+    *,
+    start: Pose = ORIGIN,
+    title: str = "RoboChat run",
+    stopped_at: float | None = None,
+) -> Path:
+    """Write a PNG of ``records`` (trace objects) to ``path``; returns the path.
+
+    ``stopped_at`` (session time, s) marks an emergency stop on the depth panel.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    poses = [Pose(*start)] + [Pose(**{k: float(r["pose"][k]) for k in ("x", "y", "depth", "heading")}) for r in records]
+    t0 = float(records[0]["t_start"]) if records else 0.0
+
+    fig = plt.figure(figsize=(13, 5.6), dpi=110, layout="constrained")
+    grid = fig.add_gridspec(1, 2, width_ratios=[1.0, 1.35])
+    top = fig.add_subplot(grid[0])
+    side = fig.add_subplot(grid[1])
+    fig.patch.set_facecolor("white")
+    for ax in (top, side):
+        ax.set_facecolor("#f4f8fb")
+        ax.grid(True, color="white", linewidth=1.2)
+        for spine in ax.spines.values():
+            spine.set_visible(False)
+
+    # -- top view -------------------------------------------------------------------------
+    xs = [p.x for p in poses]
+    ys = [p.y for p in poses]
+    # Label where something visible happens: each swim at its midpoint, each depth change at
+    # its spot; repeats of the same spot are counted, not stacked.
+    labelled: dict[tuple[float, float], list[str]] = {}
+    for i, rec in enumerate(records):
+        a, b = poses[i], poses[i + 1]
+        kind = _kind(a, b)
+        if kind == "swim":
+            top.annotate(
+                "", xy=(b.x, b.y), xytext=(a.x, a.y),
+                arrowprops={"arrowstyle": "-|>", "color": _KIND_COLOURS["swim"], "lw": 2.2,
+                            "shrinkA": 0, "shrinkB": 0, "mutation_scale": 14},
+            )  # fmt: skip
+            spot = (round((a.x + b.x) / 2, 3), round((a.y + b.y) / 2, 3))
+            labelled.setdefault(spot, []).append(f"{rec['seq']} {_short(str(rec['action']))}")
+        elif kind == "vertical":
+            top.plot(b.x, b.y, "o", ms=7, color=_KIND_COLOURS["vertical"], zorder=4)
+            spot = (round(b.x, 3), round(b.y, 3))
+            labelled.setdefault(spot, []).append(
+                f"{rec['seq']} {_short(str(rec['action']))} {b.depth:g} m"
+            )
+    span = max(max(xs) - min(xs), max(ys) - min(ys), 1.0)
+    spots = list(labelled.items())
+    step = max(1, len(spots) // _MAX_LABELS)
+    for (mx, my), texts in spots[::step]:
+        text = texts[0] if len(texts) == 1 else f"{texts[0]} (x{len(texts)})"
+        top.annotate(
+            text, (mx, my), xytext=(5, 5), textcoords="offset points", fontsize=7.5, color="#1b2a3a",
+            bbox={"boxstyle": "round,pad=0.2", "fc": "white", "ec": "#c9d6e2", "alpha": 0.85},
+        )  # fmt: skip
+    # heading ticks after each action: where the robot faces
+    import math
+
+    tick = 0.05 * span
+    for p in poses[:: max(1, len(poses) // 60)] + [poses[-1]]:
+        r = math.radians(p.heading)
+        top.plot([p.x, p.x + tick * math.cos(r)], [p.y, p.y + tick * math.sin(r)], color="#ff7f0e", lw=1.3)
+    top.plot(xs[0], ys[0], "o", ms=16, mfc="none", mew=2.5, color="#2ca02c", zorder=7, label="start")
+    top.plot(xs[-1], ys[-1], "s", ms=9, color="#d62728", zorder=6, label="end")
+    top.set_aspect("equal", adjustable="datalim")
+    top.margins(0.12)
+    top.set_xlabel("x (m)")
+    top.set_ylabel("y (m)")
+    top.set_title("Top view (heading 0 along +x, counter-clockwise positive)", fontsize=10)
+    top.legend(
+        handles=[
+            Line2D([], [], color=_KIND_COLOURS["swim"], lw=2.2, label="swim"),
+            Line2D([], [], color="#ff7f0e", lw=1.3, label="heading after action"),
+            Line2D([], [], marker="o", ls="", mfc="none", mew=2, color="#2ca02c", label="start"),
+            Line2D([], [], marker="s", ls="", color="#d62728", label="end"),
+        ],
+        loc="best", fontsize=8, framealpha=0.9,
+    )  # fmt: skip
+
+    # -- depth over time ------------------------------------------------------------------
+    ts = [t0] + [float(r["t_end"]) for r in records]
+    ds = [p.depth for p in poses]
+    tmax = max(ts[-1], t0 + 1e-9)
+    for i, rec in enumerate(records):
+        t_a, t_b = float(rec["t_start"]), float(rec["t_end"])
+        kind = _kind(poses[i], poses[i + 1])
+        if t_b > t_a:
+            side.axvspan(t_a, t_b, color=_KIND_COLOURS[kind], alpha=0.13, lw=0)
+    side.plot(ts, ds, color="#12355b", lw=2.2, marker="o", ms=3.5, zorder=4)
+    side.invert_yaxis()
+    dmax = max(max(ds), 1.0)
+    side.set_ylim(dmax * 1.15, -0.08 * dmax)
+    side.axhline(0.0, color="#5fa8d3", lw=1.5, ls="--")
+    side.text(t0, 0.0, " surface", va="bottom", fontsize=8, color="#2a7ab0")
+    n = len(records)
+    ticks: list[float] = []
+    names: list[str] = []
+    gap = (tmax - t0) / 45  # labels closer than this would overlap
+    for rec in records:
+        mid = (float(rec["t_start"]) + float(rec["t_end"])) / 2
+        if ticks and mid - ticks[-1] < gap:
+            continue
+        ticks.append(mid)
+        names.append(f"{rec['seq']} {_short(str(rec['action']))}")
+    labels = side.secondary_xaxis("top")
+    labels.set_xticks(ticks, names, rotation=90, fontsize=7, color="#1b2a3a")
+    labels.tick_params(length=0, pad=2)
+    for spine in labels.spines.values():
+        spine.set_visible(False)
+    if stopped_at is not None:
+        side.axvline(stopped_at, color="#d62728", lw=2)
+        side.text(stopped_at, dmax * 1.1, " E-STOP", color="#d62728", fontsize=9, fontweight="bold")
+    side.set_xlim(t0, tmax + 0.02 * (tmax - t0))
+    side.set_xlabel("time (s)")
+    side.set_ylabel("depth (m)")
+    side.set_title("Depth over time (shaded: what each action does)", fontsize=10, pad=70)
+    side.legend(
+        handles=[Patch(color=c, alpha=0.35, label=k) for k, c in _KIND_COLOURS.items()],
+        loc="lower right", fontsize=8, framealpha=0.9,
+    )  # fmt: skip
+
+    dist = sum(
+        math.dist((a.x, a.y, a.depth), (b.x, b.y, b.depth)) for a, b in zip(poses, poses[1:], strict=False)
+    )
+    fig.suptitle(f"{title}: {n} actions, {ts[-1] - t0:.1f} s, {dist:.2f} m travelled", fontsize=12)
+    out = Path(path)
+    try:
+        fig.savefig(out, facecolor=fig.get_facecolor())
+    except OSError as exc:
+        raise SourceError(f"{out}: cannot write the plot ({exc.strerror or exc})") from exc
+    finally:
+        plt.close(fig)
+    return out
