@@ -1,11 +1,279 @@
-"""`robochat` subcommands of the vision part (registered by :mod:`robochat.cli`)."""
+"""`robochat` subcommands of the vision part: watch, markers, cards, replay, demo, gestures record."""
 
 from __future__ import annotations
 
 import argparse
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from robochat.cli.language import add_profile_option, profile_from_args
+from robochat.errors import InputError, SourceError
 
 __all__ = ["register"]
 
 
+class _Progress:
+    """A progress line on stderr: a live bar on a terminal, a line per quarter otherwise."""
+
+    def __init__(self, label: str, enabled: bool = True) -> None:
+        self.label = label
+        self.enabled = enabled
+        self.tty = sys.stderr.isatty()
+        self._last = -1
+        self._t0 = time.perf_counter()
+
+    def __call__(self, i: int, n: int | None, t: float | None = None) -> None:
+        if not self.enabled:
+            return
+        when = f" {t:6.1f} s" if t is not None else ""
+        if n:
+            frac = min(1.0, i / n)
+            step = int(frac * (40 if self.tty else 4))
+            if step == self._last:
+                return
+            self._last = step
+            bar = "#" * int(frac * 30)
+            line = f"{self.label} [{bar:<30}] {i}/{n} frames{when}"
+        else:
+            if i % 30:
+                return
+            line = f"{self.label} {i} frames{when}"
+        if self.tty:
+            print("\r" + line, end="", file=sys.stderr, flush=True)
+        else:
+            print(line, file=sys.stderr, flush=True)
+
+    def done(self, note: str = "") -> None:
+        if not self.enabled:
+            return
+        dt = time.perf_counter() - self._t0
+        end = f"{self.label}: done in {dt:.1f} s{(' ' + note) if note else ''}"
+        print(("\r" + end + " " * 20) if self.tty else end, file=sys.stderr, flush=True)
+
+
+def _printer(quiet: bool) -> Any:
+    def show(ev: Any) -> None:
+        if ev.kind != "card" and not quiet:  # cards are echoed by their token line
+            print(ev.describe(), flush=True)
+
+    return show
+
+
+def _summary(res: Any) -> str:
+    p = res.pose
+    fps = res.frames / res.elapsed if res.elapsed > 0 else float("inf")
+    return (
+        f"{res.frames} frames, {res.duration:.2f} s of source in {res.elapsed:.2f} s ({fps:.0f} frames/s); "
+        f"{len(res.programs)} program(s); robot at x={p.x:.2f} y={p.y:.2f} depth={p.depth:.2f} heading={p.heading:.1f}"
+    )
+
+
+def _cmd_watch(args: argparse.Namespace) -> int:
+    from robochat.vision.watch import watch
+
+    progress = _Progress("watch", enabled=args.progress if args.progress is not None else sys.stderr.isatty())
+    res = watch(
+        args.source, deck=args.deck, database=args.db, backend=args.backend, profile=profile_from_args(args),
+        annotate=args.annotate, trace=args.trace, journal=args.journal, on_event=_printer(args.quiet),
+        progress=progress, fps=args.fps, hold=args.hold, timeout=args.timeout, detector_mode=args.detector,
+    )  # fmt: skip
+    progress.done()
+    print(_summary(res))
+    for what, path in (("annotated video", args.annotate), ("trace", args.trace), ("journal", args.journal)):
+        if path:
+            print(f"{what}: {path}")
+    return 0
+
+
+def _cmd_replay(args: argparse.Namespace) -> int:
+    from robochat.vision.watch import replay
+
+    res = replay(
+        args.journal_file, database=args.db, backend=args.backend, profile=profile_from_args(args),
+        trace=args.trace, journal=args.journal, on_event=_printer(args.quiet),
+    )  # fmt: skip
+    print(_summary(res))
+    return 0
+
+
+def _cmd_markers(args: argparse.Namespace) -> int:
+    import cv2
+
+    from robochat.vision.markers import MarkerDetector
+
+    detector = MarkerDetector(args.dict, mode=args.detector)
+    report: list[dict[str, Any]] = []
+    for name in args.images:
+        if not Path(name).is_file():
+            raise SourceError(f"{name}: no such image")
+        image = cv2.imread(name, cv2.IMREAD_COLOR)
+        if image is None:
+            raise SourceError(f"{name}: cannot read as an image (corrupt or unsupported)")
+        det = detector.detect(image)
+        report.append({"file": name, "dictionary": args.dict, "markers": [m.to_dict() for m in det.markers]})
+        if not args.json:
+            print(f"{name}: {len(det.markers)} marker(s) of {args.dict}")
+            for m in det.markers:
+                print(f"  id {m.id:4d}  centre ({m.centre[0]:7.1f}, {m.centre[1]:7.1f})  side {m.side:6.1f} px")
+    if args.json:
+        print(json.dumps(report if len(report) != 1 else report[0], indent=2))
+    return 0
+
+
+def _cmd_cards(args: argparse.Namespace) -> int:
+    from robochat.vision.deck import default_deck, load_deck
+    from robochat.vision.printing import print_deck
+
+    deck = load_deck(args.deck, profile=profile_from_args(args)) if args.deck else default_deck()
+    files = print_deck(deck, args.out)
+    n = len(deck.cards) + 2
+    print(f"{n} cards ({len(deck.cards)} tokens + origin and free gesture cards) of deck {deck.name!r}:")
+    for f in files:
+        print(f"  {f}")
+    return 0
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    from robochat.vision.demo import FIG1, run_demo
+
+    print(f"robochat demo: a diver programs the square patrol of the paper's Fig. 1:\n  {FIG1}")
+    print("cards for 4 REPEAT 9 0 ANGLE, the gesture 'two' for the 2, cards for the rest", flush=True)
+    bars: dict[str, _Progress] = {}
+
+    def progress(stage: str, i: int, n: int | None) -> None:
+        if stage not in bars:
+            bars[stage] = _Progress(f"{stage:9s}")
+        bars[stage](i, n)
+
+    t0 = time.perf_counter()
+    res = run_demo(args.out, seed=args.seed, database=args.db, on_event=_printer(args.quiet), progress=progress)
+    for b in bars.values():
+        b._last = -1
+    print(_summary(res.session))
+    folder = res.folder.resolve()
+    print(f"demo folder: {folder}")
+    for name, what in (
+        ("scene.avi", "the rendered diver scene (input)"), ("annotated.avi", "what the robot saw and understood"),
+        ("journal.jsonl", "every token, gesture, program and action"), ("trace.jsonl", "the robot's actions"),
+        ("path.png", "the path swum"),
+    ):  # fmt: skip
+        print(f"  {name:14s} {what}")
+    print(f"finished in {time.perf_counter() - t0:.1f} s")
+    if not res.ok:
+        got = " | ".join(str(p) for p in res.session.programs) or "no program"
+        print(f"error: the demo did not yield the Fig. 1 program and the square path (got: {got})", file=sys.stderr)
+        return 1
+    print("ok: the program is exactly Fig. 1's, and the robot swam the square back to its start")
+    return 0
+
+
+def _cmd_record(args: argparse.Namespace) -> int:
+    from robochat.gestures.observation import write_csv
+    from robochat.vision.capture import GestureCapture
+    from robochat.vision.deck import default_deck, load_deck
+    from robochat.vision.markers import MarkerDetector
+    from robochat.vision.sources import open_source
+
+    if not args.label or "/" in args.label or args.label.startswith("."):
+        raise InputError(f"--label {args.label!r}: expected a gesture name such as 'triangle' (or '_noise')")
+    deck = load_deck(args.deck) if args.deck else default_deck()
+    src = open_source(args.source, fps=args.fps)
+    detector = MarkerDetector(deck.dictionary)
+    capture = GestureCapture(deck.origin, deck.free, timeout=args.timeout)
+    folder = Path(args.out) / args.label
+    folder.mkdir(parents=True, exist_ok=True)
+    n = max((int(p.stem) for p in folder.glob("*.csv") if p.stem.isdigit()), default=0)
+    written = 0
+    progress = _Progress("record", enabled=sys.stderr.isatty())
+
+    def keep(g: Any) -> None:
+        nonlocal n, written
+        if g.frames < args.min_frames:
+            print(f"  skipped a capture of {g.frames} frame(s) at {g.t_start:.2f} s (fewer than {args.min_frames})")
+            return
+        n += 1
+        path = folder / f"{n:02d}.csv"
+        write_csv(g.observation, path)
+        written += 1
+        print(f"  {path}: {g.t_start:.2f}-{g.t_end:.2f} s, {len(g.observation.points)} points")
+
+    try:
+        for frame in src:
+            got = capture.update(detector.detect(frame.image, frame.t))
+            if got is not None:
+                keep(got)
+            progress(frame.index + 1, src.frame_count, frame.t)
+        last = capture.finish()
+        if last is not None:
+            keep(last)
+    finally:
+        src.close()
+    print(f"{written} gesture(s) written to {folder}")
+    return 0
+
+
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
-    """Add this part's subcommands (none yet)."""
+    """Add this part's subcommands."""
+    p = sub.add_parser("watch", help="watch a video, image folder or camera: cards and gestures -> robot")
+    p.add_argument("source", metavar="SOURCE", help="a video file, a folder of images, or a camera index (0)")
+    p.add_argument("--deck", metavar="D", help="card deck TOML (default: the shipped deck)")
+    p.add_argument("--db", metavar="DB", help="gesture database JSON (default: the shipped one)")
+    p.add_argument("--backend", default="sim", help="robot backend: sim (default) or module:Class")
+    p.add_argument("--annotate", metavar="OUT.avi", help="write the annotated video (.avi MJPG or .mp4 mp4v)")
+    p.add_argument("--trace", metavar="T.jsonl", help="write the robot's trace (JSON lines)")
+    p.add_argument("--journal", metavar="J.jsonl", help="write the session journal (JSON lines)")
+    p.add_argument("--fps", type=float, help="frame rate of an image folder (default 15) or to override a video's")
+    p.add_argument("--hold", type=float, default=0.3, help="seconds a card must be held to count (default 0.3)")
+    p.add_argument("--timeout", type=float, default=0.5, help="seconds without both gesture cards that end a gesture")
+    p.add_argument("--detector", choices=("default", "aruco3"), default="default", help="marker detector mode")
+    p.add_argument("--quiet", action="store_true", help="print only the summary")
+    p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None, help="progress on stderr")
+    add_profile_option(p)
+    p.set_defaults(func=_cmd_watch)
+
+    p = sub.add_parser("markers", help="print the markers found in still images")
+    p.add_argument("images", nargs="+", metavar="IMAGE")
+    p.add_argument("--dict", default="DICT_APRILTAG_36h11", metavar="NAME", help="marker dictionary (OpenCV name)")
+    p.add_argument("--detector", choices=("default", "aruco3"), default="default", help="marker detector mode")
+    p.add_argument("--json", action="store_true", help="JSON output")
+    p.set_defaults(func=_cmd_markers)
+
+    p = sub.add_parser("cards", help="print the card deck (PDF, or PNG pages)")
+    p.add_argument("--deck", metavar="D", help="card deck TOML (default: the shipped deck)")
+    p.add_argument("--out", required=True, metavar="FILE", help="cards.pdf, or cards.png for cards-1.png ...")
+    add_profile_option(p)
+    p.set_defaults(func=_cmd_cards)
+
+    p = sub.add_parser("replay", help="re-run a session from its journal (e.g. with another gesture database)")
+    p.add_argument("journal_file", metavar="JOURNAL")
+    p.add_argument("--db", metavar="DB", help="gesture database to re-recognise the gestures with")
+    p.add_argument("--backend", default="sim", help="robot backend: sim (default) or module:Class")
+    p.add_argument("--trace", metavar="T.jsonl", help="write the robot's trace")
+    p.add_argument("--journal", metavar="J.jsonl", help="write the replayed session's journal")
+    p.add_argument("--quiet", action="store_true", help="print only the summary")
+    add_profile_option(p)
+    p.set_defaults(func=_cmd_replay)
+
+    p = sub.add_parser("demo", help="a diver programs the paper's Fig. 1 square patrol: render, watch, run, plot")
+    p.add_argument("--out", default="robochat-demo", metavar="DIR", help="output folder (default: robochat-demo)")
+    p.add_argument("--seed", type=int, default=2, help="seed of the rendered scene")
+    p.add_argument("--db", metavar="DB", help="gesture database JSON (default: the shipped one)")
+    p.add_argument("--quiet", action="store_true", help="do not print the feedback events")
+    p.set_defaults(func=_cmd_demo)
+
+    try:
+        from robochat.cli.gestures import add_gesture_command
+    except ImportError:  # pragma: no cover - the gestures CLI predates the hook
+        return
+    p = add_gesture_command("record", "record gestures from a video, image folder or camera: one CSV each")
+    p.add_argument("source", metavar="SOURCE", help="a video file, a folder of images, or a camera index")
+    p.add_argument("--label", required=True, metavar="NAME", help="the gesture drawn (folder name, e.g. triangle)")
+    p.add_argument("--out", required=True, metavar="DIR", help="writes DIR/NAME/01.csv ... (DIR: a user's folder)")
+    p.add_argument("--deck", metavar="D", help="card deck TOML naming the gesture cards")
+    p.add_argument("--fps", type=float, help="frame rate of an image folder (default 15)")
+    p.add_argument("--timeout", type=float, default=0.5, help="seconds without both gesture cards that end a gesture")
+    p.add_argument("--min-frames", type=int, default=5, help="skip captures shorter than this (default 5)")
+    p.set_defaults(func=_cmd_record)

@@ -230,6 +230,16 @@ class SceneRenderer:
         self.frames = int(math.ceil((max(end, self._end) + tail) * self.fps))
         self._background = self._make_background()
         self._snow = self._rng.uniform(0, 1, (self.water.snow, 4))
+        self._noise = []
+        for _ in range(8):
+            field_ = np.empty((self.size[1], self.size[0] * 3), np.int16)  # randn's sigma is per channel
+            cv2.setRNGSeed(int(self._rng.integers(0, 2**31 - 1)))
+            cv2.randn(field_, 0.0, float(self.water.noise))
+            self._noise.append(field_.reshape(self.size[1], self.size[0], 3))
+        levels = np.arange(256, dtype=np.float64)[:, None]
+        trans = np.array(self.water.transmission)
+        lut = levels * trans + np.array(self.water.haze) * (1.0 - trans)
+        self._lut = np.clip(np.round(lut), 0, 255).astype(np.uint8).reshape(256, 1, 3)
 
     # -- layout -------------------------------------------------------------------------
 
@@ -454,18 +464,19 @@ class SceneRenderer:
     def _water(self, img: np.ndarray, t: float, rng: np.random.Generator) -> np.ndarray:
         wat = self.water
         h, w = img.shape[:2]
-        out = img.astype(np.float32)
-        trans = np.array(wat.transmission, np.float32)
-        out = out * trans + np.array(wat.haze, np.float32) * (1.0 - trans)
+        # Per channel, the water is affine in the scene's light: a lookup table does it in one pass.
+        out = cv2.LUT(img, self._lut)
         for sx, sy, r, v in self._snow:  # marine snow, drifting down
             x = int((sx * w + 8 * t) % w)
             y = int((sy * h + 5 * t * (0.5 + v)) % h)
-            cv2.circle(out, (x, y), 1 if r < 0.8 else 2, (190.0, 200.0, 190.0), -1, cv2.LINE_AA)
+            cv2.circle(out, (x, y), 1 if r < 0.8 else 2, (190, 200, 190), -1, cv2.LINE_AA)
         if wat.blur > 0:
             out = cv2.GaussianBlur(out, (0, 0), max(0.3, wat.blur * self._scale))
         if wat.noise > 0:
-            out += rng.normal(0.0, wat.noise, out.shape).astype(np.float32)
-        return np.clip(out, 0, 255).astype(np.uint8)
+            # Sensor noise from a small bank of fields: drawing fresh noise costs more than the rest.
+            noise = self._noise[int(rng.integers(0, len(self._noise)))]
+            out = np.clip(out.astype(np.int16) + noise, 0, 255).astype(np.uint8)
+        return out
 
     def __iter__(self) -> Iterator[np.ndarray]:
         for i in range(self.frames):

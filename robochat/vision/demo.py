@@ -1,0 +1,85 @@
+"""``robochat demo``: a diver programs the paper's Fig. 1 square patrol, end to end.
+
+The scene: the diver shows the cards ``4 REPEAT 9 0 ANGLE``, draws the gesture ``two`` with
+the two gesture cards (it emits the digit ``2``), then shows ``DURATION TURN_LEFT
+MOVE_FORWARD END EXECUTE``. That is exactly
+
+    4 REPEAT 9 0 ANGLE 2 DURATION TURN_LEFT MOVE_FORWARD END EXECUTE
+
+which the simulated robot swims as a square and ends where it started. The demo renders the
+scene, watches it through the whole pipeline (markers, cards, gesture capture and
+recognition, composer, robot on the video's clock) and writes into its folder: the rendered
+``scene.avi``, the ``annotated.avi``, ``journal.jsonl``, ``trace.jsonl`` and ``path.png``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from robochat.interpreter import read_trace
+from robochat.interpreter.plot import plot_trace
+from robochat.language import Program, parse_program
+from robochat.vision.feedback import VisionEvent
+from robochat.vision.render import RenderResult, Script, render_video
+from robochat.vision.watch import SessionResult, watch
+
+__all__ = ["FIG1", "DemoResult", "fig1_script", "run_demo"]
+
+FIG1 = "4 REPEAT 9 0 ANGLE 2 DURATION TURN_LEFT MOVE_FORWARD END EXECUTE"
+
+
+def fig1_script() -> Script:
+    """Fig. 1 with the ``2`` drawn as a gesture, everything else on cards."""
+    return Script().cards("4 REPEAT 9 0 ANGLE").gesture("two").cards("DURATION TURN_LEFT MOVE_FORWARD END EXECUTE")
+
+
+@dataclass(frozen=True, eq=False)
+class DemoResult:
+    folder: Path
+    render: RenderResult
+    session: SessionResult
+    expected: Program
+
+    @property
+    def ok(self) -> bool:
+        """The diver's program is Fig. 1's, and the robot swam it back to the start."""
+        p = self.session.pose
+        return (
+            list(self.session.programs) == [self.expected]
+            and math.hypot(p.x, p.y) < 1e-6
+            and abs(((p.heading + 180.0) % 360.0) - 180.0) < 1e-6
+        )
+
+
+def run_demo(
+    out: str | Path = "robochat-demo",
+    *,
+    size: tuple[int, int] = (640, 480),
+    fps: float = 15.0,
+    seed: int = 2,
+    database: str | Path | None = None,
+    on_event: Callable[[VisionEvent], None] | None = None,
+    progress: Callable[[str, int, int | None], None] | None = None,
+) -> DemoResult:
+    """Render, watch, run and plot the Fig. 1 scene into ``out``; see the module docstring."""
+    folder = Path(out)
+    folder.mkdir(parents=True, exist_ok=True)
+    scene = folder / "scene.avi"
+    render = render_video(fig1_script(), scene, size=size, fps=fps, seed=seed)
+    if progress is not None:
+        progress("rendered", render.frames, render.frames)
+    session = watch(
+        scene,
+        database=database,
+        annotate=folder / "annotated.avi",
+        journal=folder / "journal.jsonl",
+        trace=folder / "trace.jsonl",
+        on_event=on_event,
+        progress=(lambda i, n, t: progress("watching", i, n)) if progress is not None else None,
+    )
+    records = read_trace(folder / "trace.jsonl")
+    plot_trace(records, folder / "path.png", title="robochat demo: Fig. 1 square patrol, programmed by a diver")
+    return DemoResult(folder=folder, render=render, session=session, expected=parse_program(FIG1))
