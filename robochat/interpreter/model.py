@@ -31,6 +31,7 @@ class Pose(NamedTuple):
 
 
 ORIGIN = Pose(0.0, 0.0, 0.0, 0.0)
+_new_pose = tuple.__new__  # skips NamedTuple's keyword-handling __new__ on the hot path
 
 
 @dataclass(frozen=True, eq=True)
@@ -103,4 +104,4 @@ def advance(pose: Pose, cmd: Command, fraction: float = 1.0) -> Pose:
         depth = depth + (cmd.target_depth - depth) * fraction if fraction < 1.0 else cmd.target_depth
     elif cmd.vertical:
         depth = max(0.0, depth + cmd.vertical * fraction)
-    return Pose(x, y, depth, heading)
+    return _new_pose(Pose, (x, y, depth, heading))  # type: ignore[no-any-return]

@@ -179,7 +179,13 @@ class _Expander:
         self._active: list[int] = []  # macros being expanded, to catch recursion
         self._here: set[int] = set()  # macros whose definition comes from this program
         self._cache: dict[tuple[object, ...], Command] = {}
-        self._getters: dict[str, Any] = {}
+        self._infos: dict[str, tuple[ActionSpec, Any, bool]] = {}
+        self.n = 0
+        self.max_actions = self.env.max_actions
+        self.max_time = self.env.max_mission_time
+        self._append_cmd = self.commands.append
+        self._append_t = self.t_end.append
+        self._append_pose = self.poses.append
 
     # -- errors -------------------------------------------------------------------------
     def _where(self, pos: Pos, token: str, site: tuple[Pos, str] | None) -> dict[str, Any]:
@@ -254,60 +260,65 @@ class _Expander:
         finally:
             self._active.pop()
 
-    def _values(self, spec: ActionSpec) -> tuple[float, ...]:
-        get = self._getters.get(spec.name)
-        if get is None:
-            reads = spec.reads
-            if not reads:
-                get = lambda p: ()  # noqa: E731
-            elif len(reads) == 1:
-                one = reads[0]
-                get = lambda p: (p[one],)  # noqa: E731
-            else:
-                get = itemgetter(*reads)
-            self._getters[spec.name] = get
-        return get(self.params)  # type: ignore[no-any-return]
-
-    def action(self, st: Action, site: tuple[Pos, str] | None) -> None:
+    def _info(self, st: Action, site: tuple[Pos, str] | None) -> tuple[ActionSpec, Any, bool]:
         spec = self.profile.actions.get(st.name)
         if spec is None:
             raise self._semantic(f"unknown action {st.name}", st.pos, st.name, site)
-        n = len(self.commands) + 1
-        if n > self.env.max_actions:
+        reads = spec.reads
+        if not reads:
+            get: Any = lambda p: ()  # noqa: E731
+        elif len(reads) == 1:
+            one = reads[0]
+            get = lambda p: (p[one],)  # noqa: E731
+        else:
+            get = itemgetter(*reads)
+        info = (spec, get, spec.motion in ("goto_depth", "surface"))
+        self._infos[st.name] = info
+        return info
+
+    def action(self, st: Action, site: tuple[Pos, str] | None) -> None:
+        # The hot path of planning: keep it to dictionary look-ups and float arithmetic.
+        info = self._infos.get(st.name)
+        if info is None:
+            info = self._info(st, site)
+        spec, get, depth_motion = info
+        n = self.n + 1
+        if n > self.max_actions:
             raise self._envelope(
-                f"{st.name} would be action number {n}; limit max_actions = {self.env.max_actions}",
+                f"{st.name} would be action number {n}; limit max_actions = {self.max_actions}",
                 "max_actions", n, st.pos, st.name, site,
             )  # fmt: skip
-        values = self._values(spec)
+        values = get(self.params)
         pose = self.pose
-        key: tuple[object, ...] = (spec.name, values)
-        if spec.motion == "goto_depth" or spec.motion == "surface":
-            key = (spec.name, values, pose.depth)
+        key = (st.name, values, pose[2]) if depth_motion else (st.name, values)
         cmd = self._cache.get(key)
         if cmd is None:
-            cmd = self._command(spec, values, pose.depth, st, site)
+            cmd = self._command(spec, values, pose[2], st, site)
             self._cache[key] = cmd
         new = advance(pose, cmd)
-        if new.depth > self.max_depth:
-            self.max_depth = new.depth
-            if new.depth > self.env.max_depth:
+        if new[2] > self.max_depth:
+            self.max_depth = new[2]
+            if new[2] > self.env.max_depth:
                 raise self._envelope(
-                    f"{st.name} would take the robot to {new.depth:g} m deep; "
+                    f"{st.name} would take the robot to {new[2]:g} m deep; "
                     f"limit max_depth = {self.env.max_depth:g} m",
-                    "max_depth", new.depth, st.pos, st.name, site,
+                    "max_depth", new[2], st.pos, st.name, site,
                 )  # fmt: skip
         self.t += cmd.duration
-        if self.t > self.env.max_mission_time:
+        if self.t > self.max_time:
             raise self._envelope(
-                f"{st.name} would end at {self.t:g} s; limit max_mission_time = "
-                f"{self.env.max_mission_time:g} s",
+                f"{st.name} would end at {self.t:g} s; limit max_mission_time = {self.max_time:g} s",
                 "max_mission_time", self.t, st.pos, st.name, site,
             )  # fmt: skip
-        self.distance += abs(cmd.distance) + abs(new.depth - pose.depth)
+        if cmd.distance:
+            self.distance += abs(cmd.distance)
+        if new[2] != pose[2]:
+            self.distance += abs(new[2] - pose[2])
         self.pose = new
-        self.commands.append(cmd)
-        self.t_end.append(self.t)
-        self.poses.append(new)
+        self.n = n
+        self._append_cmd(cmd)
+        self._append_t(self.t)
+        self._append_pose(new)
         if n == self.stop_after:
             raise _Cut
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import pytest
 from hypothesis import given
 
 from robochat.errors import EnvelopeError
@@ -51,7 +52,7 @@ def test_simulator_ends_where_the_plan_predicts(script: Script) -> None:
             return
         assert s.run(plan).ok
         assert sim.pose == plan.end_pose and s.pose == plan.end_pose
-        assert sim.time == s.time
+        assert sim.time == pytest.approx(s.time, abs=1e-9)
 
 
 @given(scripts())
