@@ -23,13 +23,14 @@ motion reading only SPEED) uses that parameter's profile default.
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Mapping
+from array import array
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from operator import itemgetter
-from typing import Any
+from typing import Any, overload
 
 from robochat.errors import EnvelopeError, RoboChatSemanticError
-from robochat.interpreter.model import ORIGIN, Command, Pose, advance
+from robochat.interpreter.model import ORIGIN, Command, Pose, _cos_sin, advance
 from robochat.language.nodes import (
     Action,
     MacroDef,
@@ -68,6 +69,47 @@ class PlannedAction:
         return self.command.params
 
 
+class Poses(Sequence[Pose]):
+    """The predicted poses of a plan, stored as four float arrays (a 100,000-action plan
+    would otherwise hold 100,000 tuples for the garbage collector to scan)."""
+
+    __slots__ = ("x", "y", "depth", "heading")
+
+    def __init__(self) -> None:
+        self.x, self.y, self.depth, self.heading = array("d"), array("d"), array("d"), array("d")
+
+    def __len__(self) -> int:
+        return len(self.x)
+
+    @overload
+    def __getitem__(self, i: int) -> Pose: ...
+    @overload
+    def __getitem__(self, i: slice) -> list[Pose]: ...
+    def __getitem__(self, i: int | slice) -> Pose | list[Pose]:
+        if isinstance(i, slice):
+            return [self[k] for k in range(*i.indices(len(self.x)))]
+        return Pose(self.x[i], self.y[i], self.depth[i], self.heading[i])
+
+    def __iter__(self) -> Iterator[Pose]:
+        return map(Pose, self.x, self.y, self.depth, self.heading)
+
+    def append(self, p: tuple[float, float, float, float]) -> None:
+        self.x.append(p[0])
+        self.y.append(p[1])
+        self.depth.append(p[2])
+        self.heading.append(p[3])
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, Poses) and all(
+            getattr(self, k) == getattr(other, k) for k in self.__slots__
+        )
+
+    __hash__ = None  # type: ignore[assignment]
+
+    def __repr__(self) -> str:
+        return f"<Poses: {len(self)}>"
+
+
 @dataclass(frozen=True)
 class Plan:
     """A program expanded into actions. Columnar (``commands``, ``t_end``, ``poses``) so a
@@ -79,8 +121,8 @@ class Plan:
 
     program: Program
     commands: tuple[Command, ...]
-    t_end: tuple[float, ...]
-    poses: tuple[Pose, ...]
+    t_end: Sequence[float]
+    poses: Poses
     start_pose: Pose
     params_before: Mapping[str, float]
     params_after: Mapping[str, float]
@@ -170,8 +212,8 @@ class _Expander:
         self.filename = filename
         self.stop_after = stop_after
         self.commands: list[Command] = []
-        self.t_end: list[float] = []
-        self.poses: list[Pose] = []
+        self.t_end = array("d")
+        self.poses = Poses()
         self.t = 0.0
         self.distance = 0.0
         self.max_depth = pose.depth
@@ -181,6 +223,9 @@ class _Expander:
         self._cache: dict[tuple[object, ...], Command] = {}
         self._infos: dict[str, tuple[ActionSpec, Any, bool]] = {}
         self.n = 0
+        self._version = 0  # bumped by every MACRO definition
+        self._volatile = 0  # count of depth-dependent actions expanded
+        self._memo: dict[tuple[object, ...], tuple[list[Command], dict[str, float]]] = {}
         self.max_actions = self.env.max_actions
         self.max_time = self.env.max_mission_time
         self._append_cmd = self.commands.append
@@ -225,18 +270,89 @@ class _Expander:
                         f"REPEAT nested {depth + 1} deep; limit max_nesting = {self.env.max_nesting}",
                         "max_nesting", depth + 1, st.keyword_pos, "REPEAT", site,
                     )  # fmt: skip
-                for _ in range(st.count):
-                    self.block(st.body, depth + 1, site)
+                self.repeat(st, depth, site)
             elif type(st) is RunMacro:
                 self.run_macro(st, depth, site)
             elif type(st) is MacroDef:
                 self.macros[st.number] = st
                 self._here.add(st.number)
+                self._version += 1
             elif type(st) is Reset:
                 self.params = dict(self.defaults)
                 self.set_at.clear()
             else:  # pragma: no cover - the AST has no other node
                 raise TypeError(f"not a RoboChat statement: {st!r}")
+
+    def repeat(self, st: Repeat, depth: int, site: tuple[Pos, str] | None) -> None:
+        # Parameters only take literal values, so loop iterations soon start from a state seen
+        # before; an iteration from a known state (same macros, no depth-dependent action)
+        # yields the same commands, and only the poses need integrating again.
+        memo = self.stop_after is None
+        for _ in range(st.count):
+            key = (id(st), self._version, tuple(self.params.values()))
+            seen = self._memo.get(key) if memo else None
+            if seen is not None and self._replay(*seen):
+                continue
+            start, volatile = self.n, self._volatile
+            self.block(st.body, depth + 1, site)
+            if memo and volatile == self._volatile and self._version == key[1]:
+                self._memo[key] = (self.commands[start:], dict(self.params))
+
+    def _replay(self, cmds: list[Command], params_after: dict[str, float]) -> bool:
+        """Append ``cmds`` again; False (nothing changed) if they would break a limit, so the
+        caller expands the statements one by one and raises at the right token."""
+        if self.n + len(cmds) > self.max_actions:
+            return False
+        t, max_d, dist = self.t, self.max_depth, self.distance
+        x, y, d, h = self.pose
+        limit_d = self.env.max_depth
+        px, py, pd, ph = array("d"), array("d"), array("d"), array("d")
+        ax, ay, ad, ah = px.append, py.append, pd.append, ph.append
+        # advance() inlined, the same float operations in the same order, so a replayed
+        # iteration predicts exactly what the simulator will integrate.
+        for cmd in cmds:
+            d0 = d
+            if cmd.distance:
+                c, sn = _cos_sin(h)
+                x += cmd.distance * c
+                y += cmd.distance * sn
+                dist += abs(cmd.distance)
+            if cmd.turn:
+                h = (h + cmd.turn) % 360.0
+                if h == 360.0:
+                    h = 0.0
+            if cmd.target_depth is not None:
+                d = cmd.target_depth
+            elif cmd.vertical:
+                d = max(0.0, d + cmd.vertical)
+            if d != d0:
+                dist += abs(d - d0)
+                if d > max_d:
+                    if d > limit_d:
+                        return False
+                    max_d = d
+            t += cmd.duration
+            ax(x)
+            ay(y)
+            ad(d)
+            ah(h)
+        if t > self.max_time:
+            return False
+        self.commands.extend(cmds)
+        ts = self.t_end
+        t_run = self.t
+        for cmd in cmds:  # the same running sum as the loop above
+            t_run += cmd.duration
+            ts.append(t_run)
+        p = self.poses
+        p.x.extend(px)
+        p.y.extend(py)
+        p.depth.extend(pd)
+        p.heading.extend(ph)
+        self.t, self.pose, self.max_depth, self.distance = t, Pose(x, y, d, h), max_d, dist
+        self.n += len(cmds)
+        self.params = dict(params_after)
+        return True
 
     def run_macro(self, st: RunMacro, depth: int, site: tuple[Pos, str] | None) -> None:
         token = f"{st.number} RUN"
@@ -282,6 +398,8 @@ class _Expander:
         if info is None:
             info = self._info(st, site)
         spec, get, depth_motion = info
+        if depth_motion:  # its command depends on the depth it starts from: no replay
+            self._volatile += 1
         n = self.n + 1
         if n > self.max_actions:
             raise self._envelope(
@@ -405,8 +523,8 @@ def plan_program(
     return Plan(
         program=program,
         commands=tuple(ex.commands),
-        t_end=tuple(ex.t_end),
-        poses=tuple(ex.poses),
+        t_end=ex.t_end,
+        poses=ex.poses,
         start_pose=Pose(*pose),
         params_before=start,
         params_after=ex.params,
