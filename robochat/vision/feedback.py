@@ -34,9 +34,10 @@ def _r(x: float, nd: int = 4) -> float:
 
 
 def observation_to_json(obs: Observation) -> dict[str, Any]:
-    """``{"points": [[t, marker, x, y], ...], "side": {marker: px}}`` (rounded to 1e-4 s / px)."""
-    pts = [[_r(t, 6), int(m), _r(x, 3), _r(y, 3)] for t, m, x, y in np.asarray(obs.points).reshape(-1, 4)]
-    return {"points": pts, "side": {str(k): _r(v, 3) for k, v in obs.side.items()}}
+    """``{"points": [[t, marker, x, y], ...], "side": {marker: px}}``."""
+    # Full precision: a replay must re-recognise exactly what the session saw.
+    pts = [[float(t), int(m), float(x), float(y)] for t, m, x, y in np.asarray(obs.points).reshape(-1, 4)]
+    return {"points": pts, "side": {str(k): float(v) for k, v in obs.side.items()}}
 
 
 def observation_from_json(data: dict[str, Any]) -> Observation:
@@ -54,7 +55,7 @@ class VisionEvent:
         return f"{self.t:8.2f} s  {self.kind}"
 
     def to_json(self) -> dict[str, Any]:
-        return {"type": self.kind, "t": _r(self.t, 6)}
+        return {"type": self.kind, "t": float(self.t)}
 
 
 @dataclass(frozen=True)
@@ -70,7 +71,7 @@ class CardEvent(VisionEvent):
         return f"{self.t:8.2f} s  card {self.token} (marker {self.marker})"
 
     def to_json(self) -> dict[str, Any]:
-        return {**super().to_json(), "token": self.token, "marker": self.marker, "since": _r(self.since, 6)}
+        return {**super().to_json(), "token": self.token, "marker": self.marker, "since": float(self.since)}
 
 
 @dataclass(frozen=True)
@@ -121,7 +122,7 @@ class GestureEvent(VisionEvent):
 
     def to_json(self) -> dict[str, Any]:
         return {
-            **super().to_json(), "t_start": _r(self.t_start, 6), "gesture": self.gesture,
+            **super().to_json(), "t_start": float(self.t_start), "gesture": self.gesture,
             "tokens": list(self.tokens), "reason": self.reason, "recognition": self.recognition,
             "observation": observation_to_json(self.observation) if self.observation is not None else None,
         }  # fmt: skip
@@ -171,7 +172,7 @@ class ActionEvent(VisionEvent):
         x, y, d, h = self.pose
         return {
             **super().to_json(), "seq": self.seq, "action": self.action,
-            "params": {k.lower(): float(v) for k, v in self.params.items()}, "t_start": _r(self.t_start, 6),
+            "params": {k.lower(): float(v) for k, v in self.params.items()}, "t_start": float(self.t_start),
             "pose": {"x": _r(x, 6), "y": _r(y, 6), "depth": _r(d, 6), "heading": _r(h, 6)}, "cut": self.cut,
         }  # fmt: skip
 

@@ -449,6 +449,12 @@ class SceneRenderer:
         p = self._pad
         ox, oy = int(round(p + dx)), int(round(p + dy))
         img = self._background[oy : oy + h, ox : ox + w].copy()
+        # Marine snow, drifting down behind the cards (a speck on a marker's border would veto it,
+        # which is true to life but makes a test scene a lottery).
+        for sx, sy, r, v in self._snow:
+            x = int((sx * w + 8 * t) % w)
+            y = int((sy * h + 5 * t * (0.5 + v)) % h)
+            cv2.circle(img, (x, y), 1 if r < 0.8 else 2, (235, 240, 235), -1, cv2.LINE_AA)
         held = []
         for track in self.tracks:
             c = track.at(t)
@@ -466,10 +472,6 @@ class SceneRenderer:
         h, w = img.shape[:2]
         # Per channel, the water is affine in the scene's light: a lookup table does it in one pass.
         out = cv2.LUT(img, self._lut)
-        for sx, sy, r, v in self._snow:  # marine snow, drifting down
-            x = int((sx * w + 8 * t) % w)
-            y = int((sy * h + 5 * t * (0.5 + v)) % h)
-            cv2.circle(out, (x, y), 1 if r < 0.8 else 2, (190, 200, 190), -1, cv2.LINE_AA)
         if wat.blur > 0:
             out = cv2.GaussianBlur(out, (0, 0), max(0.3, wat.blur * self._scale))
         if wat.noise > 0:

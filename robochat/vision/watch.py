@@ -94,10 +94,10 @@ def watch(
 ) -> SessionResult:
     """Run a source through the whole pipeline; see the module docstring."""
     prof = profile or default_profile()
+    src = source if isinstance(source, Source) else open_source(source, fps=fps)
     dk = deck if isinstance(deck, Deck) else (load_deck(deck, profile=prof) if deck else default_deck())
     db = load_database(database)
     vocab = vocabulary or default_vocabulary()
-    src = source if isinstance(source, Source) else open_source(source, fps=fps)
     session = make_session(backend, profile=prof, trace=trace)
     stream = TokenStream(session)
     jr = Journal(journal) if journal else None

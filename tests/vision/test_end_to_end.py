@@ -1,0 +1,160 @@
+"""End to end on rendered diver scenes: video -> markers -> cards and gestures -> program -> robot."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import pytest
+
+from robochat.cli import main
+from robochat.interpreter import read_trace
+from robochat.language import parse_program
+from robochat.vision.demo import FIG1, fig1_script
+from robochat.vision.render import CardShot, GestureShot, Script
+from robochat.vision.watch import replay, watch
+
+
+@pytest.fixture(scope="module")
+def fig1(scenes, database, tmp_path_factory):
+    scene = scenes.get("fig1", fig1_script())
+    out = tmp_path_factory.mktemp("fig1")
+    res = watch(scene.path, database=database, trace=out / "trace.jsonl", journal=out / "journal.jsonl")
+    return scene, res, out
+
+
+def test_fig1_scene_yields_exactly_the_fig1_program(fig1) -> None:
+    scene, res, _ = fig1
+    assert list(res.programs) == [parse_program(FIG1)]
+    gestures = res.of("gesture")
+    assert [g.gesture for g in gestures] == ["two"]
+    assert [e.token for e in res.of("token") if e.source == "gesture"] == ["2"]
+    assert all(e.accepted for e in res.of("token"))
+
+
+def test_fig1_robot_swims_the_square_back_to_the_start(fig1) -> None:
+    _, res, out = fig1
+    trace = read_trace(out / "trace.jsonl")
+    assert [r["action"] for r in trace] == ["TURN_LEFT", "MOVE_FORWARD"] * 4
+    corners = {(round(r["pose"]["x"], 6), round(r["pose"]["y"], 6)) for r in trace}
+    assert corners == {(0.0, 0.0), (0.0, 1.0), (-1.0, 1.0), (-1.0, 0.0)}
+    assert math.hypot(res.pose.x, res.pose.y) < 1e-6
+    # On the video's clock: the program starts when EXECUTE was counted.
+    execute = [e for e in res.of("token") if e.token == "EXECUTE"][0]
+    assert trace[0]["t_start"] == pytest.approx(execute.t)
+    assert trace[-1]["t_end"] == pytest.approx(execute.t + 16.0)
+
+
+def test_journal_is_flushed_per_event_and_replay_reproduces_the_program(fig1, database, tmp_path) -> None:
+    _, res, out = fig1
+    lines = (out / "journal.jsonl").read_text().splitlines()
+    records = [json.loads(x) for x in lines]
+    assert records[0]["type"] == "session"
+    kinds = [r["type"] for r in records]
+    for kind in ("card", "gesture", "token", "program", "action", "end"):
+        assert kind in kinds
+    gesture = next(r for r in records if r["type"] == "gesture")
+    assert len(gesture["observation"]["points"]) > 10 and gesture["observation"]["side"]
+    again = replay(out / "journal.jsonl", database=database, trace=tmp_path / "t.jsonl")
+    assert list(again.programs) == list(res.programs)
+    assert read_trace(tmp_path / "t.jsonl") == read_trace(out / "trace.jsonl")
+
+
+def test_journal_lines_are_on_disk_while_the_session_runs(scenes, database, tmp_path) -> None:
+    scene = scenes.get("fig1", fig1_script())
+    journal = tmp_path / "j.jsonl"
+    seen: list[tuple[str, int]] = []
+
+    def check(ev) -> None:
+        # Each event's record is written (and flushed) by the journal subscriber registered first.
+        seen.append((ev.kind, len(journal.read_text().splitlines())))
+
+    watch(scene.path, database=database, journal=journal, on_event=check)
+    counts = [n for _, n in seen]
+    assert counts == sorted(counts) and counts[-1] >= len(seen)
+
+
+def test_estop_card_cuts_the_program_at_the_source_time(scenes, database, tmp_path) -> None:
+    script = Script().cards("9 DURATION MOVE_FORWARD EXECUTE").pause(2.0).cards("ESTOP")
+    scene = scenes.get("estop", script)
+    res = watch(scene.path, database=database, trace=tmp_path / "t.jsonl")
+    execute = next(e for e in res.of("token") if e.token == "EXECUTE")
+    stop = res.of("estop")[0]
+    shot = next(s for s in scene.shots if isinstance(s, CardShot) and s.token == "ESTOP")
+    # ESTOP counts on its first visible frame (no hold), within two frames of being raised.
+    assert shot.t <= stop.t <= shot.t + 2 / scene.fps + 1e-9
+    trace = read_trace(tmp_path / "t.jsonl")
+    assert len(trace) == 1 and trace[0]["action"] == "MOVE_FORWARD"
+    assert trace[0]["t_start"] == pytest.approx(execute.t)
+    assert trace[0]["t_end"] == pytest.approx(stop.t)  # cut at exactly the ESTOP frame's time
+    assert trace[0]["pose"]["x"] == pytest.approx(0.5 * (stop.t - execute.t))  # default speed 0.5 m/s
+    assert [p.status for p in res.of("program")] == ["running", "estopped"]
+    # The same on every run.
+    again = watch(scene.path, database=database, trace=tmp_path / "t2.jsonl")
+    assert read_trace(tmp_path / "t2.jsonl") == trace and again.of("estop")[0].t == stop.t
+
+
+def test_delete_and_clear_from_cards(scenes, database) -> None:
+    script = Script().cards("7 CLEAR 2 REPEAT 5 DELETE 9 0 ANGLE TURN_LEFT END EXECUTE")
+    res = watch(scenes.get("editing", script).path, database=database)
+    assert list(res.programs) == [parse_program("2 REPEAT 9 0 ANGLE TURN_LEFT END EXECUTE")]
+    assert res.pose.heading == pytest.approx(180.0)
+
+
+def test_repeated_card_must_leave_the_view_to_count_twice(scenes, database) -> None:
+    script = Script().cards("4 4 DURATION HOVER EXECUTE")
+    res = watch(scenes.get("four-four", script).path, database=database)
+    assert list(res.programs) == [parse_program("4 4 DURATION HOVER EXECUTE")]
+
+
+def test_non_gesture_is_rejected_and_leaves_the_program_unchanged(scenes, database) -> None:
+    script = Script().cards("3 DURATION").noise("circle").cards("HOVER EXECUTE")
+    scene = scenes.get("noise", script)
+    assert any(isinstance(s, GestureShot) for s in scene.shots)
+    res = watch(scene.path, database=database)
+    gestures = res.of("gesture")
+    assert len(gestures) == 1 and gestures[0].gesture is None and gestures[0].reason
+    assert list(res.programs) == [parse_program("3 DURATION HOVER EXECUTE")]
+
+
+def test_corrupt_video_exits_2(tmp_path, capsys) -> None:
+    bad = tmp_path / "broken.avi"
+    bad.write_bytes(b"RIFF\x00\x00\x00\x00AVI LIST" + bytes(range(256)) * 8)
+    assert main(["watch", str(bad)]) == 2
+    assert "broken.avi" in capsys.readouterr().err
+    assert main(["watch", str(tmp_path / "missing.avi")]) == 2
+
+
+def test_watch_cli_writes_annotated_video_trace_and_journal(scenes, database, tmp_path, capsys) -> None:
+    scene = scenes.get("four-four", Script().cards("4 4 DURATION HOVER EXECUTE"))
+    db = tmp_path / "db.json"
+    database.save(db)
+    code = main([
+        "watch", str(scene.path), "--db", str(db), "--annotate", str(tmp_path / "a.avi"),
+        "--trace", str(tmp_path / "t.jsonl"), "--journal", str(tmp_path / "j.jsonl"),
+    ])  # fmt: skip
+    out = capsys.readouterr().out
+    assert code == 0
+    assert "program 1 RUNNING" in out and "HOVER" in out
+    assert read_trace(tmp_path / "t.jsonl")[0]["params"] == {"duration": 44.0}
+    import cv2
+
+    cap = cv2.VideoCapture(str(tmp_path / "a.avi"))
+    assert int(cap.get(cv2.CAP_PROP_FRAME_COUNT)) == scene.frames
+
+
+def test_image_folder_source(scenes, database, tmp_path: Path) -> None:
+    import cv2
+
+    scene = scenes.get("four-four", Script().cards("4 4 DURATION HOVER EXECUTE"))
+    cap = cv2.VideoCapture(str(scene.path))
+    i = 0
+    while True:
+        ok, img = cap.read()
+        if not ok:
+            break
+        cv2.imwrite(str(tmp_path / f"{i:04d}.png"), img)
+        i += 1
+    res = watch(tmp_path, database=database, fps=scene.fps)
+    assert list(res.programs) == [parse_program("4 4 DURATION HOVER EXECUTE")]
