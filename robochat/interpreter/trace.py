@@ -50,7 +50,7 @@ class TraceWriter:
             self._owned = False
         elif isinstance(target, str | Path):
             try:
-                self._fh: IO[str] = open(target, "w", encoding="utf-8")  # noqa: SIM115
+                self._fh = open(target, "w", encoding="utf-8")  # noqa: SIM115
             except OSError as exc:
                 raise SourceError(f"{target}: cannot write the trace ({exc.strerror or exc})") from exc
             self._owned = True
