@@ -16,7 +16,9 @@ false_accepts, ms_median, per_user, per_gesture``):
 - ``false_accepts``: number of non-gesture samples accepted as some gesture;
 - ``ms_median``: median wall time of one recognition, in milliseconds;
 - ``per_user`` / ``per_gesture``: the same numbers per group (``per_gesture`` also has
-  ``confused``: accepted wrong names with counts, and ``_noise`` for the non-gestures).
+  ``confused``: accepted wrong names with counts; ``runner_up``: the closest other gesture;
+  ``handedness``: for datasets with a simulator manifest, the fraction of correct matches
+  reporting the drawn handedness; and ``_noise`` for the non-gestures).
 
 User-dependent protocol (Wobbrock, Wilson & Li, UIST 2007, section "Evaluation"): for each
 user and each trial, draw E training samples per gesture at random, train on them, test the
@@ -35,7 +37,7 @@ import sys
 import time
 from collections import Counter, defaultdict
 from collections.abc import Callable, Iterable, Iterator, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -99,6 +101,7 @@ class Record:
     path: str
     guess: Guess
     ms: float
+    handedness: str | None = None  # the drawn handedness when known (simulated divers' manifest)
 
     @property
     def is_gesture(self) -> bool:
@@ -293,6 +296,10 @@ def summarise(records: Sequence[Record]) -> Summary:
         entry["confused"] = dict(sorted(Counter(str(r.guess.gesture) for r in rows
                                                 if r.accepted and not r.correct).items()))
         entry["runner_up"] = dict(sorted(Counter(_runner_up(r) for r in rows).items()))
+        handed = [r for r in rows if r.handedness and r.correct]
+        if handed:
+            # Of the correct matches whose handedness is known: reported the same (TURN_LEFT/RIGHT).
+            entry["handedness"] = round(sum(r.guess.handedness == r.handedness for r in handed) / len(handed), 6)
         per_gesture[g] = entry
     ms = [r.ms for r in records]
     return Summary(
@@ -323,7 +330,19 @@ def evaluate_dataset(
         records = classify_all(classify, samples, progress=bar)
     finally:
         bar.close()
+    hands = _manifest_handedness(Path(root))
+    if hands:
+        records = [replace(r, handedness=hands.get(Path(r.path).resolve())) for r in records]
     return summarise(records)
+
+
+def _manifest_handedness(root: Path) -> dict[Path, str]:
+    """Drawn handedness per file from a simulated dataset's ``manifest.csv`` (empty if none)."""
+    if not (root / "manifest.csv").is_file():
+        return {}
+    from robochat.gestures.simulate import read_manifest
+
+    return {(root / k).resolve(): v["handedness"] for k, v in read_manifest(root).items() if v.get("handedness")}
 
 
 # --- user-dependent protocol ------------------------------------------------------------------

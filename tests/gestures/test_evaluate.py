@@ -181,3 +181,7 @@ def test_evaluate_a_trained_database_on_simulated_divers(tmp_path: Path) -> None
     assert set(s.per_gesture) == set(db.gestures) | {"_noise"}
     assert all(len(r.guess.ranking) == len(db.gestures) for r in s.records if r.guess.ranking)
     assert s.ms_median > 0
+    hands = {r.handedness for r in s.records if r.truth == "half_arrow"}
+    assert hands == {"left"}  # one sample per gesture: the first half_arrow is left-handed
+    if any(r.correct for r in s.records if r.truth == "half_arrow"):
+        assert 0.0 <= s.per_gesture["half_arrow"]["handedness"] <= 1.0

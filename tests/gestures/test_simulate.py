@@ -6,6 +6,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from robochat.gestures.observation import iter_dataset
 from robochat.gestures.simulate import (
@@ -160,3 +162,20 @@ def test_non_gestures_of_every_kind() -> None:
         assert d.gesture == "_noise" and d.kind == kind
         assert d.observation.markers == [0, 1]
     assert len(draw_noise(rng).points) > 20
+
+
+@given(seed=st.integers(0, 2**32 - 1), gesture=st.sampled_from(sorted(GESTURE_PATHS) + ["_noise"]))
+@settings(max_examples=40)
+def test_any_seed_gives_a_valid_two_marker_observation(seed: int, gesture: str) -> None:
+    rng = np.random.default_rng(seed)
+    diver = SimulatedDiver.random(rng)
+    d = simulate_noise(rng, diver) if gesture == "_noise" else simulate(gesture, rng, diver)
+    w, h = FRAME
+    for m in (d.origin_marker, d.free_marker):
+        tr = d.observation.track(m)
+        assert len(tr) >= 5
+        assert np.all(np.diff(tr[:, 0]) > 0)
+        assert np.all((tr[:, 1] >= 0) & (tr[:, 1] < w) & (tr[:, 2] >= 0) & (tr[:, 2] < h))
+    # The origin card is the steadier of the two (the recogniser's origin rule, IV-A).
+    spread = {m: np.trace(np.cov(d.observation.track(m)[:, 1:].T)) for m in (0, 1)}
+    assert spread[d.origin_marker] < spread[d.free_marker]
