@@ -180,8 +180,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.quick:
         args.trials, args.max_tests = 1, 1
     env = os.environ.get("ROBOCHAT_DATASETS")
-    datasets = Path(env) if env else ROOT.parent / "shared" / "datasets"
-    if not datasets.is_dir():
+    datasets: Path | None = Path(env) if env else ROOT.parent / "shared" / "datasets"
+    if datasets is not None and not datasets.is_dir():
         print(f"no shared datasets at {datasets}: only simulated divers", file=sys.stderr)
         datasets = None
     templates = [int(v) for v in args.templates.split(",")]

@@ -213,13 +213,23 @@ def _cmd_import_midair(args: argparse.Namespace) -> int:
     return 0
 
 
+def _usage(parser: argparse.ArgumentParser) -> Any:
+    """A command for a bare group: print its help, exit 2 (a usage error)."""
+
+    def run(_args: argparse.Namespace) -> int:
+        parser.print_help()
+        return 2
+
+    return run
+
+
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     """Add ``robochat gestures`` and its subcommands."""
     global _GROUP
     top = sub.add_parser("gestures", help="train, recognise and evaluate gestures; import real data")
     group = top.add_subparsers(dest="gestures_command", metavar="SUBCOMMAND")
     _GROUP = group
-    top.set_defaults(func=lambda _args: (top.print_help(), 2)[1])
+    top.set_defaults(func=_usage(top))
 
     p = add_gesture_command("train", "train a gesture database from a dataset folder")
     p.add_argument("dir", metavar="DIR", help="dataset <DIR>/<user>/<gesture>/<sample>.csv (_noise: non-gestures)")
@@ -257,7 +267,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 
     imp = add_gesture_command("import", "convert real gesture data into observation CSVs")
     isub = imp.add_subparsers(dest="import_format", metavar="FORMAT")
-    imp.set_defaults(func=lambda _args: (imp.print_help(), 2)[1])
+    imp.set_defaults(func=_usage(imp))
     p = isub.add_parser("dollar-xml", help="the $1 unistroke logs (<Gesture>/<Point X Y T>)")
     p.add_argument("src", metavar="SRC", help="an XML file or a folder (searched recursively)")
     p.add_argument("out", metavar="OUT", help="dataset folder to write")
