@@ -171,9 +171,21 @@ class Execution:
         if self.state != PENDING:
             raise ExecutionError(f"program {self.program} has already been run")
         self._begin()
-        if self._clock is None and not self.bus and self.trace is None:
-            return self._finish(self._run_fast())
-        return self._finish(self._run_general())
+        try:
+            if self._clock is None and not self.bus and self.trace is None:
+                result = self._run_fast()
+            else:
+                result = self._run_general()
+        except Exception as exc:  # noqa: BLE001 - never leave a program "running", waiters hanging
+            try:
+                self.backend.stop()
+            except Exception:  # noqa: BLE001
+                pass
+            err = ExecutionError(f"program {self.program} failed inside the interpreter: {exc!r}")
+            err.__cause__ = exc
+            pose = self._backend_pose(self.plan.start_pose)
+            result = RunResult(self.program, FAILED, len(self.plan), 0, self.t0, self.t0, pose, 0, err)
+        return self._finish(result)
 
     def _run_fast(self) -> RunResult:
         # The dry run: planned times, nobody listening. A tight loop, no per-action objects.

@@ -172,11 +172,12 @@ class Session:
             cur = self._current
             if cur is not None and not cur.done:
                 raise ExecutionError(f"program {cur.program} is still running: one program at a time")
+            self.estop.check()  # latched: refuse before touching the backend
             resume = getattr(self.backend, "resume", None)
             if resume is not None:
                 resume()
-            # After resume(): a trigger from now on halts the backend and is seen below or by
-            # the executor between actions.
+            # Again after resume(): a trigger from now on halts the backend and is seen here or
+            # by the executor between actions.
             self.estop.check()
             self.connect()
             if stepped:
@@ -206,10 +207,11 @@ class Session:
 
     def _commit(self, ex: Execution, result: RunResult) -> None:
         # The parameters and macros persist as far as the program actually got.
-        self.params, self.macros = state_after(ex.plan, result.n_started)
+        read = result.n_done + (1 if result.cut or result.status == "failed" else 0)
+        self.params, self.macros = state_after(ex.plan, read)
         self.time = result.t_end
         self.pose = result.pose
-        self.actions += result.n_started
+        self.actions += result.n_started  # the trace records written
         self.last_result = result
 
     def run(self, program: ProgramLike | Plan, *, filename: str | None = None) -> RunResult:
