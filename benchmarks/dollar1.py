@@ -87,9 +87,15 @@ def normalise(points: np.ndarray, n: int = N_POINTS) -> np.ndarray:
 
 
 def _distance_at_angle(points: np.ndarray, templates: np.ndarray, theta: np.ndarray) -> np.ndarray:
-    """Mean point-to-point distance (PATH-DISTANCE) of the rotated candidate; shape (K,)."""
-    rotated = _rotate(np.broadcast_to(points, templates.shape), theta)
-    return np.hypot(*(rotated - templates).transpose(2, 0, 1)).mean(axis=1)
+    """Mean point-to-point distance (PATH-DISTANCE) of the rotated candidate; shape (K,).
+
+    The candidate is centred (step 3b), so rotating about its centroid is rotating about 0.
+    """
+    cs, sn = np.cos(theta)[:, None], np.sin(theta)[:, None]
+    x, y = points[:, 0][None, :], points[:, 1][None, :]
+    dx = x * cs - y * sn - templates[:, :, 0]
+    dy = x * sn + y * cs - templates[:, :, 1]
+    return np.sqrt(dx * dx + dy * dy).mean(axis=1)
 
 
 def distance_at_best_angle(
