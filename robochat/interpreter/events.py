@@ -121,7 +121,9 @@ class ProgramEmergencyStopped(Event):
 
     def describe(self) -> str:
         where = f" at {_pose(self.pose)}" if self.pose is not None else ""
-        what = f"action {self.seq} cut" if self.seq else "before any action"
+        what = f"action {self.seq} cut" if self.seq else (
+            f"between actions, {self.n_done} done" if self.n_done else "before any action"
+        )
         return f"{self.t:9.2f} s  EMERGENCY STOP ({self.reason}): program {self.program} aborted, {what}{where}"
 
 

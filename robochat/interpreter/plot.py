@@ -166,14 +166,17 @@ def plot_trace(
         spine.set_visible(False)
     if stopped_at is not None:
         side.axvline(stopped_at, color="#d62728", lw=2)
-        side.text(stopped_at, dmax * 1.1, " E-STOP", color="#d62728", fontsize=9, fontweight="bold")
+        side.text(stopped_at, 0.5 * dmax, "E-STOP ", color="#d62728", fontsize=9, fontweight="bold",
+                  ha="right", rotation=90, va="center")  # fmt: skip
+        top.annotate("E-STOP", (xs[-1], ys[-1]), xytext=(8, -12), textcoords="offset points", color="#d62728",
+                     fontsize=9, fontweight="bold")  # fmt: skip
     side.set_xlim(t0, tmax + 0.02 * (tmax - t0))
     side.set_xlabel("time (s)")
     side.set_ylabel("depth (m)")
     side.set_title("Depth over time (shaded: what each action does)", fontsize=10, pad=70)
     side.legend(
         handles=[Patch(color=c, alpha=0.35, label=k) for k, c in _KIND_COLOURS.items()],
-        loc="lower right", fontsize=8, framealpha=0.9,
+        loc="upper center", bbox_to_anchor=(0.5, -0.11), ncol=4, fontsize=8, frameon=False,
     )  # fmt: skip
 
     dist = sum(

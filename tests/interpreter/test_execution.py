@@ -205,3 +205,17 @@ def test_one_program_at_a_time() -> None:
         s.run("STOP")
     ex.advance(1.0)
     assert s.run("STOP").ok
+
+
+def test_plot_draws_any_trace_including_an_empty_one(tmp_path) -> None:
+    from robochat.interpreter import TraceWriter
+    from robochat.interpreter.plot import plot_trace
+
+    tw = TraceWriter(keep=True)
+    s = Session(SimRobot(), trace=tw)
+    ex = s.start("2 DEPTH GOTO_DEPTH 2 REPEAT 9 0 ANGLE TURN_LEFT 3 DURATION MOVE_FORWARD END SURFACE", t0=0.0)
+    ex.emergency_stop(9.0, "test")
+    assert len(tw.records) == 3  # goto, turn, the cut forward
+    for name, records in (("cut.png", tw.records), ("empty.png", [])):
+        out = plot_trace(records, tmp_path / name, stopped_at=9.0 if records else None)
+        assert out.read_bytes()[:4] == b"\x89PNG"
