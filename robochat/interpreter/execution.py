@@ -282,9 +282,11 @@ class Execution:
             at = self.estop.at
             stop_t = self._t_last if at is None else min(max(at, self._t_last), t)
         horizon = stop_t if stop_t is not None else t
-        rel = horizon - self.t0
+        t0 = self.t0
         plan, n = self.plan, len(self.plan)
-        while self._i < n and plan.t_end[self._i] <= rel:
+        # Compare absolute times, t0 + planned offset, exactly as they are reported: an action
+        # completes when the source clock reaches the end time its events and trace carry.
+        while self._i < n and t0 + plan.t_end[self._i] <= horizon:
             i = self._i
             cmd = plan.commands[i]
             seq = self.seq_offset + i + 1
@@ -304,14 +306,14 @@ class Execution:
             self._started_i = False
         i = self._i
         if stop_t is not None:
-            running = i < n and rel > self._t_start(i)
+            running = i < n and horizon > t0 + self._t_start(i)
             if running:
                 cmd = plan.commands[i]
                 seq = self.seq_offset + i + 1
                 ts = self.t0 + self._t_start(i)
                 if not self._started_i:
                     self._emit(ActionStarted(self.program, ts, seq, cmd.name, cmd.params), out)
-                elapsed = rel - self._t_start(i)
+                elapsed = horizon - ts
                 frac = min(1.0, elapsed / cmd.duration) if cmd.duration > 0 else 1.0
                 planned = advance(self._pose_before(i), cmd, frac)
                 partial = getattr(self.backend, "perform_partial", None)
@@ -331,7 +333,7 @@ class Execution:
                           self._backend_pose(plan.end_pose)),
                 out,
             )  # fmt: skip
-        elif not self._started_i and rel >= self._t_start(i):
+        elif not self._started_i and horizon >= t0 + self._t_start(i):
             cmd = plan.commands[i]
             ts = self.t0 + self._t_start(i)
             self._emit(ActionStarted(self.program, ts, self.seq_offset + i + 1, cmd.name, cmd.params), out)
