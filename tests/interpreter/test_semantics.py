@@ -138,3 +138,19 @@ def test_reset_node_restores_defaults_in_plan() -> None:
     plan = plan_program(Program((SetParam("DURATION", 9.0), Reset(), Action("HOVER"))))
     assert plan.duration == 1.0 and plan.params_after["DURATION"] == 1.0
     assert math.isclose(plan[0].t_end, 1.0)
+
+
+def test_session_accepts_the_composers_output_and_scripts() -> None:
+    from robochat.language import Composer
+
+    rec = RecordingBackend()
+    s = Session(rec)
+    composer = Composer(s.profile)
+    for word in "1 MACRO 2 DURATION HOVER END 1 RUN EXECUTE".split():
+        feedback = composer.feed(word)
+    assert s.run(feedback).ok
+    results = s.run_script("1 RUN EXECUTE 3 DURATION EXECUTE 1 RUN HOVER")
+    assert [r.status for r in results] == ["finished"] * 3
+    assert [c.params["duration"] for c in rec.performed] == [2.0, 2.0, 2.0, 3.0]
+    with pytest.raises(TypeError):
+        s.run(42)
