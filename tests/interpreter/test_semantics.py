@@ -146,11 +146,11 @@ def test_session_accepts_the_composers_output_and_scripts() -> None:
     rec = RecordingBackend()
     s = Session(rec)
     composer = Composer(s.profile)
-    for word in "1 MACRO 2 DURATION HOVER END 1 RUN EXECUTE".split():
+    for word in "2 DURATION 1 MACRO HOVER END 1 RUN EXECUTE".split():
         feedback = composer.feed(word)
     assert s.run(feedback).ok
     results = s.run_script("1 RUN EXECUTE 3 DURATION EXECUTE 1 RUN HOVER")
     assert [r.status for r in results] == ["finished"] * 3
-    assert [c.params["duration"] for c in rec.performed] == [2.0, 2.0, 2.0, 3.0]
+    assert [c.params["duration"] for c in rec.performed] == [2.0, 2.0, 3.0, 3.0]
     with pytest.raises(TypeError):
         s.run(42)
