@@ -112,6 +112,8 @@ def _run(args: argparse.Namespace) -> int:
     session.subscribe(note_stop)
 
     def on_sigint(signum: int, frame: FrameType | None) -> None:
+        if session.estop.latched:  # a second Ctrl-C: the backend did not stop; give up waiting
+            signal.default_int_handler(signum, frame)
         session.estop.trigger("SIGINT (Ctrl-C)")
 
     previous = signal.signal(signal.SIGINT, on_sigint)

@@ -176,6 +176,14 @@ class Execution:
                 result = self._run_fast()
             else:
                 result = self._run_general()
+        except KeyboardInterrupt:
+            # Ctrl-C on the thread running the program: treat it as the e-stop, then let it go on.
+            self.estop.trigger("KeyboardInterrupt")
+            i = self._i
+            pose = self._backend_pose(self._pose_before(i))
+            t = self.t0 + self._t_start(i) if self._clock is None else self._clock()
+            self._finish(self._estopped(i, 0, t, pose))
+            raise
         except Exception as exc:  # noqa: BLE001 - never leave a program "running", waiters hanging
             try:
                 self.backend.stop()
@@ -200,6 +208,9 @@ class Execution:
                     break
                 perform(cmd)
                 i += 1
+        except KeyboardInterrupt:
+            self._i = i
+            raise
         except Exception as exc:  # noqa: BLE001 - any backend failure fails the program
             assert cmd is not None
             t = self.t0 + self._t_start(i)
@@ -225,6 +236,9 @@ class Execution:
                 bus.emit(ActionStarted(prog, ts, seq, cmd.name, cmd.params))
             try:
                 perform(cmd)
+            except KeyboardInterrupt:
+                self._i = i
+                raise
             except Exception as exc:  # noqa: BLE001
                 return self._failed(i, cmd, exc, ts if clock is None else clock(), self._pose_before(i))
             cut = latched()

@@ -219,3 +219,18 @@ def test_plot_draws_any_trace_including_an_empty_one(tmp_path) -> None:
     for name, records in (("cut.png", tw.records), ("empty.png", [])):
         out = plot_trace(records, tmp_path / name, stopped_at=9.0 if records else None)
         assert out.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_ctrl_c_on_the_program_thread_stops_latches_and_propagates() -> None:
+    class Interrupting(RecordingBackend):
+        def perform(self, command) -> None:  # type: ignore[no-untyped-def]
+            super().perform(command)
+            if len(self.performed) == 2:
+                raise KeyboardInterrupt
+
+    rec = Interrupting()
+    s = Session(rec)
+    with pytest.raises(KeyboardInterrupt):
+        s.run("4 REPEAT HOVER END")
+    assert "stop" in rec.methods and s.estop.latched and s.state == "estopped"
+    assert s.last_result is not None and s.last_result.status == "estopped"
