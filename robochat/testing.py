@@ -46,11 +46,21 @@ def _leaf(profile: Profile, macros: Sequence[int]) -> st.SearchStrategy[Stmt]:
     return st.one_of(options)
 
 
+_CACHE: dict[tuple[int, tuple[int, ...], int, int], st.SearchStrategy[Stmt]] = {}
+
+
 def statements(
     profile: Profile | None = None, macros: Sequence[int] = (), *, max_repeat: int = 3, max_depth: int = 3
 ) -> st.SearchStrategy[Stmt]:
     """One statement (possibly a nested REPEAT) that may RUN any of ``macros``."""
     prof = profile or default_profile()
+    key = (id(prof), tuple(sorted(macros)), max_repeat, max_depth)
+    if key not in _CACHE:  # building recursive strategies is slow; draws reuse them
+        _CACHE[key] = _statements(prof, tuple(sorted(macros)), max_repeat, max_depth)
+    return _CACHE[key]
+
+
+def _statements(prof: Profile, macros: tuple[int, ...], max_repeat: int, max_depth: int) -> st.SearchStrategy[Stmt]:
     top = min(max_repeat, prof.limits.max_repeat)
     return st.recursive(
         _leaf(prof, macros),

@@ -62,6 +62,7 @@ class _State:
 
     parser: object  # lark InteractiveParser, copied before every feed
     toks: tuple[Tok, ...] = ()
+    words: tuple[str, ...] = ()
     blocks: tuple[_Block, ...] = ()
     graph: Mapping[int, frozenset[int]] = field(default_factory=dict)
 
@@ -76,21 +77,27 @@ class Composer:
     def __init__(self, profile: Profile | None = None, macros: Mapping[int, MacroDef] | None = None) -> None:
         self.profile = profile or default_profile()
         self.macros: dict[int, MacroDef] = dict(macros or {})
-        self._words = self.profile.words()
+        self._accepts: dict[tuple[object, ...], tuple[str, ...]] = {}
         self._stack: list[_State] = [self._fresh()]
 
     def _fresh(self) -> _State:
         graph = {n: macro_calls(m.body) for n, m in self.macros.items()}
-        return _State(lark_parser().parse_interactive(start="live"), (), (), graph)
+        return _State(lark_parser().parse_interactive(start="live"), graph=graph)
 
     @property
     def pending(self) -> tuple[str, ...]:
         """The unfinished program's tokens."""
-        return tuple(t.word for t in self._stack[-1].toks)
+        return self._stack[-1].words
 
     def expected(self) -> tuple[str, ...]:
         """The tokens the grammar would accept next (semantic checks may still refuse one)."""
-        return expand_expected(self._stack[-1].parser.accepts(), self.profile)  # type: ignore[attr-defined]
+        parser = self._stack[-1].parser
+        # What LALR accepts depends only on the state stack: cache it, accepts() is costly.
+        key = tuple(parser.parser_state.state_stack)  # type: ignore[attr-defined]
+        hit = self._accepts.get(key)
+        if hit is None:
+            hit = self._accepts[key] = expand_expected(parser.accepts(), self.profile)  # type: ignore[attr-defined]
+        return hit
 
     def clear(self) -> None:
         """Discard the unfinished program."""
@@ -117,14 +124,15 @@ class Composer:
             return self._reject(w, f"{w} is out of band: route it to the emergency-stop channel")
         state = self._stack[-1]
         index = len(state.toks)
-        kind = "DIGIT" if len(w) == 1 and w.isdigit() else self._words.get(w, "")
+        kind = self.profile.kind(w) or ""
         if not kind or kind in EDITING:
             problem = describe_word(w, self.profile) or f"unknown token {w!r}"
             err: RoboChatError = RoboChatSyntaxError(problem, token=w, index=index, tokens=self._words_with(w))
             return self._reject(w, problem, err)
         tok = Tok(kind, w, index, text=w)
         toks = state.toks + (tok,)
-        parser = state.parser.copy()  # type: ignore[attr-defined]
+        # Values need no deep copy: parse trees are never mutated once built.
+        parser = state.parser.copy(deepcopy_values=False)  # type: ignore[attr-defined]
         try:
             parser.feed_token(to_lark(tok))
         except UnexpectedToken as exc:
@@ -175,7 +183,7 @@ class Composer:
                 graph = {**graph, closed.number: closed.runs}
         if problem:
             return None, problem
-        return _State(state.parser, toks, blocks, graph), None
+        return _State(state.parser, toks, state.words + (tok.word,), blocks, graph), None
 
     def _execute(self, word: str, state: _State) -> Feedback:
         parser = state.parser

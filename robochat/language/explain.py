@@ -15,12 +15,7 @@ _CONSUMERS = {"PARAM", "REPEAT", "MACRO", "RUN"}
 def expand_expected(kinds: Iterable[str], profile: Profile) -> tuple[str, ...]:
     """Token classes to the words a diver could show, in vocabulary order."""
     ks = set(kinds)
-    out: list[str] = []
-    for word in profile.vocabulary():
-        kind = "DIGIT" if word.isdigit() else profile.words().get(word)
-        if kind in ks:
-            out.append(word)
-    return tuple(out)
+    return tuple(w for w in profile.vocabulary() if profile.kind(w) in ks)
 
 
 def _say(kinds: Iterable[str], profile: Profile) -> str:

@@ -11,7 +11,7 @@ import math
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from functools import cache
+from functools import cache, cached_property
 from pathlib import Path
 from typing import Any
 
@@ -97,6 +97,10 @@ class Profile:
 
     def words(self) -> dict[str, str]:
         """Map each word of the vocabulary to its token class (grammar terminal)."""
+        return dict(self._words)
+
+    @cached_property
+    def _words(self) -> dict[str, str]:
         out = {k: k for k in KEYWORDS}
         out.update({k: k for k in EDITING})
         out.update({k: k for k in OUT_OF_BAND})
@@ -104,8 +108,8 @@ class Profile:
         out.update({a: "ACTION" for a in self.actions})
         return out
 
-    def vocabulary(self) -> tuple[str, ...]:
-        """Every card word a diver can show, digits first."""
+    @cached_property
+    def _vocabulary(self) -> tuple[str, ...]:
         return (
             tuple(str(d) for d in range(10))
             + KEYWORDS
@@ -114,6 +118,16 @@ class Profile:
             + EDITING
             + OUT_OF_BAND
         )
+
+    def vocabulary(self) -> tuple[str, ...]:
+        """Every card word a diver can show, digits first."""
+        return self._vocabulary
+
+    def kind(self, word: str) -> str | None:
+        """The token class of an upper-case word, or None when it is not in the vocabulary."""
+        if len(word) == 1 and word.isdigit():
+            return "DIGIT"
+        return self._words.get(word)
 
 
 def _num(table: Mapping[str, Any], key: str, where: str, path: str, default: float | None = None) -> float:
