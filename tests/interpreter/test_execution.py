@@ -79,8 +79,8 @@ def test_trace_is_flushed_per_line(tmp_path) -> None:
         if isinstance(ev, ActionFinished):
             seen.append(len(path.read_text().splitlines()))
 
-    s = Session(trace=path, subscribers=(peek,))
-    s.run("3 REPEAT STOP END")
+    with Session(trace=path, subscribers=(peek,)) as s:
+        s.run("3 REPEAT STOP END")
     assert seen == [1, 2, 3]
 
 
