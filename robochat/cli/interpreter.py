@@ -43,7 +43,7 @@ def _totals(plans: list[Plan]) -> str:
     dur = sum(p.duration for p in plans)
     depth = max((p.max_depth for p in plans), default=0.0)
     dist = sum(p.distance for p in plans)
-    return f"{n} actions, {dur:.2f} s, max depth {depth:.2f} m, distance {dist:.2f} m"
+    return f"{n} action{'' if n == 1 else 's'}, {dur:.2f} s, max depth {depth:.2f} m, distance {dist:.2f} m"
 
 
 def _fmt_params(params: dict[str, float]) -> str:
@@ -75,11 +75,11 @@ def _plan(args: argparse.Namespace) -> int:
     return 0
 
 
-def _printer(quiet: bool):  # type: ignore[no-untyped-def]
+def _printer(quiet: bool, starts: bool):  # type: ignore[no-untyped-def]
     def show(ev: Event) -> None:
         if quiet and isinstance(ev, ActionStarted | ActionFinished):
             return
-        if isinstance(ev, ActionStarted):  # the finished line carries the pose
+        if isinstance(ev, ActionStarted) and not starts:  # instant: the finished line says it all
             return
         print(ev.describe(), flush=True)
 
@@ -108,7 +108,7 @@ def _run(args: argparse.Namespace) -> int:
         if isinstance(ev, ProgramEmergencyStopped):
             stopped.append(ev.t)
 
-    session.subscribe(_printer(args.quiet))
+    session.subscribe(_printer(args.quiet, starts=getattr(backend, "clock", "real") != "simulated"))
     session.subscribe(note_stop)
 
     def on_sigint(signum: int, frame: FrameType | None) -> None:
@@ -143,7 +143,8 @@ def _run(args: argparse.Namespace) -> int:
                    stopped_at=stopped[0] if stopped else None)  # fmt: skip
         print(f"plot: {args.plot}")
     if status == 0:
-        print(f"done: {session.actions} actions, {session.time:.2f} s")
+        n = session.actions
+        print(f"done: {n} action{'' if n == 1 else 's'}, {session.time:.2f} s")
     return status
 
 

@@ -30,6 +30,10 @@ __all__ = [
 _log = logging.getLogger(__name__)
 
 
+def _n(count: int, word: str) -> str:
+    return f"{count} {word}{'' if count == 1 else 's'}"
+
+
 def _params(params: dict[str, float]) -> str:
     return " ".join(f"{k}={v:g}" for k, v in params.items())
 
@@ -56,7 +60,7 @@ class ProgramStarted(Event):
 
     def describe(self) -> str:
         return (
-            f"{self.t:9.2f} s  program {self.program} started: {self.n_actions} actions, "
+            f"{self.t:9.2f} s  program {self.program} started: {_n(self.n_actions, 'action')}, "
             f"{self.duration:g} s planned"
         )
 
@@ -95,7 +99,7 @@ class ProgramFinished(Event):
 
     def describe(self) -> str:
         where = f" at {_pose(self.pose)}" if self.pose is not None else ""
-        return f"{self.t:9.2f} s  program {self.program} finished: {self.n_actions} actions{where}"
+        return f"{self.t:9.2f} s  program {self.program} finished: {_n(self.n_actions, 'action')}{where}"
 
 
 @dataclass(frozen=True)
