@@ -209,7 +209,16 @@ class SceneRenderer:
         self.water = water or Water()
         self._scale = self.size[0] / 640.0
         self._rng = np.random.default_rng(seed)
-        base = diver or SimulatedDiver.random(np.random.default_rng([seed, 1]), "scene-diver")
+        if diver is None:
+            # A diver who has practised (the paper's divers were briefed): their own rhythm and
+            # size, but deliberate pauses at the vertices and a steady hand.
+            rough = SimulatedDiver.random(np.random.default_rng([seed, 1]), "scene-diver")
+            diver = dataclasses.replace(
+                rough, tremor_px=min(rough.tremor_px, 1.0), vertex_jitter=min(rough.vertex_jitter, 0.02),
+                bow=min(rough.bow, 0.02), pause_prob=1.0, pause_mean=max(rough.pause_mean, 0.25),
+                speed=min(rough.speed, 1.4), lead_in_prob=0.0, shear=0.0, aspect=1.0,
+            )  # fmt: skip
+        base = diver
         # The simulated divers are built for 640x480; shrink their sizes to this frame.
         self.diver = dataclasses.replace(
             base,

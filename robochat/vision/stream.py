@@ -159,11 +159,14 @@ class TokenStream:
     # -- composing ---------------------------------------------------------------------------
     def _feed(self, t: float, words: list[str], source: str) -> None:
         accepted: list[str] = []
+        before = self.composer.pending
         for word in words:
             fb = self.composer.feed(word)
             if not fb.accepted:
-                for _ in accepted:  # a gesture is all or nothing
-                    self.composer.feed("DELETE")
+                if accepted:  # a gesture is all or nothing: rebuild the program as it was before it
+                    self.composer.clear()
+                    for w in before:
+                        self.composer.feed(w)
                 what = f"{word} (from the gesture {' '.join(words)})" if source == "gesture" else word
                 self._emit(
                     TokenEvent(t=t, token=what, source=source, accepted=False, reason=fb.reason,

@@ -109,7 +109,7 @@ def test_repeated_card_must_leave_the_view_to_count_twice(scenes, database) -> N
 
 
 def test_non_gesture_is_rejected_and_leaves_the_program_unchanged(scenes, database) -> None:
-    script = Script().cards("3 DURATION").noise("circle").cards("HOVER EXECUTE")
+    script = Script().cards("3 DURATION").noise("spiral").cards("HOVER EXECUTE")
     scene = scenes.get("noise", script)
     assert any(isinstance(s, GestureShot) for s in scene.shots)
     res = watch(scene.path, database=database)

@@ -1,0 +1,142 @@
+"""The token stream and the frame loop's time-ordered merge, on synthetic inputs."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+
+from robochat.gestures.observation import Observation
+from robochat.interpreter import RecordingBackend, Session
+from robochat.language import parse_program
+from robochat.vision.deck import default_deck
+from robochat.vision.frontend import FrontEnd
+from robochat.vision.markers import Detections, Marker
+from robochat.vision.stream import TokenStream
+
+OBS = Observation(points=np.zeros((0, 4)))
+
+
+@dataclass(frozen=True)
+class Rec:
+    gesture: str | None
+    reason: str = ""
+
+    def __bool__(self) -> bool:
+        return self.gesture is not None
+
+    def to_json(self) -> dict:
+        return {"gesture": self.gesture, "reason": self.reason}
+
+
+def feed(stream: TokenStream, text: str, t0: float = 0.0, dt: float = 1.0) -> float:
+    t = t0
+    for w in text.split():
+        stream.card(t, w)
+        t += dt
+    return t
+
+
+def test_estop_cuts_a_program_that_began_at_10_at_exactly_12() -> None:
+    session = Session()
+    stream = TokenStream(session)
+    feed(stream, "9 DURATION MOVE_FORWARD", t0=7.0)
+    stream.card(10.0, "EXECUTE")
+    for k in range(1, 20):
+        stream.advance(10.0 + k * 0.0937)  # whatever the frame times are
+    stream.card(12.0, "ESTOP")
+    stream.finish(30.0)
+    result = session.last_result
+    assert result is not None and result.status == "estopped"
+    assert result.t_start == 10.0 and result.t_end == 12.0
+    assert session.pose.x == pytest.approx(0.5 * 2.0)
+    assert [e.status for e in stream.events if e.kind == "program"] == ["running", "estopped"]
+    # Latched: nothing runs until RESUME.
+    feed(stream, "HOVER EXECUTE", t0=13.0)
+    assert [e.status for e in stream.events if e.kind == "program"][-1] == "refused"
+    stream.card(16.0, "RESUME")
+    feed(stream, "HOVER EXECUTE", t0=17.0)
+    stream.finish(30.0)
+    assert session.last_result.status == "finished"
+
+
+def test_estop_and_resume_never_enter_the_program() -> None:
+    stream = TokenStream(Session())
+    feed(stream, "4 REPEAT ESTOP RESUME TURN_LEFT END EXECUTE")
+    stream.finish(20.0)
+    assert stream.programs == [parse_program("4 REPEAT TURN_LEFT END EXECUTE")]
+
+
+def test_a_gesture_is_all_or_nothing() -> None:
+    stream = TokenStream(Session())
+    feed(stream, "3 DURATION")
+    # "9 0 ANGLE TURN_LEFT" fits; then a gesture whose second token cannot follow a number.
+    stream.gesture(5.0, 4.0, OBS, Rec("half_arrow"), ("9", "0", "ANGLE", "TURN_LEFT"))
+    before = stream.composer.pending
+    stream.gesture(7.0, 6.0, OBS, Rec("bogus"), ("5", "DURATION", "END"))
+    assert stream.composer.pending == before
+    rejected = [e for e in stream.events if e.kind == "token" and not e.accepted]
+    assert len(rejected) == 1 and "END" in rejected[0].token and rejected[0].reason
+    stream.gesture(8.0, 7.5, OBS, Rec(None, "no match"), ())
+    assert stream.composer.pending == before
+    feed(stream, "EXECUTE", t0=9.0)
+    assert stream.programs == [parse_program("3 DURATION 9 0 ANGLE TURN_LEFT EXECUTE")]
+
+
+def test_a_program_shown_while_another_runs_waits_its_turn() -> None:
+    session = Session(RecordingBackend())
+    stream = TokenStream(session)
+    feed(stream, "5 DURATION HOVER EXECUTE HOVER EXECUTE", t0=0.0, dt=0.5)
+    stream.finish(3.0)
+    runs = [e for e in stream.events if e.kind == "program"]
+    assert [e.status for e in runs] == ["running", "queued", "finished", "running", "finished"]
+    assert runs[3].t == pytest.approx(1.5 + 5.0)  # the second starts when the first ended
+
+
+def test_backend_feedback_method_receives_the_events() -> None:
+    class Robot(RecordingBackend):
+        def __init__(self) -> None:
+            super().__init__()
+            self.told: list[str] = []
+
+        def feedback(self, event) -> None:
+            self.told.append(event.kind)
+
+    robot = Robot()
+    stream = TokenStream(Session(robot))
+    feed(stream, "HOVER EXECUTE FOO")
+    stream.finish(10.0)
+    assert {"card", "token", "program", "action"} <= set(robot.told)
+
+
+def _det(t: float, *ids: int) -> Detections:
+    c = np.array([[0, 0], [10, 0], [10, 10], [0, 10]], float)
+    return Detections(t, tuple(Marker(i, c + i, (5.0 + i, 5.0), 10.0, t) for i in ids))
+
+
+def test_cards_and_a_slow_gesture_are_merged_in_source_time_order() -> None:
+    deck = default_deck()
+    o, f = deck.origin, deck.free
+    four, repeat = deck.marker_for("4"), deck.marker_for("REPEAT")
+
+    def slow(obs: Observation) -> Rec:
+        time.sleep(0.3)  # far slower than the frames arrive
+        return Rec("two")
+
+    stream = TokenStream(Session())
+    front = FrontEnd(deck, stream, slow, lambda r: ("2",), frame_interval=1 / 15)
+    frames = [_det(i / 15, four) for i in range(8)] + [_det((8 + i) / 15) for i in range(6)]
+    frames += [_det((14 + i) / 15, o, f) for i in range(15)]  # a gesture, 1 s
+    # REPEAT is raised 0.2 s after the gesture cards go down: counted before the capture closes.
+    frames += [_det((29 + i) / 15) for i in range(3)] + [_det((32 + i) / 15, repeat) for i in range(12)]
+    t0 = time.perf_counter()
+    for d in frames:
+        front.process_detections(d)
+    assert time.perf_counter() - t0 < 0.3  # the frame loop did not wait for the recognizer
+    front.close()
+    tokens = [e.token for e in stream.events if e.kind == "token"]
+    assert tokens == ["4", "2", "REPEAT"]
+    times = [e.t for e in stream.events if e.kind in ("card", "gesture")]
+    assert times == sorted(times)
