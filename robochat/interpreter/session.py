@@ -203,7 +203,9 @@ class Session:
             return ex
 
     def _real_clock(self) -> float:
-        return time.monotonic() - self._origin
+        # A simulator running faster than real time (time_scale) reports robot seconds.
+        scale = getattr(self.backend, "time_scale", 1.0)
+        return (time.monotonic() - self._origin) * (scale if isinstance(scale, int | float) and scale > 0 else 1.0)
 
     def _commit(self, ex: Execution, result: RunResult) -> None:
         # The parameters and macros persist as far as the program actually got.
