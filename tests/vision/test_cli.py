@@ -22,7 +22,8 @@ def test_markers_json_on_real_photographs(datasets, capsys) -> None:
     assert main(["markers", str(img), "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert [m["id"] for m in out["markers"]] == [2] and out["markers"][0]["side"] > 20
-    assert main(["markers", str(datasets / "marker-images" / "ocvc_singlemarkersoriginal.jpg"), "--dict", "DICT_6X6_250"]) == 0
+    six = datasets / "marker-images" / "ocvc_singlemarkersoriginal.jpg"
+    assert main(["markers", str(six), "--dict", "DICT_6X6_250"]) == 0
     assert "id  203" in capsys.readouterr().out
 
 

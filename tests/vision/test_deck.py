@@ -75,7 +75,8 @@ def test_bad_toml_and_unknown_dictionary(tmp_path: Path) -> None:
 
 
 def test_tokens_are_case_insensitive_and_other_dictionaries_work() -> None:
-    deck = parse_deck('[deck]\ndictionary = "DICT_6X6_250"\n[gesture]\norigin = 0\nfree = 1\n[cards]\n2 = "move_forward"\n')
+    text = '[deck]\ndictionary = "DICT_6X6_250"\n[gesture]\norigin = 0\nfree = 1\n[cards]\n2 = "move_forward"\n'
+    deck = parse_deck(text)
     assert deck.cards == {2: "MOVE_FORWARD"} and deck.dictionary == "DICT_6X6_250"
 
 
