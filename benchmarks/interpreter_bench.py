@@ -31,6 +31,9 @@ from robochat.interpreter.model import ORIGIN, advance  # noqa: E402
 from robochat.language import default_profile, parse_program  # noqa: E402
 
 BIG = "1 0 0 REPEAT 1 0 0 REPEAT 5 REPEAT 9 0 ANGLE TURN_LEFT 1 DURATION MOVE_FORWARD END END END"
+# The same size, but GOTO_DEPTH depends on the depth it starts from, so no loop iteration can be
+# replayed: the planner's slow path, statement by statement.
+BIG_NO_REPLAY = "1 0 0 REPEAT 1 0 0 REPEAT 5 REPEAT 9 0 ANGLE TURN_LEFT 1 DEPTH GOTO_DEPTH END END END"
 
 
 def machine() -> str:
@@ -81,10 +84,18 @@ def bench_throughput(repeats: int) -> None:
         for c in cmds:
             pose = advance(pose, c)
         peer_s.append(time.perf_counter() - t)
+    slow = parse_program(BIG_NO_REPLAY, profile=prof)
+    slow_s = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        assert len(plan_program(slow, profile=prof)) == n
+        slow_s.append(time.perf_counter() - t)
     p, r, b, q = (statistics.median(x) for x in (plan_s, run_s, both_s, peer_s))
+    sl = statistics.median(slow_s)
     print(f"dry run, {n:,} actions (median of {repeats}):")
     print(f"  Session.run(program) end to end  {n / b:12,.0f} actions/s  ({b * 1e3:.0f} ms; target >= 200,000)")
     print(f"  plan only                        {n / p:12,.0f} actions/s  ({p * 1e3:.0f} ms)")
+    print(f"  plan only, no loop replay        {n / sl:12,.0f} actions/s  ({sl * 1e3:.0f} ms; GOTO_DEPTH in the loop)")
     print(f"  run a ready plan                 {n / r:12,.0f} actions/s  ({r * 1e3:.0f} ms)")
     print(f"  peer: bare advance() loop        {n / q:12,.0f} actions/s  ({q * 1e3:.0f} ms)")
     print(f"  ratio end to end / bare loop     {q / b:.2f}")
