@@ -93,6 +93,7 @@ class Execution:
         t0: float,
         clock: Callable[[], float] | None,
         on_done: Callable[[Execution, RunResult], None],
+        stepped: bool = False,
     ) -> None:
         self.plan = plan
         self.backend = backend
@@ -104,6 +105,7 @@ class Execution:
         self.t0 = t0
         self._clock = clock  # None: planned times; else the real clock of the session
         self._on_done = on_done
+        self.stepped = stepped  # externally clocked: advance() drives it, run() is refused
         self.state = PENDING
         self.result: RunResult | None = None
         self._done = threading.Event()
@@ -168,6 +170,8 @@ class Execution:
     # -- inline / worker thread --------------------------------------------------------------
     def run(self) -> RunResult:
         """Run the whole program on the calling thread and return how it ended."""
+        if self.stepped:
+            raise ExecutionError("an externally clocked execution moves with advance(t), not run()")
         if self.state != PENDING:
             raise ExecutionError(f"program {self.program} has already been run")
         self._begin()
@@ -286,6 +290,8 @@ class Execution:
         time when the trigger gave none). Returns the events that happened, in order (they
         also go to the session's subscribers)."""
         out: list[Event] = []
+        if not self.stepped:
+            raise ExecutionError("advance(t) drives executions from Session.start(); this one runs by itself")
         if self.done:
             return out
         if self.state == PENDING:

@@ -198,6 +198,7 @@ class Session:
             ex = Execution(
                 plan, backend=self.backend, estop=self.estop, bus=self.bus, trace=self.trace,
                 program=self.programs, seq_offset=self.actions, t0=start, clock=clock, on_done=self._commit,
+                stepped=stepped,
             )  # fmt: skip
             self._current = ex
             return ex

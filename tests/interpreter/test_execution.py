@@ -234,3 +234,30 @@ def test_ctrl_c_on_the_program_thread_stops_latches_and_propagates() -> None:
         s.run("4 REPEAT HOVER END")
     assert "stop" in rec.methods and s.estop.latched and s.state == "estopped"
     assert s.last_result is not None and s.last_result.status == "estopped"
+
+
+def test_clocked_and_self_running_executions_are_not_mixed_up() -> None:
+    s = Session(SimRobot())
+    ex = s.start("HOVER", t0=0.0)
+    with pytest.raises(ExecutionError):
+        ex.run()
+    ex.advance(1.0)
+    ex2 = s.run_async("HOVER")
+    ex2.wait(5)
+    with pytest.raises(ExecutionError):
+        ex2.advance(5.0)
+    with pytest.raises(ExecutionError, match="instant backend"):
+        Session(SimRobot(realtime=True)).start("HOVER", t0=0.0)
+
+
+def test_bad_backend_specs_are_usage_errors(tmp_path, monkeypatch) -> None:
+    from robochat.errors import SourceError
+    from robochat.interpreter import load_backend
+
+    code = "class Thing:\n    pass\n\nclass Boom:\n    def __init__(self):\n        1 / 0\n"
+    (tmp_path / "notabot.py").write_text(code)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    for spec in ("notabot:Thing", "notabot:Missing", "notabot:Boom", "no_such_module_q:X", "sim:"):
+        with pytest.raises(SourceError):
+            load_backend(spec)
+    assert isinstance(load_backend("sim"), SimRobot)
