@@ -12,7 +12,8 @@ training samples per gesture on:
 
 Recognisers: ``ours-fast`` (``ICPConfig()``, the default), ``ours-paper``
 (``ICPConfig(method="paper")``), ``dollar1`` (benchmarks/dollar1.py) and ``dollarpy`` ($P,
-PyPI; pure Python and slow, so it runs fewer trials and tests: see the n column). Neither
+PyPI). dollarpy (pure Python) and ours-paper (the paper's settings, 30 iterations on all
+observed points) are slow, so they run fewer trials and tests: see the n column. Neither
 peer rejects anything, so their false accepts count every non-gesture.
 
 Also ``default-db``: the shipped default database evaluated on unseen simulated divers.
@@ -45,6 +46,9 @@ from dollar1 import dollar1_trainer, stroke_of  # noqa: E402
 
 from robochat.gestures.evaluate import Classifier, Guess, Summary, icp_trainer, run_protocol  # noqa: E402
 from robochat.gestures.observation import Observation, Sample  # noqa: E402
+
+# Pure Python (dollarpy) or the paper's unbatched settings: fewer trials and tests by default.
+SLOW = frozenset({"ours-paper", "dollarpy"})
 
 
 def machine() -> str:
@@ -168,8 +172,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--trials", type=int, default=3, help="trials per user and E (default 3; the paper used 100)")
     ap.add_argument("--max-tests", type=int, default=None, help="test samples per gesture and trial (default all)")
-    ap.add_argument("--dollarpy-trials", type=int, default=1, help="trials for dollarpy (default 1)")
-    ap.add_argument("--dollarpy-max-tests", type=int, default=1, help="tests per gesture and trial for dollarpy")
+    ap.add_argument("--slow-trials", type=int, default=1, help="trials for the slow ones: ours-paper, dollarpy")
+    ap.add_argument("--slow-max-tests", type=int, default=1, help="tests per gesture and trial for the slow ones")
     ap.add_argument("--datasets", default="dollar,midair,sim", help="comma list of dollar, midair, sim")
     ap.add_argument("--recognizers", default="ours-fast,ours-paper,dollar1,dollarpy", help="comma list")
     ap.add_argument("--templates", default="1,3")
@@ -195,15 +199,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         for dname, (folder, pool) in folders.items():
             samples = load_samples(folder)
             for rname in wanted:
-                slow = rname == "dollarpy"
+                slow = rname in SLOW
                 t0 = time.perf_counter()
                 result = run_protocol(
                     samples,
                     templates=templates,
-                    trials=args.dollarpy_trials if slow else args.trials,
+                    trials=args.slow_trials if slow else args.trials,
                     trainer=all_trainers[rname],
                     pool=pool,
-                    max_tests=args.dollarpy_max_tests if slow else args.max_tests,
+                    max_tests=args.slow_max_tests if slow else args.max_tests,
                     progress=args.progress,
                     label=f"{dname} {rname}",
                 )
@@ -226,9 +230,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                 print(f"default database not evaluated: {exc}", file=sys.stderr)
     print(f"Machine: {machine()}")
     print(
-        f"Protocol: user-dependent, trials={args.trials} (dollarpy {args.dollarpy_trials}), "
+        f"Protocol: user-dependent, trials={args.trials} ({', '.join(sorted(SLOW))}: {args.slow_trials}), "
         f"tests per gesture and trial: {args.max_tests or 'all remaining'} "
-        f"(dollarpy {args.dollarpy_max_tests}); midair pooled over users\n"
+        f"({', '.join(sorted(SLOW))}: {args.slow_max_tests}); midair pooled over users\n"
     )
     print(table(rows))
     if args.json:
