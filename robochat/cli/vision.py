@@ -228,7 +228,9 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--fps", type=float, help="frame rate of an image folder (default 15) or to override a video's")
     p.add_argument("--hold", type=float, default=0.3, help="seconds a card must be held to count (default 0.3)")
     p.add_argument("--timeout", type=float, default=0.5, help="seconds without both gesture cards that end a gesture")
-    p.add_argument("--detector", choices=("default", "aruco3"), default="default", help="marker detector mode")
+    p.add_argument(
+        "--detector", choices=("fast", "classic", "aruco3"), default="fast", help="marker detector mode (default fast)"
+    )
     p.add_argument("--quiet", action="store_true", help="print only the summary")
     p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None, help="progress on stderr")
     add_profile_option(p)
@@ -237,7 +239,9 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = sub.add_parser("markers", help="print the markers found in still images")
     p.add_argument("images", nargs="+", metavar="IMAGE")
     p.add_argument("--dict", default="DICT_APRILTAG_36h11", metavar="NAME", help="marker dictionary (OpenCV name)")
-    p.add_argument("--detector", choices=("default", "aruco3"), default="default", help="marker detector mode")
+    p.add_argument(
+        "--detector", choices=("fast", "classic", "aruco3"), default="fast", help="marker detector mode (default fast)"
+    )
     p.add_argument("--json", action="store_true", help="JSON output")
     p.set_defaults(func=_cmd_markers)
 

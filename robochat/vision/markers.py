@@ -23,6 +23,7 @@ from robochat.errors import InputError
 
 __all__ = [
     "DEFAULT_DICTIONARY",
+    "MODES",
     "Detections",
     "Marker",
     "MarkerDetector",
@@ -32,7 +33,8 @@ __all__ = [
 ]
 
 DEFAULT_DICTIONARY = "DICT_APRILTAG_36h11"
-Mode = Literal["default", "aruco3"]
+Mode = Literal["fast", "classic", "aruco3"]
+MODES: tuple[str, ...] = ("fast", "classic", "aruco3")
 
 
 @dataclass(frozen=True, eq=False)
@@ -130,29 +132,37 @@ def _centre(c: np.ndarray) -> tuple[float, float]:
 class MarkerDetector:
     """Detect markers of one dictionary in frames.
 
-    ``mode="default"`` is OpenCV's classic pipeline (adaptive threshold at several window
-    sizes); ``"aruco3"`` is its faster ArUco3 mode, which works on a downscaled image and so
-    misses markers smaller than ``min_side_ratio`` of the image's long side. See
-    docs/vision.md for the measured trade-off; the default is the classic pipeline.
+    Modes (measured in benchmarks/vision_bench.py, see docs/vision.md):
+
+    * ``"classic"``: OpenCV's default pipeline, adaptive thresholds with windows of 3, 13 and
+      23 px;
+    * ``"fast"`` (the default): the same pipeline with the 3 and 13 px windows only. It finds
+      the same markers on our rendered scenes and the real photographs, in about half the time;
+    * ``"aruco3"``: OpenCV's ArUco3 mode, fastest, but it works on a downscaled image and misses
+      markers smaller than ``min_side_ratio`` of the image's long side (and, measured, very
+      large ones too).
     """
 
     def __init__(
         self,
         dictionary: str = DEFAULT_DICTIONARY,
         *,
-        mode: Mode = "default",
+        mode: Mode = "fast",
         min_marker_distance_rate: float = 0.025,
         min_side_ratio: float = 0.02,
         error_correction_rate: float | None = None,
     ) -> None:
-        if mode not in ("default", "aruco3"):
-            raise InputError(f"unknown detector mode {mode!r}; expected 'default' or 'aruco3'")
+        if mode not in MODES:
+            raise InputError(f"unknown detector mode {mode!r}; expected one of {', '.join(MODES)}")
         self.dictionary = dictionary
         self.mode = mode
         params = cv2.aruco.DetectorParameters()
         params.minMarkerDistanceRate = float(min_marker_distance_rate)
         if error_correction_rate is not None:
             params.errorCorrectionRate = float(error_correction_rate)
+        if mode == "fast":
+            # Windows 3 and 13: the 23 px window adds a third pass and found nothing more.
+            params.adaptiveThreshWinSizeMax = 13
         if mode == "aruco3":
             params.useAruco3Detection = True
             params.minMarkerLengthRatioOriginalImg = float(min_side_ratio)

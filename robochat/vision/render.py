@@ -366,7 +366,7 @@ class SceneRenderer:
     def _make_background(self) -> np.ndarray:
         """Water above, a sandy floor below; larger than the frame so the camera can drift."""
         w, h = self.size
-        pad = int(math.ceil(self.water.drift * self._scale)) + 4
+        pad = int(math.ceil(1.6 * self.water.drift * self._scale)) + 4  # the drift reaches 1.5 x drift
         H, W = h + 2 * pad, w + 2 * pad
         y = np.linspace(0.0, 1.0, H)[:, None]
         x = np.linspace(0.0, 1.0, W)[None, :]

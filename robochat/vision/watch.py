@@ -89,7 +89,7 @@ def watch(
     hold: float = 0.3,
     release: float = 0.25,
     timeout: float = 0.5,
-    detector_mode: str = "default",
+    detector_mode: str = "fast",
     threaded: bool = True,
 ) -> SessionResult:
     """Run a source through the whole pipeline; see the module docstring."""

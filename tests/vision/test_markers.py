@@ -17,11 +17,12 @@ SWAT = {
 }
 
 
+@pytest.mark.parametrize("mode", ["fast", "classic"])
 @pytest.mark.parametrize("name", sorted(SWAT))
-def test_real_photographs_give_the_listed_ids_and_nothing_else(datasets, name: str) -> None:
+def test_real_photographs_give_the_listed_ids_and_nothing_else(datasets, name: str, mode: str) -> None:
     image = cv2.imread(str(datasets / "marker-images" / name))
     assert image is not None
-    found = MarkerDetector().detect(image, t=1.5)
+    found = MarkerDetector(mode=mode).detect(image, t=1.5)  # type: ignore[arg-type]
     assert found.ids == SWAT[name]
     for m in found.markers:
         assert m.t == 1.5 and m.corners.shape == (4, 2) and m.side > 5
@@ -66,7 +67,7 @@ def test_empty_and_blank_frames_give_no_markers() -> None:
 def test_unknown_dictionary_and_mode_are_input_errors() -> None:
     with pytest.raises(InputError, match="DICT_APRILTAG_36h11"):
         MarkerDetector("DICT_NOPE")
-    with pytest.raises(InputError, match="aruco3"):
-        MarkerDetector(mode="fast")  # type: ignore[arg-type]
+    with pytest.raises(InputError, match="classic"):
+        MarkerDetector(mode="quick")  # type: ignore[arg-type]
     with pytest.raises(InputError, match="outside"):
         marker_image(5000, 64)

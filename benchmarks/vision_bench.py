@@ -1,0 +1,159 @@
+"""Vision front-end benchmark: throughput, and detection rate against blur, noise and marker size.
+
+    python benchmarks/vision_bench.py            # full run (about a minute)
+    python benchmarks/vision_bench.py --quick    # fewer repeats and frames
+    python benchmarks/vision_bench.py --json out.json
+
+1. Throughput: frames per second of the whole front end (marker detection, card debouncing,
+   gesture capture, the time-ordered merge, the composer and the robot on the video clock;
+   frame decoding excluded: the frames are rendered into memory first) on the rendered Fig. 1
+   scene at 640x480 and 1280x720, for both detector modes. Peer in the same run: detection
+   alone, so the table shows what the rest of the front end costs as a ratio. Medians over
+   repeats.
+2. Detection rate: the fraction of rendered frames (one card, random pose, the underwater
+   model) in which the card is found, against the marker's side in pixels, lens blur and
+   sensor noise, for the default (classic) detector and OpenCV's ArUco3 mode.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import cv2  # noqa: E402
+import numpy as np  # noqa: E402
+
+from robochat.interpreter import Session  # noqa: E402
+from robochat.vision.deck import default_deck  # noqa: E402
+from robochat.vision.demo import fig1_script  # noqa: E402
+from robochat.vision.frontend import FrontEnd  # noqa: E402
+from robochat.vision.markers import MarkerDetector  # noqa: E402
+from robochat.vision.render import SceneRenderer, Script, Water  # noqa: E402
+from robochat.vision.stream import TokenStream  # noqa: E402
+
+MODES = ("classic", "fast", "aruco3")
+
+
+def machine() -> str:
+    cpu = platform.processor() or ""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return (
+        f"{platform.system()} {platform.machine()}, {cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, "
+        f"OpenCV {cv2.__version__} ({cv2.getNumThreads()} threads)"
+    )
+
+
+class _NoGesture:
+    """A stand-in recognizer: this benchmark measures the frame loop, not gesture matching
+    (the recognizer runs on its own thread; benchmarks/ of the gestures part time it)."""
+
+    def __call__(self, obs: object) -> None:
+        return None
+
+
+def throughput(size: tuple[int, int], repeats: int, step: int) -> dict[str, dict[str, float]]:
+    renderer = SceneRenderer(fig1_script(), size=size, fps=15.0, seed=2)
+    frames = [(i / 15.0, renderer.frame(i)) for i in range(0, renderer.frames, step)]
+    deck = default_deck()
+    out: dict[str, dict[str, float]] = {}
+    for mode in MODES:
+        det_ms, front_ms = [], []
+        for _ in range(repeats):
+            detector = MarkerDetector(deck.dictionary, mode=mode)  # type: ignore[arg-type]
+            t0 = time.perf_counter()
+            for t, img in frames:
+                detector.detect(img, t)
+            det_ms.append((time.perf_counter() - t0) / len(frames) * 1e3)
+
+            stream = TokenStream(Session())
+            front = FrontEnd(deck, stream, _NoGesture(), lambda r: (), detector=detector, frame_interval=1 / 15)
+            t0 = time.perf_counter()
+            for t, img in frames:
+                front.process(img, t)
+            front_ms.append((time.perf_counter() - t0) / len(frames) * 1e3)
+            front.close()
+        d, f = statistics.median(det_ms), statistics.median(front_ms)
+        out[mode] = {"detect_ms": round(d, 3), "frontend_ms": round(f, 3), "fps": round(1e3 / f, 1),
+                     "frontend_over_detect": round(f / d, 3), "frames": len(frames)}  # fmt: skip
+    peer = out["classic"]["frontend_ms"]
+    for r in out.values():
+        r["time_vs_classic"] = round(r["frontend_ms"] / peer, 3)
+    return out
+
+
+def _card_frames(side: float, blur: float, noise: float, n: int, seed: int) -> list[np.ndarray]:
+    script = Script(hold=n / 15.0 + 1.0, t=0.0).cards("4")
+    water = Water(blur=blur, noise=noise)
+    r = SceneRenderer(script, size=(640, 480), fps=15.0, seed=seed, water=water, card_side=side, tail=0.0)
+    # Skip the first 0.2 s: the card is still being raised.
+    return [r.frame(i) for i in range(3, 3 + n)]
+
+
+def detection_rates(n: int) -> dict[str, list[dict[str, float]]]:
+    marker = default_deck().marker_for("4")
+    detectors = {m: MarkerDetector(mode=m) for m in MODES}  # type: ignore[arg-type]
+    grid: dict[str, list[tuple[float, float, float]]] = {
+        "side": [(s, 0.9, 5.0) for s in (12, 16, 20, 24, 32, 40, 48, 64, 96, 160, 240)],
+        "blur": [(48, b, 5.0) for b in (0.0, 1.0, 1.5, 2.0, 2.5, 3.0)],
+        "noise": [(48, 0.9, s) for s in (0.0, 5.0, 10.0, 20.0, 30.0)],
+    }
+    out: dict[str, list[dict[str, float]]] = {}
+    for axis, points in grid.items():
+        rows = []
+        for k, (side, blur, noise) in enumerate(points):
+            frames = _card_frames(side, blur, noise, n, seed=100 + k)
+            row: dict[str, float] = {"side_px": side, "blur": blur, "noise": noise}
+            for mode, det in detectors.items():
+                hits = sum(marker in det.detect(f).ids for f in frames)
+                row[mode] = round(hits / len(frames), 3)
+            rows.append(row)
+        out[axis] = rows
+    return out
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--json", metavar="OUT")
+    args = ap.parse_args()
+    repeats, step, n = (3, 3, 20) if args.quick else (7, 1, 60)
+    print(f"machine: {machine()}")
+    report: dict[str, object] = {"machine": machine(), "throughput": {}, "detection": {}}
+    print("\nthroughput (whole front end, decoding excluded; median of", repeats, "runs)")
+    print(f"{'size':>10} {'mode':>8} {'detect ms':>10} {'front end ms':>13} {'fps':>7} {'front/detect':>13} "
+          f"{'vs classic':>11}")  # fmt: skip
+    for size in ((640, 480), (1280, 720)):
+        res = throughput(size, repeats, step)
+        report["throughput"][f"{size[0]}x{size[1]}"] = res  # type: ignore[index]
+        for mode, r in res.items():
+            print(f"{size[0]}x{size[1]:<5} {mode:>8} {r['detect_ms']:10.2f} {r['frontend_ms']:13.2f} "
+                  f"{r['fps']:7.0f} {r['frontend_over_detect']:13.2f} {r['time_vs_classic']:11.2f}")  # fmt: skip
+    print(f"\ndetection rate ({n} frames per condition, 640x480, one card, random pose, underwater model)")
+    rates = detection_rates(n)
+    report["detection"] = rates
+    for axis, rows in rates.items():
+        print(f"  against {axis}:")
+        for row in rows:
+            print(f"    side {row['side_px']:5.0f} px  blur {row['blur']:4.1f}  noise {row['noise']:4.1f}   "
+                  + "   ".join(f"{m} {row[m]:5.2f}" for m in MODES))
+    if args.json:
+        Path(args.json).write_text(json.dumps(report, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
