@@ -58,35 +58,48 @@ def machine() -> str:
 
 
 class _NoGesture:
-    """A stand-in recognizer: this benchmark measures the frame loop, not gesture matching
-    (the recognizer runs on its own thread; benchmarks/ of the gestures part time it)."""
+    """A stand-in recognizer, used only when the shipped gesture database is missing."""
 
     def __call__(self, obs: object) -> None:
         return None
+
+
+def recognizer() -> tuple[object, object, str]:
+    """The real recognizer on its worker thread (it shares the 2 cores with the frame loop)."""
+    try:
+        from robochat.gestures import Recognizer, default_database, default_vocabulary
+
+        return Recognizer(default_database()).recognize, default_vocabulary().tokens_for, "shipped database"
+    except Exception as exc:  # noqa: BLE001 - the benchmark still measures the frame loop
+        return _NoGesture(), (lambda r: ()), f"no recognizer ({exc})"
 
 
 def throughput(size: tuple[int, int], repeats: int, step: int) -> dict[str, dict[str, float]]:
     renderer = SceneRenderer(fig1_script(), size=size, fps=15.0, seed=2)
     frames = [(i / 15.0, renderer.frame(i)) for i in range(0, renderer.frames, step)]
     deck = default_deck()
+    recognize, tokens_for, _ = recognizer()
     out: dict[str, dict[str, float]] = {}
-    for mode in MODES:
-        det_ms, front_ms = [], []
-        for _ in range(repeats):
+    det_ms: dict[str, list[float]] = {m: [] for m in MODES}
+    front_ms: dict[str, list[float]] = {m: [] for m in MODES}
+    # Modes interleaved within each repeat, so a busy spell of the machine hits them alike.
+    for _ in range(repeats):
+        for mode in MODES:
             detector = MarkerDetector(deck.dictionary, mode=mode)  # type: ignore[arg-type]
             t0 = time.perf_counter()
             for t, img in frames:
                 detector.detect(img, t)
-            det_ms.append((time.perf_counter() - t0) / len(frames) * 1e3)
+            det_ms[mode].append((time.perf_counter() - t0) / len(frames) * 1e3)
 
             stream = TokenStream(Session())
-            front = FrontEnd(deck, stream, _NoGesture(), lambda r: (), detector=detector, frame_interval=1 / 15)
+            front = FrontEnd(deck, stream, recognize, tokens_for, detector=detector, frame_interval=1 / 15)  # type: ignore[arg-type]
             t0 = time.perf_counter()
             for t, img in frames:
                 front.process(img, t)
-            front_ms.append((time.perf_counter() - t0) / len(frames) * 1e3)
+            front_ms[mode].append((time.perf_counter() - t0) / len(frames) * 1e3)
             front.close()
-        d, f = statistics.median(det_ms), statistics.median(front_ms)
+    for mode in MODES:
+        d, f = statistics.median(det_ms[mode]), statistics.median(front_ms[mode])
         out[mode] = {"detect_ms": round(d, 3), "frontend_ms": round(f, 3), "fps": round(1e3 / f, 1),
                      "frontend_over_detect": round(f / d, 3), "frames": len(frames)}  # fmt: skip
     peer = out["classic"]["frontend_ms"]
@@ -133,7 +146,8 @@ def main() -> int:
     repeats, step, n = (3, 3, 20) if args.quick else (7, 1, 60)
     print(f"machine: {machine()}")
     report: dict[str, object] = {"machine": machine(), "throughput": {}, "detection": {}}
-    print("\nthroughput (whole front end, decoding excluded; median of", repeats, "runs)")
+    gestures = recognizer()[2]
+    print(f"\nthroughput (whole front end, decoding excluded; median of {repeats} runs; gestures: {gestures})")
     print(f"{'size':>10} {'mode':>8} {'detect ms':>10} {'front end ms':>13} {'fps':>7} {'front/detect':>13} "
           f"{'vs classic':>11}")  # fmt: skip
     for size in ((640, 480), (1280, 720)):

@@ -113,8 +113,8 @@ def parse_deck(text: str, *, path: str = "<deck>", profile: Profile | None = Non
     """Parse and validate a deck; :class:`DataFileError` names ``path``, the line and why."""
     dup = _duplicate_key(text, "cards")
     if dup is not None:
-        key, line = dup
-        raise DataFileError(f"marker id {key} is given twice in [cards]", path=path, line=line)
+        key, where = dup
+        raise DataFileError(f"marker id {key} is given twice in [cards]", path=path, line=where)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

@@ -243,7 +243,7 @@ class SceneRenderer:
         for _ in range(8):
             field_ = np.empty((self.size[1], self.size[0] * 3), np.int16)  # randn's sigma is per channel
             cv2.setRNGSeed(int(self._rng.integers(0, 2**31 - 1)))
-            cv2.randn(field_, 0.0, float(self.water.noise))
+            cv2.randn(field_, 0.0, float(self.water.noise))  # type: ignore[call-overload]
             self._noise.append(field_.reshape(self.size[1], self.size[0], 3))
         levels = np.arange(256, dtype=np.float64)[:, None]
         trans = np.array(self.water.transmission)
@@ -374,8 +374,8 @@ class SceneRenderer:
         water = np.stack([200 * light, 185 * light, 150 * light], axis=-1)
         horizon = 0.72 + 0.04 * np.sin(6.0 * x + self._rng.uniform(0, 6))
         sand = np.array([150.0, 175.0, 190.0])
-        grain = self._rng.normal(0.0, 1.0, (H, W))
-        grain = cv2.GaussianBlur(grain, (0, 0), 2.0 * max(self._scale, 0.5)) * 25.0
+        white = self._rng.normal(0.0, 1.0, (H, W))
+        grain = cv2.GaussianBlur(white, (0, 0), 2.0 * max(self._scale, 0.5)) * 25.0
         ripples = 12.0 * np.sin(40.0 * y + 7.0 * np.sin(9.0 * x))
         floor = sand * (0.8 + 0.2 * (y - 0.7) / 0.3)[..., None] + (grain + ripples)[..., None]
         mask = np.clip((y - horizon) * 40.0, 0.0, 1.0)[..., None]
@@ -512,7 +512,8 @@ def write_video(frames: Sequence[np.ndarray] | Iterator[np.ndarray], path: str |
     try:
         for img in frames:
             if writer is None:
-                writer = cv2.VideoWriter(str(p), cv2.VideoWriter_fourcc(*fourcc), fps, (img.shape[1], img.shape[0]))
+                code = cv2.VideoWriter_fourcc(*fourcc)  # type: ignore[attr-defined]
+                writer = cv2.VideoWriter(str(p), code, fps, (img.shape[1], img.shape[0]))
                 if not writer.isOpened():
                     raise SourceError(f"{p}: cannot open for writing with {fourcc}")
             writer.write(img)

@@ -52,6 +52,13 @@ __all__ = ["TokenStream"]
 Subscriber = Callable[[VisionEvent], None]
 
 
+def _pose(p: Any) -> tuple[float, float, float, float]:
+    if p is None:
+        return (0.0, 0.0, 0.0, 0.0)
+    x, y, d, h = (float(v) for v in p)
+    return (x, y, d, h)
+
+
 class TokenStream:
     """Feeds the composer and the robot from time-ordered inputs (see the module docstring)."""
 
@@ -213,7 +220,7 @@ class TokenStream:
             if isinstance(ev, ActionFinished):
                 self._emit(
                     ActionEvent(t=ev.t, seq=ev.seq, action=ev.name, params=dict(ev.params or {}),
-                                t_start=ev.t_start, pose=tuple(ev.pose) if ev.pose is not None else (0, 0, 0, 0))
+                                t_start=ev.t_start, pose=_pose(ev.pose))
                 )  # fmt: skip
             elif isinstance(ev, ProgramFinished):
                 self._emit(ProgramEvent(t=ev.t, status="finished", program=ev.program, text=text,

@@ -135,8 +135,12 @@ def watch(
                 progress(frames, total, frame.t)
         front.drain()
         if jr is not None:
-            jr.write({"type": "end", "t": round(front.t, 6), "frames": frames})
+            jr.write({"type": "end", "t": float(front.t), "frames": frames})
         stream.finish(front.t)
+    except KeyboardInterrupt:
+        # Ctrl-C is an operator's e-stop: stop the robot at once, keep the journal, then quit.
+        stream.estop(front.t, "interrupted (Ctrl-C)")
+        raise
     finally:
         src.close()
         if writer is not None:
@@ -155,7 +159,8 @@ def _video_writer(path: Path, fps: float, w: int, h: int) -> cv2.VideoWriter:
     if fourcc is None:
         raise SourceError(f"{path}: the annotated video must be .avi (MJPG) or .mp4 (mp4v)")
     path.parent.mkdir(parents=True, exist_ok=True)
-    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*fourcc), fps, (w, h))
+    code = cv2.VideoWriter_fourcc(*fourcc)  # type: ignore[attr-defined]
+    writer = cv2.VideoWriter(str(path), code, fps, (w, h))
     if not writer.isOpened():
         raise SourceError(f"{path}: cannot write a {fourcc} video here")
     return writer
