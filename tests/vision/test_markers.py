@@ -34,19 +34,20 @@ def test_other_dictionary_by_name_on_a_real_photograph(datasets) -> None:
     assert MarkerDetector("DICT_6X6_250").detect(image).ids == {23, 40, 62, 98, 124, 203}
 
 
-def _card_on_grey(marker: int, side: int, frame=(480, 640)) -> np.ndarray:
+def _card_on_grey(marker: int, side: int, quiet: float = 0.25, frame=(720, 1280)) -> np.ndarray:
     img = np.full(frame, 110, np.uint8)
-    q = side // 4
+    q = int(side * quiet)
     card = np.full((side + 2 * q, side + 2 * q), 235, np.uint8)
     card[q : q + side, q : q + side] = marker_image(marker, side)
     img[5 : 5 + side + 2 * q, 20 : 20 + side + 2 * q] = card
     return img
 
 
-@pytest.mark.parametrize("side", [40, 120, 300])
-def test_markers_with_a_visible_quiet_zone_are_found_at_any_size(side: int) -> None:
+@pytest.mark.parametrize("quiet", [0.125, 0.25])  # one marker cell of white, or two
+@pytest.mark.parametrize("side", [30, 60, 120, 240, 400])
+def test_markers_with_a_visible_quiet_zone_are_found_at_any_size(side: int, quiet: float) -> None:
     # OpenCV 5's default minMarkerDistanceRate loses all of these to the quiet zone's outline.
-    det = MarkerDetector().detect(_card_on_grey(7, side))
+    det = MarkerDetector().detect(_card_on_grey(7, side, quiet))
     assert det.ids == {7}
     assert det.get(7).side == pytest.approx(side, rel=0.05)
 
