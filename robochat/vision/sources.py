@@ -20,6 +20,14 @@ from robochat.errors import SourceError
 
 __all__ = ["IMAGE_SUFFIXES", "Frame", "Source", "open_source"]
 
+
+def _quiet_opencv() -> None:
+    """Our SourceError says what went wrong; OpenCV's own warnings would only repeat it."""
+    try:
+        cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_ERROR)
+    except AttributeError:  # pragma: no cover - builds without the logging module
+        pass
+
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp")
 
 
@@ -144,6 +152,7 @@ class CameraSource(Source):
 
 def open_source(spec: str | Path | int, *, fps: float | None = None) -> Source:
     """A video file, a folder of images (at ``fps``, default 15) or a camera index."""
+    _quiet_opencv()
     if isinstance(spec, int) or (isinstance(spec, str) and spec.strip().isdigit()):
         return CameraSource(int(spec))
     path = Path(spec)
