@@ -8,6 +8,8 @@ training samples per gesture on:
   gestures x 10 samples;
 - ``midair``: the shared 3DTCGS mid-air set (26 gestures, 13 users, one sample per gesture
   and user): pooled, all users as one group, since there is nothing user-dependent to test;
+  ``midair-2d`` is the same without the 8 deliberately 3-D classes (poly3D*, arc3D*), whose
+  x-y projections need not differ (18 classes);
 - ``sim``: simulated divers (6 users x 6 gestures x 10 samples + 5 non-gestures each, seed 7).
 
 Recognisers: ``ours-fast`` (``ICPConfig()``, the default), ``ours-paper``
@@ -47,6 +49,8 @@ from dollar1 import dollar1_trainer, stroke_of  # noqa: E402
 from robochat.gestures.evaluate import Classifier, Guess, Summary, icp_trainer, run_protocol  # noqa: E402
 from robochat.gestures.observation import Observation, Sample  # noqa: E402
 
+# 3DTCGS classes that are deliberately 3-D: their x-y projections need not differ.
+THREE_D = ("poly3d", "arc3d")
 # Pure Python (dollarpy) or the paper's unbatched settings: fewer trials and tests by default.
 SLOW = frozenset({"ours-paper", "dollarpy"})
 
@@ -129,6 +133,7 @@ def prepare(tmp: Path, which: Sequence[str], datasets: Path | None) -> dict[str,
         if archive.is_file():
             import_midair_json(archive, tmp / "midair")
             out["midair"] = (tmp / "midair", True)
+            out["midair-2d"] = (tmp / "midair", True)
     if "sim" in which:
         generate_dataset(tmp / "sim", users=6, samples_per_gesture=10, noise_per_user=5, seed=7)
         out["sim"] = (tmp / "sim", False)
@@ -198,6 +203,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         for dname, (folder, pool) in folders.items():
             samples = load_samples(folder)
+            if dname == "midair-2d":
+                samples = [s for s in samples if not s.gesture.startswith(THREE_D)]
             for rname in wanted:
                 slow = rname in SLOW
                 t0 = time.perf_counter()
