@@ -18,6 +18,7 @@ optional ``feedback(event)``).
 
 from __future__ import annotations
 
+import logging
 import math
 from collections import deque
 from collections.abc import Callable, Sequence
@@ -50,6 +51,19 @@ from robochat.vision.feedback import (
 __all__ = ["TokenStream"]
 
 Subscriber = Callable[[VisionEvent], None]
+_log = logging.getLogger(__name__)
+
+
+def _guarded(fn: Subscriber) -> Subscriber:
+    """A robot's lights failing must not end the dive: log the error and carry on."""
+
+    def call(ev: VisionEvent) -> None:
+        try:
+            fn(ev)
+        except Exception:  # noqa: BLE001
+            _log.exception("backend feedback(%s) failed", ev.kind)
+
+    return call
 
 
 def _pose(p: Any) -> tuple[float, float, float, float]:
@@ -70,7 +84,7 @@ class TokenStream:
         self._subs: list[Subscriber] = list(subscribers)
         fb = getattr(session.backend, "feedback", None)
         if callable(fb):
-            self._subs.append(fb)
+            self._subs.append(_guarded(fb))
         self.stepped = getattr(session.backend, "clock", "real") == "simulated"
         self.t = 0.0
         self.programs: list[Program] = []
@@ -78,8 +92,13 @@ class TokenStream:
         self._queue: deque[tuple[float, Program]] = deque()
         self._current: Execution | None = None
 
-    def subscribe(self, fn: Subscriber) -> None:
-        self._subs.append(fn)
+    def subscribe(self, fn: Subscriber, *, first: bool = False) -> None:
+        """Deliver every event to ``fn``; ``first`` puts it before the others (the journal:
+        an event is on disk before anyone, the backend included, acts on it)."""
+        if first:
+            self._subs.insert(0, fn)
+        else:
+            self._subs.append(fn)
 
     def _emit(self, ev: VisionEvent) -> None:
         self.events.append(ev)

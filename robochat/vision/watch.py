@@ -111,7 +111,7 @@ def watch(
             database=str(database) if database is not None and not isinstance(database, GestureDatabase) else None,
             hold=hold, release=release, timeout=timeout,
         )  # fmt: skip
-        stream.subscribe(jr.event)
+        stream.subscribe(jr.event, first=True)
     if annotator is not None:
         stream.subscribe(annotator.on_event)
     recognizer = Recognizer(db)
@@ -190,7 +190,7 @@ def replay(
         stream.subscribe(on_event)
     if jr is not None:
         jr.header(**{k: v for k, v in head.items() if k not in ("type", "version")}, replay_of=str(path))
-        stream.subscribe(jr.event)
+        stream.subscribe(jr.event, first=True)
     started = time.perf_counter()
     t_end = 0.0
     frames = 0

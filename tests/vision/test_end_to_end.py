@@ -64,15 +64,15 @@ def test_journal_is_flushed_per_event_and_replay_reproduces_the_program(fig1, da
 def test_journal_lines_are_on_disk_while_the_session_runs(scenes, database, tmp_path) -> None:
     scene = scenes.get("fig1", fig1_script())
     journal = tmp_path / "j.jsonl"
-    seen: list[tuple[str, int]] = []
+    on_disk: list[bool] = []
 
     def check(ev) -> None:
-        # Each event's record is written (and flushed) by the journal subscriber registered first.
-        seen.append((ev.kind, len(journal.read_text().splitlines())))
+        # When anyone hears of an event, its record is already in the file (flushed, not buffered).
+        last = json.loads(journal.read_text().splitlines()[-1])
+        on_disk.append(last == json.loads(json.dumps(ev.to_json())))
 
-    watch(scene.path, database=database, journal=journal, on_event=check)
-    counts = [n for _, n in seen]
-    assert counts == sorted(counts) and counts[-1] >= len(seen)
+    res = watch(scene.path, database=database, journal=journal, on_event=check)
+    assert len(on_disk) == len(res.events) > 20 and all(on_disk)
 
 
 def test_estop_card_cuts_the_program_at_the_source_time(scenes, database, tmp_path) -> None:
