@@ -546,9 +546,12 @@ def _noise_shape(kind: str, rng: np.random.Generator) -> tuple[list[np.ndarray],
             strokes.append(_bowed(b, a + rng.normal(0.0, 0.04, 2), float(rng.normal(0.0, 0.05))))
         return strokes, True
     if kind == "wander":
-        steps = np.cumsum(rng.normal(0.0, 1.0, (12, 2)), axis=0)
-        t = np.linspace(0, 11, 90)
-        k = np.arange(12)
+        # Aimless, tangled movement: many short random steps, so that the whole is no shape
+        # of the vocabulary (a walk of a few long steps could be a half arrow or a two).
+        knots = int(rng.integers(24, 36))
+        steps = np.cumsum(rng.normal(0.0, 1.0, (knots, 2)), axis=0)
+        t = np.linspace(0, knots - 1, 8 * knots)
+        k = np.arange(knots)
         return [np.column_stack([np.interp(t, k, steps[:, 0]), np.interp(t, k, steps[:, 1])])], False
     # scribble: a smooth curve through many random points (Catmull-Rom)
     ctrl = rng.uniform(0.0, 1.0, (int(rng.integers(7, 12)), 2))
