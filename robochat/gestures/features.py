@@ -1,0 +1,88 @@
+"""Features of a recognised gesture: size, orientation, duration, handedness (paper section V).
+
+These become command parameters through the vocabulary (``gestures/vocabulary.toml``).
+
+- ``size``: the spread of the drawing along its principal axis, in units of the origin
+  card's apparent side length when the observation knows it (independent of the diver's
+  distance to the camera), else in pixels (``size_unit``).
+- ``orientation``: degrees in [0, 360), counter-clockwise as displayed, of the gesture's
+  canonical x axis (for ``half_arrow``: the direction the shaft points), from the principal
+  axis, the matched variant and the ICP rotation.
+- ``duration``: seconds of drawing after trimming the terminal outliers.
+- ``handedness``: for gestures whose mirror image is admissible and distinct ("handed" in
+  the database), "left" when drawn as the canonical path (issue 4), "right" when mirrored;
+  None otherwise.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from robochat.gestures.variants import variant
+
+__all__ = ["Features", "frame_matrix", "measure"]
+
+
+@dataclass(frozen=True)
+class Features:
+    """What a recognised gesture says besides its name."""
+
+    size: float
+    size_unit: str
+    orientation: float
+    duration: float
+    handedness: str | None = None
+
+    def to_json(self) -> dict[str, object]:
+        return {
+            "size": round(self.size, 4),
+            "size_unit": self.size_unit,
+            "orientation": round(self.orientation, 2),
+            "duration": round(self.duration, 4),
+            "handedness": self.handedness,
+        }
+
+
+def _rot(deg: float) -> np.ndarray:
+    a = math.radians(deg)
+    return np.array([[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]])
+
+
+def frame_matrix(angle: float, mirrored: bool) -> np.ndarray:
+    """Shape (2, 2): canonical gesture frame -> a principal-axis frame at ``angle`` degrees."""
+    m = np.diag([1.0, -1.0]) if mirrored else np.eye(2)
+    return m @ _rot(-angle)
+
+
+def measure(
+    *,
+    obs_angle: float,
+    extent: tuple[float, float],
+    side: float | None,
+    seconds: np.ndarray,
+    kept: tuple[int, int],
+    icp_theta: float,
+    variant_name: str,
+    ref_angle: float,
+    ref_mirrored: bool,
+    handed: bool,
+) -> Features:
+    """Compute the features of a match.
+
+    The chain canonical -> image is Rot(obs_angle) . Rot(-icp_theta) . V . F_ref, where V is
+    the variant's linear map and F_ref maps the canonical frame onto the reference's
+    principal-axis frame; the axis scalings of IV-A do not turn the axes and are left out.
+    """
+    chain = _rot(obs_angle) @ _rot(-math.degrees(icp_theta)) @ variant(variant_name).spatial
+    chain = chain @ frame_matrix(ref_angle, ref_mirrored)
+    orientation = math.degrees(math.atan2(chain[1, 0], chain[0, 0])) % 360.0
+    mirrored = float(np.linalg.det(chain)) < 0
+    size_px = float(max(extent))
+    size, unit = (size_px / side, "card") if side else (size_px, "px")
+    first, last = kept
+    duration = float(seconds[last] - seconds[first]) if len(seconds) else 0.0
+    hand = ("right" if mirrored else "left") if handed else None
+    return Features(size=size, size_unit=unit, orientation=orientation, duration=duration, handedness=hand)

@@ -1,0 +1,486 @@
+"""Iterative closest point with a temporal penalty, batched over candidates (paper IV-B..IV-E).
+
+One observation (N points) is matched against C candidates at once (every reference in every
+admissible variant), each padded to M points. All work is numpy over arrays shaped
+(C, N, M), so one observation against 48 reference variants costs a few distance matrices,
+not 48 Python loops.
+
+Per iteration, for every still-active candidate:
+
+1. correspondences: each observation point takes the reference point minimising the squared
+   distance plus a fixed penalty where the normalised times differ by more than a threshold
+   (IV-B);
+2. trimming of terminal outliers: leading (trailing) observation points that all match one
+   reference point are dropped but the last (first) of them, and time is re-stretched (IV-C);
+3. optimisation (IV-D, IV-E): the paper's method takes a rotation + translation step (closed
+   form under the small-angle linearisation, verified: kept only if the error drops), then,
+   after new correspondences, a scale + translation step (exact closed form); the fast method
+   takes the exact 2-D similarity (rotation, scale, translation) in one closed form step;
+4. stop when the improvement falls below a threshold or at the iteration cap.
+
+The score is the symmetric error (IV-E): the mean of the forward error (observation to
+reference) and the inverse error (reference to observation), both including the penalty.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from typing import Literal
+
+import numpy as np
+
+__all__ = ["ICPConfig", "MatchBatch", "match_batch", "symmetric_error"]
+
+Method = Literal["fast", "paper"]
+
+
+@dataclass(frozen=True)
+class ICPConfig:
+    """Settings of pre-processing and matching. ``method`` picks defaults for the rest.
+
+    ``method="paper"``: the algorithm as written: observed points (no resampling), real
+    normalised time, alternated rotation and scale steps, no pruning. ``method="fast"``
+    (default): arc-length resampling to ``points`` points with rhythm-invariant time, one
+    closed-form similarity step per iteration, pruning of hopeless candidates after a coarse
+    pass, candidate trims of terminal outliers at the first and last pause (``windows``), and
+    an initial pose from the point-by-point (equal arc length) correspondence (``init``), which
+    PCA cannot give for near-isotropic shapes (square, triangle, hourglass). ``max_rotation``
+    (degrees) bounds the rotation ICP may add to the PCA frame, so that the 180° variants, not
+    ICP, decide orientation; ``max_scale`` bounds the scale likewise. Fields left at None take
+    the method's default (see :meth:`resolved`).
+    """
+
+    method: Method = "fast"
+    points: int | None = None
+    time_mode: Literal["time", "arclength"] | None = None
+    aspect: Literal["unit", "keep"] | None = None
+    rotate: bool = True
+    time_threshold: float = 0.15
+    penalty: float = 0.5
+    max_iterations: int | None = None
+    tolerance: float = 1e-3
+    trim: bool | None = None
+    trim_min_run: int | None = None
+    max_trim: float = 0.25
+    max_scale: float = 1.6
+    max_rotation: float = 100.0
+    init: Literal["none", "procrustes"] | None = None
+    prune_after: int | None = None
+    keep: int = 12
+    cap: int = 256
+    windows: bool | None = None
+    trim_weight: float = 3.0
+
+    def resolved(self) -> ICPConfig:
+        """A copy with every None field set to the method's default."""
+        if self.method not in ("fast", "paper"):
+            raise ValueError(f"unknown ICP method {self.method!r}; expected 'fast' or 'paper'")
+        fast = self.method == "fast"
+        return replace(
+            self,
+            points=self.points if self.points is not None else (32 if fast else 0),
+            time_mode=self.time_mode or ("arclength" if fast else "time"),
+            aspect=self.aspect or ("keep" if fast else "unit"),
+            max_iterations=self.max_iterations if self.max_iterations is not None else (6 if fast else 30),
+            trim_min_run=self.trim_min_run if self.trim_min_run is not None else (3 if fast else 2),
+            prune_after=self.prune_after if self.prune_after is not None else (2 if fast else 0),
+            windows=self.windows if self.windows is not None else fast,
+            trim=self.trim if self.trim is not None else not fast,
+            init=self.init or ("procrustes" if fast else "none"),
+        )
+
+    def prepare_kwargs(self) -> dict[str, object]:
+        """Keyword arguments for :func:`robochat.gestures.preprocess.prepare`."""
+        r = self.resolved()
+        return {
+            "points": r.points or None,
+            "time_mode": r.time_mode,
+            "aspect": r.aspect,
+            "rotate": r.rotate,
+            "cap": r.cap,
+        }
+
+    def to_dict(self) -> dict[str, object]:
+        return {k: getattr(self, k) for k in self.__dataclass_fields__}
+
+
+@dataclass(frozen=True, eq=False)
+class MatchBatch:
+    """Results for C candidates. Arrays: ``error``, ``forward``, ``inverse``, ``theta`` (rad),
+    ``scale`` shape (C,); ``transform`` (C, 2, 2) and ``shift`` (C, 2) map observation points
+    onto the reference (x' = A x + b); ``kept`` (C, 2) first and last kept observation index
+    after trimming; ``iterations`` (C,); ``coarse`` (C,) True where the candidate was pruned
+    after the coarse pass (its error is then the coarse one)."""
+
+    error: np.ndarray
+    forward: np.ndarray
+    inverse: np.ndarray
+    theta: np.ndarray
+    scale: np.ndarray
+    transform: np.ndarray
+    shift: np.ndarray
+    kept: np.ndarray
+    iterations: np.ndarray
+    coarse: np.ndarray
+
+
+def _sqdist(x: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """(C, N, 2), (C, M, 2) -> (C, N, M) squared distances."""
+    xx = np.einsum("cnk,cnk->cn", x, x)
+    rr = np.einsum("cmk,cmk->cm", r, r)
+    d = xx[:, :, None] + rr[:, None, :] - 2.0 * np.matmul(x, r.transpose(0, 2, 1))
+    return np.maximum(d, 0.0)
+
+
+def _penalty(tc: np.ndarray, tr: np.ndarray, cfg: ICPConfig) -> np.ndarray:
+    """IV-B temporal penalty: (C, N), (C, M) -> (C, N, M) fixed cost where |dt| > threshold."""
+    return cfg.penalty * (np.abs(tc[:, :, None] - tr[:, None, :]) > cfg.time_threshold)
+
+
+def _restretch(t: np.ndarray, first: np.ndarray, last: np.ndarray) -> np.ndarray:
+    """IV-C: map the kept time span [t[first], t[last]] back onto [0, 1]. Shapes (C, N), (C,) -> (C, N)."""
+    rows = np.arange(len(t))
+    t0, t1 = t[rows, first], t[rows, last]
+    span = np.where(t1 - t0 > 1e-9, t1 - t0, 1.0)
+    return (t - t0[:, None]) / span[:, None]
+
+
+def _trim(
+    j: np.ndarray, first: np.ndarray, last: np.ndarray, cfg: ICPConfig, n: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """IV-C trimming of terminal outliers. ``j`` (C, N) correspondences -> new (first, last).
+
+    A leading run of observation points that all match the same reference point is an
+    approach to the first vertex (a card entering the frame, a hesitation): keep the last
+    point of the run. Likewise at the end. Runs shorter than ``trim_min_run`` are left alone;
+    at most ``max_trim`` of the points go at each end.
+    """
+    c = np.arange(len(j))
+    idx = np.arange(n)[None, :]
+    jf = j[c, first][:, None]
+    g = np.where((idx >= first[:, None]) & (j != jf), idx, n).min(axis=1)
+    jl = j[c, last][:, None]
+    h = np.where((idx <= last[:, None]) & (j != jl), idx, -1).max(axis=1)
+    min_run = int(cfg.trim_min_run or 2)
+    cap = max(1, int(cfg.max_trim * n))
+    new_first = np.where(g - first >= min_run, g - 1, first)
+    new_last = np.where(last - h >= min_run, h + 1, last)
+    new_first = np.minimum(new_first, cap)
+    new_last = np.maximum(new_last, n - 1 - cap)
+    ok = new_last - new_first >= 4
+    return np.where(ok, new_first, first), np.where(ok, new_last, last)
+
+
+def _weighted_moments(
+    x: np.ndarray, q: np.ndarray, w: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Centroids (C, 2) of x and q, and a = sum w P.Q, b = sum w P x Q, n = sum w |P|^2 (C,)."""
+    ws = w.sum(axis=1, keepdims=True)
+    xb = (x * w[:, :, None]).sum(axis=1) / ws
+    qb = (q * w[:, :, None]).sum(axis=1) / ws
+    p = x - xb[:, None, :]
+    r = q - qb[:, None, :]
+    a = (w * (p * r).sum(axis=2)).sum(axis=1)
+    b = (w * (p[:, :, 0] * r[:, :, 1] - p[:, :, 1] * r[:, :, 0])).sum(axis=1)
+    nn = (w * (p * p).sum(axis=2)).sum(axis=1)
+    return xb, qb, a, b, np.maximum(nn, 1e-12)
+
+
+def _rot(theta: np.ndarray) -> np.ndarray:
+    c, s = np.cos(theta), np.sin(theta)
+    return np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)
+
+
+def _fixed_error(x: np.ndarray, q: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """Weighted mean squared distance of fixed pairs: (C, N, 2) x2, (C, N) -> (C,)."""
+    return (w * ((x - q) ** 2).sum(axis=2)).sum(axis=1) / w.sum(axis=1)
+
+
+def _survivors(err: np.ndarray, keep: int, groups: np.ndarray | None) -> np.ndarray:
+    """Boolean mask of the ``keep`` lowest errors plus each group's best (so that the
+    runner-up gesture is measured, not guessed). ``err`` shape (C,)."""
+    order = np.argsort(err, kind="stable")
+    alive = np.zeros(len(err), dtype=bool)
+    alive[order[:keep]] = True
+    if groups is not None:
+        g = groups[order]
+        _, firsts = np.unique(g, return_index=True)
+        alive[order[firsts]] = True
+    return alive
+
+
+def _fast_match(
+    oxy: np.ndarray, ot: np.ndarray, rxy: np.ndarray, rt: np.ndarray, cfg: ICPConfig, grp: np.ndarray | None
+) -> MatchBatch:
+    """The fast method's loop: equal point counts, no padding, no in-loop trimming.
+
+    Same steps as the general loop (IV-B correspondences with the temporal penalty, closed
+    form pose, IV-E symmetric error) written with as few numpy calls as possible, since at
+    32 points per cloud the per-call overhead, not arithmetic, is the cost. Shapes: ``oxy``
+    (C, N, 2), ``ot`` (C, N), ``rxy`` (C, N, 2), ``rt`` (C, N).
+    """
+    c_all, n = ot.shape
+    lo_s, hi_s = 1.0 / cfg.max_scale, cfg.max_scale
+    max_rot = math.radians(cfg.max_rotation)
+    # Initial pose from the i <-> i correspondence (equal arc length), as Protractor does.
+    xb = oxy.mean(axis=1)
+    qb = rxy.mean(axis=1)
+    p = oxy - xb[:, None, :]
+    q = rxy - qb[:, None, :]
+    nn = np.einsum("cnk,cnk->c", p, p) + 1e-12
+    a = np.einsum("cnk,cnk->c", p, q)
+    b = np.einsum("cn,cn->c", p[:, :, 0], q[:, :, 1]) - np.einsum("cn,cn->c", p[:, :, 1], q[:, :, 0])
+    th = np.clip(np.arctan2(b, a), -max_rot, max_rot)
+    sc = np.clip(np.hypot(a, b) / nn, lo_s, hi_s)
+    cos, sin = sc * np.cos(th), sc * np.sin(th)
+    # Residual of the initial pose ranks the candidates: prune before any ICP iteration.
+    init_err = (nn * sc * sc - 2.0 * (cos * a + sin * b) + np.einsum("cnk,cnk->c", q, q)) / n
+    coarse = np.zeros(c_all, dtype=bool)
+    if cfg.prune_after and c_all > cfg.keep:
+        coarse = ~_survivors(init_err, cfg.keep, grp)
+    live = np.flatnonzero(~coarse)
+    # Pose of the live candidates: x' = A x + t, A = [[cos, -sin], [sin, cos]].
+    a_mat = np.stack([np.stack([cos, -sin], -1), np.stack([sin, cos], -1)], -2)
+    shift = qb - np.einsum("cij,cj->ci", a_mat, xb)
+    A = a_mat[live]
+    T = shift[live]
+    P = oxy[live]
+    R = rxy[live]
+    k = len(live)
+    pen = cfg.penalty * (np.abs(ot[live][:, :, None] - rt[live][:, None, :]) > cfg.time_threshold)
+    # argmin_j |x - r_j|^2 + pen_ij = argmin_j (|r_j|^2 + pen_ij - 2 x . r_j): |x|^2 is constant.
+    rp = np.einsum("cmk,cmk->cm", R, R)[:, None, :] + pen
+    rt_t = R.transpose(0, 2, 1)
+    flat = R.reshape(-1, 2)
+    offs = (np.arange(k) * n)[:, None]
+    inv_n = 1.0 / n
+    for _ in range(int(cfg.max_iterations or 1)):
+        x = P @ A.transpose(0, 2, 1) + T[:, None, :]
+        j = (rp - 2.0 * (x @ rt_t)).argmin(axis=2)
+        y = flat[j + offs]
+        xb = x.sum(axis=1) * inv_n
+        yb = y.sum(axis=1) * inv_n
+        p = x - xb[:, None, :]
+        q = y - yb[:, None, :]
+        nn = np.einsum("cnk,cnk->c", p, p) + 1e-12
+        a = np.einsum("cnk,cnk->c", p, q)
+        b = np.einsum("cn,cn->c", p[:, :, 0], q[:, :, 1]) - np.einsum("cn,cn->c", p[:, :, 1], q[:, :, 0])
+        cur_th = np.arctan2(A[:, 1, 0], A[:, 0, 0])
+        cur_s = np.hypot(A[:, 0, 0], A[:, 1, 0])
+        th = np.clip(cur_th + np.arctan2(b, a), -max_rot, max_rot) - cur_th
+        sc = np.clip(np.hypot(a, b) / nn, lo_s / cur_s, hi_s / cur_s)
+        c_, s_ = sc * np.cos(th), sc * np.sin(th)
+        m = np.stack([np.stack([c_, -s_], -1), np.stack([s_, c_], -1)], -2)
+        A = m @ A
+        T = np.einsum("cij,cj->ci", m, T - xb) + yb
+    iters = np.where(coarse, 0, int(cfg.max_iterations or 1))
+    # IV-E: symmetric error at the final pose.
+    x = P @ A.transpose(0, 2, 1) + T[:, None, :]
+    cost = np.maximum(np.einsum("cnk,cnk->cn", x, x)[:, :, None] + rp - 2.0 * (x @ rt_t), 0.0)
+    fwd_l = cost.min(axis=2).mean(axis=1)
+    inv_l = cost.min(axis=1).mean(axis=1)
+    forward = init_err.copy()
+    inverse = np.full(c_all, np.inf)
+    forward[live] = fwd_l
+    inverse[live] = inv_l
+    error = init_err.copy()
+    error[live] = 0.5 * (fwd_l + inv_l)
+    a_mat[live] = A
+    shift[live] = T
+    return MatchBatch(
+        error=error,
+        forward=forward,
+        inverse=inverse,
+        theta=np.arctan2(a_mat[:, 1, 0], a_mat[:, 0, 0]),
+        scale=np.hypot(a_mat[:, 0, 0], a_mat[:, 1, 0]),
+        transform=a_mat,
+        shift=shift,
+        kept=np.tile(np.array([0, n - 1]), (c_all, 1)),
+        iterations=iters,
+        coarse=coarse,
+    )
+
+
+def match_batch(
+    obs: np.ndarray,
+    refs: np.ndarray,
+    cfg: ICPConfig,
+    ref_mask: np.ndarray | None = None,
+    groups: np.ndarray | None = None,
+    obs_of: np.ndarray | None = None,
+) -> MatchBatch:
+    """Match one observation against C candidates (IV-B..IV-E).
+
+    ``obs`` shape (N, 3) x, y, t, or (W, N, 3) for W alternative windows of the observation
+    with ``obs_of`` (C,) naming the window each candidate uses; ``refs`` shape (C, M, 3);
+    ``ref_mask`` (C, M) True for real points (padding is False), None when all are real;
+    ``groups`` (C,) integer label per candidate (the gesture), used to keep every group's
+    best candidate through pruning so that the runner-up is measured, not guessed.
+    """
+    cfg = cfg.resolved()
+    obs = np.asarray(obs, dtype=float)
+    refs = np.asarray(refs, dtype=float)
+    if obs.ndim == 2:
+        obs = obs[None]
+        obs_of = np.zeros(len(refs), dtype=int)
+    elif obs_of is None:
+        raise ValueError("obs_of is required with several observation windows")
+    n = obs.shape[1]
+    c_all, m = len(refs), refs.shape[1] if refs.ndim == 3 else 0
+    if c_all == 0 or n == 0 or m == 0:
+        z = np.zeros(0)
+        return MatchBatch(z, z, z, z, z, np.zeros((0, 2, 2)), np.zeros((0, 2)), np.zeros((0, 2), int), z, z)
+    grp = None if groups is None else np.asarray(groups)
+    rxy = refs[:, :, :2]
+    rt = refs[:, :, 2]
+    oxy = obs[:, :, :2][obs_of]
+    ot = obs[:, :, 2][obs_of]
+    if cfg.method == "fast" and not cfg.trim and ref_mask is None and m == n and cfg.init == "procrustes":
+        return _fast_match(oxy, ot, rxy, rt, cfg, grp)
+    inf_mask = None if ref_mask is None else np.where(ref_mask, 0.0, np.inf)[:, None, :]
+
+    a_mat = np.broadcast_to(np.eye(2), (c_all, 2, 2)).copy()
+    shift = np.zeros((c_all, 2))
+    first = np.zeros(c_all, dtype=int)
+    last = np.full(c_all, n - 1, dtype=int)
+    prev = np.full(c_all, np.inf)
+    iters = np.zeros(c_all, dtype=int)
+    coarse = np.zeros(c_all, dtype=bool)
+    coarse_err = np.full(c_all, np.inf)
+    max_it = int(cfg.max_iterations or 1)
+    lo_s, hi_s = 1.0 / cfg.max_scale, cfg.max_scale
+    max_rot = math.radians(cfg.max_rotation)
+    idx = np.arange(n)
+
+    def penalty(sel: np.ndarray) -> np.ndarray:
+        pen = _penalty(_restretch(ot[sel], first[sel], last[sel]), rt[sel], cfg)
+        return pen if inf_mask is None else pen + inf_mask[sel]
+
+    def costs(sel: np.ndarray, pen: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        x = oxy[sel] @ a_mat[sel].transpose(0, 2, 1) + shift[sel][:, None, :]
+        return x, _sqdist(x, rxy[sel]) + pen
+
+    def weights(sel: np.ndarray) -> np.ndarray:
+        return ((idx[None, :] >= first[sel][:, None]) & (idx[None, :] <= last[sel][:, None])).astype(float)
+
+    def compose(sel: np.ndarray, ok: np.ndarray, mats: np.ndarray, xb: np.ndarray, qb: np.ndarray) -> None:
+        """Apply x -> M (x - xb) + qb on top of the current pose where ``ok``."""
+        k = sel[ok]
+        a_mat[k] = mats[ok] @ a_mat[k]
+        shift[k] = np.einsum("cij,cj->ci", mats[ok], shift[k] - xb[ok]) + qb[ok]
+
+    active = np.arange(c_all)
+    if cfg.init == "procrustes" and m == n:
+        # Past the paper: equal arc-length resampling gives a correspondence i <-> i, whose
+        # closed-form similarity is a global initial pose (as Protractor does), clamped to the
+        # rotation and scale bounds. Its residual ranks the candidates for early pruning.
+        w0 = np.ones((c_all, n)) if ref_mask is None else ref_mask.astype(float)
+        xb, qb, a0, b0, nn0 = _weighted_moments(oxy, rxy, w0)
+        th0 = np.clip(np.arctan2(b0, a0), -max_rot, max_rot)
+        s0 = np.clip(np.hypot(a0, b0) / nn0, lo_s, hi_s)
+        compose(active, np.ones(c_all, dtype=bool), s0[:, None, None] * _rot(th0), xb, qb)
+        if cfg.prune_after and c_all > cfg.keep:
+            x0 = oxy @ a_mat.transpose(0, 2, 1) + shift[:, None, :]
+            init_err = _fixed_error(x0, rxy, w0)
+            alive = _survivors(init_err, cfg.keep, grp)
+            coarse[~alive] = True
+            coarse_err[~alive] = init_err[~alive]
+            active = np.flatnonzero(alive)
+
+    pen_all = np.zeros((c_all, n, m))
+    pen_all[active] = penalty(active)
+    for it in range(max_it):
+        if len(active) == 0:
+            break
+        sel = active
+        pen = pen_all[sel]
+        x, cost = costs(sel, pen)
+        j = cost.argmin(axis=2)
+        if cfg.trim:
+            f2, l2 = _trim(j, first[sel], last[sel], cfg, n)
+            changed = (f2 != first[sel]) | (l2 != last[sel])
+            if changed.any():
+                # IV-C: re-stretch the kept time span, then new correspondences.
+                first[sel], last[sel] = f2, l2
+                ch = sel[changed]
+                pen_all[ch] = penalty(ch)
+                pen = pen_all[sel]
+                x, cost = costs(sel, pen)
+                j = cost.argmin(axis=2)
+        w = weights(sel)
+        rows = np.arange(len(sel))[:, None]
+        fwd = (w * cost[rows, idx[None, :], j]).sum(axis=1) / w.sum(axis=1)
+        q = rxy[sel][rows, j]
+        if cfg.method == "paper":
+            # IV-D rotation + translation: linearised small-angle closed form, then verified.
+            xb, qb, a, b, nn = _weighted_moments(x, q, w)
+            cur_th = np.arctan2(a_mat[sel][:, 1, 0], a_mat[sel][:, 0, 0])
+            delta = np.clip(cur_th + b / nn, -max_rot, max_rot) - cur_th
+            rd = _rot(delta)
+            x_new = (x - xb[:, None, :]) @ rd.transpose(0, 2, 1) + qb[:, None, :]
+            compose(sel, _fixed_error(x_new, q, w) < _fixed_error(x, q, w), rd, xb, qb)
+            # IV-E: fresh correspondences, then scale + translation (exact closed form).
+            x, cost = costs(sel, pen)
+            j = cost.argmin(axis=2)
+            q = rxy[sel][rows, j]
+            xb, qb, a, b, nn = _weighted_moments(x, q, w)
+            cur = np.sqrt(np.abs(np.linalg.det(a_mat[sel])))
+            sc = np.clip(a / nn, lo_s / cur, hi_s / cur)
+            mats = sc[:, None, None] * np.eye(2)[None]
+        else:
+            # Past the paper: the exact 2-D similarity (Procrustes with scale) in one closed
+            # form step, within the rotation and scale bounds, verified like the paper's.
+            xb, qb, a, b, nn = _weighted_moments(x, q, w)
+            cur_th = np.arctan2(a_mat[sel][:, 1, 0], a_mat[sel][:, 0, 0])
+            th = np.clip(cur_th + np.arctan2(b, a), -max_rot, max_rot) - cur_th
+            cur = np.sqrt(np.abs(np.linalg.det(a_mat[sel])))
+            sc = np.clip(np.hypot(a, b) / nn, lo_s / cur, hi_s / cur)
+            mats = sc[:, None, None] * _rot(th)
+        x_new = (x - xb[:, None, :]) @ mats.transpose(0, 2, 1) + qb[:, None, :]
+        compose(sel, _fixed_error(x_new, q, w) < _fixed_error(x, q, w), mats, xb, qb)
+        iters[sel] += 1
+        go_on = (prev[sel] - fwd) >= cfg.tolerance * np.minimum(prev[sel], 1.0)
+        prev[sel] = np.minimum(prev[sel], fwd)
+        if cfg.prune_after and it + 1 == cfg.prune_after and len(sel) > cfg.keep:
+            # Prune hopeless candidates after the coarse pass, keeping each group's best.
+            alive = _survivors(prev[sel], cfg.keep, None if grp is None else grp[sel])
+            coarse[sel[~alive]] = True
+            coarse_err[sel[~alive]] = prev[sel][~alive]
+            go_on &= alive
+        active = sel[go_on]
+
+    # Final scores (IV-E): forward and inverse error at the final pose, both with the penalty.
+    live = np.flatnonzero(~coarse)
+    fwd_all = coarse_err.copy()
+    inv_all = np.full(c_all, np.inf)
+    if len(live):
+        _x, cost = costs(live, pen_all[live])
+        w = weights(live)
+        fwd_all[live] = (w * cost.min(axis=2)).sum(axis=1) / w.sum(axis=1)
+        imin = np.where(w[:, :, None] > 0, cost, np.inf).min(axis=1)
+        if ref_mask is None:
+            inv_all[live] = imin.mean(axis=1)
+        else:
+            rm = ref_mask[live]
+            inv_all[live] = np.where(rm, imin, 0.0).sum(axis=1) / np.maximum(rm.sum(axis=1), 1)
+    err = np.where(coarse, coarse_err, 0.5 * (fwd_all + inv_all))
+    return MatchBatch(
+        error=err,
+        forward=fwd_all,
+        inverse=inv_all,
+        theta=np.arctan2(a_mat[:, 1, 0], a_mat[:, 0, 0]),
+        scale=np.sqrt(np.abs(np.linalg.det(a_mat))),
+        transform=a_mat,
+        shift=shift,
+        kept=np.column_stack([first, last]),
+        iterations=iters,
+        coarse=coarse,
+    )
+
+
+def symmetric_error(a: np.ndarray, b: np.ndarray, cfg: ICPConfig | None = None) -> float:
+    """Symmetric ICP error between two normalised clouds (P, 3), (M, 3): the mean of the
+    forward and inverse errors after matching ``a`` onto ``b`` (IV-E)."""
+    got = match_batch(a, np.asarray(b, dtype=float)[None], cfg or ICPConfig())
+    return float(got.error[0]) if math.isfinite(float(got.error[0])) else math.inf

@@ -1,0 +1,391 @@
+"""Pre-processing of an observation into a normalised point cloud (paper section IV-A).
+
+An observation holds two marker tracks. The *origin* is the marker whose positions vary least
+(smallest position covariance); the *cloud* is the other marker expressed relative to the
+origin, interpolated at the cloud's own instants, so that camera and diver drift that moves
+both cards cancels. The cloud is rotated onto its principal axis, both axes and time are
+normalised to unit length, and the result is a point set ``(x, y, t)`` that ICP can match.
+
+Image y grows downwards; we flip it so that angles are counter-clockwise from the image's
+right, as the diver sees the drawing, and so that "mirror image" means what it says.
+
+Degenerate input is never a crash: :func:`prepare` returns a falsy :class:`Rejected` carrying
+the reason (or :func:`prepare_or_raise` raises :class:`GestureInputError`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from typing import Literal
+
+import numpy as np
+
+from robochat.errors import InputError
+from robochat.gestures.observation import Observation
+
+__all__ = [
+    "GestureInputError",
+    "Prepared",
+    "Rejected",
+    "prepare",
+    "prepare_or_raise",
+    "prepare_windows",
+    "resample",
+]
+
+# Bounds that keep hostile input (a million points) cheap: decimate before any O(N log N) work.
+MAX_RAW_POINTS = 4096
+MIN_POINTS = 5
+# The minor axis must carry at least this share of the major axis' spread; below, it is a line.
+MIN_ASPECT = 0.12
+# A terminal cut may drop at most this share of the arc length at each end.
+MAX_CUT = 0.4
+
+TimeMode = Literal["time", "arclength"]
+AspectMode = Literal["unit", "keep"]
+
+
+class GestureInputError(InputError):
+    """An observation that cannot be a gesture (too few points, a line, one marker ...)."""
+
+
+@dataclass(frozen=True)
+class Rejected:
+    """A falsy pre-processing result: why the observation is not usable."""
+
+    reason: str
+
+    def __bool__(self) -> bool:
+        return False
+
+
+@dataclass(frozen=True, eq=False)
+class Prepared:
+    """A normalised cloud and what pre-processing learnt about it.
+
+    ``points`` has shape (P, 3): x, y along the principal and minor axes (unit-normalised),
+    t in [0, 1]. ``seconds`` has shape (P,): the real time of each point, for features.
+    ``angle`` is the image angle (degrees, counter-clockwise, y up) of the principal axis;
+    ``extent`` the cloud's spread along (principal, minor) axis in pixels; ``side`` the origin
+    card's apparent side length in pixels when the observation knows it.
+    """
+
+    points: np.ndarray
+    seconds: np.ndarray
+    angle: float
+    extent: tuple[float, float]
+    duration: float
+    origin: int
+    cloud_marker: int
+    side: float | None = None
+    isotropy: float = 0.0
+    raw_count: int = 0
+    window: tuple[int, int] = (0, 0)
+    trim_cost: float = 0.0
+
+    def __bool__(self) -> bool:
+        return True
+
+
+def _marker_track(points: np.ndarray, marker: float) -> np.ndarray | str:
+    """Shape (M, 3) t, x, y of one marker in file order, or the reason it is unusable."""
+    rows = points[points[:, 1] == marker][:, [0, 2, 3]]
+    if len(rows) > MAX_RAW_POINTS:
+        # Uniform decimation keeps the shape and bounds all later work (hostile input).
+        idx = np.linspace(0, len(rows) - 1, MAX_RAW_POINTS).round().astype(int)
+        dt_full = np.diff(rows[:, 0])
+        if np.any(dt_full < 0):
+            return f"time goes backwards in the track of marker {int(marker)}"
+        if np.count_nonzero(dt_full == 0) > 0:
+            return f"repeated timestamps in the track of marker {int(marker)}"
+        rows = rows[idx]
+    dt = np.diff(rows[:, 0])
+    if np.any(dt < 0):
+        return f"time goes backwards in the track of marker {int(marker)}"
+    if np.any(dt == 0):
+        return f"repeated timestamps in the track of marker {int(marker)}"
+    return rows
+
+
+def _cloud(obs: Observation) -> tuple[np.ndarray, int, int] | str:
+    """Origin choice and relative cloud (IV-A): shape (M, 3) t, x, y with y up."""
+    pts = np.asarray(obs.points, dtype=float)
+    if pts.ndim != 2 or pts.shape[1] != 4:
+        return f"observation points have shape {pts.shape}; expected (N, 4) t, marker, x, y"
+    if len(pts) == 0:
+        return "empty observation"
+    if not np.all(np.isfinite(pts)):
+        return "observation contains NaN or infinite values"
+    markers, counts = np.unique(pts[:, 1], return_counts=True)
+    if len(markers) < 2:
+        return "only one marker seen; a gesture needs the origin card and the drawing card"
+    # Two cards draw a gesture; with more, the two best-tracked ones are taken.
+    best = markers[np.argsort(-counts, kind="stable")[:2]]
+    tracks = []
+    for m in sorted(best):
+        tr = _marker_track(pts, m)
+        if isinstance(tr, str):
+            return tr
+        tracks.append((int(m), tr))
+    # IV-A: the origin is the marker whose positions have the smallest covariance.
+    spread = [float(np.trace(np.atleast_2d(np.cov(tr[:, 1:].T)))) if len(tr) > 1 else 0.0 for _, tr in tracks]
+    o = int(np.argmin(spread))
+    (origin, otr), (cm, ctr) = tracks[o], tracks[1 - o]
+    if len(ctr) < MIN_POINTS:
+        return f"too few points ({len(ctr)}) for the drawing marker {cm}; need at least {MIN_POINTS}"
+    if len(otr) == 1:
+        ox = np.full(len(ctr), otr[0, 1])
+        oy = np.full(len(ctr), otr[0, 2])
+    else:
+        ox = np.interp(ctr[:, 0], otr[:, 0], otr[:, 1])
+        oy = np.interp(ctr[:, 0], otr[:, 0], otr[:, 2])
+    rel = np.column_stack([ctr[:, 0], ctr[:, 1] - ox, -(ctr[:, 2] - oy)])
+    return rel, origin, cm
+
+
+def resample(track: np.ndarray, n: int) -> np.ndarray:
+    """Resample a polyline (M, 3) t, x, y to ``n`` points equally spaced in arc length.
+
+    Returns shape (n, 4): t (interpolated seconds), x, y, s (arc length fraction in [0, 1]).
+    Used by the fast method: the paper's future work proposes resampling for speed and rhythm
+    invariance.
+    """
+    xy = track[:, 1:3]
+    seg = np.hypot(*np.diff(xy, axis=0).T)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    total = s[-1]
+    if total <= 0:
+        u = np.linspace(0.0, 1.0, len(track))
+        total = 1.0
+        s = u
+    target = np.linspace(0.0, total, n)
+    # np.interp needs increasing abscissae; repeated positions give flat steps, which is fine.
+    t = np.interp(target, s, track[:, 0])
+    x = np.interp(target, s, xy[:, 0])
+    y = np.interp(target, s, xy[:, 1])
+    return np.column_stack([t, x, y, target / total])
+
+
+def _principal_axis(xy: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, float, np.ndarray]:
+    """Unit principal eigenvector (2,), isotropy (minor/major eigenvalue), eigenvalues (2,).
+
+    The eigenvector's sign is arbitrary in PCA; we fix it so that the drawing moves along
+    +axis over time (position-time covariance), else by the third moment, so that the same
+    gesture drawn the same way always lands the same way round (IV-A).
+    """
+    c = xy - xy.mean(axis=0)
+    cov = c.T @ c / len(c)
+    vals, vecs = np.linalg.eigh(cov)
+    e = vecs[:, 1]
+    drift = float(((t - t.mean())[:, None] * c).sum(axis=0) @ e)
+    proj = c @ e
+    scale = math.sqrt(max(vals[1], 1e-300))
+    if abs(drift) > 1e-3 * scale * len(c) * max(float(np.std(t)), 1e-12):
+        sign = 1.0 if drift > 0 else -1.0
+    else:
+        sign = 1.0 if float(np.mean(proj**3)) >= 0 else -1.0
+    iso = float(vals[0] / vals[1]) if vals[1] > 0 else 1.0
+    return e * sign, iso, vals
+
+
+def prepare(
+    obs: Observation,
+    *,
+    points: int | None = 32,
+    time_mode: TimeMode = "arclength",
+    aspect: AspectMode = "unit",
+    rotate: bool = True,
+    cap: int = 256,
+) -> Prepared | Rejected:
+    """Normalise an observation (IV-A). Returns a falsy :class:`Rejected` when degenerate.
+
+    ``points``: resample to this many points (None keeps the observed points, the paper's way).
+    ``time_mode``: "time" keeps real time, "arclength" uses the arc-length fraction
+    (rhythm-invariant; needs resampling). ``aspect``: "unit" normalises both axes to unit
+    length (the paper), "keep" scales both by the principal spread (keeps the shape's aspect).
+    ``rotate``: align the principal axis (the paper); False keeps the image frame.
+    ``cap``: without resampling, observed points are decimated uniformly to at most this many.
+    """
+    got = _cloud(obs)
+    if isinstance(got, str):
+        return Rejected(got)
+    rel, origin, cm = got
+    side = obs.side.get(origin) if obs.side else None
+    return _normalise(rel, origin, cm, side, points, time_mode, aspect, rotate, cap)
+
+
+def prepare_windows(
+    obs: Observation,
+    *,
+    points: int | None = 32,
+    time_mode: TimeMode = "arclength",
+    aspect: AspectMode = "unit",
+    rotate: bool = True,
+    cap: int = 256,
+) -> tuple[Prepared, ...] | Rejected:
+    """The whole observation and its candidate trims of terminal outliers (past IV-C).
+
+    A diver brings the card into view (often from the frame edge) before the first vertex and
+    takes it away after the last; the paper asks divers to pause at vertices. The first and
+    last pauses are therefore candidate start and end points: besides the whole drawing, the
+    windows that drop the movement before the first pause and/or after the last one. Which
+    window is the gesture is decided by matching (the smallest symmetric error). The first
+    window is always the whole observation, as :func:`prepare` makes it.
+    """
+    got = _cloud(obs)
+    if isinstance(got, str):
+        return Rejected(got)
+    rel, origin, cm = got
+    side = obs.side.get(origin) if obs.side else None
+    whole = _normalise(rel, origin, cm, side, points, time_mode, aspect, rotate, cap)
+    if not whole:
+        return whole
+    assert isinstance(whole, Prepared)
+    out = [whole]
+    starts, ends = _terminal_cuts(rel)
+    for a, ca in starts:
+        for b, cb in ends:
+            if a == 0 and b == len(rel) - 1:
+                continue
+            w = _normalise(rel[a : b + 1], origin, cm, side, points, time_mode, aspect, rotate, cap)
+            if w:
+                assert isinstance(w, Prepared)
+                out.append(replace(w, window=(a, b), trim_cost=ca + cb))
+    return tuple(out)
+
+
+def _outside(dropped: np.ndarray, kept: np.ndarray) -> bool:
+    """True when the dropped points reach clearly outside the kept drawing's bounding box
+    (more than 15 % of its diagonal): an approach from elsewhere, not a stroke of the shape."""
+    lo, hi = kept.min(axis=0), kept.max(axis=0)
+    diag = float(np.hypot(*(hi - lo)))
+    if diag <= 0 or len(dropped) == 0:
+        return False
+    out = np.maximum(lo - dropped, 0.0) + np.maximum(dropped - hi, 0.0)
+    return float(np.hypot(out[:, 0], out[:, 1]).max()) > 0.15 * diag
+
+
+def _pause_runs(rel: np.ndarray) -> list[tuple[int, int]]:
+    """Index runs (first, last) where the smoothed speed is below 15 % of the moving speed."""
+    k = 5
+    pad = np.pad(rel[:, 1:3], ((k // 2, k // 2), (0, 0)), mode="edge")
+    kernel = np.ones(k) / k
+    sm = np.column_stack([np.convolve(pad[:, i], kernel, mode="valid") for i in range(2)])
+    step = np.hypot(*np.diff(sm, axis=0).T)
+    speed = step / np.maximum(np.diff(rel[:, 0]), 1e-9)
+    moving = float(np.quantile(speed, 0.75))
+    if moving <= 0:
+        return []
+    slow = np.concatenate([[True], speed < 0.15 * moving])
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], slow.astype(int), [0]])))
+    return [(int(a), int(b) - 1) for a, b in zip(edges[::2], edges[1::2], strict=True)]
+
+
+def _terminal_cuts(rel: np.ndarray, per_end: int = 3) -> tuple[list[tuple[int, float]], list[tuple[int, float]]]:
+    """Candidate first and last indices of the gesture proper, with their trimming cost.
+
+    Besides the track's ends (cost 0): the end of each of the first ``per_end`` pauses after
+    some movement (the start of the last pauses before the final movement) that cut off less
+    than MAX_CUT of the arc length. A cut whose dropped part reaches outside the rest of the
+    drawing (an approach from elsewhere) costs nothing; one that does not costs the arc
+    fraction it drops, since it may be a stroke of the gesture itself.
+    """
+    m = len(rel)
+    starts: list[tuple[int, float]] = [(0, 0.0)]
+    ends: list[tuple[int, float]] = [(m - 1, 0.0)]
+    if m < 3 * MIN_POINTS:
+        return starts, ends
+    runs = _pause_runs(rel)
+    xy = rel[:, 1:3]
+    arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
+    total = arc[-1] if arc[-1] > 0 else 1.0
+    inner = [r for r in runs if r[0] > 0 and r[1] < m - 1]
+    for _a, b in inner:
+        f = float(arc[b] / total)
+        if f >= MAX_CUT or len(starts) > per_end:
+            break
+        starts.append((b, 0.0 if _outside(xy[:b], xy[b:]) else f))
+    for a, _b in inner[::-1]:
+        f = float((total - arc[a]) / total)
+        if f >= MAX_CUT or len(ends) > per_end:
+            break
+        ends.append((a, 0.0 if _outside(xy[a + 1 :], xy[: a + 1]) else f))
+    return starts, ends
+
+
+def _normalise(
+    rel: np.ndarray,
+    origin: int,
+    cm: int,
+    side: float | None,
+    points: int | None,
+    time_mode: TimeMode,
+    aspect: AspectMode,
+    rotate: bool,
+    cap: int,
+) -> Prepared | Rejected:
+    """IV-A on a relative cloud (M, 3) t, x, y (y up): resample, align, normalise."""
+    raw_count = len(rel)
+    if raw_count < MIN_POINTS:
+        return Rejected(f"too few points ({raw_count}); need at least {MIN_POINTS}")
+    duration = float(rel[-1, 0] - rel[0, 0])
+    if duration <= 0:
+        return Rejected("the drawing has no duration")
+    xy = rel[:, 1:3]
+    if float(np.ptp(xy[:, 0])) == 0 and float(np.ptp(xy[:, 1])) == 0:
+        return Rejected("the drawing marker does not move relative to the origin")
+    if points is not None:
+        rs = resample(rel, max(int(points), MIN_POINTS))
+        seconds, xy, frac = rs[:, 0], rs[:, 1:3], rs[:, 3]
+    else:
+        if len(rel) > cap:
+            idx = np.linspace(0, len(rel) - 1, cap).round().astype(int)
+            rel = rel[idx]
+        seconds, xy = rel[:, 0], rel[:, 1:3]
+        frac = None
+    tn = (seconds - seconds[0]) / (seconds[-1] - seconds[0])
+    if time_mode == "arclength" and frac is not None:
+        tn = frac
+    axis, iso, vals = _principal_axis(xy, tn)
+    if vals[1] <= 0 or math.sqrt(max(vals[0], 0.0) / vals[1]) < MIN_ASPECT:
+        return Rejected("the drawing is a line (no spread across its principal axis)")
+    c = xy - xy.mean(axis=0)
+    if rotate:
+        minor = np.array([-axis[1], axis[0]])  # right-handed frame: PCA never mirrors
+        u, v = c @ axis, c @ minor
+        angle = math.degrees(math.atan2(axis[1], axis[0]))
+    else:
+        u, v = c[:, 0], c[:, 1]
+        angle = 0.0
+    su, sv = float(np.std(u)), float(np.std(v))
+    if su <= 0 or sv <= 0:
+        return Rejected("the drawing is a line (no spread across its principal axis)")
+    # Unit length: a uniform segment of length 1 has standard deviation 1/sqrt(12).
+    k = math.sqrt(12.0)
+    if aspect == "unit":
+        un, vn = u / (k * su), v / (k * sv)
+    else:
+        un, vn = u / (k * su), v / (k * su)
+    pts = np.column_stack([un, vn, tn])
+    return Prepared(
+        points=pts,
+        seconds=seconds - seconds[0],
+        angle=angle,
+        extent=(k * su, k * sv),
+        duration=duration,
+        origin=origin,
+        cloud_marker=cm,
+        side=float(side) if side else None,
+        isotropy=iso,
+        raw_count=raw_count,
+        window=(0, raw_count - 1),
+    )
+
+
+def prepare_or_raise(obs: Observation, **kw: object) -> Prepared:
+    """:func:`prepare`, raising :class:`GestureInputError` with the reason instead."""
+    got = prepare(obs, **kw)  # type: ignore[arg-type]
+    if isinstance(got, Rejected):
+        raise GestureInputError(got.reason)
+    return got

@@ -1,0 +1,211 @@
+"""Recognise an observation against a database (paper section IV, decision step).
+
+Every reference is matched in each of its admissible variants, all candidates in one batched
+ICP run (:func:`robochat.gestures.icp.match_batch`). The best variant per reference, the best
+reference per gesture, the best gesture and the runner-up decide; the match is accepted only
+under the acceptance threshold. "No gesture" is a falsy :class:`Recognition` carrying the
+reason and the scores, never an exception.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from robochat.gestures.database import GestureDatabase
+from robochat.gestures.features import Features, measure
+from robochat.gestures.icp import ICPConfig, match_batch
+from robochat.gestures.observation import Observation
+from robochat.gestures.preprocess import Prepared, Rejected, prepare, prepare_windows
+from robochat.gestures.variants import apply_variant
+
+__all__ = ["Recognition", "Recognizer"]
+
+
+@dataclass(frozen=True)
+class Recognition:
+    """The outcome of recognising one observation. Falsy when no gesture was accepted.
+
+    ``gesture`` is the accepted gesture (None when rejected); ``best`` the best-matching
+    gesture even when rejected; ``error`` its symmetric error; ``runner_up`` and
+    ``runner_up_error`` the best other gesture; ``scores`` the best error per gesture;
+    ``variant`` the matched variant of ``reference`` (its source sample id); ``reason``
+    says why it was rejected (empty when accepted).
+    """
+
+    gesture: str | None
+    best: str | None = None
+    error: float = math.inf
+    runner_up: str | None = None
+    runner_up_error: float = math.inf
+    variant: str | None = None
+    reference: str | None = None
+    scores: dict[str, float] = field(default_factory=dict)
+    features: Features | None = None
+    reason: str = ""
+
+    def __bool__(self) -> bool:
+        return self.gesture is not None
+
+    def to_json(self) -> dict[str, object]:
+        def num(v: float) -> float | None:
+            return round(v, 6) if math.isfinite(v) else None
+
+        return {
+            "gesture": self.gesture,
+            "best": self.best,
+            "error": num(self.error),
+            "runner_up": self.runner_up,
+            "runner_up_error": num(self.runner_up_error),
+            "variant": self.variant,
+            "reference": self.reference,
+            "scores": {k: num(v) for k, v in self.scores.items()},
+            "features": self.features.to_json() if self.features else None,
+            "reason": self.reason,
+        }
+
+
+class Recognizer:
+    """Matches observations against a :class:`GestureDatabase`.
+
+    ``config`` overrides the database's matching settings (penalty, iterations, method ...);
+    the pre-processing must stay the database's, since its references were made with it.
+    ``threshold`` overrides the database's acceptance threshold (``math.inf`` accepts all);
+    ``max_ratio`` the database's bound on error / runner-up error (a match must be clearly
+    better than the best other gesture; ``math.inf`` disables it).
+    """
+
+    def __init__(
+        self,
+        database: GestureDatabase,
+        config: ICPConfig | None = None,
+        *,
+        threshold: float | None = None,
+        max_ratio: float | None = None,
+    ) -> None:
+        self.database = database
+        self.config = (config or database.config).resolved()
+        if self.config.prepare_kwargs() != database.config.resolved().prepare_kwargs():
+            raise ValueError(
+                "the config's pre-processing differs from the database's "
+                f"({self.config.prepare_kwargs()} vs {database.config.resolved().prepare_kwargs()}); "
+                "train a database with that config instead"
+            )
+        self.threshold = database.threshold if threshold is None else float(threshold)
+        if max_ratio is None:
+            max_ratio = math.inf if threshold is not None and math.isinf(threshold) else database.max_ratio
+        self.max_ratio = float(max_ratio)
+        self._build()
+
+    def _build(self) -> None:
+        db = self.database
+        clouds, ref_idx, var_names = [], [], []
+        for i, ref in enumerate(db.references):
+            for v in ref.variants:
+                clouds.append(apply_variant(ref.points, v))
+                ref_idx.append(i)
+                var_names.append(v)
+        m = max(len(c) for c in clouds)
+        stack = np.zeros((len(clouds), m, 3))
+        mask = np.zeros((len(clouds), m), dtype=bool)
+        for k, c in enumerate(clouds):
+            stack[k, : len(c)] = c
+            mask[k, : len(c)] = True
+        self._refs = stack
+        self._mask = None if mask.all() else mask
+        self._ref_idx = np.array(ref_idx)
+        self._variants = var_names
+        gi = {g: k for k, g in enumerate(db.gestures)}
+        self._groups = np.array([gi[db.references[i].gesture] for i in ref_idx])
+
+    def prepare(self, obs: Observation) -> tuple[Prepared, ...] | Rejected:
+        """Pre-process as the database's references were: the windows to try (IV-A, IV-C)."""
+        kw = self.config.prepare_kwargs()
+        if self.config.windows:
+            return prepare_windows(obs, **kw)  # type: ignore[arg-type]
+        got = prepare(obs, **kw)  # type: ignore[arg-type]
+        return (got,) if isinstance(got, Prepared) else got
+
+    def recognize(self, obs: Observation) -> Recognition:
+        """Recognise one observation; a falsy result says why nothing was accepted."""
+        prep = self.prepare(obs)
+        if isinstance(prep, Rejected):
+            return Recognition(gesture=None, reason=prep.reason)
+        return self.recognize_prepared(prep)
+
+    def recognize_prepared(self, windows: Prepared | Sequence[Prepared]) -> Recognition:
+        """Decision step on pre-processed windows of one observation (all the same point count)."""
+        db = self.database
+        wins = (windows,) if isinstance(windows, Prepared) else tuple(windows)
+        c0 = len(self._refs)
+        if len(wins) == 1:
+            obs = wins[0].points
+            refs, mask, groups, obs_of = self._refs, self._mask, self._groups, None
+        else:
+            obs = np.stack([w.points for w in wins])
+            refs = np.tile(self._refs, (len(wins), 1, 1))
+            mask = None if self._mask is None else np.tile(self._mask, (len(wins), 1))
+            groups = np.tile(self._groups, len(wins))
+            obs_of = np.repeat(np.arange(len(wins)), c0)
+        got = match_batch(obs, refs, self.config, mask, groups, obs_of)
+        if len(wins) > 1:
+            # A window that cuts what may be a stroke of the gesture pays for it (past IV-C).
+            lam = self.config.trim_weight
+            scale = 1.0 + lam * np.array([w.trim_cost for w in wins])
+            got = replace(got, error=got.error * scale[obs_of])
+        err = np.where(got.coarse, np.inf, got.error)
+        scores: dict[str, float] = {}
+        for k, g in enumerate(db.gestures):
+            sel = groups == k
+            vals = np.where(got.coarse[sel], got.error[sel], err[sel])
+            scores[g] = float(vals.min()) if vals.size else math.inf
+        order = np.argsort(err, kind="stable")
+        b = int(order[0])
+        if not math.isfinite(float(err[b])):
+            return Recognition(gesture=None, scores=scores, reason="no reference could be matched")
+        cand = b % c0
+        prep = wins[b // c0]
+        best_gesture = db.references[self._ref_idx[cand]].gesture
+        runner, runner_err = None, math.inf
+        for g, e in sorted(scores.items(), key=lambda kv: kv[1]):
+            if g != best_gesture:
+                runner, runner_err = g, e
+                break
+        ref = db.references[self._ref_idx[cand]]
+        features = measure(
+            obs_angle=prep.angle,
+            extent=prep.extent,
+            side=prep.side,
+            seconds=prep.seconds,
+            kept=(int(got.kept[b, 0]), int(got.kept[b, 1])),
+            icp_theta=float(got.theta[b]),
+            variant_name=self._variants[cand],
+            ref_angle=ref.frame_angle,
+            ref_mirrored=ref.frame_mirrored,
+            handed=ref.gesture in db.handed,
+        )
+        error = float(err[b])
+        reason = ""
+        if error > self.threshold:
+            reason = f"best match {best_gesture} has error {error:.5f} above the threshold {self.threshold:.5f}"
+        elif error > self.max_ratio * runner_err:
+            reason = (
+                f"best match {best_gesture} ({error:.5f}) is not clearly better than "
+                f"{runner} ({runner_err:.5f}); ratio above {self.max_ratio:g}"
+            )
+        accepted = not reason
+        return Recognition(
+            gesture=best_gesture if accepted else None,
+            best=best_gesture,
+            error=error,
+            runner_up=runner,
+            runner_up_error=runner_err,
+            variant=self._variants[cand],
+            reference=ref.source,
+            scores=scores,
+            features=features,
+            reason=reason,
+        )

@@ -1,0 +1,435 @@
+"""Training: pick references and learn which variants are admissible (paper section IV-F).
+
+Per gesture, the reference is the medoid of its training samples: the sample with the
+smallest mean symmetric error against the others (IV-F); with ``per_gesture=K`` the K
+medoids of a k-medoids clustering (greedy build, then swaps), so that a gesture drawn in
+several styles keeps one reference per style.
+
+Variant admissibility (issue 4, step 2): a variant of gesture A that makes A look like
+another gesture B (the segmented two mirrored is the five; a caret rotated by 180° is a v)
+would silently merge them. Training cross-checks every variant of every reference against
+the training samples of the other gestures: when a sample of B matches A's variant better
+than, or nearly as well as, B's own references, the variant is disabled for A and for B
+(variants are their own inverses). A gesture whose mirror image stays admissible and differs
+from the gesture itself is *handed*: its matches report handedness as a feature. Every
+decision is recorded in the database.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import replace
+
+import numpy as np
+
+from robochat.errors import InputError
+from robochat.gestures.database import Decision, GestureDatabase, Reference
+from robochat.gestures.features import _rot
+from robochat.gestures.icp import ICPConfig, match_batch
+from robochat.gestures.observation import Observation, Sample
+from robochat.gestures.preprocess import Prepared, prepare, prepare_windows
+from robochat.gestures.variants import VARIANTS, apply_variant, compose_variants, variant
+
+__all__ = [
+    "DEFAULT_MAX_RATIO",
+    "DEFAULT_THRESHOLD",
+    "canonical_observation",
+    "error_matrix",
+    "error_tensor",
+    "k_medoids",
+    "mirror_distance",
+    "train_database",
+]
+
+# Acceptance threshold when training data cannot calibrate one (a single sample per gesture).
+DEFAULT_THRESHOLD = 0.003
+DEFAULT_MAX_RATIO = 0.5
+# Never calibrate below this: identical training samples would otherwise reject everything.
+MIN_THRESHOLD = 0.0005
+# A variant of A conflicts with B when a B sample matches it within this factor of B's own error.
+CONFLICT_MARGIN = 1.25
+# ... or, when B has a single sample (its own error is unknown), within this error: about the
+# error between two drawings of one gesture by one person.
+CONFLICT_FLOOR = 0.0025
+MAX_TRAINING_SAMPLES = 400
+# Spatial (time-free) error between a reference's mirror image and its best rotation above
+# which the mirror image counts as a different hand (median over the gesture's references;
+# unit-normalised clouds: symmetric shapes score 0.0003-0.0017 from noise, the half arrow and
+# the segmented digits 0.0026-0.0046).
+HANDED_MIN = 0.0022  # per gesture: bounds the O(n^2) medoid search
+
+
+def error_matrix(
+    observations: Sequence[np.ndarray],
+    references: Sequence[np.ndarray],
+    variants: Sequence[Sequence[str]],
+    cfg: ICPConfig,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Symmetric errors of each observation (P, 3) against each reference, best variant.
+
+    Returns ``errors`` shape (n_obs, n_refs) and ``which`` (n_obs, n_refs): the index into
+    ``variants[r]`` of the best variant. One batched ICP run per observation.
+    """
+    cand, ref_of, var_of = [], [], []
+    for r, (pts, vs) in enumerate(zip(references, variants, strict=True)):
+        for k, v in enumerate(vs):
+            cand.append(apply_variant(pts, v))
+            ref_of.append(r)
+            var_of.append(k)
+    n_obs, n_ref = len(observations), len(references)
+    errors = np.full((n_obs, n_ref), np.inf)
+    which = np.zeros((n_obs, n_ref), dtype=int)
+    if not cand:
+        return errors, which
+    m = max(len(c) for c in cand)
+    stack = np.zeros((len(cand), m, 3))
+    mask = np.zeros((len(cand), m), dtype=bool)
+    for k, c in enumerate(cand):
+        stack[k, : len(c)] = c
+        mask[k, : len(c)] = True
+    ref_arr, var_arr = np.array(ref_of), np.array(var_of)
+    for i, obs in enumerate(observations):
+        got = match_batch(obs, stack, cfg, None if mask.all() else mask, groups=ref_arr)
+        err = np.where(got.coarse, np.inf, got.error)
+        for r in range(n_ref):
+            sel = np.flatnonzero(ref_arr == r)
+            if len(sel):
+                k = sel[int(np.argmin(err[sel]))]
+                errors[i, r] = err[k]
+                which[i, r] = var_arr[k]
+    return errors, which
+
+
+def error_tensor(
+    observations: Sequence[np.ndarray],
+    references: Sequence[np.ndarray],
+    variants: Sequence[str],
+    cfg: ICPConfig,
+) -> np.ndarray:
+    """Shape (n_obs, n_refs, n_variants): the symmetric error of every observation against
+    every reference in every variant; one batched ICP run per observation."""
+    n_ref, n_var = len(references), len(variants)
+    cand = [apply_variant(r, v) for r in references for v in variants]
+    m = max(len(c) for c in cand)
+    stack = np.zeros((len(cand), m, 3))
+    mask = np.zeros((len(cand), m), dtype=bool)
+    for k, c in enumerate(cand):
+        stack[k, : len(c)] = c
+        mask[k, : len(c)] = True
+    out = np.full((len(observations), n_ref, n_var), np.inf)
+    for i, obs in enumerate(observations):
+        got = match_batch(obs, stack, cfg, None if mask.all() else mask)
+        out[i] = np.where(got.coarse, np.inf, got.error).reshape(n_ref, n_var)
+    return out
+
+
+def mirror_distance(points: np.ndarray, step_deg: float = 5.0) -> float:
+    """Time-free symmetric chamfer error (mean squared distance) between a cloud (P, 3) and
+    its mirror image at the best rotation (a sweep in ``step_deg`` steps about the centroid)."""
+    xy = points[:, :2] - points[:, :2].mean(axis=0)
+    mirrored = xy * np.array([1.0, -1.0])
+    ang = np.radians(np.arange(0.0, 360.0, step_deg))
+    rot = np.stack([np.stack([np.cos(ang), -np.sin(ang)], -1), np.stack([np.sin(ang), np.cos(ang)], -1)], -2)
+    cand = mirrored[None] @ rot.transpose(0, 2, 1)  # (A, P, 2)
+    d = ((cand[:, :, None, :] - xy[None, None, :, :]) ** 2).sum(axis=3)
+    sym = 0.5 * (d.min(axis=2).mean(axis=1) + d.min(axis=1).mean(axis=1))
+    return float(sym.min())
+
+
+def k_medoids(dist: np.ndarray, k: int, *, iterations: int = 20) -> list[int]:
+    """Indices of ``k`` medoids of a (n, n) dissimilarity matrix (greedy build, then swaps).
+
+    With k == 1 this is the paper's medoid (IV-F): the sample of smallest mean error.
+    """
+    n = len(dist)
+    if k >= n:
+        return list(range(n))
+    d = np.where(np.isfinite(dist), dist, np.nanmax(np.where(np.isfinite(dist), dist, 0)) * 10 + 1)
+    medoids = [int(np.argmin(d.sum(axis=1)))]
+    while len(medoids) < k:
+        near = d[:, medoids].min(axis=1)
+        gain = np.maximum(near[None, :] - d, 0).sum(axis=1)
+        gain[medoids] = -1
+        medoids.append(int(np.argmax(gain)))
+    cost = d[:, medoids].min(axis=1).sum()
+    for _ in range(iterations):  # capped swap phase
+        improved = False
+        for mi in range(k):
+            for cand in range(n):
+                if cand in medoids:
+                    continue
+                trial = medoids.copy()
+                trial[mi] = cand
+                c = d[:, trial].min(axis=1).sum()
+                if c < cost - 1e-12:
+                    medoids, cost, improved = trial, c, True
+        if not improved:
+            break
+    return sorted(medoids)
+
+
+def canonical_observation(vertices: Sequence[tuple[float, float]], *, size: float = 200.0) -> Observation:
+    """A clean observation of a vertex path (x right, y up, unit box): constant speed, 2 s."""
+    v = np.asarray(vertices, dtype=float) * size
+    seg = np.hypot(*np.diff(v, axis=0).T)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    u = np.linspace(0.0, s[-1], 90)
+    x, y = np.interp(u, s, v[:, 0]), np.interp(u, s, v[:, 1])
+    t = np.linspace(0.0, 2.0, len(u))
+    free = np.column_stack([t, 320 + x, 240 - y])  # image y points down
+    origin = np.column_stack([t, np.full_like(t, 320.0), np.full_like(t, 240.0)])
+    return Observation.from_tracks({0: origin, 1: free})
+
+
+def _frame(ref: Prepared, template: Prepared | None, cfg: ICPConfig) -> tuple[float, bool]:
+    """The reference's principal-axis frame in the gesture's canonical frame (angle, mirrored).
+
+    With a canonical template, match the reference onto it over all variants: the chain
+    Rot(-theta) . V . Rot(-template angle) maps canonical -> reference frame. Without one, the
+    canonical frame is the training image itself.
+    """
+    if template is None:
+        return ref.angle, False
+    cands = np.stack([apply_variant(template.points, v) for v in VARIANTS])
+    got = match_batch(ref.points, cands, replace(cfg, prune_after=0))
+    b = int(np.argmin(got.error))
+    f = _rot(-math.degrees(float(got.theta[b]))) @ variant(VARIANTS[b]).spatial @ _rot(-template.angle)
+    mirrored = float(np.linalg.det(f)) < 0
+    g = (np.diag([1.0, -1.0]) @ f) if mirrored else f
+    return -math.degrees(math.atan2(g[1, 0], g[0, 0])), mirrored
+
+
+def _templates() -> Mapping[str, Sequence[tuple[float, float]]]:
+    from robochat.gestures.simulate import GESTURE_PATHS
+
+    return GESTURE_PATHS
+
+
+def _windows(o: Observation, cfg: ICPConfig) -> tuple[Prepared, ...] | None:
+    kw = cfg.prepare_kwargs()
+    if cfg.windows:
+        got = prepare_windows(o, **kw)  # type: ignore[arg-type]
+        return got if isinstance(got, tuple) else None
+    one = prepare(o, **kw)  # type: ignore[arg-type]
+    return (one,) if isinstance(one, Prepared) else None
+
+
+def _template(
+    gesture: str, templates: Mapping[str, Sequence[tuple[float, float]]], cfg: ICPConfig
+) -> Prepared | None:
+    if gesture not in templates:
+        return None
+    got = prepare(canonical_observation(templates[gesture]), **cfg.prepare_kwargs())  # type: ignore[arg-type]
+    return got if isinstance(got, Prepared) else None
+
+
+def _best_window(
+    wins: Sequence[Prepared], refs: Sequence[np.ndarray], var_all: Sequence[str], cfg: ICPConfig
+) -> Prepared:
+    """The window of a sample that best matches any of ``refs`` (in any variant)."""
+    if len(wins) == 1:
+        return wins[0]
+    e, _ = error_matrix([w.points for w in wins], refs, [tuple(var_all)] * len(refs), cfg)
+    return wins[int(np.argmin(e.min(axis=1)))]
+
+
+def train_database(
+    samples: Iterable[Sample] | Mapping[str, Sequence[Observation]],
+    *,
+    per_gesture: int = 1,
+    config: ICPConfig | None = None,
+    threshold: float | None = None,
+    max_ratio: float = DEFAULT_MAX_RATIO,
+    variants: Sequence[str] = VARIANTS,
+    cross_check: bool = True,
+    templates: Mapping[str, Sequence[tuple[float, float]]] | None = None,
+    meta: Mapping[str, object] | None = None,
+) -> GestureDatabase:
+    """Train a database from samples (IV-F).
+
+    ``samples``: :class:`Sample` objects (as from ``iter_dataset``; gestures whose name starts
+    with ``_`` are non-gestures, used to keep the threshold below them) or a mapping
+    ``{gesture: [Observation, ...]}``. ``per_gesture``: references per gesture (K medoids;
+    all samples when there are at most K). ``threshold``: the acceptance threshold; None
+    calibrates it from the leave-one-out errors (and the non-gestures). ``max_ratio``: a
+    match must have at most this share of the runner-up's error. ``variants``: the
+    candidate variants before the cross-check. ``templates``: canonical vertex paths that
+    define orientation (default: the six gestures of issue 4). Raises :class:`InputError`
+    when no gesture has a usable sample.
+    """
+    cfg = (config or ICPConfig()).resolved()
+    if templates is None:
+        templates = _templates()
+    items: list[tuple[str, str, Observation]] = []
+    if isinstance(samples, Mapping):
+        for g, obs_list in samples.items():
+            for n, o in enumerate(obs_list):
+                items.append((g, f"{g}/{n}", o))
+    else:
+        for s in samples:
+            items.append((s.gesture, f"{s.user}/{s.gesture}/{s.path.name}", s.observation))
+    by_gesture: dict[str, list[tuple[str, tuple[Prepared, ...]]]] = {}
+    noise: list[tuple[Prepared, ...]] = []
+    rejected: list[str] = []
+    for g, sid, o in items:
+        wins = _windows(o, cfg)
+        if wins is None:
+            rejected.append(sid)
+            continue
+        if g.startswith("_"):
+            noise.append(wins)
+        else:
+            by_gesture.setdefault(g, []).append((sid, wins))
+    if not by_gesture:
+        raise InputError("no usable training sample (every sample was rejected or none given)")
+    gestures = tuple(by_gesture)
+    var_all = tuple(v for v in VARIANTS if v in set(variants)) or ("identity",)
+    train_cfg = replace(cfg, prune_after=0)
+
+    # IV-F: medoids per gesture from the within-gesture error matrix (all candidate variants).
+    # With windows, a second round re-picks each sample's window against the first medoids,
+    # so that lead-ins do not end up in the references.
+    chosen: dict[str, list[int]] = {}
+    loo: dict[str, np.ndarray] = {}
+    picked: dict[str, list[Prepared]] = {}
+    for g, items_g in by_gesture.items():
+        items_g[:] = items_g[:MAX_TRAINING_SAMPLES]
+        cur = [w[0] for _, w in items_g]
+        tpl = _template(g, templates, cfg) if cfg.windows else None
+        if tpl is not None:
+            # The canonical path picks each sample's window: lead-ins never seed a medoid.
+            cur = [_best_window(w, [tpl.points], var_all, train_cfg) for _, w in items_g]
+        rounds = 2 if cfg.windows and len(cur) > 1 and tpl is None else 1
+        for rnd in range(rounds):
+            pts = [p.points for p in cur]
+            if len(pts) == 1:
+                chosen[g], loo[g] = [0], np.array([np.inf])
+                break
+            e, _ = error_matrix(pts, pts, [var_all] * len(pts), train_cfg)
+            d = 0.5 * (e + e.T)
+            np.fill_diagonal(d, 0.0)
+            chosen[g] = k_medoids(d, per_gesture)
+            loo[g] = (d + np.diag(np.full(len(d), np.inf))).min(axis=1)
+            if rnd == rounds - 1:
+                break
+            meds = [cur[i].points for i in chosen[g]]
+            cur = [
+                cur[i] if i in chosen[g] else _best_window(wins, meds, var_all, train_cfg)
+                for i, (_sid, wins) in enumerate(items_g)
+            ]
+        picked[g] = cur
+
+    ref_list: list[tuple[str, str, Prepared]] = [
+        (g, by_gesture[g][i][0], picked[g][i]) for g in gestures for i in chosen[g]
+    ]
+    allowed: dict[str, set[str]] = {g: set(var_all) for g in gestures}
+    decisions: list[Decision] = []
+    if cross_check and len(gestures) > 1:
+        ref_pts = [p.points for _, _, p in ref_list]
+        ref_g = np.array([gestures.index(g) for g, _, _ in ref_list])
+        ref_sid = [sid for _, sid, _ in ref_list]
+        obs_pts, obs_g, obs_sid, obs_own = [], [], [], []
+        for gi, g in enumerate(gestures):
+            for i, p in enumerate(picked[g]):
+                obs_pts.append(p.points)
+                obs_g.append(gi)
+                obs_sid.append(by_gesture[g][i][0])
+                obs_own.append(loo[g][i])
+        tensor = error_tensor(obs_pts, ref_pts, var_all, train_cfg)  # (n_obs, n_ref, n_var)
+        for vi, v in enumerate(var_all):
+            if v == "identity":
+                continue
+            for si in range(len(obs_pts)):
+                b = obs_g[si]
+                mine = (ref_g == b) & np.array([sid != obs_sid[si] for sid in ref_sid])
+                own_err = tensor[si][mine].min() if mine.any() else np.inf
+                if not np.isfinite(own_err):
+                    own_err = obs_own[si]
+                limit = own_err * CONFLICT_MARGIN if np.isfinite(own_err) else CONFLICT_FLOOR
+                for ri in np.flatnonzero(ref_g != b):
+                    a = gestures[ref_g[ri]]
+                    e = float(tensor[si, ri, vi])
+                    if v in allowed[a] and e <= limit:
+                        # A in v looks like B, so A in v.u looks like B in u for the
+                        # rotations and reversals u that B admits (and B in v.u like A in
+                        # u): disable that coset too, since the samples need not show it.
+                        bad_a = {compose_variants(v, u) for u in allowed[gestures[b]] if not variant(u).mirror}
+                        bad_b = {compose_variants(v, u) for u in allowed[a] if not variant(u).mirror}
+                        for x, y, bad in ((a, gestures[b], bad_a), (gestures[b], a, bad_b)):
+                            for u in sorted(bad - {"identity"}):
+                                if u in allowed[x]:
+                                    allowed[x].discard(u)
+                                    decisions.append(Decision(x, u, y, e, float(own_err), "disabled"))
+
+    handed: set[str] = set()
+    for g in gestures:
+        if not any(variant(v).mirror for v in allowed[g]):
+            continue
+        # Handed: the mirror image is admissible and differs in shape from every rotation of
+        # the gesture (half_arrow: the other turn direction); a square's mirror is a square.
+        dist = float(np.median([mirror_distance(p.points) for gg, _, p in ref_list if gg == g]))
+        if dist > HANDED_MIN:
+            handed.add(g)
+            first_m = next(v for v in VARIANTS if variant(v).mirror and v in allowed[g])
+            decisions.append(Decision(g, first_m, g, dist, HANDED_MIN, "handedness"))
+
+    # Acceptance threshold: above nearly all leave-one-out own errors, below every non-gesture.
+    finite = np.concatenate([x[np.isfinite(x)] for x in loo.values()]) if loo else np.zeros(0)
+    calib: dict[str, object] = {}
+    if threshold is None:
+        thr = float(np.quantile(finite, 0.99)) * 1.3 if len(finite) >= 5 else DEFAULT_THRESHOLD
+        if noise:
+            rec_db = GestureDatabase(
+                references=tuple(_make_refs(ref_list, allowed, templates, cfg)),
+                config=cfg, threshold=math.inf, max_ratio=max_ratio, gestures=gestures,
+                handed=frozenset(handed),
+            )
+            from robochat.gestures.recognizer import Recognizer
+
+            rz = Recognizer(rec_db, max_ratio=max_ratio)
+            got = [rz.recognize_prepared(w) for w in noise]
+            # Only non-gestures that pass the ratio test can be accepted: stay below those.
+            passing = [r.error for r in got if r.error <= max_ratio * r.runner_up_error]
+            if passing:
+                lowest = float(min(passing))
+                calib["lowest_noise_error"] = round(lowest, 6)
+                thr = min(thr, lowest * 0.95)
+        threshold = max(thr, MIN_THRESHOLD)
+    calib["loo_q99"] = round(float(np.quantile(finite, 0.99)), 6) if len(finite) else None
+
+    info: dict[str, object] = {
+        "samples": {g: len(v) for g, v in by_gesture.items()},
+        "noise_samples": len(noise),
+        "rejected": rejected[:50],
+        "per_gesture": per_gesture,
+        "calibration": calib,
+    }
+    info.update(dict(meta or {}))
+    return GestureDatabase(
+        references=tuple(_make_refs(ref_list, allowed, templates, cfg)),
+        config=cfg,
+        threshold=float(threshold),
+        max_ratio=max_ratio,
+        gestures=gestures,
+        handed=frozenset(handed),
+        decisions=tuple(decisions),
+        meta=info,
+    )
+
+
+def _make_refs(
+    ref_list: Sequence[tuple[str, str, Prepared]],
+    allowed: Mapping[str, set[str]],
+    templates: Mapping[str, Sequence[tuple[float, float]]],
+    cfg: ICPConfig,
+) -> list[Reference]:
+    tpl_cache: dict[str, Prepared | None] = {}
+    out = []
+    for g, sid, p in ref_list:
+        if g not in tpl_cache:
+            tpl_cache[g] = _template(g, templates, cfg)
+        angle, mirrored = _frame(p, tpl_cache[g], cfg)
+        vs = tuple(v for v in VARIANTS if v in allowed[g]) or ("identity",)
+        out.append(Reference(g, p.points, vs, sid, angle, mirrored))
+    return out

@@ -1,0 +1,179 @@
+"""Decision step, variant admissibility and the default database (paper IV, IV-F)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from robochat._resources import shared_file
+from robochat.gestures import (
+    GESTURES,
+    VARIANTS,
+    GestureDatabase,
+    ICPConfig,
+    Observation,
+    Recognition,
+    Recognizer,
+    default_database,
+    simulate,
+    train_database,
+)
+from robochat.gestures.variants import variant
+
+from ._helpers import gesture_observation, move
+
+
+@pytest.fixture(scope="module")
+def clean_db() -> GestureDatabase:
+    """One clean reference per gesture: the references are the observations themselves."""
+    return train_database({g: [gesture_observation(g)] for g in GESTURES}, threshold=0.01)
+
+
+@given(
+    gesture=st.sampled_from(GESTURES),
+    angle=st.floats(0, 360),
+    scale=st.floats(0.3, 3.0),
+    dx=st.floats(-1000, 1000),
+    dy=st.floats(-1000, 1000),
+    dt=st.floats(-1000, 1000),
+)
+def test_a_reference_moved_rigidly_scaled_or_time_shifted_is_itself(
+    clean_db: GestureDatabase, gesture: str, angle: float, scale: float, dx: float, dy: float, dt: float
+) -> None:
+    obs = move(gesture_observation(gesture), angle_deg=angle, scale=scale, dx=dx, dy=dy, dt=dt)
+    got = Recognizer(clean_db).recognize(obs)
+    assert got, got.reason
+    assert got.gesture == gesture
+    assert got.error < 1e-6
+    assert got.runner_up != gesture and got.runner_up_error > got.error
+
+
+@pytest.mark.parametrize("method", ["fast", "paper"])
+def test_both_methods_recognise_clean_references(method: str) -> None:
+    cfg = ICPConfig(method=method)  # type: ignore[arg-type]
+    db = train_database({g: [gesture_observation(g)] for g in GESTURES}, config=cfg, threshold=0.01)
+    rec = Recognizer(db)
+    for g in GESTURES:
+        got = rec.recognize(move(gesture_observation(g), angle_deg=90.0, scale=0.5))
+        assert got.best == g
+
+
+def test_rejection_is_falsy_and_carries_reason_and_scores(clean_db: GestureDatabase) -> None:
+    t = np.linspace(0, 2, 60)
+    spiral = np.column_stack([t, 320 + 40 * t * np.cos(9 * t), 240 + 40 * t * np.sin(9 * t)])
+    still = np.column_stack([t, np.full(60, 50.0), np.full(60, 50.0)])
+    got = Recognizer(clean_db, threshold=1e-4).recognize(Observation.from_tracks({0: still, 1: spiral}))
+    assert not got
+    assert got.gesture is None and got.best in GESTURES
+    assert "threshold" in got.reason
+    assert set(got.scores) == set(GESTURES)
+    assert got.runner_up in GESTURES and got.runner_up != got.best
+    degenerate = Recognizer(clean_db).recognize(Observation(points=np.zeros((0, 4))))
+    assert not degenerate and "empty" in degenerate.reason
+    assert isinstance(degenerate, Recognition) and degenerate.to_json()["gesture"] is None
+
+
+def test_hostile_input_is_rejected_not_raised(clean_db: GestureDatabase) -> None:
+    rec = Recognizer(clean_db)
+    bad = gesture_observation("square").points.copy()
+    bad[3, 3] = np.inf
+    for obs in (Observation(points=bad), Observation(points=np.ones((3, 4)))):
+        got = rec.recognize(obs)
+        assert not got and got.reason
+
+
+def _simulated(gesture: str, seed: int, **kw: object) -> simulate.Drawing:
+    return simulate.simulate(gesture, np.random.default_rng(seed), **kw)  # type: ignore[arg-type]
+
+
+def test_square_and_hourglass_are_told_apart_by_time() -> None:
+    rec = Recognizer(default_database())
+    for seed in range(6):
+        for g in ("square", "hourglass"):
+            got = rec.recognize(_simulated(g, seed, clean=True).observation)
+            assert got.best == g, (seed, g, got.scores)
+
+
+def test_two_and_five_are_not_merged() -> None:
+    db = default_database()
+    for g, other in (("two", "five"), ("five", "two")):
+        for ref in db.by_gesture(g):
+            assert not any(variant(v).mirror for v in ref.variants)
+        assert any(d.gesture == g and d.other == other and d.action == "disabled" for d in db.decisions)
+    rec = Recognizer(db)
+    for seed in range(6):
+        for g in ("two", "five"):
+            got = rec.recognize(_simulated(g, 100 + seed, clean=True).observation)
+            assert got.best == g, (seed, g, got.scores)
+
+
+def test_training_disables_the_variants_that_merge_two_and_five() -> None:
+    data = {g: [_simulated(g, s, clean=True).observation for s in range(3)] for g in ("two", "five", "square")}
+    db = train_database(data)
+    for g in ("two", "five"):
+        allowed = set(db.by_gesture(g)[0].variants)
+        assert allowed and all(not variant(v).mirror for v in allowed)
+    assert {v for v in VARIANTS if variant(v).mirror} <= set(db.by_gesture("square")[0].variants)
+    assert "half_arrow" not in db.handed and "two" not in db.handed
+
+
+def test_half_arrow_handedness_and_orientation() -> None:
+    rec = Recognizer(default_database())
+    assert "half_arrow" in default_database().handed
+    for seed in range(8):
+        hand = "left" if seed % 2 else "right"
+        d = _simulated("half_arrow", 200 + seed, clean=True, handedness=hand)
+        got = rec.recognize(d.observation)
+        assert got.best == "half_arrow"
+        assert got.features is not None
+        assert got.features.handedness == hand
+        shaft = (d.rotation_deg + (180.0 if d.mirrored else 0.0)) % 360.0
+        diff = (got.features.orientation - shaft + 180.0) % 360.0 - 180.0
+        assert abs(diff) < 10.0
+
+
+def test_features_size_in_card_units_and_duration() -> None:
+    rec = Recognizer(default_database())
+    d = _simulated("square", 7, clean=True, size_px=240.0)
+    got = rec.recognize(d.observation)
+    assert got.features is not None
+    assert got.features.size_unit == "card"
+    # The same drawing seen from twice as far: half the pixels, same size in cards.
+    far = move(d.observation, scale=0.5)
+    far_got = rec.recognize(far)
+    assert far_got.features is not None
+    assert far_got.features.size == pytest.approx(got.features.size, rel=0.02)
+    assert got.features.duration == pytest.approx(d.duration_s, abs=0.5)
+    no_side = rec.recognize(Observation(points=d.observation.points))
+    assert no_side.features is not None and no_side.features.size_unit == "px"
+
+
+def test_simulated_divers_are_recognised_by_the_default_database() -> None:
+    rec = Recognizer(default_database(), threshold=math.inf)
+    rng = np.random.default_rng(12345)
+    hits = total = 0
+    for _ in range(3):
+        diver = simulate.SimulatedDiver.random(rng)
+        for g in GESTURES:
+            for _ in range(3):
+                hits += rec.recognize(simulate.draw(g, rng, diver)).best == g
+                total += 1
+    # The full evaluation (benchmarks/gesture_accuracy.py) measures ~99 %; 54 samples here.
+    assert hits / total >= 0.85
+
+
+def test_default_database_loads_from_the_shared_folder() -> None:
+    path = shared_file("gestures", "default_db.json")
+    db = GestureDatabase.load(path)
+    assert set(db.gestures) == set(GESTURES)
+    assert db.config.method == "fast"
+    assert 0 < db.threshold < 1
+
+
+def test_config_with_other_preprocessing_is_refused(clean_db: GestureDatabase) -> None:
+    with pytest.raises(ValueError, match="pre-processing"):
+        Recognizer(clean_db, ICPConfig(points=64))
