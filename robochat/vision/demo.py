@@ -19,6 +19,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from robochat.gestures import GestureDatabase
 from robochat.interpreter import read_trace
 from robochat.interpreter.plot import plot_trace
 from robochat.language import Program, parse_program
@@ -60,7 +61,7 @@ def run_demo(
     size: tuple[int, int] = (640, 480),
     fps: float = 15.0,
     seed: int = 2,
-    database: str | Path | None = None,
+    database: str | Path | GestureDatabase | None = None,
     on_event: Callable[[VisionEvent], None] | None = None,
     progress: Callable[[str, int, int | None], None] | None = None,
 ) -> DemoResult:

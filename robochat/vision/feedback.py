@@ -115,7 +115,15 @@ class GestureEvent(VisionEvent):
     def describe(self) -> str:
         span = f"{self.t_start:.2f}-{self.t:.2f} s"
         if self.gesture:
-            return f"{self.t:8.2f} s  gesture {self.gesture} ({span}) -> {' '.join(self.tokens) or '(nothing)'}"
+            f = self.recognition.get("features") or {}
+            bits = [str(f["handedness"])] if f.get("handedness") else []
+            if isinstance(f.get("size"), int | float):
+                unit = {"card": "card widths", "px": "px"}.get(str(f.get("size_unit")), "")
+                bits.append(f"size {f['size']:.1f} {unit}".rstrip())
+            if isinstance(f.get("orientation"), int | float):
+                bits.append(f"{f['orientation']:.0f} deg")
+            what = f"{span}{', ' if bits else ''}{', '.join(bits)}"
+            return f"{self.t:8.2f} s  gesture {self.gesture} ({what}) -> {' '.join(self.tokens) or '(nothing)'}"
         best = self.recognition.get("best")
         near = f"; closest: {best}" if best else ""
         return f"{self.t:8.2f} s  gesture REJECTED ({span}): {self.reason}{near}"

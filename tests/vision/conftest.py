@@ -4,8 +4,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 
+from robochat.errors import RoboChatError
 from robochat.gestures import GestureDatabase
 from robochat.vision.render import RenderResult, Script, render_video
 
@@ -13,20 +15,38 @@ SIZE = (320, 240)
 FPS = 15.0
 
 
-@pytest.fixture(scope="session")
-def database(tmp_path_factory: pytest.TempPathFactory) -> GestureDatabase:
-    """The shipped gesture database; a small one trained from simulated divers if it is missing."""
+def _shipped() -> GestureDatabase | None:
     from robochat.gestures import default_database
 
     try:
         return default_database()
-    except Exception:  # noqa: BLE001 - the gestures part may not have shipped it yet
-        from robochat.gestures import iter_dataset, train_database
-        from robochat.gestures.simulate import generate_dataset
+    except RoboChatError:  # gestures/default_db.json is missing or unreadable
+        return None
 
-        root = tmp_path_factory.mktemp("simdivers")
-        generate_dataset(root, users=3, samples_per_gesture=6, noise_per_user=5, seed=3)
-        return train_database(iter_dataset(root), per_gesture=3)
+
+@pytest.fixture(scope="session")
+def shipped_database() -> GestureDatabase:
+    """The shipped gesture database, for tests whose scenes hold gestures; skip if it is missing."""
+    db = _shipped()
+    if db is None:
+        pytest.skip("the shipped gesture database gestures/default_db.json is missing")
+    return db
+
+
+@pytest.fixture(scope="session")
+def tiny_database() -> GestureDatabase:
+    """Two clean drawings per gesture: trains in a second, and accepts almost nothing real."""
+    from robochat.gestures import train_database
+    from robochat.gestures.simulate import GESTURE_PATHS, simulate
+
+    rng = np.random.default_rng(0)
+    return train_database({g: [simulate(g, rng, clean=True).observation for _ in range(2)] for g in GESTURE_PATHS})
+
+
+@pytest.fixture(scope="session")
+def database(tiny_database: GestureDatabase) -> GestureDatabase:
+    """For card-only scenes: the shipped database, or the tiny one when it is missing."""
+    return _shipped() or tiny_database
 
 
 class Scenes:

@@ -55,11 +55,11 @@ def test_bad_deck_exits_1_naming_file_and_line(tmp_path: Path, capsys) -> None:
     assert f"{bad}:7" in err and "WIGGLE" in err
 
 
-def test_replay_cli_with_another_database(scenes, database, tmp_path: Path, capsys) -> None:
+def test_replay_cli_with_another_database(scenes, shipped_database, tmp_path: Path, capsys) -> None:
     scene = scenes.get("fig1", fig1_script())
-    watch(scene.path, database=database, journal=tmp_path / "j.jsonl")
+    watch(scene.path, database=shipped_database, journal=tmp_path / "j.jsonl")
     db = tmp_path / "db.json"
-    database.save(db)
+    shipped_database.save(db)
     assert main(["replay", str(tmp_path / "j.jsonl"), "--db", str(db), "--trace", str(tmp_path / "t.jsonl")]) == 0
     assert "gesture two" in capsys.readouterr().out
     assert len((tmp_path / "t.jsonl").read_text().splitlines()) == 8
@@ -78,8 +78,8 @@ def test_gestures_record_writes_one_csv_per_gesture(scenes, tmp_path: Path, caps
     assert obs.markers == [deck.origin, deck.free] and obs.duration > 1.0
 
 
-def test_demo_yields_fig1_and_writes_its_folder(database, tmp_path: Path) -> None:
-    res = run_demo(tmp_path / "demo", size=(320, 240), database=database)
+def test_demo_yields_fig1_and_writes_its_folder(shipped_database, tmp_path: Path) -> None:
+    res = run_demo(tmp_path / "demo", size=(320, 240), database=shipped_database)
     assert res.ok
     for name in ("scene.avi", "annotated.avi", "journal.jsonl", "trace.jsonl", "path.png"):
         assert (tmp_path / "demo" / name).stat().st_size > 0

@@ -17,10 +17,10 @@ from robochat.vision.watch import replay, watch
 
 
 @pytest.fixture(scope="module")
-def fig1(scenes, database, tmp_path_factory):
+def fig1(scenes, shipped_database, tmp_path_factory):
     scene = scenes.get("fig1", fig1_script())
     out = tmp_path_factory.mktemp("fig1")
-    res = watch(scene.path, database=database, trace=out / "trace.jsonl", journal=out / "journal.jsonl")
+    res = watch(scene.path, database=shipped_database, trace=out / "trace.jsonl", journal=out / "journal.jsonl")
     return scene, res, out
 
 
@@ -46,7 +46,7 @@ def test_fig1_robot_swims_the_square_back_to_the_start(fig1) -> None:
     assert trace[-1]["t_end"] == pytest.approx(execute.t + 16.0)
 
 
-def test_journal_is_flushed_per_event_and_replay_reproduces_the_program(fig1, database, tmp_path) -> None:
+def test_journal_records_and_replay_reproduces_the_program(fig1, shipped_database, tiny_database, tmp_path) -> None:
     _, res, out = fig1
     lines = (out / "journal.jsonl").read_text().splitlines()
     records = [json.loads(x) for x in lines]
@@ -56,9 +56,13 @@ def test_journal_is_flushed_per_event_and_replay_reproduces_the_program(fig1, da
         assert kind in kinds
     gesture = next(r for r in records if r["type"] == "gesture")
     assert len(gesture["observation"]["points"]) > 10 and gesture["observation"]["side"]
-    again = replay(out / "journal.jsonl", database=database, trace=tmp_path / "t.jsonl")
+    again = replay(out / "journal.jsonl", database=shipped_database, trace=tmp_path / "t.jsonl")
     assert list(again.programs) == list(res.programs)
     assert read_trace(tmp_path / "t.jsonl") == read_trace(out / "trace.jsonl")
+    # Replayed with another database, the gesture is recognised anew: here it is rejected.
+    other = replay(out / "journal.jsonl", database=tiny_database)
+    assert [g.gesture for g in other.of("gesture")] == [None]
+    assert list(other.programs) != list(res.programs)
 
 
 def test_journal_lines_are_on_disk_while_the_session_runs(scenes, database, tmp_path) -> None:
@@ -108,11 +112,11 @@ def test_repeated_card_must_leave_the_view_to_count_twice(scenes, database) -> N
     assert list(res.programs) == [parse_program("4 4 DURATION HOVER EXECUTE")]
 
 
-def test_non_gesture_is_rejected_and_leaves_the_program_unchanged(scenes, database) -> None:
+def test_non_gesture_is_rejected_and_leaves_the_program_unchanged(scenes, shipped_database) -> None:
     script = Script().cards("3 DURATION").noise("spiral").cards("HOVER EXECUTE")
     scene = scenes.get("noise", script)
     assert any(isinstance(s, GestureShot) for s in scene.shots)
-    res = watch(scene.path, database=database)
+    res = watch(scene.path, database=shipped_database)
     gestures = res.of("gesture")
     assert len(gestures) == 1 and gestures[0].gesture is None and gestures[0].reason
     assert list(res.programs) == [parse_program("3 DURATION HOVER EXECUTE")]
@@ -158,3 +162,17 @@ def test_image_folder_source(scenes, database, tmp_path: Path) -> None:
         i += 1
     res = watch(tmp_path, database=database, fps=scene.fps)
     assert list(res.programs) == [parse_program("4 4 DURATION HOVER EXECUTE")]
+
+
+def test_gesture_features_become_command_parameters(scenes, shipped_database) -> None:
+    # A half arrow: its handedness picks TURN_LEFT or TURN_RIGHT, its direction the ANGLE (45 deg bins).
+    script = (
+        Script().cards("2 DURATION")
+        .gesture("half_arrow", rotation_deg=45, handedness="left")
+        .gesture("half_arrow", rotation_deg=270, handedness="right")
+        .cards("EXECUTE")
+    )  # fmt: skip
+    res = watch(scenes.get("arrows", script).path, database=shipped_database)
+    assert [g.gesture for g in res.of("gesture")] == ["half_arrow", "half_arrow"]
+    assert list(res.programs) == [parse_program("2 DURATION 4 5 ANGLE TURN_LEFT 9 0 ANGLE TURN_RIGHT EXECUTE")]
+    assert res.pose.heading % 360 == pytest.approx(315.0)
