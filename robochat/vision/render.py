@@ -249,6 +249,11 @@ class SceneRenderer:
         trans = np.array(self.water.transmission)
         lut = levels * trans + np.array(self.water.haze) * (1.0 - trans)
         self._lut = np.clip(np.round(lut), 0, 255).astype(np.uint8).reshape(256, 1, 3)
+        # Vignetting of the dome port: the corners lose about a third of their light.
+        vy = np.linspace(-1.0, 1.0, self.size[1])[:, None]
+        vx = np.linspace(-1.0, 1.0, self.size[0])[None, :]
+        v = 1.0 - 0.33 * np.clip((vx**2 + vy**2) / 2.0, 0.0, 1.0) ** 1.5
+        self._vignette = np.repeat((v * 255).astype(np.uint8)[..., None], 3, axis=2)
 
     # -- layout -------------------------------------------------------------------------
 
@@ -380,6 +385,12 @@ class SceneRenderer:
         floor = sand * (0.8 + 0.2 * (y - 0.7) / 0.3)[..., None] + (grain + ripples)[..., None]
         mask = np.clip((y - horizon) * 40.0, 0.0, 1.0)[..., None]
         img = water * (1 - mask) + floor * mask
+        # Shafts of sunlight slanting down through the water, fading with depth.
+        rays = np.zeros((H, W))
+        for _ in range(5):
+            x0, width, tilt = self._rng.uniform(0.0, 1.0), self._rng.uniform(0.02, 0.07), self._rng.uniform(-0.3, 0.3)
+            rays += np.exp(-(((x - x0 - tilt * y) / width) ** 2)) * self._rng.uniform(0.4, 1.0)
+        img = img + (18.0 * rays * np.clip(1.0 - y / 0.8, 0.0, 1.0))[..., None] * np.array([1.0, 1.0, 0.8])
         self._pad = pad
         return np.clip(img, 0, 255).astype(np.uint8)
 
@@ -442,10 +453,18 @@ class SceneRenderer:
     def _arm(self, frame: np.ndarray, track: _Track, quad: np.ndarray) -> None:
         """The diver's forearm (a dark wetsuit) reaching for the card's lower edge."""
         hand = (quad[2] + quad[3]) / 2.0
-        start = np.array(track.arm_from)
-        thick = max(3, int(track.side * 0.45))
-        cv2.line(frame, tuple(int(v) for v in start), tuple(int(v) for v in hand), (48, 44, 40), thick, cv2.LINE_AA)
-        cv2.circle(frame, tuple(int(v) for v in hand), max(2, thick // 2 + 1), (60, 58, 62), -1, cv2.LINE_AA)
+        start = np.array(track.arm_from, dtype=float)
+        d = hand - start
+        n = np.array([-d[1], d[0]]) / max(float(np.hypot(*d)), 1e-6)
+        # Tapered: the forearm is nearer the camera than the hand, so it looks wider.
+        w_hand, w_arm = 0.22 * track.side, 0.6 * track.side
+        poly = np.array([hand + n * w_hand, hand - n * w_hand, start - n * w_arm, start + n * w_arm], np.int32)
+        cv2.fillConvexPoly(frame, poly, (52, 46, 40), cv2.LINE_AA)
+        ridge = (start + n * w_arm * 0.45, hand + n * w_hand * 0.45)  # a seam catching the light
+        cv2.line(frame, tuple(int(v) for v in ridge[0]), tuple(int(v) for v in ridge[1]), (78, 70, 62),
+                 max(1, int(track.side * 0.05)), cv2.LINE_AA)  # fmt: skip
+        cv2.ellipse(frame, tuple(int(v) for v in hand), (max(2, int(w_hand * 1.3)), max(2, int(w_hand))),
+                    float(np.degrees(np.arctan2(d[1], d[0]))), 0, 360, (40, 38, 44), -1, cv2.LINE_AA)  # fmt: skip
 
     def frame(self, index: int) -> np.ndarray:
         """Frame ``index`` (H, W, 3) BGR uint8."""
@@ -481,6 +500,8 @@ class SceneRenderer:
         h, w = img.shape[:2]
         # Per channel, the water is affine in the scene's light: a lookup table does it in one pass.
         out = cv2.LUT(img, self._lut)
+        if wat.haze != (0, 0, 0) or wat.transmission != (1.0, 1.0, 1.0):
+            out = cv2.multiply(out, self._vignette, scale=1.0 / 255.0)
         if wat.blur > 0:
             out = cv2.GaussianBlur(out, (0, 0), max(0.3, wat.blur * self._scale))
         if wat.noise > 0:
