@@ -12,6 +12,8 @@ from __future__ import annotations
 from collections.abc import Collection, Iterable, Mapping
 from dataclasses import dataclass
 
+from robochat.errors import InputError, SourceError
+
 __all__ = ["CountedCard", "CardDebouncer"]
 
 
@@ -51,7 +53,7 @@ class CardDebouncer:
         immediate: Collection[str] = ("ESTOP",),
     ) -> None:
         if hold < 0 or release < 0:
-            raise ValueError("hold and release must be >= 0 seconds")
+            raise InputError(f"hold ({hold}) and release ({release}) must be >= 0 seconds")
         self.cards = dict(cards)
         self.hold = float(hold)
         self.release = float(release)
@@ -68,7 +70,7 @@ class CardDebouncer:
         """Feed the ids seen at time ``t``; returns the cards that count now (by marker id)."""
         t = float(t)
         if t < self._t:
-            raise ValueError(f"frame time went back from {self._t} to {t}")
+            raise SourceError(f"frame time went back from {self._t} s to {t} s: the source's clock must not")
         self._t = t
         events: list[CountedCard] = []
         seen = {m for m in visible if m in self.cards}
