@@ -9,6 +9,7 @@ the unfinished program, EXECUTE hands back the checked program.
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 
@@ -27,7 +28,7 @@ from robochat.language.explain import expand_expected, explain_unexpected, numbe
 from robochat.language.grammar import lark_parser
 from robochat.language.lexer import Tok, describe_word
 from robochat.language.nodes import MacroDef, Pos, Program
-from robochat.language.parser import _program, to_lark
+from robochat.language.parser import parse_toks, to_lark
 from robochat.language.profile import EDITING, OUT_OF_BAND, Profile, default_profile
 
 __all__ = ["Composer", "Feedback"]
@@ -82,7 +83,14 @@ class Composer:
 
     def _fresh(self) -> _State:
         graph = {n: macro_calls(m.body) for n, m in self.macros.items()}
-        return _State(lark_parser().parse_interactive(start="live"), graph=graph)
+        parser = lark_parser().parse_interactive(start="live")
+        # The composer only asks Lark whether tokens fit; the program is built on EXECUTE by the
+        # batch parser. Without callbacks Lark builds no trees (it reduces into fresh lists),
+        # so parser copies can share the value stack: tree building mutates children in place.
+        conf = copy.copy(parser.parser_state.parse_conf)
+        conf.callbacks = {}
+        parser.parser_state.parse_conf = conf
+        return _State(parser, graph=graph)
 
     @property
     def pending(self) -> tuple[str, ...]:
@@ -131,7 +139,6 @@ class Composer:
             return self._reject(w, problem, err)
         tok = Tok(kind, w, index, text=w)
         toks = state.toks + (tok,)
-        # Values need no deep copy: parse trees are never mutated once built.
         parser = state.parser.copy(deepcopy_values=False)  # type: ignore[attr-defined]
         try:
             parser.feed_token(to_lark(tok))
@@ -186,9 +193,8 @@ class Composer:
         return _State(state.parser, toks, state.words + (tok.word,), blocks, graph), None
 
     def _execute(self, word: str, state: _State) -> Feedback:
-        parser = state.parser
-        tree = parser.feed_eof()  # type: ignore[attr-defined]
-        program = _program(tree.children[0], Pos(0))
+        script = parse_toks(state.toks, profile=self.profile)
+        program = script.programs[0] if script.programs else Program((), Pos(0))
         tokens = [t.word for t in state.toks]
         try:  # the incremental rules already passed; this is the batch checker's word on it
             macros = check_program(program, profile=self.profile, macros=self.macros, tokens=tokens)

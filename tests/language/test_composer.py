@@ -65,3 +65,11 @@ def test_macros_persist_across_programs_and_estop_never_enters() -> None:
     fb = c.feed("ESTOP")
     assert not fb.accepted and "out of band" in fb.reason
     assert Composer(macros=c.macros).feed("1").accepted
+
+
+def test_delete_after_an_action_does_not_duplicate_it() -> None:
+    # Regression: Lark's tree builder reuses child lists, so shared parser copies corrupted
+    # the program handed back after a DELETE (found by the vision stream's tests).
+    c = Composer()
+    fb = feed_all(c, "3 DURATION 9 0 ANGLE TURN_LEFT 4 DELETE EXECUTE")[-1]
+    assert fb.program == parse_program("3 DURATION 9 0 ANGLE TURN_LEFT")

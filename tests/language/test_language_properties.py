@@ -6,8 +6,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from robochat.errors import PositionalError, RoboChatError
-from robochat.language import Composer, check_script, parse, parse_tokens, render, render_pretty, render_text
-from robochat.testing import scripts, words
+from robochat.language import Composer, Program, check_script, parse, parse_tokens, render, render_pretty, render_text
+from robochat.testing import programs, scripts, words
 
 word_lists = st.lists(words(), max_size=25)
 
@@ -96,6 +96,18 @@ def test_delete_after_any_accepted_token_restores_the_previous_state(prefix: lis
     assert _state(composer) == before or fb.program is not None
 
 
+@given(st.lists(st.one_of(words(), st.just("DELETE")), max_size=30))
+def test_the_program_handed_back_is_the_pending_tokens_whatever_was_deleted(seq: list[str]) -> None:
+    composer = Composer()
+    for w in seq:
+        composer.feed(w)
+    pending = composer.pending
+    fb = composer.feed("EXECUTE")
+    if fb.accepted:
+        assert fb.program is not None
+        assert fb.program == (parse_tokens(pending).programs or (Program(()),))[0]
+
+
 @given(word_lists, words())
 def test_a_rejected_token_changes_nothing(prefix: list[str], extra: str) -> None:
     composer = Composer()
@@ -106,3 +118,17 @@ def test_a_rejected_token_changes_nothing(prefix: list[str], extra: str) -> None
     if not fb.accepted:
         assert _state(composer) == before
         assert fb.reason and fb.error is not None
+
+
+@given(programs(), st.data())
+def test_a_token_taken_back_with_delete_leaves_no_trace(program, data) -> None:  # type: ignore[no-untyped-def]
+    words_in = list(render(program))
+    for _ in range(data.draw(st.integers(1, 4))):
+        at = data.draw(st.integers(0, len(words_in) - 1))
+        words_in[at:at] = [data.draw(words()), "DELETE"]
+    composer = Composer()
+    fed = [composer.feed(w) for w in words_in]
+    # A rejected stray token is followed by a DELETE that removes the token before it, so only
+    # check sequences whose every token fitted.
+    if all(fb.accepted for fb in fed):
+        assert fed[-1].program == program
