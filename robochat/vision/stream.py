@@ -256,10 +256,12 @@ class TokenStream:
                 pass  # announced as "running" when handed over
 
     def _robot_result(self, ex: Execution) -> None:
+        """How a real-time program ended, stamped with the source time we learnt it (its own
+        times are on the robot's clock, in its trace)."""
         r = ex.result
         if r is None:
             return
-        self._emit(ProgramEvent(t=r.t_end, status=r.status, program=r.program, text=render_text(ex.plan.program),
+        self._emit(ProgramEvent(t=self.t, status=r.status, program=r.program, text=render_text(ex.plan.program),
                                 message=f"{r.n_done} actions done"))  # fmt: skip
 
     @property

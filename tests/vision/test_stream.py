@@ -140,3 +140,19 @@ def test_cards_and_a_slow_gesture_are_merged_in_source_time_order() -> None:
     assert tokens == ["4", "2", "REPEAT"]
     times = [e.t for e in stream.events if e.kind in ("card", "gesture")]
     assert times == sorted(times)
+
+
+def test_a_real_time_backend_runs_on_its_own_thread_and_the_estop_card_stops_it() -> None:
+    from robochat.interpreter import SimRobot
+
+    robot = SimRobot(realtime=True, time_scale=50.0)  # a 10 s action takes 0.2 s of wall time
+    stream = TokenStream(Session(robot))
+    feed(stream, "1 0 DURATION HOVER EXECUTE")
+    assert [e.status for e in stream.events if e.kind == "program"] == ["running"]
+    stream.card(5.0, "ESTOP")  # at once, from this thread
+    assert robot.halted
+    stream.finish(6.0)
+    assert stream.session.last_result.status == "estopped"
+    feed(stream, "RESUME 1 DURATION HOVER EXECUTE", t0=7.0)
+    stream.finish(20.0)
+    assert stream.session.last_result.status == "finished"
