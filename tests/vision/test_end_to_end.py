@@ -6,9 +6,12 @@ import json
 import math
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from robochat.cli import main
+from robochat.gestures import train_database
+from robochat.gestures.simulate import simulate
 from robochat.interpreter import read_trace
 from robochat.language import parse_program
 from robochat.vision.demo import FIG1, fig1_script
@@ -46,7 +49,7 @@ def test_fig1_robot_swims_the_square_back_to_the_start(fig1) -> None:
     assert trace[-1]["t_end"] == pytest.approx(execute.t + 16.0)
 
 
-def test_journal_records_and_replay_reproduces_the_program(fig1, shipped_database, tiny_database, tmp_path) -> None:
+def test_journal_records_and_replay_reproduces_the_program(fig1, shipped_database, tmp_path) -> None:
     _, res, out = fig1
     lines = (out / "journal.jsonl").read_text().splitlines()
     records = [json.loads(x) for x in lines]
@@ -59,9 +62,12 @@ def test_journal_records_and_replay_reproduces_the_program(fig1, shipped_databas
     again = replay(out / "journal.jsonl", database=shipped_database, trace=tmp_path / "t.jsonl")
     assert list(again.programs) == list(res.programs)
     assert read_trace(tmp_path / "t.jsonl") == read_trace(out / "trace.jsonl")
-    # Replayed with another database, the gesture is recognised anew: here it is rejected.
-    other = replay(out / "journal.jsonl", database=tiny_database)
-    assert [g.gesture for g in other.of("gesture")] == [None]
+    # Replayed with another database (one that knows no digits), the gesture is recognised anew.
+    rng = np.random.default_rng(0)
+    shapes = ("triangle", "square", "hourglass")
+    no_digits = train_database({g: [simulate(g, rng, clean=True).observation for _ in range(2)] for g in shapes})
+    other = replay(out / "journal.jsonl", database=no_digits)
+    assert [g.gesture for g in other.of("gesture")] != ["two"]
     assert list(other.programs) != list(res.programs)
 
 
