@@ -111,7 +111,9 @@ class MatchBatch:
     ``scale`` shape (C,); ``transform`` (C, 2, 2) and ``shift`` (C, 2) map observation points
     onto the reference (x' = A x + b); ``kept`` (C, 2) first and last kept observation index
     after trimming; ``iterations`` (C,); ``coarse`` (C,) True where the candidate was pruned
-    after the coarse pass (its error is then the coarse one)."""
+    after the coarse pass (its error is then the coarse one); ``gap`` (C,) the largest
+    inverse cost: how badly the worst-matched reference point is covered by the observation
+    (a part of the gesture that was not drawn; inf where not computed)."""
 
     error: np.ndarray
     forward: np.ndarray
@@ -123,6 +125,7 @@ class MatchBatch:
     kept: np.ndarray
     iterations: np.ndarray
     coarse: np.ndarray
+    gap: np.ndarray | None = None
 
 
 def _sqdist(x: np.ndarray, r: np.ndarray) -> np.ndarray:
@@ -279,7 +282,10 @@ def _fast_match(
     x = P @ A.transpose(0, 2, 1) + T[:, None, :]
     cost = np.maximum(np.einsum("cnk,cnk->cn", x, x)[:, :, None] + rp - 2.0 * (x @ rt_t), 0.0)
     fwd_l = cost.min(axis=2).mean(axis=1)
-    inv_l = cost.min(axis=1).mean(axis=1)
+    inv_min = cost.min(axis=1)
+    inv_l = inv_min.mean(axis=1)
+    gap = np.full(c_all, np.inf)
+    gap[live] = inv_min.max(axis=1)
     forward = init_err.copy()
     inverse = np.full(c_all, np.inf)
     forward[live] = fwd_l
@@ -299,6 +305,7 @@ def _fast_match(
         kept=np.tile(np.array([0, n - 1]), (c_all, 1)),
         iterations=iters,
         coarse=coarse,
+        gap=gap,
     )
 
 
@@ -454,11 +461,13 @@ def match_batch(
     live = np.flatnonzero(~coarse)
     fwd_all = coarse_err.copy()
     inv_all = np.full(c_all, np.inf)
+    gap_all = np.full(c_all, np.inf)
     if len(live):
         _x, cost = costs(live, pen_all[live])
         w = weights(live)
         fwd_all[live] = (w * cost.min(axis=2)).sum(axis=1) / w.sum(axis=1)
         imin = np.where(w[:, :, None] > 0, cost, np.inf).min(axis=1)
+        gap_all[live] = (imin if ref_mask is None else np.where(ref_mask[live], imin, 0.0)).max(axis=1)
         if ref_mask is None:
             inv_all[live] = imin.mean(axis=1)
         else:
@@ -476,6 +485,7 @@ def match_batch(
         kept=np.column_stack([first, last]),
         iterations=iters,
         coarse=coarse,
+        gap=gap_all,
     )
 
 

@@ -38,7 +38,7 @@ __all__ = [
 MAX_RAW_POINTS = 4096
 MIN_POINTS = 5
 # The minor axis must carry at least this share of the major axis' spread; below, it is a line.
-MIN_ASPECT = 0.12
+MIN_ASPECT = 0.07
 # A terminal cut may drop at most this share of the arc length at each end.
 MAX_CUT = 0.4
 

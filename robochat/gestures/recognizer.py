@@ -33,7 +33,8 @@ class Recognition:
     gesture even when rejected; ``error`` its symmetric error; ``runner_up`` and
     ``runner_up_error`` the best other gesture; ``scores`` the best error per gesture;
     ``variant`` the matched variant of ``reference`` (its source sample id); ``reason``
-    says why it was rejected (empty when accepted).
+    says why it was rejected (empty when accepted); ``gap`` the cost of the worst-covered
+    reference point (a part of the gesture the drawing lacks).
     """
 
     gesture: str | None
@@ -46,6 +47,7 @@ class Recognition:
     scores: dict[str, float] = field(default_factory=dict)
     features: Features | None = None
     reason: str = ""
+    gap: float = math.inf
 
     def __bool__(self) -> bool:
         return self.gesture is not None
@@ -65,6 +67,7 @@ class Recognition:
             "scores": {k: num(v) for k, v in self.scores.items()},
             "features": self.features.to_json() if self.features else None,
             "reason": self.reason,
+            "gap": num(self.gap),
         }
 
 
@@ -208,4 +211,5 @@ class Recognizer:
             scores=scores,
             features=features,
             reason=reason,
+            gap=float(got.gap[b]) if got.gap is not None else math.inf,
         )

@@ -44,6 +44,10 @@ __all__ = [
 
 # Acceptance threshold when training data cannot calibrate one (a single sample per gesture).
 DEFAULT_THRESHOLD = 0.003
+# ... and when no non-gestures are given to calibrate against.
+LENIENT_THRESHOLD = 0.02
+# Keep the trimming windows when at least this share of training samples needed one.
+MIN_TRIMMED_SHARE = 0.1
 DEFAULT_MAX_RATIO = 0.5
 # Never calibrate below this: identical training samples would otherwise reject everything.
 MIN_THRESHOLD = 0.0005
@@ -231,7 +235,10 @@ def _best_window(
     if len(wins) == 1:
         return wins[0]
     e, _ = error_matrix([w.points for w in wins], refs, [tuple(var_all)] * len(refs), cfg)
-    return wins[int(np.argmin(e.min(axis=1)))]
+    # As the recognizer weighs them; a trimmed window must also be clearly better (20 %).
+    cost = e.min(axis=1) * (1.0 + cfg.trim_weight * np.array([w.trim_cost for w in wins]))
+    cost[1:] /= 0.8
+    return wins[int(np.argmin(cost))]
 
 
 def train_database(
@@ -240,8 +247,9 @@ def train_database(
     per_gesture: int = 1,
     config: ICPConfig | None = None,
     threshold: float | None = None,
-    max_ratio: float = DEFAULT_MAX_RATIO,
+    max_ratio: float | None = None,
     variants: Sequence[str] = VARIANTS,
+    learn_variants: bool = True,
     cross_check: bool = True,
     templates: Mapping[str, Sequence[tuple[float, float]]] | None = None,
     meta: Mapping[str, object] | None = None,
@@ -253,8 +261,10 @@ def train_database(
     ``{gesture: [Observation, ...]}``. ``per_gesture``: references per gesture (K medoids;
     all samples when there are at most K). ``threshold``: the acceptance threshold; None
     calibrates it from the leave-one-out errors (and the non-gestures). ``max_ratio``: a
-    match must have at most this share of the runner-up's error. ``variants``: the
-    candidate variants before the cross-check. ``templates``: canonical vertex paths that
+    match must have at most this share of the runner-up's error (None: calibrated against
+    the non-gestures when there are some, else off). ``variants``: the candidate variants;
+    with ``learn_variants`` only those the training samples show (plus the 180° rotation)
+    stay, and the cross-check then disables those that merge two gestures. ``templates``: canonical vertex paths that
     define orientation (default: the six gestures of issue 4). Raises :class:`InputError`
     when no gesture has a usable sample.
     """
@@ -293,6 +303,7 @@ def train_database(
     chosen: dict[str, list[int]] = {}
     loo: dict[str, np.ndarray] = {}
     picked: dict[str, list[Prepared]] = {}
+    seen: dict[str, set[str]] = {}
     for g, items_g in by_gesture.items():
         items_g[:] = items_g[:MAX_TRAINING_SAMPLES]
         cur = [w[0] for _, w in items_g]
@@ -306,7 +317,9 @@ def train_database(
             if len(pts) == 1:
                 chosen[g], loo[g] = [0], np.array([np.inf])
                 break
-            e, _ = error_matrix(pts, pts, [var_all] * len(pts), train_cfg)
+            e, which = error_matrix(pts, pts, [var_all] * len(pts), train_cfg)
+            off_diag = ~np.eye(len(pts), dtype=bool)
+            seen[g] = {var_all[k] for k in np.unique(which[off_diag])}
             d = 0.5 * (e + e.T)
             np.fill_diagonal(d, 0.0)
             chosen[g] = k_medoids(d, per_gesture)
@@ -320,11 +333,37 @@ def train_database(
             ]
         picked[g] = cur
 
+    if cfg.windows:
+        # Trimming windows are worth their risk only when the training data has terminal
+        # outliers (divers bringing the card in); pen or hand data without them keeps the
+        # whole drawing, as a stroke's own corners would otherwise be cut.
+        trimmed = [
+            p.window != w[0].window
+            for g in gestures
+            for p, (_s, w) in zip(picked[g], by_gesture[g], strict=True)
+        ]
+        share = float(np.mean(trimmed)) if trimmed else 0.0
+        if share < MIN_TRIMMED_SHARE:
+            cfg = replace(cfg, windows=False)
+            picked = {g: [w[0] for _s, w in by_gesture[g]] for g in gestures}
+            noise = [w[:1] for w in noise]
+    else:
+        share = 0.0
+
     ref_list: list[tuple[str, str, Prepared]] = [
         (g, by_gesture[g][i][0], picked[g][i]) for g in gestures for i in chosen[g]
     ]
     allowed: dict[str, set[str]] = {g: set(var_all) for g in gestures}
     decisions: list[Decision] = []
+    if learn_variants:
+        # A variant is admissible when the training samples show the gesture drawn that way
+        # (some sample matches another best in it). The 180° rotation always is: PCA fixes
+        # the principal axis only up to its direction, whatever the diver did.
+        for g in gestures:
+            keep = ({"identity", "rot180"} & set(var_all)) | seen.get(g, set())
+            for v in sorted(allowed[g] - keep, key=VARIANTS.index):
+                decisions.append(Decision(g, v, "", math.inf, math.inf, "unseen"))
+            allowed[g] = keep
     if cross_check and len(gestures) > 1:
         ref_pts = [p.points for _, _, p in ref_list]
         ref_g = np.array([gestures.index(g) for g, _, _ in ref_list])
@@ -377,8 +416,12 @@ def train_database(
     # Acceptance threshold: above nearly all leave-one-out own errors, below every non-gesture.
     finite = np.concatenate([x[np.isfinite(x)] for x in loo.values()]) if loo else np.zeros(0)
     calib: dict[str, object] = {}
+    if max_ratio is None:
+        max_ratio = DEFAULT_MAX_RATIO if noise else 1.0
     if threshold is None:
-        thr = float(np.quantile(finite, 0.99)) * 1.3 if len(finite) >= 5 else DEFAULT_THRESHOLD
+        # Without non-gestures to stay below, be generous: a rejection costs a real gesture.
+        thr = float(np.quantile(finite, 0.99)) * (1.3 if noise else 3.0) if len(finite) >= 5 else 0.0
+        thr = max(thr, DEFAULT_THRESHOLD if noise else LENIENT_THRESHOLD)
         if noise:
             rec_db = GestureDatabase(
                 references=tuple(_make_refs(ref_list, allowed, templates, cfg)),
@@ -403,6 +446,7 @@ def train_database(
         "noise_samples": len(noise),
         "rejected": rejected[:50],
         "per_gesture": per_gesture,
+        "trimmed_share": round(share, 4),
         "calibration": calib,
     }
     info.update(dict(meta or {}))

@@ -100,10 +100,10 @@ def test_square_and_hourglass_are_told_apart_by_time() -> None:
 
 def test_two_and_five_are_not_merged() -> None:
     db = default_database()
-    for g, other in (("two", "five"), ("five", "two")):
+    for g in ("two", "five"):
         for ref in db.by_gesture(g):
             assert not any(variant(v).mirror for v in ref.variants)
-        assert any(d.gesture == g and d.other == other and d.action == "disabled" for d in db.decisions)
+        assert {d.variant for d in db.decisions if d.gesture == g} >= {"mirror", "rot180_mirror"}
     rec = Recognizer(db)
     for seed in range(6):
         for g in ("two", "five"):
@@ -113,12 +113,27 @@ def test_two_and_five_are_not_merged() -> None:
 
 def test_training_disables_the_variants_that_merge_two_and_five() -> None:
     data = {g: [_simulated(g, s, clean=True).observation for s in range(3)] for g in ("two", "five", "square")}
-    db = train_database(data)
-    for g in ("two", "five"):
+    # All eight variants as candidates: only the cross-check against the other gestures'
+    # samples can find that a mirrored two is a five.
+    db = train_database(data, learn_variants=False)
+    for g, other in (("two", "five"), ("five", "two")):
         allowed = set(db.by_gesture(g)[0].variants)
         assert allowed and all(not variant(v).mirror for v in allowed)
+        assert any(d.gesture == g and d.other == other and d.action == "disabled" for d in db.decisions)
     assert {v for v in VARIANTS if variant(v).mirror} <= set(db.by_gesture("square")[0].variants)
-    assert "half_arrow" not in db.handed and "two" not in db.handed
+    assert "two" not in db.handed and "square" not in db.handed
+
+
+def test_variants_are_learnt_from_how_the_samples_were_drawn() -> None:
+    upright = {g: [gesture_observation(g)] for g in ("square", "two", "triangle")}
+    db = train_database(upright)
+    # One sample per gesture shows nothing: only the PCA sign ambiguity (rot180) is allowed.
+    assert all(set(r.variants) == {"identity", "rot180"} for r in db.references)
+    assert any(d.action == "unseen" and d.variant == "mirror" for d in db.decisions)
+    mirrored = {"square": [_simulated("square", s, clean=True, mirror=s % 2 == 1).observation for s in range(4)]}
+    mirrored["two"] = [gesture_observation("two")]
+    db = train_database(mirrored)
+    assert any(variant(v).mirror for v in db.by_gesture("square")[0].variants)
 
 
 def test_half_arrow_handedness_and_orientation() -> None:
