@@ -67,7 +67,7 @@ class ICPConfig:
     max_rotation: float = 100.0
     init: Literal["none", "procrustes"] | None = None
     prune_after: int | None = None
-    keep: int = 12
+    keep: int = 8
     cap: int = 256
     windows: bool | None = None
     trim_weight: float = 3.0
@@ -82,7 +82,7 @@ class ICPConfig:
             points=self.points if self.points is not None else (32 if fast else 0),
             time_mode=self.time_mode or ("arclength" if fast else "time"),
             aspect=self.aspect or ("keep" if fast else "unit"),
-            max_iterations=self.max_iterations if self.max_iterations is not None else (6 if fast else 30),
+            max_iterations=self.max_iterations if self.max_iterations is not None else (4 if fast else 30),
             trim_min_run=self.trim_min_run if self.trim_min_run is not None else (3 if fast else 2),
             prune_after=self.prune_after if self.prune_after is not None else (2 if fast else 0),
             windows=self.windows if self.windows is not None else fast,
@@ -219,69 +219,70 @@ def _fast_match(
     """The fast method's loop: equal point counts, no padding, no in-loop trimming.
 
     Same steps as the general loop (IV-B correspondences with the temporal penalty, closed
-    form pose, IV-E symmetric error) written with as few numpy calls as possible, since at
-    32 points per cloud the per-call overhead, not arithmetic, is the cost. Shapes: ``oxy``
-    (C, N, 2), ``ot`` (C, N), ``rxy`` (C, N, 2), ``rt`` (C, N).
+    form pose, IV-E symmetric error), written for speed: at 32 points per cloud numpy's
+    per-call overhead and strided reductions, not arithmetic, are the cost, so x and y are
+    kept in separate (C, N) arrays and the pose as a similarity (c, s, tx, ty) per candidate.
+    Shapes: ``oxy`` (C, N, 2), ``ot`` (C, N), ``rxy`` (C, N, 2), ``rt`` (C, N).
     """
     c_all, n = ot.shape
     lo_s, hi_s = 1.0 / cfg.max_scale, cfg.max_scale
     max_rot = math.radians(cfg.max_rotation)
+    ox, oy = np.ascontiguousarray(oxy[:, :, 0]), np.ascontiguousarray(oxy[:, :, 1])
+    rx, ry = np.ascontiguousarray(rxy[:, :, 0]), np.ascontiguousarray(rxy[:, :, 1])
+
+    def moments(
+        x: np.ndarray, y: np.ndarray, qx: np.ndarray, qy: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        xb, yb, qxb, qyb = x.mean(axis=1), y.mean(axis=1), qx.mean(axis=1), qy.mean(axis=1)
+        px, py = x - xb[:, None], y - yb[:, None]
+        a = np.einsum("cn,cn->c", px, qx) + np.einsum("cn,cn->c", py, qy)
+        b = np.einsum("cn,cn->c", px, qy) - np.einsum("cn,cn->c", py, qx)
+        nn = np.einsum("cn,cn->c", px, px) + np.einsum("cn,cn->c", py, py) + 1e-12
+        return xb, yb, qxb, qyb, a, b, nn
+
     # Initial pose from the i <-> i correspondence (equal arc length), as Protractor does.
-    xb = oxy.mean(axis=1)
-    qb = rxy.mean(axis=1)
-    p = oxy - xb[:, None, :]
-    q = rxy - qb[:, None, :]
-    nn = np.einsum("cnk,cnk->c", p, p) + 1e-12
-    a = np.einsum("cnk,cnk->c", p, q)
-    b = np.einsum("cn,cn->c", p[:, :, 0], q[:, :, 1]) - np.einsum("cn,cn->c", p[:, :, 1], q[:, :, 0])
+    xb, yb, qxb, qyb, a, b, nn = moments(ox, oy, rx, ry)
     th = np.clip(np.arctan2(b, a), -max_rot, max_rot)
     sc = np.clip(np.hypot(a, b) / nn, lo_s, hi_s)
-    cos, sin = sc * np.cos(th), sc * np.sin(th)
-    # Residual of the initial pose ranks the candidates: prune before any ICP iteration.
-    init_err = (nn * sc * sc - 2.0 * (cos * a + sin * b) + np.einsum("cnk,cnk->c", q, q)) / n
+    cs, sn = sc * np.cos(th), sc * np.sin(th)
+    tx = qxb - (cs * xb - sn * yb)
+    ty = qyb - (sn * xb + cs * yb)
+    # The residual of the initial pose ranks the candidates: prune before any ICP iteration.
+    qq = np.einsum("cn,cn->c", rx - qxb[:, None], rx - qxb[:, None]) + np.einsum(
+        "cn,cn->c", ry - qyb[:, None], ry - qyb[:, None]
+    )
+    init_err = np.maximum(nn * sc * sc - 2.0 * (cs * a + sn * b) + qq, 0.0) / n
     coarse = np.zeros(c_all, dtype=bool)
     if cfg.prune_after and c_all > cfg.keep:
         coarse = ~_survivors(init_err, cfg.keep, grp)
     live = np.flatnonzero(~coarse)
-    # Pose of the live candidates: x' = A x + t, A = [[cos, -sin], [sin, cos]].
-    a_mat = np.stack([np.stack([cos, -sin], -1), np.stack([sin, cos], -1)], -2)
-    shift = qb - np.einsum("cij,cj->ci", a_mat, xb)
-    A = a_mat[live]
-    T = shift[live]
-    P = oxy[live]
-    R = rxy[live]
-    k = len(live)
+    Ox, Oy, Rx, Ry = ox[live], oy[live], rx[live], ry[live]
+    C, S, TX, TY = cs[live], sn[live], tx[live], ty[live]
     pen = cfg.penalty * (np.abs(ot[live][:, :, None] - rt[live][:, None, :]) > cfg.time_threshold)
     # argmin_j |x - r_j|^2 + pen_ij = argmin_j (|r_j|^2 + pen_ij - 2 x . r_j): |x|^2 is constant.
-    rp = np.einsum("cmk,cmk->cm", R, R)[:, None, :] + pen
-    rt_t = R.transpose(0, 2, 1)
-    flat = R.reshape(-1, 2)
-    offs = (np.arange(k) * n)[:, None]
-    inv_n = 1.0 / n
+    rp = (Rx * Rx + Ry * Ry)[:, None, :] + pen
+    RxT, RyT = Rx[:, None, :], Ry[:, None, :]
     for _ in range(int(cfg.max_iterations or 1)):
-        x = P @ A.transpose(0, 2, 1) + T[:, None, :]
-        j = (rp - 2.0 * (x @ rt_t)).argmin(axis=2)
-        y = flat[j + offs]
-        xb = x.sum(axis=1) * inv_n
-        yb = y.sum(axis=1) * inv_n
-        p = x - xb[:, None, :]
-        q = y - yb[:, None, :]
-        nn = np.einsum("cnk,cnk->c", p, p) + 1e-12
-        a = np.einsum("cnk,cnk->c", p, q)
-        b = np.einsum("cn,cn->c", p[:, :, 0], q[:, :, 1]) - np.einsum("cn,cn->c", p[:, :, 1], q[:, :, 0])
-        cur_th = np.arctan2(A[:, 1, 0], A[:, 0, 0])
-        cur_s = np.hypot(A[:, 0, 0], A[:, 1, 0])
+        x = C[:, None] * Ox - S[:, None] * Oy + TX[:, None]
+        y = S[:, None] * Ox + C[:, None] * Oy + TY[:, None]
+        j = (rp - 2.0 * (x[:, :, None] * RxT + y[:, :, None] * RyT)).argmin(axis=2)
+        qx, qy = np.take_along_axis(Rx, j, 1), np.take_along_axis(Ry, j, 1)
+        xb, yb, qxb, qyb, a, b, nn = moments(x, y, qx, qy)
+        cur_th, cur_s = np.arctan2(S, C), np.hypot(C, S)
         th = np.clip(cur_th + np.arctan2(b, a), -max_rot, max_rot) - cur_th
         sc = np.clip(np.hypot(a, b) / nn, lo_s / cur_s, hi_s / cur_s)
-        c_, s_ = sc * np.cos(th), sc * np.sin(th)
-        m = np.stack([np.stack([c_, -s_], -1), np.stack([s_, c_], -1)], -2)
-        A = m @ A
-        T = np.einsum("cij,cj->ci", m, T - xb) + yb
+        mc, ms = sc * np.cos(th), sc * np.sin(th)
+        # Compose x -> m (x - xb) + qb on top of the current pose.
+        C, S = mc * C - ms * S, ms * C + mc * S
+        TX, TY = mc * (TX - xb) - ms * (TY - yb) + qxb, ms * (TX - xb) + mc * (TY - yb) + qyb
     iters = np.where(coarse, 0, int(cfg.max_iterations or 1))
     # IV-E: symmetric error at the final pose.
-    x = P @ A.transpose(0, 2, 1) + T[:, None, :]
-    cost = np.maximum(np.einsum("cnk,cnk->cn", x, x)[:, :, None] + rp - 2.0 * (x @ rt_t), 0.0)
-    fwd_l = cost.min(axis=2).mean(axis=1)
+    x = C[:, None] * Ox - S[:, None] * Oy + TX[:, None]
+    y = S[:, None] * Ox + C[:, None] * Oy + TY[:, None]
+    cost = (x * x + y * y)[:, :, None] + rp - 2.0 * (x[:, :, None] * RxT + y[:, :, None] * RyT)
+    np.maximum(cost, 0.0, out=cost)
+    # argmin then gather: a min along a short last axis is several times slower in numpy.
+    fwd_l = np.take_along_axis(cost, cost.argmin(axis=2)[:, :, None], 2)[:, :, 0].mean(axis=1)
     inv_min = cost.min(axis=1)
     inv_l = inv_min.mean(axis=1)
     gap = np.full(c_all, np.inf)
@@ -292,16 +293,17 @@ def _fast_match(
     inverse[live] = inv_l
     error = init_err.copy()
     error[live] = 0.5 * (fwd_l + inv_l)
-    a_mat[live] = A
-    shift[live] = T
+    cs[live], sn[live], tx[live], ty[live] = C, S, TX, TY
+    a_mat = np.empty((c_all, 2, 2))
+    a_mat[:, 0, 0], a_mat[:, 0, 1], a_mat[:, 1, 0], a_mat[:, 1, 1] = cs, -sn, sn, cs
     return MatchBatch(
         error=error,
         forward=forward,
         inverse=inverse,
-        theta=np.arctan2(a_mat[:, 1, 0], a_mat[:, 0, 0]),
-        scale=np.hypot(a_mat[:, 0, 0], a_mat[:, 1, 0]),
+        theta=np.arctan2(sn, cs),
+        scale=np.hypot(cs, sn),
         transform=a_mat,
-        shift=shift,
+        shift=np.column_stack([tx, ty]),
         kept=np.tile(np.array([0, n - 1]), (c_all, 1)),
         iterations=iters,
         coarse=coarse,

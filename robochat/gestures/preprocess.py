@@ -41,6 +41,8 @@ MIN_POINTS = 5
 MIN_ASPECT = 0.07
 # A terminal cut may drop at most this share of the arc length at each end.
 MAX_CUT = 0.4
+# Candidate cuts per end besides the track's own end: windows = (1 + CUTS_PER_END) ** 2.
+CUTS_PER_END = 2
 
 TimeMode = Literal["time", "arclength"]
 AspectMode = Literal["unit", "keep"]
@@ -282,7 +284,9 @@ def _pause_runs(rel: np.ndarray) -> list[tuple[int, int]]:
     return [(int(a), int(b) - 1) for a, b in zip(edges[::2], edges[1::2], strict=True)]
 
 
-def _terminal_cuts(rel: np.ndarray, per_end: int = 3) -> tuple[list[tuple[int, float]], list[tuple[int, float]]]:
+def _terminal_cuts(
+    rel: np.ndarray, per_end: int | None = None
+) -> tuple[list[tuple[int, float]], list[tuple[int, float]]]:
     """Candidate first and last indices of the gesture proper, with their trimming cost.
 
     Besides the track's ends (cost 0): the end of each of the first ``per_end`` pauses after
@@ -291,6 +295,7 @@ def _terminal_cuts(rel: np.ndarray, per_end: int = 3) -> tuple[list[tuple[int, f
     drawing (an approach from elsewhere) costs nothing; one that does not costs the arc
     fraction it drops, since it may be a stroke of the gesture itself.
     """
+    per_end = CUTS_PER_END if per_end is None else per_end
     m = len(rel)
     starts: list[tuple[int, float]] = [(0, 0.0)]
     ends: list[tuple[int, float]] = [(m - 1, 0.0)]

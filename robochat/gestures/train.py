@@ -385,7 +385,7 @@ def train_database(
                 own_err = tensor[si][mine].min() if mine.any() else np.inf
                 if not np.isfinite(own_err):
                     own_err = obs_own[si]
-                limit = own_err * CONFLICT_MARGIN if np.isfinite(own_err) else CONFLICT_FLOOR
+                limit = max(own_err * CONFLICT_MARGIN, 0.5 * CONFLICT_FLOOR) if np.isfinite(own_err) else CONFLICT_FLOOR
                 for ri in np.flatnonzero(ref_g != b):
                     a = gestures[ref_g[ri]]
                     e = float(tensor[si, ri, vi])

@@ -1,0 +1,209 @@
+"""Speed of RoboChat's gesture recogniser, beside the clean-room $1 in the same run.
+
+Measures the median time per observation (one core: BLAS threads are pinned to 1) of:
+
+1. the six-gesture default database with **all 8 variants** on every reference (the target:
+   <= 1 ms), the default database as trained (its learnt variants), and the paper's method
+   (``ICPConfig(method="paper")``: observed points, 30 alternated iterations, no pruning);
+2. a 16-gesture E=3 database from the shared $1 logs (one subject, trimming windows off as
+   training decides for pen data) against the clean-room $1 with the same 48 templates (the
+   target: no slower than $1);
+3. how the time grows with points per observation (resampling N) and with references.
+
+Every number is a median over the observations of the best of ``--repeats`` rounds; ratios
+are against $1 measured on the same observations in the same run.
+
+Usage: ``python benchmarks/gesture_speed.py [--repeats 3] [--quick] [--json out.json]``.
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("MKL_NUM_THREADS", "1")
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import platform  # noqa: E402
+import sys  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+from collections.abc import Callable, Sequence  # noqa: E402
+from dataclasses import replace  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+from dollar1 import DollarOne, stroke_of  # noqa: E402
+
+from robochat.gestures import (  # noqa: E402
+    GESTURES,
+    VARIANTS,
+    GestureDatabase,
+    ICPConfig,
+    Observation,
+    Recognizer,
+    default_database,
+    simulate,
+    train_database,
+)
+
+
+def machine() -> str:
+    cpu = platform.processor() or ""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    return (
+        f"{platform.platform()} | {cpu} | {os.cpu_count()} cpus | python {platform.python_version()} | "
+        f"numpy {np.__version__} | load {load:.2f}"
+    )
+
+
+def median_ms(fn: Callable[[Observation], object], observations: Sequence[Observation], repeats: int) -> float:
+    """Median over observations of the best of ``repeats`` timings, in ms."""
+    best = np.full(len(observations), np.inf)
+    for _ in range(repeats):
+        for i, o in enumerate(observations):
+            t = time.perf_counter()
+            fn(o)
+            best[i] = min(best[i], time.perf_counter() - t)
+    return float(np.median(best) * 1000.0)
+
+
+def all_variants(db: GestureDatabase) -> GestureDatabase:
+    return replace(db, references=tuple(replace(r, variants=VARIANTS) for r in db.references))
+
+
+def divers(n_per_gesture: int, seed: int) -> list[Observation]:
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(n_per_gesture):
+        diver = simulate.SimulatedDiver.random(rng)
+        for g in GESTURES:
+            out.append(simulate.draw(g, rng, diver))
+    return out
+
+
+def dollar_for(db_samples: dict[str, list[Observation]]) -> DollarOne:
+    d = DollarOne()
+    for g, obs in db_samples.items():
+        for o in obs:
+            d.add_template(g, stroke_of(o))
+    return d
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--quick", action="store_true", help="fewer observations and table rows")
+    ap.add_argument("--json", type=Path, help="also write the numbers here")
+    args = ap.parse_args(argv)
+    reps = args.repeats
+    n_obs = 4 if args.quick else 10
+    out: dict[str, object] = {"machine": machine()}
+    print(f"machine: {out['machine']}")
+
+    test = divers(n_obs, seed=99)
+    train_rng = np.random.default_rng(5)
+    train = {g: [simulate.draw(g, train_rng) for _ in range(6)] for g in GESTURES}
+    one_each = {g: v[:1] for g, v in train.items()}
+    dollar6 = dollar_for(one_each)
+    t_dollar6 = median_ms(lambda o: dollar6.recognize(stroke_of(o)), test, reps)
+
+    base = default_database()
+    rows: list[tuple[str, float, int]] = []
+    full = Recognizer(all_variants(base), threshold=np.inf)
+    rows.append(("default db, all 8 variants (fast)", median_ms(full.recognize, test, reps), len(full._refs)))
+    learnt = Recognizer(base, threshold=np.inf)
+    rows.append(("default db, learnt variants (fast)", median_ms(learnt.recognize, test, reps), len(learnt._refs)))
+    no_win = Recognizer(all_variants(replace(base, config=replace(base.config, windows=False))), threshold=np.inf)
+    rows.append(("  same, no trimming windows", median_ms(no_win.recognize, test, reps), len(no_win._refs)))
+    paper_db = all_variants(train_database(train, per_gesture=2, config=ICPConfig(method="paper"), threshold=1.0))
+    paper = Recognizer(paper_db, threshold=np.inf)
+    paper_ms = median_ms(paper.recognize, test[: max(6, n_obs)], 1)
+    rows.append(("paper method, 12 refs x 8 variants", paper_ms, len(paper._refs)))
+    print("\n1. six gestures, simulated divers (ms per observation, median)")
+    print(f"{'recogniser':42s} {'candidates':>10s} {'ms':>8s} {'x $1':>7s}")
+    for name, ms, cands in rows:
+        print(f"{name:42s} {cands:10d} {ms:8.3f} {ms / t_dollar6:7.2f}")
+    print(f"{'clean-room $1, 6 templates':42s} {6:10d} {t_dollar6:8.3f} {1.0:7.2f}")
+    out["six"] = {name: {"ms": ms, "candidates": c, "x_dollar": ms / t_dollar6} for name, ms, c in rows}
+    out["six"]["dollar1"] = {"ms": t_dollar6, "candidates": 6, "x_dollar": 1.0}  # type: ignore[index]
+
+    # 2. 16 gestures, E = 3, on the $1 logs (when the shared datasets are present).
+    shared = Path(os.environ.get("ROBOCHAT_DATASETS", str(ROOT.parent / "shared" / "datasets")))
+    logs = shared / "dollar1-unistroke" / "xml_logs"
+    if logs.is_dir():
+        from robochat.gestures.importers import import_dollar_xml
+        from robochat.gestures.observation import iter_dataset
+
+        with tempfile.TemporaryDirectory() as tmp:
+            import_dollar_xml(logs / "s02", tmp)
+            samples = [s for s in iter_dataset(tmp) if s.user.endswith("medium")] or list(iter_dataset(tmp))
+        by: dict[str, list[Observation]] = {}
+        for s in samples:
+            by.setdefault(s.gesture, []).append(s.observation)
+        tr16 = {g: v[:3] for g, v in by.items()}
+        te16 = [o for v in by.values() for o in v[3 : 3 + (2 if args.quick else 7)]]
+        db16 = train_database(tr16, per_gesture=3)
+        r16 = Recognizer(db16, threshold=np.inf)
+        d16 = dollar_for(tr16)
+        t16 = median_ms(r16.recognize, te16, reps)
+        t16d = median_ms(lambda o: d16.recognize(stroke_of(o)), te16, reps)
+        r16all = Recognizer(all_variants(db16), threshold=np.inf)
+        t16all = median_ms(r16all.recognize, te16, reps)
+        print("\n2. sixteen gestures, E = 3, $1 logs (s02 medium)")
+        print(f"{'recogniser':42s} {'candidates':>10s} {'ms':>8s} {'x $1':>7s}")
+        print(f"{'ours (fast), learnt variants':42s} {len(r16._refs):10d} {t16:8.3f} {t16 / t16d:7.2f}")
+        print(f"{'ours (fast), all 8 variants':42s} {len(r16all._refs):10d} {t16all:8.3f} {t16all / t16d:7.2f}")
+        print(f"{'clean-room $1, 48 templates':42s} {48:10d} {t16d:8.3f} {1.0:7.2f}")
+        out["sixteen"] = {"ours_ms": t16, "ours_all_variants_ms": t16all, "dollar1_ms": t16d,
+                          "candidates": len(r16._refs), "ratio": t16 / t16d}
+    else:
+        print("\n2. skipped: the shared $1 logs are not present")
+
+    # 3. Growth with points per observation and with references (all 8 variants, no windows).
+    print("\n3. growth (fast method, all 8 variants, one window): ms per observation")
+    sizes = (16, 32, 64) if args.quick else (16, 32, 64, 128)
+    ks = (1, 2, 4) if args.quick else (1, 2, 4, 8)
+    print("points \\ references".ljust(26) + "".join(f"{6 * k:>9d}" for k in ks))
+    table: dict[str, dict[str, float]] = {}
+    few = test[: max(6, n_obs)]
+    for n in sizes:
+        cfg = ICPConfig(points=n, windows=False)
+        row = {}
+        for k in ks:
+            db = all_variants(train_database({g: v[:k] for g, v in train.items()}, per_gesture=k, config=cfg,
+                                             threshold=1.0, learn_variants=False, cross_check=False))
+            row[str(6 * k)] = median_ms(Recognizer(db, threshold=np.inf).recognize, few, reps)
+        table[str(n)] = row
+        print(f"{n:<26d}" + "".join(f"{row[str(6 * k)]:9.3f}" for k in ks))
+    paper_row = {}
+    for k in ks[:3]:
+        db = all_variants(train_database({g: v[:k] for g, v in train.items()}, per_gesture=k,
+                                         config=ICPConfig(method="paper"), threshold=1.0,
+                                         learn_variants=False, cross_check=False))
+        paper_row[str(6 * k)] = median_ms(Recognizer(db, threshold=np.inf).recognize, few[:6], 1)
+    print(f"{'paper (observed points)':26s}" + "".join(f"{paper_row[str(6 * k)]:9.3f}" for k in ks[:3]))
+    out["growth"] = table
+    out["growth_paper"] = paper_row
+    print(f"\n$1 (6 templates) on the same machine: {t_dollar6:.3f} ms")
+    if args.json:
+        args.json.write_text(json.dumps(out, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
