@@ -30,7 +30,7 @@ from typing import Literal
 
 import numpy as np
 
-__all__ = ["ICPConfig", "MatchBatch", "match_batch", "symmetric_error"]
+__all__ = ["ICPConfig", "MatchBatch", "match_batch", "match_windows", "symmetric_error"]
 
 Method = Literal["fast", "paper"]
 
@@ -213,52 +213,55 @@ def _survivors(err: np.ndarray, keep: int, groups: np.ndarray | None) -> np.ndar
     return alive
 
 
-def _fast_match(
-    oxy: np.ndarray, ot: np.ndarray, rxy: np.ndarray, rt: np.ndarray, cfg: ICPConfig, grp: np.ndarray | None
+def match_windows(
+    windows: np.ndarray, refs: np.ndarray, cfg: ICPConfig, groups: np.ndarray | None = None
 ) -> MatchBatch:
-    """The fast method's loop: equal point counts, no padding, no in-loop trimming.
+    """The fast method: W windows of one observation against R references, C = W * R
+    candidates (candidate ``w * R + r``); equal point counts, no padding, no in-loop trimming.
 
     Same steps as the general loop (IV-B correspondences with the temporal penalty, closed
     form pose, IV-E symmetric error), written for speed: at 32 points per cloud numpy's
-    per-call overhead and strided reductions, not arithmetic, are the cost, so x and y are
-    kept in separate (C, N) arrays and the pose as a similarity (c, s, tx, ty) per candidate.
-    Shapes: ``oxy`` (C, N, 2), ``ot`` (C, N), ``rxy`` (C, N, 2), ``rt`` (C, N).
+    per-call overhead and strided reductions, not arithmetic, are the cost. The initial pose of
+    every candidate (the i <-> i correspondence of equal arc length, as Protractor) and its
+    residual come from (W, N) x (N, R) products, so all W * R candidates are ranked without
+    building per-candidate arrays; only the survivors of the pruning iterate, with x and y in
+    separate arrays and the pose as a similarity (c, s, tx, ty). Shapes: ``windows``
+    (W, N, 3), ``refs`` (R, N, 3), ``groups`` (R,) the gesture of each reference.
     """
-    c_all, n = ot.shape
+    cfg = cfg.resolved()
+    windows = np.asarray(windows, dtype=float)
+    refs = np.asarray(refs, dtype=float)
+    w_n, n = windows.shape[0], windows.shape[1]
+    r_n = len(refs)
+    c_all = w_n * r_n
     lo_s, hi_s = 1.0 / cfg.max_scale, cfg.max_scale
     max_rot = math.radians(cfg.max_rotation)
-    ox, oy = np.ascontiguousarray(oxy[:, :, 0]), np.ascontiguousarray(oxy[:, :, 1])
-    rx, ry = np.ascontiguousarray(rxy[:, :, 0]), np.ascontiguousarray(rxy[:, :, 1])
-
-    def moments(
-        x: np.ndarray, y: np.ndarray, qx: np.ndarray, qy: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        xb, yb, qxb, qyb = x.mean(axis=1), y.mean(axis=1), qx.mean(axis=1), qy.mean(axis=1)
-        px, py = x - xb[:, None], y - yb[:, None]
-        a = np.einsum("cn,cn->c", px, qx) + np.einsum("cn,cn->c", py, qy)
-        b = np.einsum("cn,cn->c", px, qy) - np.einsum("cn,cn->c", py, qx)
-        nn = np.einsum("cn,cn->c", px, px) + np.einsum("cn,cn->c", py, py) + 1e-12
-        return xb, yb, qxb, qyb, a, b, nn
-
-    # Initial pose from the i <-> i correspondence (equal arc length), as Protractor does.
-    xb, yb, qxb, qyb, a, b, nn = moments(ox, oy, rx, ry)
+    ox, oy, ot = windows[:, :, 0], windows[:, :, 1], windows[:, :, 2]
+    rx, ry, rt = refs[:, :, 0], refs[:, :, 1], refs[:, :, 2]
+    oxb, oyb = ox.mean(axis=1), oy.mean(axis=1)
+    rxb, ryb = rx.mean(axis=1), ry.mean(axis=1)
+    pox, poy = ox - oxb[:, None], oy - oyb[:, None]
+    qrx, qry = rx - rxb[:, None], ry - ryb[:, None]
+    a = pox @ qrx.T + poy @ qry.T  # (W, R)
+    b = pox @ qry.T - poy @ qrx.T
+    nn = ((pox * pox).sum(axis=1) + (poy * poy).sum(axis=1))[:, None] + 1e-12
+    qq = ((qrx * qrx).sum(axis=1) + (qry * qry).sum(axis=1))[None, :]
     th = np.clip(np.arctan2(b, a), -max_rot, max_rot)
     sc = np.clip(np.hypot(a, b) / nn, lo_s, hi_s)
-    cs, sn = sc * np.cos(th), sc * np.sin(th)
-    tx = qxb - (cs * xb - sn * yb)
-    ty = qyb - (sn * xb + cs * yb)
-    # The residual of the initial pose ranks the candidates: prune before any ICP iteration.
-    qq = np.einsum("cn,cn->c", rx - qxb[:, None], rx - qxb[:, None]) + np.einsum(
-        "cn,cn->c", ry - qyb[:, None], ry - qyb[:, None]
-    )
-    init_err = np.maximum(nn * sc * sc - 2.0 * (cs * a + sn * b) + qq, 0.0) / n
+    cs, sn = (sc * np.cos(th)).ravel(), (sc * np.sin(th)).ravel()
+    init_err = (np.maximum(nn * sc * sc - 2.0 * (sc * np.cos(th) * a + sc * np.sin(th) * b) + qq, 0.0) / n).ravel()
+    w_of = np.repeat(np.arange(w_n), r_n)
+    r_of = np.tile(np.arange(r_n), w_n)
+    tx = rxb[r_of] - (cs * oxb[w_of] - sn * oyb[w_of])
+    ty = ryb[r_of] - (sn * oxb[w_of] + cs * oyb[w_of])
     coarse = np.zeros(c_all, dtype=bool)
     if cfg.prune_after and c_all > cfg.keep:
-        coarse = ~_survivors(init_err, cfg.keep, grp)
+        coarse = ~_survivors(init_err, cfg.keep, None if groups is None else np.asarray(groups)[r_of])
     live = np.flatnonzero(~coarse)
-    Ox, Oy, Rx, Ry = ox[live], oy[live], rx[live], ry[live]
+    lw, lr = w_of[live], r_of[live]
+    Ox, Oy, Rx, Ry = ox[lw], oy[lw], rx[lr], ry[lr]
     C, S, TX, TY = cs[live], sn[live], tx[live], ty[live]
-    pen = cfg.penalty * (np.abs(ot[live][:, :, None] - rt[live][:, None, :]) > cfg.time_threshold)
+    pen = cfg.penalty * (np.abs(ot[lw][:, :, None] - rt[lr][:, None, :]) > cfg.time_threshold)
     # argmin_j |x - r_j|^2 + pen_ij = argmin_j (|r_j|^2 + pen_ij - 2 x . r_j): |x|^2 is constant.
     rp = (Rx * Rx + Ry * Ry)[:, None, :] + pen
     RxT, RyT = Rx[:, None, :], Ry[:, None, :]
@@ -267,11 +270,15 @@ def _fast_match(
         y = S[:, None] * Ox + C[:, None] * Oy + TY[:, None]
         j = (rp - 2.0 * (x[:, :, None] * RxT + y[:, :, None] * RyT)).argmin(axis=2)
         qx, qy = np.take_along_axis(Rx, j, 1), np.take_along_axis(Ry, j, 1)
-        xb, yb, qxb, qyb, a, b, nn = moments(x, y, qx, qy)
+        xb, yb, qxb, qyb = x.mean(axis=1), y.mean(axis=1), qx.mean(axis=1), qy.mean(axis=1)
+        px, py = x - xb[:, None], y - yb[:, None]
+        ia = np.einsum("cn,cn->c", px, qx) + np.einsum("cn,cn->c", py, qy)
+        ib = np.einsum("cn,cn->c", px, qy) - np.einsum("cn,cn->c", py, qx)
+        inn = np.einsum("cn,cn->c", px, px) + np.einsum("cn,cn->c", py, py) + 1e-12
         cur_th, cur_s = np.arctan2(S, C), np.hypot(C, S)
-        th = np.clip(cur_th + np.arctan2(b, a), -max_rot, max_rot) - cur_th
-        sc = np.clip(np.hypot(a, b) / nn, lo_s / cur_s, hi_s / cur_s)
-        mc, ms = sc * np.cos(th), sc * np.sin(th)
+        dth = np.clip(cur_th + np.arctan2(ib, ia), -max_rot, max_rot) - cur_th
+        dsc = np.clip(np.hypot(ia, ib) / inn, lo_s / cur_s, hi_s / cur_s)
+        mc, ms = dsc * np.cos(dth), dsc * np.sin(dth)
         # Compose x -> m (x - xb) + qb on top of the current pose.
         C, S = mc * C - ms * S, ms * C + mc * S
         TX, TY = mc * (TX - xb) - ms * (TY - yb) + qxb, ms * (TX - xb) + mc * (TY - yb) + qyb
@@ -345,8 +352,11 @@ def match_batch(
     rt = refs[:, :, 2]
     oxy = obs[:, :, :2][obs_of]
     ot = obs[:, :, 2][obs_of]
-    if cfg.method == "fast" and not cfg.trim and ref_mask is None and m == n and cfg.init == "procrustes":
-        return _fast_match(oxy, ot, rxy, rt, cfg, grp)
+    if (
+        cfg.method == "fast" and not cfg.trim and ref_mask is None and m == n
+        and cfg.init == "procrustes" and len(obs) == 1
+    ):
+        return match_windows(obs, refs, cfg, grp)
     inf_mask = None if ref_mask is None else np.where(ref_mask, 0.0, np.inf)[:, None, :]
 
     a_mat = np.broadcast_to(np.eye(2), (c_all, 2, 2)).copy()

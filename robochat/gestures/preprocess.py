@@ -240,20 +240,107 @@ def prepare_windows(
         return Rejected(got)
     rel, origin, cm = got
     side = obs.side.get(origin) if obs.side else None
+    starts, ends = _terminal_cuts(rel)
+    spans = [(0, len(rel) - 1, 0.0)] + [
+        (a, b, ca + cb) for a, ca in starts for b, cb in ends if not (a == 0 and b == len(rel) - 1)
+    ]
+    if points is not None and rotate:
+        got_w = _normalise_windows(rel, spans, origin, cm, side, int(points), time_mode, aspect)
+        return got_w
     whole = _normalise(rel, origin, cm, side, points, time_mode, aspect, rotate, cap)
     if not whole:
         return whole
     assert isinstance(whole, Prepared)
     out = [whole]
-    starts, ends = _terminal_cuts(rel)
-    for a, ca in starts:
-        for b, cb in ends:
-            if a == 0 and b == len(rel) - 1:
-                continue
-            w = _normalise(rel[a : b + 1], origin, cm, side, points, time_mode, aspect, rotate, cap)
-            if w:
-                assert isinstance(w, Prepared)
-                out.append(replace(w, window=(a, b), trim_cost=ca + cb))
+    for a, b, cost in spans[1:]:
+        w = _normalise(rel[a : b + 1], origin, cm, side, points, time_mode, aspect, rotate, cap)
+        if w:
+            assert isinstance(w, Prepared)
+            out.append(replace(w, window=(a, b), trim_cost=cost))
+    return tuple(out)
+
+
+def _normalise_windows(
+    rel: np.ndarray,
+    spans: list[tuple[int, int, float]],
+    origin: int,
+    cm: int,
+    side: float | None,
+    n: int,
+    time_mode: TimeMode,
+    aspect: AspectMode,
+) -> tuple[Prepared, ...] | Rejected:
+    """IV-A for several windows of one cloud at once (resampling, PCA, normalisation).
+
+    The same computation as :func:`_normalise` for each window ``rel[a:b+1]``, batched: one
+    interpolation for all windows, the 2x2 eigenproblem in closed form. The first span must be
+    the whole cloud; when it is degenerate the observation is rejected, other degenerate
+    windows are dropped.
+    """
+    n = max(n, MIN_POINTS)
+    whole = _normalise(rel, origin, cm, side, n, time_mode, aspect, True, 0)
+    if not whole:
+        return whole
+    assert isinstance(whole, Prepared)
+    rest = [(a, b, c) for a, b, c in spans[1:] if b - a + 1 >= MIN_POINTS]
+    if not rest:
+        return (whole,)
+    xy = rel[:, 1:3]
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
+    a_idx = np.array([a for a, _, _ in rest])
+    b_idx = np.array([b for _, b, _ in rest])
+    frac = np.linspace(0.0, 1.0, n)
+    target = s[a_idx][:, None] + (s[b_idx] - s[a_idx])[:, None] * frac[None, :]  # (W, n)
+    t = np.interp(target, s, rel[:, 0])
+    x = np.interp(target, s, xy[:, 0])
+    y = np.interp(target, s, xy[:, 1])
+    t0, t1 = t[:, :1], t[:, -1:]
+    span_t = np.where(t1 - t0 > 0, t1 - t0, 1.0)
+    tn = np.broadcast_to(frac, t.shape) if time_mode == "arclength" else (t - t0) / span_t
+    cx = x - x.mean(axis=1, keepdims=True)
+    cy = y - y.mean(axis=1, keepdims=True)
+    sxx, syy, sxy = (cx * cx).mean(axis=1), (cy * cy).mean(axis=1), (cx * cy).mean(axis=1)
+    half = 0.5 * (sxx - syy)
+    root = np.sqrt(half * half + sxy * sxy)
+    lam1, lam2 = 0.5 * (sxx + syy) + root, 0.5 * (sxx + syy) - root
+    phi = 0.5 * np.arctan2(2.0 * sxy, sxx - syy)
+    ex, ey = np.cos(phi), np.sin(phi)
+    # The sign rule of _principal_axis: direction of drawing, else the third moment.
+    proj = cx * ex[:, None] + cy * ey[:, None]
+    tc = tn - tn.mean(axis=1, keepdims=True)
+    drift = (tc * proj).sum(axis=1)
+    strong = np.abs(drift) > 1e-3 * np.sqrt(np.maximum(lam1, 1e-300)) * n * np.maximum(tn.std(axis=1), 1e-12)
+    sign = np.where(strong, np.sign(drift), np.where((proj**3).mean(axis=1) >= 0, 1.0, -1.0))
+    sign = np.where(sign == 0, 1.0, sign)
+    ex, ey = ex * sign, ey * sign
+    u = cx * ex[:, None] + cy * ey[:, None]
+    v = -cx * ey[:, None] + cy * ex[:, None]
+    su, sv = u.std(axis=1), v.std(axis=1)
+    k = math.sqrt(12.0)
+    out = [whole]
+    for w, (a, b, cost) in enumerate(rest):
+        if lam1[w] <= 0 or su[w] <= 0 or sv[w] <= 0 or math.sqrt(max(lam2[w], 0.0) / lam1[w]) < MIN_ASPECT:
+            continue
+        if rel[b, 0] - rel[a, 0] <= 0:
+            continue
+        un = u[w] / (k * su[w])
+        vn = v[w] / (k * (sv[w] if aspect == "unit" else su[w]))
+        out.append(
+            Prepared(
+                points=np.column_stack([un, vn, tn[w]]),
+                seconds=t[w] - t[w, 0],
+                angle=math.degrees(math.atan2(ey[w], ex[w])),
+                extent=(k * float(su[w]), k * float(sv[w])),
+                duration=float(rel[b, 0] - rel[a, 0]),
+                origin=origin,
+                cloud_marker=cm,
+                side=float(side) if side else None,
+                isotropy=float(lam2[w] / lam1[w]),
+                raw_count=b - a + 1,
+                window=(a, b),
+                trim_cost=cost,
+            )
+        )
     return tuple(out)
 
 

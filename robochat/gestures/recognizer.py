@@ -17,7 +17,7 @@ import numpy as np
 
 from robochat.gestures.database import GestureDatabase
 from robochat.gestures.features import Features, measure
-from robochat.gestures.icp import ICPConfig, match_batch
+from robochat.gestures.icp import ICPConfig, match_batch, match_windows
 from robochat.gestures.observation import Observation
 from robochat.gestures.preprocess import Prepared, Rejected, prepare, prepare_windows
 from robochat.gestures.variants import apply_variant
@@ -144,16 +144,22 @@ class Recognizer:
         db = self.database
         wins = (windows,) if isinstance(windows, Prepared) else tuple(windows)
         c0 = len(self._refs)
-        if len(wins) == 1:
-            obs = wins[0].points
-            refs, mask, groups, obs_of = self._refs, self._mask, self._groups, None
+        cfg = self.config
+        obs_of = np.repeat(np.arange(len(wins)), c0)
+        groups = np.tile(self._groups, len(wins))
+        fast = (
+            cfg.method == "fast" and not cfg.trim and self._mask is None and cfg.init == "procrustes"
+            and all(len(w.points) == self._refs.shape[1] for w in wins)
+        )
+        if fast:
+            got = match_windows(np.stack([w.points for w in wins]), self._refs, cfg, self._groups)
         else:
-            obs = np.stack([w.points for w in wins])
             refs = np.tile(self._refs, (len(wins), 1, 1))
             mask = None if self._mask is None else np.tile(self._mask, (len(wins), 1))
-            groups = np.tile(self._groups, len(wins))
-            obs_of = np.repeat(np.arange(len(wins)), c0)
-        got = match_batch(obs, refs, self.config, mask, groups, obs_of)
+            if len(wins) == 1:
+                got = match_batch(wins[0].points, refs, cfg, mask, groups)
+            else:
+                got = match_batch(np.stack([w.points for w in wins]), refs, cfg, mask, groups, obs_of)
         if len(wins) > 1:
             # A window that cuts what may be a stroke of the gesture pays for it (past IV-C).
             lam = self.config.trim_weight

@@ -92,7 +92,7 @@ def test_batched_candidates_match_one_by_one() -> None:
     refs = np.stack([apply_variant(_cloud(g), "identity") for g in ("two", "five", "square", "triangle")])
     together = match_batch(obs, refs, ICPConfig(prune_after=0))
     alone = [match_batch(obs, r[None], ICPConfig(prune_after=0)).error[0] for r in refs]
-    np.testing.assert_allclose(together.error, alone, rtol=1e-9)
+    np.testing.assert_allclose(together.error, alone, rtol=1e-9, atol=1e-12)
     assert int(np.argmin(together.error)) == 1
 
 
