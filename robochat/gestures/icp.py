@@ -228,18 +228,20 @@ def match_windows(
     separate arrays and the pose as a similarity (c, s, tx, ty). Shapes: ``windows``
     (W, N, 3), ``refs`` (R, N, 3), ``groups`` (R,) the gesture of each reference.
     """
-    cfg = cfg.resolved()
+    if cfg.max_iterations is None or cfg.windows is None or cfg.init is None:
+        cfg = cfg.resolved()
     windows = np.asarray(windows, dtype=float)
     refs = np.asarray(refs, dtype=float)
     w_n, n = windows.shape[0], windows.shape[1]
+    avg = np.full(n, 1.0 / n)  # row means as matrix-vector products: faster than .mean here
     r_n = len(refs)
     c_all = w_n * r_n
     lo_s, hi_s = 1.0 / cfg.max_scale, cfg.max_scale
     max_rot = math.radians(cfg.max_rotation)
     ox, oy, ot = windows[:, :, 0], windows[:, :, 1], windows[:, :, 2]
     rx, ry, rt = refs[:, :, 0], refs[:, :, 1], refs[:, :, 2]
-    oxb, oyb = ox.mean(axis=1), oy.mean(axis=1)
-    rxb, ryb = rx.mean(axis=1), ry.mean(axis=1)
+    oxb, oyb = ox @ avg, oy @ avg
+    rxb, ryb = rx @ avg, ry @ avg
     pox, poy = ox - oxb[:, None], oy - oyb[:, None]
     qrx, qry = rx - rxb[:, None], ry - ryb[:, None]
     a = pox @ qrx.T + poy @ qry.T  # (W, R)
@@ -264,13 +266,18 @@ def match_windows(
     pen = cfg.penalty * (np.abs(ot[lw][:, :, None] - rt[lr][:, None, :]) > cfg.time_threshold)
     # argmin_j |x - r_j|^2 + pen_ij = argmin_j (|r_j|^2 + pen_ij - 2 x . r_j): |x|^2 is constant.
     rp = (Rx * Rx + Ry * Ry)[:, None, :] + pen
-    RxT, RyT = Rx[:, None, :], Ry[:, None, :]
+    # (C, 2, M) with the factor 2 folded in: the cross term is one batched product.
+    r2 = 2.0 * np.stack([Rx, Ry], axis=1)
+    flat_x, flat_y = Rx.ravel(), Ry.ravel()
+    offs = (np.arange(len(live)) * n)[:, None]
+    xy = np.empty((len(live), n, 2))
     for _ in range(int(cfg.max_iterations or 1)):
         x = C[:, None] * Ox - S[:, None] * Oy + TX[:, None]
         y = S[:, None] * Ox + C[:, None] * Oy + TY[:, None]
-        j = (rp - 2.0 * (x[:, :, None] * RxT + y[:, :, None] * RyT)).argmin(axis=2)
-        qx, qy = np.take_along_axis(Rx, j, 1), np.take_along_axis(Ry, j, 1)
-        xb, yb, qxb, qyb = x.mean(axis=1), y.mean(axis=1), qx.mean(axis=1), qy.mean(axis=1)
+        xy[:, :, 0], xy[:, :, 1] = x, y
+        j = (rp - xy @ r2).argmin(axis=2) + offs
+        qx, qy = flat_x[j], flat_y[j]
+        xb, yb, qxb, qyb = x @ avg, y @ avg, qx @ avg, qy @ avg
         px, py = x - xb[:, None], y - yb[:, None]
         ia = np.einsum("cn,cn->c", px, qx) + np.einsum("cn,cn->c", py, qy)
         ib = np.einsum("cn,cn->c", px, qy) - np.einsum("cn,cn->c", py, qx)
@@ -286,7 +293,8 @@ def match_windows(
     # IV-E: symmetric error at the final pose.
     x = C[:, None] * Ox - S[:, None] * Oy + TX[:, None]
     y = S[:, None] * Ox + C[:, None] * Oy + TY[:, None]
-    cost = (x * x + y * y)[:, :, None] + rp - 2.0 * (x[:, :, None] * RxT + y[:, :, None] * RyT)
+    xy[:, :, 0], xy[:, :, 1] = x, y
+    cost = (x * x + y * y)[:, :, None] + rp - xy @ r2
     np.maximum(cost, 0.0, out=cost)
     # argmin then gather: a min along a short last axis is several times slower in numpy.
     fwd_l = np.take_along_axis(cost, cost.argmin(axis=2)[:, :, None], 2)[:, :, 0].mean(axis=1)

@@ -131,7 +131,7 @@ def _cloud(obs: Observation) -> tuple[np.ndarray, int, int] | str:
             return tr
         tracks.append((int(m), tr))
     # IV-A: the origin is the marker whose positions have the smallest covariance.
-    spread = [float(np.trace(np.atleast_2d(np.cov(tr[:, 1:].T)))) if len(tr) > 1 else 0.0 for _, tr in tracks]
+    spread = [float(((tr[:, 1:] - tr[:, 1:].mean(axis=0)) ** 2).sum()) / max(len(tr) - 1, 1) for _, tr in tracks]
     o = int(np.argmin(spread))
     (origin, otr), (cm, ctr) = tracks[o], tracks[1 - o]
     if len(ctr) < MIN_POINTS:
@@ -214,6 +214,9 @@ def prepare(
         return Rejected(got)
     rel, origin, cm = got
     side = obs.side.get(origin) if obs.side else None
+    if points is not None and rotate:
+        one = _normalise_windows(rel, [(0, len(rel) - 1, 0.0)], origin, cm, side, int(points), time_mode, aspect)
+        return one if isinstance(one, Rejected) else one[0]
     return _normalise(rel, origin, cm, side, points, time_mode, aspect, rotate, cap)
 
 
@@ -272,20 +275,20 @@ def _normalise_windows(
 ) -> tuple[Prepared, ...] | Rejected:
     """IV-A for several windows of one cloud at once (resampling, PCA, normalisation).
 
-    The same computation as :func:`_normalise` for each window ``rel[a:b+1]``, batched: one
-    interpolation for all windows, the 2x2 eigenproblem in closed form. The first span must be
-    the whole cloud; when it is degenerate the observation is rejected, other degenerate
-    windows are dropped.
+    The same computation as :func:`_normalise` for each window ``rel[a:b+1]`` (equal to it
+    to rounding), batched: one interpolation for all windows, the 2x2 eigenproblem in closed
+    form. The first span must be the whole cloud; when it is degenerate the observation is
+    rejected, other degenerate windows are dropped.
     """
     n = max(n, MIN_POINTS)
-    whole = _normalise(rel, origin, cm, side, n, time_mode, aspect, True, 0)
-    if not whole:
-        return whole
-    assert isinstance(whole, Prepared)
-    rest = [(a, b, c) for a, b, c in spans[1:] if b - a + 1 >= MIN_POINTS]
-    if not rest:
-        return (whole,)
+    if len(rel) < MIN_POINTS:
+        return Rejected(f"too few points ({len(rel)}); need at least {MIN_POINTS}")
+    if rel[-1, 0] - rel[0, 0] <= 0:
+        return Rejected("the drawing has no duration")
     xy = rel[:, 1:3]
+    if float(np.ptp(xy[:, 0])) == 0 and float(np.ptp(xy[:, 1])) == 0:
+        return Rejected("the drawing marker does not move relative to the origin")
+    rest = [spans[0]] + [(a, b, c) for a, b, c in spans[1:] if b - a + 1 >= MIN_POINTS]
     s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
     a_idx = np.array([a for a, _, _ in rest])
     b_idx = np.array([b for _, b, _ in rest])
@@ -317,9 +320,11 @@ def _normalise_windows(
     v = -cx * ey[:, None] + cy * ex[:, None]
     su, sv = u.std(axis=1), v.std(axis=1)
     k = math.sqrt(12.0)
-    out = [whole]
+    out = []
     for w, (a, b, cost) in enumerate(rest):
         if lam1[w] <= 0 or su[w] <= 0 or sv[w] <= 0 or math.sqrt(max(lam2[w], 0.0) / lam1[w]) < MIN_ASPECT:
+            if w == 0:
+                return Rejected("the drawing is a line (no spread across its principal axis)")
             continue
         if rel[b, 0] - rel[a, 0] <= 0:
             continue
@@ -356,18 +361,31 @@ def _outside(dropped: np.ndarray, kept: np.ndarray) -> bool:
 
 
 def _pause_runs(rel: np.ndarray) -> list[tuple[int, int]]:
-    """Index runs (first, last) where the smoothed speed is below 15 % of the moving speed."""
+    """Index runs (first, last) where the smoothed speed is below 15 % of the moving speed.
+
+    Positions are smoothed by a 5-sample moving average (edge-padded, by cumulative sums);
+    the moving speed is the 75th percentile of the speeds.
+    """
     k = 5
-    pad = np.pad(rel[:, 1:3], ((k // 2, k // 2), (0, 0)), mode="edge")
-    kernel = np.ones(k) / k
-    sm = np.column_stack([np.convolve(pad[:, i], kernel, mode="valid") for i in range(2)])
-    step = np.hypot(*np.diff(sm, axis=0).T)
-    speed = step / np.maximum(np.diff(rel[:, 0]), 1e-9)
-    moving = float(np.quantile(speed, 0.75))
+    m = len(rel)
+    xy = np.empty((m + k - 1, 2))
+    xy[k // 2 : k // 2 + m] = rel[:, 1:3]
+    xy[: k // 2] = rel[0, 1:3]
+    xy[k // 2 + m :] = rel[-1, 1:3]
+    c = np.cumsum(xy, axis=0)
+    sm = np.empty((m, 2))
+    sm[0] = c[k - 1]
+    sm[1:] = c[k:] - c[:-k]
+    d = np.diff(sm, axis=0) / k
+    speed = np.sqrt((d * d).sum(axis=1)) / np.maximum(np.diff(rel[:, 0]), 1e-9)
+    q = int(0.75 * (len(speed) - 1))
+    moving = float(np.partition(speed, q)[q])
     if moving <= 0:
         return []
-    slow = np.concatenate([[True], speed < 0.15 * moving])
-    edges = np.flatnonzero(np.diff(np.concatenate([[0], slow.astype(int), [0]])))
+    slow = np.empty(m, dtype=np.int8)
+    slow[0] = 1
+    slow[1:] = speed < 0.15 * moving
+    edges = np.flatnonzero(np.diff(slow, prepend=0, append=0))
     return [(int(a), int(b) - 1) for a, b in zip(edges[::2], edges[1::2], strict=True)]
 
 
