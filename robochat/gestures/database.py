@@ -6,6 +6,7 @@ Schema ``robochat.gestures/1``::
       "schema": "robochat.gestures/1",
       "config": {ICPConfig fields: the pre-processing the references were made with},
       "threshold": 0.003,                 # acceptance threshold on the symmetric error
+      "thresholds": {"half_arrow": 0.001}, # per-gesture thresholds below it (optional)
       "max_ratio": 0.5,                   # ... and on error / runner-up error
       "gestures": ["triangle", ...],      # vocabulary order
       "handed": ["half_arrow"],           # gestures whose mirror image is reported as handedness
@@ -92,6 +93,7 @@ class GestureDatabase:
     references: tuple[Reference, ...]
     config: ICPConfig = field(default_factory=ICPConfig)
     threshold: float = 0.003
+    thresholds: dict[str, float] = field(default_factory=dict)
     max_ratio: float = 1.0
     gestures: tuple[str, ...] = ()
     handed: frozenset[str] = frozenset()
@@ -106,6 +108,10 @@ class GestureDatabase:
                     names.append(r.gesture)
             object.__setattr__(self, "gestures", tuple(names))
 
+    def threshold_for(self, gesture: str) -> float:
+        """The acceptance threshold of one gesture (its own when training lowered it)."""
+        return self.thresholds.get(gesture, self.threshold)
+
     def by_gesture(self, gesture: str) -> tuple[Reference, ...]:
         return tuple(r for r in self.references if r.gesture == gesture)
 
@@ -114,6 +120,7 @@ class GestureDatabase:
             "schema": SCHEMA,
             "config": self.config.to_dict(),
             "threshold": float(self.threshold),
+            "thresholds": {g: float(v) for g, v in self.thresholds.items()},
             "max_ratio": float(self.max_ratio),
             "gestures": list(self.gestures),
             "handed": sorted(self.handed),
@@ -197,6 +204,11 @@ class GestureDatabase:
             raise bad("'threshold' and 'max_ratio' must be numbers") from None
         if not (threshold > 0 and max_ratio > 0):
             raise bad("'threshold' and 'max_ratio' must be > 0")
+        per_raw = data.get("thresholds", {})
+        try:
+            thresholds = {str(g): float(v) for g, v in dict(per_raw).items()}
+        except (TypeError, ValueError):
+            raise bad("'thresholds' must map gesture names to numbers") from None
         decisions = []
         for d in data.get("decisions", []):
             try:
@@ -217,6 +229,7 @@ class GestureDatabase:
             references=tuple(refs),
             config=config,
             threshold=threshold,
+            thresholds=thresholds,
             max_ratio=max_ratio,
             gestures=gestures,
             handed=frozenset(data.get("handed", ())),

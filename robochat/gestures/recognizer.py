@@ -76,7 +76,8 @@ class Recognizer:
 
     ``config`` overrides the database's matching settings (penalty, iterations, method ...);
     the pre-processing must stay the database's, since its references were made with it.
-    ``threshold`` overrides the database's acceptance threshold (``math.inf`` accepts all);
+    ``threshold`` overrides the database's acceptance thresholds (global and per gesture;
+    ``math.inf`` accepts all);
     ``max_ratio`` the database's bound on error / runner-up error (a match must be clearly
     better than the best other gesture; ``math.inf`` disables it).
     """
@@ -98,6 +99,7 @@ class Recognizer:
                 "train a database with that config instead"
             )
         self.threshold = database.threshold if threshold is None else float(threshold)
+        self._own_thresholds = threshold is None
         if max_ratio is None:
             max_ratio = math.inf if threshold is not None and math.isinf(threshold) else database.max_ratio
         self.max_ratio = float(max_ratio)
@@ -198,8 +200,9 @@ class Recognizer:
         )
         error = float(err[b])
         reason = ""
-        if error > self.threshold:
-            reason = f"best match {best_gesture} has error {error:.5f} above the threshold {self.threshold:.5f}"
+        limit = db.threshold_for(best_gesture) if self._own_thresholds else self.threshold
+        if error > limit:
+            reason = f"best match {best_gesture} has error {error:.5f} above the threshold {limit:.5f}"
         elif error > self.max_ratio * runner_err:
             reason = (
                 f"best match {best_gesture} ({error:.5f}) is not clearly better than "

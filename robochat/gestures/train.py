@@ -260,7 +260,8 @@ def train_database(
     with ``_`` are non-gestures, used to keep the threshold below them) or a mapping
     ``{gesture: [Observation, ...]}``. ``per_gesture``: references per gesture (K medoids;
     all samples when there are at most K). ``threshold``: the acceptance threshold; None
-    calibrates it from the leave-one-out errors (and the non-gestures). ``max_ratio``: a
+    calibrates it from the leave-one-out errors and lowers it per gesture below the
+    non-gestures that match that gesture (``thresholds``). ``max_ratio``: a
     match must have at most this share of the runner-up's error (None: calibrated against
     the non-gestures when there are some, else off). ``variants``: the candidate variants;
     with ``learn_variants`` only those the training samples show (plus the 180° rotation)
@@ -376,6 +377,10 @@ def train_database(
                 obs_sid.append(by_gesture[g][i][0])
                 obs_own.append(loo[g][i])
         tensor = error_tensor(obs_pts, ref_pts, var_all, train_cfg)  # (n_obs, n_ref, n_var)
+        typical = [
+            float(np.median(loo[g][np.isfinite(loo[g])])) if np.isfinite(loo[g]).any() else math.inf
+            for g in gestures
+        ]
         for vi, v in enumerate(var_all):
             if v == "identity":
                 continue
@@ -385,6 +390,9 @@ def train_database(
                 own_err = tensor[si][mine].min() if mine.any() else np.inf
                 if not np.isfinite(own_err):
                     own_err = obs_own[si]
+                # A badly drawn sample (own error far above its gesture's typical one) must
+                # not disable variants: its own error counts at most as the median.
+                own_err = min(own_err, typical[b])
                 limit = max(own_err * CONFLICT_MARGIN, 0.5 * CONFLICT_FLOOR) if np.isfinite(own_err) else CONFLICT_FLOOR
                 for ri in np.flatnonzero(ref_g != b):
                     a = gestures[ref_g[ri]]
@@ -416,6 +424,7 @@ def train_database(
     # Acceptance threshold: above nearly all leave-one-out own errors, below every non-gesture.
     finite = np.concatenate([x[np.isfinite(x)] for x in loo.values()]) if loo else np.zeros(0)
     calib: dict[str, object] = {}
+    per: dict[str, float] = {}
     if max_ratio is None:
         max_ratio = DEFAULT_MAX_RATIO if noise else 1.0
     if threshold is None:
@@ -432,12 +441,13 @@ def train_database(
 
             rz = Recognizer(rec_db, max_ratio=max_ratio)
             got = [rz.recognize_prepared(w) for w in noise]
-            # Only non-gestures that pass the ratio test can be accepted: stay below those.
-            passing = [r.error for r in got if r.error <= max_ratio * r.runner_up_error]
-            if passing:
-                lowest = float(min(passing))
-                calib["lowest_noise_error"] = round(lowest, 6)
-                thr = min(thr, lowest * 0.95)
+            # Only non-gestures that pass the ratio test can be accepted: each gesture's
+            # threshold stays below those that match it best (a near-line can look like a
+            # half arrow without costing the square its threshold).
+            for r in got:
+                if r.best is not None and r.error <= max_ratio * r.runner_up_error:
+                    per[r.best] = min(per.get(r.best, thr), max(r.error * 0.95, MIN_THRESHOLD))
+            calib["noise_limited"] = {g: round(v, 6) for g, v in sorted(per.items())}
         threshold = max(thr, MIN_THRESHOLD)
     calib["loo_q99"] = round(float(np.quantile(finite, 0.99)), 6) if len(finite) else None
 
@@ -454,6 +464,7 @@ def train_database(
         references=tuple(_make_refs(ref_list, allowed, templates, cfg)),
         config=cfg,
         threshold=float(threshold),
+        thresholds=per,
         max_ratio=max_ratio,
         gestures=gestures,
         handed=frozenset(handed),
