@@ -29,6 +29,8 @@ def test_round_trip_keeps_references_decisions_and_results(db: GestureDatabase, 
     back = GestureDatabase.load(path)
     assert back.gestures == db.gestures
     assert back.threshold == pytest.approx(db.threshold, rel=1e-5)
+    assert back.thresholds == pytest.approx(db.thresholds)
+    assert back.max_ratio == db.max_ratio
     assert back.handed == db.handed
     assert [d.to_json() for d in back.decisions] == [d.to_json() for d in db.decisions]
     for a, b in zip(back.references, db.references, strict=True):
@@ -50,6 +52,7 @@ def test_round_trip_keeps_references_decisions_and_results(db: GestureDatabase, 
         (lambda d: d["references"][0].update(variants=["sideways"]), "variants"),
         (lambda d: d["config"].update(colour=1), "config"),
         (lambda d: d.update(threshold="low"), "threshold"),
+        (lambda d: d.update(thresholds={"square": "low"}), "thresholds"),
     ],
 )
 def test_a_bad_database_names_the_file_and_reason(db: GestureDatabase, tmp_path: Path, edit, words: str) -> None:

@@ -192,3 +192,16 @@ def test_default_database_loads_from_the_shared_folder() -> None:
 def test_config_with_other_preprocessing_is_refused(clean_db: GestureDatabase) -> None:
     with pytest.raises(ValueError, match="pre-processing"):
         Recognizer(clean_db, ICPConfig(points=64))
+
+
+def test_non_gestures_lower_the_threshold_of_the_gesture_they_resemble() -> None:
+    data: dict[str, list[Observation]] = {
+        g: [_simulated(g, s, clean=True).observation for s in range(3)] for g in ("square", "half_arrow", "two")
+    }
+    # A "non-gesture" that looks like a half arrow: it lowers half_arrow's threshold only.
+    data["_noise"] = [move(data["half_arrow"][1], angle_deg=30, scale=1.2)]
+    db = train_database(data)
+    assert "half_arrow" in db.thresholds
+    assert db.threshold_for("half_arrow") < db.threshold_for("square") == db.threshold
+    square = Recognizer(db).recognize(move(data["square"][0], angle_deg=50, scale=0.7))
+    assert square.gesture == "square"
