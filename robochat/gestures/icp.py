@@ -30,9 +30,15 @@ from typing import Literal
 
 import numpy as np
 
-__all__ = ["ICPConfig", "MatchBatch", "match_batch", "match_windows", "symmetric_error"]
+from robochat.errors import InputError
+
+__all__ = ["ConfigError", "ICPConfig", "MatchBatch", "match_batch", "match_windows", "symmetric_error"]
 
 Method = Literal["fast", "paper"]
+
+
+class ConfigError(InputError, ValueError):
+    """An ICP configuration that cannot work (unknown method, pre-processing unlike the database's)."""
 
 
 @dataclass(frozen=True)
@@ -75,7 +81,7 @@ class ICPConfig:
     def resolved(self) -> ICPConfig:
         """A copy with every None field set to the method's default."""
         if self.method not in ("fast", "paper"):
-            raise ValueError(f"unknown ICP method {self.method!r}; expected 'fast' or 'paper'")
+            raise ConfigError(f"unknown ICP method {self.method!r}; expected 'fast' or 'paper'")
         fast = self.method == "fast"
         return replace(
             self,

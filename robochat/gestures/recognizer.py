@@ -17,7 +17,7 @@ import numpy as np
 
 from robochat.gestures.database import GestureDatabase
 from robochat.gestures.features import Features, measure
-from robochat.gestures.icp import ICPConfig, match_batch, match_windows
+from robochat.gestures.icp import ConfigError, ICPConfig, match_batch, match_windows
 from robochat.gestures.observation import Observation
 from robochat.gestures.preprocess import Prepared, Rejected, prepare, prepare_windows
 from robochat.gestures.variants import apply_variant
@@ -93,7 +93,7 @@ class Recognizer:
         self.database = database
         self.config = (config or database.config).resolved()
         if self.config.prepare_kwargs() != database.config.resolved().prepare_kwargs():
-            raise ValueError(
+            raise ConfigError(
                 "the config's pre-processing differs from the database's "
                 f"({self.config.prepare_kwargs()} vs {database.config.resolved().prepare_kwargs()}); "
                 "train a database with that config instead"
