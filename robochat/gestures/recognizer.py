@@ -125,6 +125,21 @@ class Recognizer:
         self._variants = var_names
         gi = {g: k for k, g in enumerate(db.gestures)}
         self._groups = np.array([gi[db.references[i].gesture] for i in ref_idx])
+        self._layouts: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = {}
+
+    def _layout(self, n_windows: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Candidate bookkeeping for ``n_windows`` windows (cached): the window and gesture of
+        each candidate, the candidates sorted by gesture and where each gesture starts."""
+        got = self._layouts.get(n_windows)
+        if got is None:
+            c0 = len(self._refs)
+            obs_of = np.repeat(np.arange(n_windows), c0)
+            groups = np.tile(self._groups, n_windows)
+            by_group = np.argsort(groups, kind="stable")
+            starts = np.flatnonzero(np.diff(groups[by_group], prepend=-1))
+            got = (obs_of, groups, by_group, starts)
+            self._layouts[n_windows] = got
+        return got
 
     def prepare(self, obs: Observation) -> tuple[Prepared, ...] | Rejected:
         """Pre-process as the database's references were: the windows to try (IV-A, IV-C)."""
@@ -147,8 +162,7 @@ class Recognizer:
         wins = (windows,) if isinstance(windows, Prepared) else tuple(windows)
         c0 = len(self._refs)
         cfg = self.config
-        obs_of = np.repeat(np.arange(len(wins)), c0)
-        groups = np.tile(self._groups, len(wins))
+        obs_of, groups, by_group, starts = self._layout(len(wins))
         fast = (
             cfg.method == "fast" and not cfg.trim and self._mask is None and cfg.init == "procrustes"
             and all(len(w.points) == self._refs.shape[1] for w in wins)
@@ -168,13 +182,13 @@ class Recognizer:
             scale = 1.0 + lam * np.array([w.trim_cost for w in wins])
             got = replace(got, error=got.error * scale[obs_of])
         err = np.where(got.coarse, np.inf, got.error)
-        scores: dict[str, float] = {}
-        for k, g in enumerate(db.gestures):
-            sel = groups == k
-            vals = np.where(got.coarse[sel], got.error[sel], err[sel])
-            scores[g] = float(vals.min()) if vals.size else math.inf
-        order = np.argsort(err, kind="stable")
-        b = int(order[0])
+        # Best error per gesture in one call; pruning keeps every gesture's best candidate.
+        best_per = np.minimum.reduceat(got.error[by_group], starts)
+        present = np.unique(groups)
+        scores = {db.gestures[k]: float(v) for k, v in zip(present, best_per, strict=True)}
+        for g in db.gestures:
+            scores.setdefault(g, math.inf)
+        b = int(np.argmin(err))
         if not math.isfinite(float(err[b])):
             return Recognition(gesture=None, scores=scores, reason="no reference could be matched")
         cand = b % c0
