@@ -19,6 +19,7 @@ from typing import IO, Any
 
 from robochat.errors import DataFileError, SourceError
 from robochat.interpreter.model import Command, Pose
+from robochat.jsonl import JsonLinesWriter
 
 __all__ = ["TRACE_KEYS", "TraceWriter", "read_trace", "trace_record"]
 
@@ -44,33 +45,20 @@ class TraceWriter:
     def __init__(self, target: str | Path | IO[str] | None = None, *, keep: bool = False) -> None:
         self.records: list[dict[str, Any]] = []
         self._keep = keep or target is None
-        self._fh: IO[str] | None
-        if target is None:
-            self._fh = None
-            self._owned = False
-        elif isinstance(target, str | Path):
-            try:
-                self._fh = open(target, "w", encoding="utf-8")  # noqa: SIM115
-            except OSError as exc:
-                raise SourceError(f"{target}: cannot write the trace ({exc.strerror or exc})") from exc
-            self._owned = True
-        else:
-            self._fh = target
-            self._owned = False
+        self._out = JsonLinesWriter(target, what="the trace") if target is not None else None
         self.count = 0
 
     def write(self, seq: int, command: Command, t_start: float, t_end: float, pose: Pose) -> None:
         rec = trace_record(seq, command, t_start, t_end, pose)
-        if self._fh is not None:
-            self._fh.write(json.dumps(rec) + "\n")
-            self._fh.flush()
+        if self._out is not None:
+            self._out.write(rec)
         if self._keep:
             self.records.append(rec)
         self.count += 1
 
     def close(self) -> None:
-        if self._owned and self._fh is not None:
-            self._fh.close()
+        if self._out is not None:
+            self._out.close()
 
     def __enter__(self) -> TraceWriter:
         return self

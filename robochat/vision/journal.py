@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import IO, Any
 
 from robochat.errors import DataFileError, SourceError
+from robochat.jsonl import JsonLinesWriter
 from robochat.vision.feedback import VisionEvent, observation_from_json
 
 __all__ = ["JOURNAL_VERSION", "Journal", "JournalInput", "iter_inputs", "read_journal"]
@@ -25,42 +26,20 @@ __all__ = ["JOURNAL_VERSION", "Journal", "JournalInput", "iter_inputs", "read_jo
 JOURNAL_VERSION = 1
 
 
-class Journal:
+class Journal(JsonLinesWriter):
     """Appends records to a JSON-lines file (created/truncated) or a text stream."""
 
     def __init__(self, target: str | Path | IO[str]) -> None:
-        if isinstance(target, str | Path):
-            try:
-                Path(target).parent.mkdir(parents=True, exist_ok=True)
-                self._fh: IO[str] = open(target, "w", encoding="utf-8")  # noqa: SIM115
-            except OSError as exc:
-                raise SourceError(f"{target}: cannot write the journal ({exc.strerror or exc})") from exc
-            self._owned = True
-        else:
-            self._fh = target
-            self._owned = False
-        self.count = 0
+        super().__init__(target, what="the journal", compact=True)
 
     def header(self, **info: Any) -> None:
         self.write({"type": "session", "version": JOURNAL_VERSION, **info})
 
-    def write(self, record: dict[str, Any]) -> None:
-        self._fh.write(json.dumps(record, separators=(",", ":")) + "\n")
-        self._fh.flush()
-        self.count += 1
-
     def event(self, event: VisionEvent) -> None:
         self.write(event.to_json())
 
-    def close(self) -> None:
-        if self._owned:
-            self._fh.close()
-
     def __enter__(self) -> Journal:
         return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
 
 
 def read_journal(path: str | Path) -> list[dict[str, Any]]:
