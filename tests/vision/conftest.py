@@ -7,7 +7,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from robochat.errors import RoboChatError
 from robochat.gestures import GestureDatabase
 from robochat.vision.render import RenderResult, Script, render_video
 
@@ -15,22 +14,12 @@ SIZE = (320, 240)
 FPS = 15.0
 
 
-def _shipped() -> GestureDatabase | None:
-    from robochat.gestures import default_database
-
-    try:
-        return default_database()
-    except RoboChatError:  # gestures/default_db.json is missing or unreadable
-        return None
-
-
 @pytest.fixture(scope="session")
 def shipped_database() -> GestureDatabase:
-    """The shipped gesture database, for tests whose scenes hold gestures; skip if it is missing."""
-    db = _shipped()
-    if db is None:
-        pytest.skip("the shipped gesture database gestures/default_db.json is missing")
-    return db
+    """The shipped gesture database (gestures/default_db.json): it ships, so it must load."""
+    from robochat.gestures import default_database
+
+    return default_database()
 
 
 @pytest.fixture(scope="session")
