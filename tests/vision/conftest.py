@@ -33,9 +33,9 @@ def tiny_database() -> GestureDatabase:
 
 
 @pytest.fixture(scope="session")
-def database(tiny_database: GestureDatabase) -> GestureDatabase:
-    """For card-only scenes: the shipped database, or the tiny one when it is missing."""
-    return _shipped() or tiny_database
+def database(shipped_database: GestureDatabase) -> GestureDatabase:
+    """For card-only scenes: the shipped database."""
+    return shipped_database
 
 
 class Scenes:
