@@ -65,7 +65,7 @@ NOISE_KINDS: tuple[str, ...] = ("scribble", "near_line", "circle", "spiral", "wa
 
 MANIFEST_FIELDS: tuple[str, ...] = (
     "path", "user", "gesture", "kind", "handedness", "mirrored", "reversed",
-    "rotation_deg", "size_px", "duration_s", "card_side_px", "fps",
+    "rotation_deg", "orientation_deg", "size_px", "duration_s", "card_side_px", "fps",
 )
 
 
@@ -156,6 +156,15 @@ class Drawing:
     free_marker: int = 1
     vertices_px: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     start_s: float = 0.0  # time the gesture proper starts (after the lead-in)
+
+    @property
+    def orientation_deg(self) -> float:
+        """Direction of the issue path's x axis as displayed (counter-clockwise, y up), in [0, 360).
+
+        For half_arrow, the way the shaft points. The mirror (x -> -x) comes before the
+        rotation, so a mirrored drawing points the other way: rotation + 180.
+        """
+        return (self.rotation_deg + (180.0 if self.mirrored else 0.0)) % 360.0
 
     @property
     def free_track(self) -> np.ndarray:
@@ -621,7 +630,8 @@ def _manifest_row(d: Drawing, rel: str, user: str) -> dict[str, str]:
     return {
         "path": rel, "user": user, "gesture": d.gesture, "kind": d.kind,
         "handedness": d.handedness or "", "mirrored": str(int(d.mirrored)), "reversed": str(int(d.reversed)),
-        "rotation_deg": f"{d.rotation_deg:.3f}", "size_px": f"{d.size_px:.3f}",
+        "rotation_deg": f"{d.rotation_deg:.3f}", "orientation_deg": f"{d.orientation_deg:.3f}",
+        "size_px": f"{d.size_px:.3f}",
         "duration_s": f"{d.duration_s:.4f}", "card_side_px": f"{d.card_side_px:.3f}", "fps": f"{d.fps:g}",
     }
 

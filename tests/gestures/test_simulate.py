@@ -127,6 +127,9 @@ def test_two_five_and_half_arrow_keep_their_handedness(seed: int) -> None:
         # Left-handed: the barb lies left of the shaft seen from the tail towards the tip.
         side = ((tip - tail).conjugate() * (barb - tail)).imag
         assert (side > 0) == (hand == "left")
+        # orientation_deg is where the shaft points (within the diver's slant and jitter).
+        shaft = np.degrees(np.angle(tip - tail))
+        assert abs((shaft - d.orientation_deg + 180.0) % 360.0 - 180.0) < 25.0
 
 
 def test_mirroring_two_is_refused() -> None:
