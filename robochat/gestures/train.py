@@ -26,7 +26,7 @@ import numpy as np
 from robochat.errors import InputError
 from robochat.gestures.database import Decision, GestureDatabase, Reference
 from robochat.gestures.features import _rot
-from robochat.gestures.icp import ICPConfig, match_batch
+from robochat.gestures.icp import ALIGNED_WEIGHT, ICPConfig, match_batch
 from robochat.gestures.observation import Observation, Sample
 from robochat.gestures.preprocess import Prepared, prepare, prepare_windows
 from robochat.gestures.variants import VARIANTS, apply_variant, compose_variants, variant
@@ -269,6 +269,7 @@ def train_database(
     define orientation (default: the six gestures of issue 4). Raises :class:`InputError`
     when no gesture has a usable sample.
     """
+    auto_aligned = config is None or config.aligned_weight is None
     cfg = (config or ICPConfig()).resolved()
     if templates is None:
         templates = _templates()
@@ -345,7 +346,11 @@ def train_database(
         ]
         share = float(np.mean(trimmed)) if trimmed else 0.0
         if share < MIN_TRIMMED_SHARE:
-            cfg = replace(cfg, windows=False)
+            # Whole drawings start and end where their references do: the fast method's
+            # i <-> i residual then separates shapes that nearest points merge (brackets).
+            aligned = ALIGNED_WEIGHT if auto_aligned else cfg.aligned_weight
+            cfg = replace(cfg, windows=False, aligned_weight=aligned)
+            train_cfg = replace(train_cfg, windows=False, aligned_weight=aligned)
             picked = {g: [w[0] for _s, w in by_gesture[g]] for g in gestures}
             noise = [w[:1] for w in noise]
     else:
