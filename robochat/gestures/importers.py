@@ -203,9 +203,19 @@ def _json_files(src: Path) -> Iterator[tuple[Path, str]]:
         with tempfile.TemporaryDirectory(prefix="robochat-import-") as tmp:
             try:
                 with tarfile.open(src) as tar:
-                    tar.extractall(tmp, filter="data")
-            except (tarfile.TarError, OSError, EOFError) as exc:
-                raise SourceError(f"{src}: cannot unpack ({exc})") from exc
+                    if hasattr(tarfile, "data_filter"):
+                        tar.extractall(tmp, filter="data")
+                    else:  # Python < 3.11.4: no extraction filters; refuse unsafe members ourselves
+                        for m in tar.getmembers():
+                            if m.name.startswith(("/", "\\")) or ".." in Path(m.name).parts or not (
+                                m.isfile() or m.isdir()
+                            ):
+                                raise DataFileError(f"unsafe archive member {m.name!r}", path=str(src))
+                        tar.extractall(tmp)
+            except (tarfile.TarError, EOFError) as exc:
+                raise DataFileError(f"not a readable tar archive ({exc})", path=str(src)) from None
+            except OSError as exc:
+                raise SourceError(f"{src}: cannot unpack ({exc.strerror or exc})") from exc
             for f in _files(Path(tmp), ".json"):
                 yield f, f"{src}[{f.relative_to(tmp).as_posix()}]"
         return

@@ -150,6 +150,13 @@ def test_midair_errors_name_the_file_and_the_archive_member(tmp_path: Path) -> N
         import_midair_json(tmp_path / "c", tmp_path / "out")
 
 
+def test_a_broken_archive_is_a_data_error(tmp_path: Path) -> None:
+    broken = tmp_path / "set.tar.xz"
+    broken.write_bytes(b"not an archive at all")
+    with pytest.raises(DataFileError, match=r"set\.tar\.xz.*tar archive"):
+        import_midair_json(broken, tmp_path / "out")
+
+
 def test_unordered_time_stamps_are_repaired_and_reported(tmp_path: Path) -> None:
     strokes = _stroke(6)
     strokes[3]["t"] = strokes[1]["t"]
