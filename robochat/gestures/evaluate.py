@@ -521,7 +521,7 @@ def write_report(summary: Summary, out: str | Path, *, threshold: float | None =
     fig, ax = plt.subplots(figsize=(max(5, 0.4 * len(users) + 2), 4))
     ax.bar(range(len(users)), worst)
     if threshold is not None:
-        ax.axhline(threshold, color="r", ls="--", label=f"threshold {threshold:g}")
+        ax.axhline(threshold, color="r", ls="--", label=f"threshold {threshold:.3g}")
         ax.legend(fontsize=8)
     ax.set_xticks(range(len(users)), users, rotation=60, ha="right", fontsize=8)
     ax.set_ylabel("largest error of a correct match")
@@ -537,7 +537,7 @@ def write_report(summary: Summary, out: str | Path, *, threshold: float | None =
     if noise:
         ax.plot(sw["threshold"], sw["false_accepts"] / noise, label="accepted non-gestures")
     if threshold is not None:
-        ax.axvline(threshold, color="r", ls="--", label=f"threshold {threshold:g}")
+        ax.axvline(threshold, color="r", ls="--", label=f"threshold {threshold:.3g}")
     ax.set_xlabel("acceptance threshold (symmetric error)")
     ax.set_ylim(0, 1.05)
     ax.legend(fontsize=8)
