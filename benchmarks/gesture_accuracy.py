@@ -30,7 +30,6 @@ import argparse
 import json
 import math
 import os
-import platform
 import sys
 import tempfile
 import time
@@ -44,6 +43,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+from _machine import machine  # noqa: E402
 from dollar1 import dollar1_trainer, stroke_of  # noqa: E402
 
 from robochat.gestures.evaluate import Classifier, Guess, Summary, icp_trainer, run_protocol  # noqa: E402
@@ -53,21 +53,6 @@ from robochat.gestures.observation import Observation, Sample  # noqa: E402
 THREE_D = ("poly3d", "arc3d")
 # Pure Python (dollarpy) or the paper's unbatched settings: fewer trials and tests by default.
 SLOW = frozenset({"ours-paper", "dollarpy"})
-
-
-def machine() -> str:
-    cpu = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return (
-        f"{cpu}, {os.cpu_count()} cores, {platform.system()} {platform.release()}, "
-        f"Python {platform.python_version()}, numpy {np.__version__}"
-    )
 
 
 def dollarpy_trainer() -> Any:

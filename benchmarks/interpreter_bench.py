@@ -16,8 +16,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import os
-import platform
 import random
 import statistics
 import sys
@@ -25,6 +23,8 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from _machine import machine  # noqa: E402
 
 from robochat.interpreter import Session, SimRobot, plan_program  # noqa: E402
 from robochat.interpreter.model import ORIGIN, advance  # noqa: E402
@@ -34,18 +34,6 @@ BIG = "1 0 0 REPEAT 1 0 0 REPEAT 5 REPEAT 9 0 ANGLE TURN_LEFT 1 DURATION MOVE_FO
 # The same size, but GOTO_DEPTH depends on the depth it starts from, so no loop iteration can be
 # replayed: the planner's slow path, statement by statement.
 BIG_NO_REPLAY = "1 0 0 REPEAT 1 0 0 REPEAT 5 REPEAT 9 0 ANGLE TURN_LEFT 1 DEPTH GOTO_DEPTH END END END"
-
-
-def machine() -> str:
-    cpu = platform.processor() or ""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return f"{platform.platform()}, Python {platform.python_version()}, {cpu}, {os.cpu_count()} cores"
 
 
 def wide_profile():  # 100,000 one-second actions break the shipped 3600 s mission limit

@@ -19,8 +19,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import statistics
 import sys
 import time
@@ -30,6 +28,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import cv2  # noqa: E402
 import numpy as np  # noqa: E402
+from _machine import machine as _machine_name  # noqa: E402
 
 from robochat.interpreter import Session  # noqa: E402
 from robochat.vision.deck import default_deck  # noqa: E402
@@ -42,26 +41,15 @@ from robochat.vision.stream import TokenStream  # noqa: E402
 MODES = ("classic", "fast", "aruco3")
 
 
-def machine() -> str:
-    cpu = platform.processor() or ""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return (
-        f"{platform.system()} {platform.machine()}, {cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, "
-        f"OpenCV {cv2.__version__} ({cv2.getNumThreads()} threads)"
-    )
-
-
 class _NoGesture:
     """A stand-in recognizer, used only when the shipped gesture database is missing."""
 
     def __call__(self, obs: object) -> None:
         return None
+
+
+def machine() -> str:
+    return _machine_name(f"OpenCV {cv2.__version__} ({cv2.getNumThreads()} threads)")
 
 
 def recognizer() -> tuple[object, object, str]:
