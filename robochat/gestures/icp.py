@@ -34,6 +34,7 @@ from robochat.errors import InputError
 
 __all__ = [
     "ALIGNED_WEIGHT",
+    "DIRECTION_WEIGHT",
     "ConfigError",
     "ICPConfig",
     "MatchBatch",
@@ -48,6 +49,10 @@ Method = Literal["fast", "paper"]
 # (user-dependent protocol, 3 trials, 720 tests per E) 0.15 took E=3 from 99.17 % to 99.44 %
 # and E=1 from 98.75 % to 98.89 %; 0.5 did no better.
 ALIGNED_WEIGHT = 0.15
+# Weight of the i <-> i tangent-direction term (1 - cos, averaged), likewise only without
+# trimming windows: it tells corners from curves (brackets from braces). Same protocol, with
+# the aligned term: 0.02 gave E=3 99.58 %, 0.05 gave 99.72 % (E=1 98.89 % for both).
+DIRECTION_WEIGHT = 0.05
 
 
 class ConfigError(InputError, ValueError):
@@ -91,6 +96,7 @@ class ICPConfig:
     windows: bool | None = None
     trim_weight: float = 3.0
     aligned_weight: float | None = None
+    direction_weight: float | None = None
 
     def resolved(self) -> ICPConfig:
         """A copy with every None field set to the method's default."""
@@ -104,6 +110,10 @@ class ICPConfig:
             # The i <-> i residual assumes the drawing starts and ends where the reference
             # does: only without trimming windows (pen data; on simulated divers it costs).
             aligned = ALIGNED_WEIGHT if fast and not windows else 0.0
+        if self.direction_weight is not None:
+            direction = self.direction_weight
+        else:
+            direction = DIRECTION_WEIGHT if fast and not windows else 0.0
         return replace(
             self,
             points=self.points if self.points is not None else (32 if fast else 0),
@@ -116,6 +126,7 @@ class ICPConfig:
             trim=self.trim if self.trim is not None else not fast,
             init=self.init or ("procrustes" if fast else "none"),
             aligned_weight=aligned,
+            direction_weight=direction,
         )
 
     def prepare_kwargs(self) -> dict[str, object]:
@@ -256,7 +267,7 @@ def match_windows(
     separate arrays and the pose as a similarity (c, s, tx, ty). Shapes: ``windows``
     (W, N, 3), ``refs`` (R, N, 3), ``groups`` (R,) the gesture of each reference.
     """
-    if cfg.max_iterations is None or cfg.windows is None or cfg.init is None or cfg.aligned_weight is None:
+    if None in (cfg.max_iterations, cfg.windows, cfg.init, cfg.aligned_weight, cfg.direction_weight):
         cfg = cfg.resolved()
     windows = np.asarray(windows, dtype=float)
     refs = np.asarray(refs, dtype=float)
@@ -330,6 +341,20 @@ def match_windows(
         # Past IV-E: the i <-> i (equal arc length) residual at the final pose, as $1's path
         # distance; nearest-point ICP lets a square bracket's corners sit on a curly brace.
         fwd_l = fwd_l + 2.0 * cfg.aligned_weight * (((x - Rx) ** 2 + (y - Ry) ** 2) @ avg)
+    if cfg.direction_weight:
+        # i <-> i tangent directions after the pose's rotation: 1 - cos of the angle between
+        # them, averaged; corners against curves (a square bracket against a curly brace).
+        # The rotation is per candidate, so the sums over i are (W, N-1) x (N-1, R) products.
+        dox, doy = np.diff(ox, axis=1), np.diff(oy, axis=1)
+        no = np.hypot(dox, doy) + 1e-12
+        dox, doy = dox / no, doy / no
+        drx, dry = np.diff(rx, axis=1), np.diff(ry, axis=1)
+        nr = np.hypot(drx, dry) + 1e-12
+        drx, dry = drx / nr, dry / nr
+        da = (dox @ drx.T + doy @ dry.T)[lw, lr]
+        db = (dox @ dry.T - doy @ drx.T)[lw, lr]
+        dot = (C * da + S * db) / ((n - 1) * np.hypot(C, S))
+        fwd_l = fwd_l + 2.0 * cfg.direction_weight * (1.0 - dot)
     inv_min = cost.min(axis=1)
     inv_l = inv_min.mean(axis=1)
     gap = np.full(c_all, np.inf)

@@ -183,12 +183,17 @@ class Recognizer:
             got = replace(got, error=got.error * scale[obs_of])
         err = np.where(got.coarse, np.inf, got.error)
         # Best error per gesture in one call; pruning keeps every gesture's best candidate.
-        best_per = np.minimum.reduceat(got.error[by_group], starts)
+        # Pruned candidates carry only their coarse error, not comparable with the refined
+        # ones: the scores are the refined errors (every gesture keeps one survivor).
+        best_per = np.minimum.reduceat(err[by_group], starts)
         present = np.unique(groups)
         scores = {db.gestures[k]: float(v) for k, v in zip(present, best_per, strict=True)}
         for g in db.gestures:
             scores.setdefault(g, math.inf)
-        b = int(np.argmin(err))
+        # Symmetric gestures (a two, a five) tie in several variants; the first of the tied
+        # ones wins, so that rounding (a saved database) does not flip the reported variant.
+        e_min = float(err.min())
+        b = int(np.argmax(err <= e_min + 1e-6 * abs(e_min))) if math.isfinite(e_min) else int(np.argmin(err))
         if not math.isfinite(float(err[b])):
             return Recognition(gesture=None, scores=scores, reason="no reference could be matched")
         cand = b % c0

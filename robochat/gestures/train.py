@@ -26,7 +26,7 @@ import numpy as np
 from robochat.errors import InputError
 from robochat.gestures.database import Decision, GestureDatabase, Reference
 from robochat.gestures.features import _rot
-from robochat.gestures.icp import ALIGNED_WEIGHT, ICPConfig, match_batch
+from robochat.gestures.icp import ALIGNED_WEIGHT, DIRECTION_WEIGHT, ICPConfig, match_batch
 from robochat.gestures.observation import Observation, Sample
 from robochat.gestures.preprocess import Prepared, prepare, prepare_windows
 from robochat.gestures.variants import VARIANTS, apply_variant, compose_variants, variant
@@ -270,6 +270,7 @@ def train_database(
     when no gesture has a usable sample.
     """
     auto_aligned = config is None or config.aligned_weight is None
+    auto_direction = config is None or config.direction_weight is None
     cfg = (config or ICPConfig()).resolved()
     if templates is None:
         templates = _templates()
@@ -348,11 +349,26 @@ def train_database(
         if share < MIN_TRIMMED_SHARE:
             # Whole drawings start and end where their references do: the fast method's
             # i <-> i residual then separates shapes that nearest points merge (brackets).
-            aligned = ALIGNED_WEIGHT if auto_aligned else cfg.aligned_weight
-            cfg = replace(cfg, windows=False, aligned_weight=aligned)
-            train_cfg = replace(train_cfg, windows=False, aligned_weight=aligned)
+            shape = {
+                "aligned_weight": ALIGNED_WEIGHT if auto_aligned else cfg.aligned_weight,
+                "direction_weight": DIRECTION_WEIGHT if auto_direction else cfg.direction_weight,
+            }
+            cfg = replace(cfg, windows=False, **shape)
+            train_cfg = replace(train_cfg, windows=False, **shape)
             picked = {g: [w[0] for _s, w in by_gesture[g]] for g in gestures}
             noise = [w[:1] for w in noise]
+            # Medoids and leave-one-out errors again, of the whole drawings with the errors
+            # the recogniser will compute (the threshold is calibrated on them).
+            for g in gestures:
+                pts = [p.points for p in picked[g]]
+                if len(pts) < 2:
+                    continue
+                e, which = error_matrix(pts, pts, [var_all] * len(pts), train_cfg)
+                seen[g] = {var_all[k] for k in np.unique(which[~np.eye(len(pts), dtype=bool)])}
+                d = 0.5 * (e + e.T)
+                np.fill_diagonal(d, 0.0)
+                chosen[g] = k_medoids(d, per_gesture)
+                loo[g] = (d + np.diag(np.full(len(d), np.inf))).min(axis=1)
     else:
         share = 0.0
 
@@ -435,7 +451,9 @@ def train_database(
     if threshold is None:
         # Without non-gestures to stay below, be generous: a rejection costs a real gesture.
         thr = float(np.quantile(finite, 0.99)) * (1.3 if noise else 3.0) if len(finite) >= 5 else 0.0
-        thr = max(thr, DEFAULT_THRESHOLD if noise else LENIENT_THRESHOLD)
+        # The direction term's share of an error is a tangent mismatch, not a foreign shape:
+        # without non-gestures it widens the lenient floor (up to 60 degrees off on average).
+        thr = max(thr, DEFAULT_THRESHOLD if noise else LENIENT_THRESHOLD + float(cfg.direction_weight or 0.0))
         if noise:
             rec_db = GestureDatabase(
                 references=tuple(_make_refs(ref_list, allowed, templates, cfg)),
