@@ -165,9 +165,8 @@ class GestureDatabase:
         unknown = sorted(set(cfg_raw) - known)
         if unknown:
             raise bad(f"unknown config keys {unknown}; expected some of {sorted(known)}")
-        if "aligned_weight" not in cfg_raw:
-            # Databases written before the aligned term was calibrated without it.
-            cfg_raw = {**cfg_raw, "aligned_weight": 0.0}
+        # Databases written before the shape terms were calibrated without them.
+        cfg_raw = {"aligned_weight": 0.0, "direction_weight": 0.0, **cfg_raw}
         try:
             config = ICPConfig(**cfg_raw).resolved()
         except (TypeError, ValueError) as exc:
