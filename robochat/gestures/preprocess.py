@@ -251,9 +251,8 @@ def prepare_windows(
         got_w = _normalise_windows(rel, spans, origin, cm, side, int(points), time_mode, aspect)
         return got_w
     whole = _normalise(rel, origin, cm, side, points, time_mode, aspect, rotate, cap)
-    if not whole:
+    if isinstance(whole, Rejected):
         return whole
-    assert isinstance(whole, Prepared)
     out = [whole]
     for a, b, cost in spans[1:]:
         w = _normalise(rel[a : b + 1], origin, cm, side, points, time_mode, aspect, rotate, cap)

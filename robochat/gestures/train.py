@@ -349,12 +349,10 @@ def train_database(
         if share < MIN_TRIMMED_SHARE:
             # Whole drawings start and end where their references do: the fast method's
             # i <-> i residual then separates shapes that nearest points merge (brackets).
-            shape = {
-                "aligned_weight": ALIGNED_WEIGHT if auto_aligned else cfg.aligned_weight,
-                "direction_weight": DIRECTION_WEIGHT if auto_direction else cfg.direction_weight,
-            }
-            cfg = replace(cfg, windows=False, **shape)
-            train_cfg = replace(train_cfg, windows=False, **shape)
+            aligned = ALIGNED_WEIGHT if auto_aligned else cfg.aligned_weight
+            direction = DIRECTION_WEIGHT if auto_direction else cfg.direction_weight
+            cfg = replace(cfg, windows=False, aligned_weight=aligned, direction_weight=direction)
+            train_cfg = replace(train_cfg, windows=False, aligned_weight=aligned, direction_weight=direction)
             picked = {g: [w[0] for _s, w in by_gesture[g]] for g in gestures}
             noise = [w[:1] for w in noise]
             # Medoids and leave-one-out errors again, of the whole drawings with the errors
@@ -408,17 +406,17 @@ def train_database(
             for si in range(len(obs_pts)):
                 b = obs_g[si]
                 mine = (ref_g == b) & np.array([sid != obs_sid[si] for sid in ref_sid])
-                own_err = tensor[si][mine].min() if mine.any() else np.inf
+                own_err = float(tensor[si][mine].min()) if mine.any() else float("inf")
                 if not np.isfinite(own_err):
-                    own_err = obs_own[si]
+                    own_err = float(obs_own[si])
                 # A badly drawn sample (own error far above its gesture's typical one) must
                 # not disable variants: its own error counts at most as the median.
-                own_err = min(own_err, typical[b])
+                own_err = min(own_err, float(typical[b]))
                 limit = max(own_err * CONFLICT_MARGIN, 0.5 * CONFLICT_FLOOR) if np.isfinite(own_err) else CONFLICT_FLOOR
                 for ri in np.flatnonzero(ref_g != b):
                     a = gestures[ref_g[ri]]
-                    e = float(tensor[si, ri, vi])
-                    if v in allowed[a] and e <= limit:
+                    err_v = float(tensor[si, ri, vi])
+                    if v in allowed[a] and err_v <= limit:
                         # A in v looks like B, so A in v.u looks like B in u for the
                         # rotations and reversals u that B admits (and B in v.u like A in
                         # u): disable that coset too, since the samples need not show it.
@@ -428,7 +426,7 @@ def train_database(
                             for u in sorted(bad - {"identity"}):
                                 if u in allowed[x]:
                                     allowed[x].discard(u)
-                                    decisions.append(Decision(x, u, y, e, float(own_err), "disabled"))
+                                    decisions.append(Decision(x, u, y, err_v, float(own_err), "disabled"))
 
     handed: set[str] = set()
     for g in gestures:

@@ -109,7 +109,7 @@ class Vocabulary:
 
     def tokens_for(self, recognition: Recognition) -> tuple[str, ...]:
         """The RoboChat tokens a recognition emits; empty for a rejection or an unmapped gesture."""
-        if not recognition or recognition.gesture not in self.gestures:
+        if not recognition or recognition.gesture is None or recognition.gesture not in self.gestures:
             return ()
         g = self.gestures[recognition.gesture]
         f = recognition.features
