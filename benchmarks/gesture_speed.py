@@ -26,7 +26,6 @@ os.environ.setdefault("MKL_NUM_THREADS", "1")
 
 import argparse  # noqa: E402
 import json  # noqa: E402
-import platform  # noqa: E402
 import sys  # noqa: E402
 import tempfile  # noqa: E402
 import time  # noqa: E402
@@ -40,6 +39,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
+from _machine import machine  # noqa: E402
 from dollar1 import DollarOne, stroke_of  # noqa: E402
 
 from robochat.gestures import (  # noqa: E402
@@ -53,22 +53,6 @@ from robochat.gestures import (  # noqa: E402
     simulate,
     train_database,
 )
-
-
-def machine() -> str:
-    cpu = platform.processor() or ""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    return (
-        f"{platform.platform()} | {cpu} | {os.cpu_count()} cpus | python {platform.python_version()} | "
-        f"numpy {np.__version__} | load {load:.2f}"
-    )
 
 
 def median_ms(fn: Callable[[Observation], object], observations: Sequence[Observation], repeats: int) -> float:
