@@ -8,7 +8,8 @@ import signal
 import sys
 from types import FrameType
 
-from robochat.cli.language import add_profile_option, profile_from_args, read_source
+from robochat.cli.language import add_profile_option, profile_from_args
+from robochat.fileio import read_text
 from robochat.interpreter.backend import BackendSpecError, load_backend
 from robochat.interpreter.events import ActionFinished, ActionStarted, Event, ProgramEmergencyStopped
 from robochat.interpreter.model import ORIGIN
@@ -52,7 +53,7 @@ def _fmt_params(params: dict[str, float]) -> str:
 
 def _plan(args: argparse.Namespace) -> int:
     profile = profile_from_args(args)
-    text = read_source(args.file)
+    text = read_text(args.file, "the program")
     script = parse(text, profile=profile, filename=args.file)
     plans = _plans(script, profile, text, args.file)
     seq, t0 = 0, 0.0
@@ -88,7 +89,7 @@ def _printer(quiet: bool, starts: bool):  # type: ignore[no-untyped-def]
 
 def _run(args: argparse.Namespace) -> int:
     profile = profile_from_args(args)
-    text = read_source(args.file)
+    text = read_text(args.file, "the program")
     if args.backend == "sim":
         backend = load_backend("sim", realtime=args.realtime, time_scale=args.time_scale)
     else:

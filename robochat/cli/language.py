@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
-from robochat.errors import InputError, PositionalError, SourceError
+from robochat.errors import InputError, PositionalError
+from robochat.fileio import read_text
 from robochat.language import check_script, default_profile, load_profile, parse, render_pretty, render_text
 from robochat.language.profile import Profile
 
-__all__ = ["add_profile_option", "profile_from_args", "read_source", "register"]
+__all__ = ["add_profile_option", "profile_from_args", "register"]
 
 
 def add_profile_option(p: argparse.ArgumentParser) -> None:
@@ -21,19 +21,9 @@ def profile_from_args(args: argparse.Namespace) -> Profile:
     return load_profile(path) if path else default_profile()
 
 
-def read_source(path: str) -> str:
-    p = Path(path)
-    try:
-        return p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise SourceError(f"{path}: no such file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise SourceError(f"{path}: cannot read ({exc})") from None
-
-
 def _check(args: argparse.Namespace) -> int:
     profile = profile_from_args(args)
-    texts = {f: read_source(f) for f in args.files}  # a missing file is a usage error: exit 2
+    texts = {f: read_text(f, "the program") for f in args.files}  # a missing file is a usage error: exit 2
     failed = 0
     for name, text in texts.items():
         try:
@@ -56,7 +46,7 @@ def _check(args: argparse.Namespace) -> int:
 
 def _fmt(args: argparse.Namespace) -> int:
     profile = profile_from_args(args)
-    text = read_source(args.file)
+    text = read_text(args.file, "the program")
     script = parse(text, profile=profile, filename=args.file)
     check_script(script, profile=profile, source=text, filename=args.file)
     if args.oneline:

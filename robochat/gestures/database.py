@@ -33,7 +33,8 @@ from typing import Any
 
 import numpy as np
 
-from robochat.errors import DataFileError, SourceError
+from robochat.errors import DataFileError
+from robochat.fileio import read_text
 from robochat.gestures.icp import ICPConfig
 from robochat.gestures.variants import VARIANTS
 
@@ -139,11 +140,7 @@ class GestureDatabase:
         """Read a database. Raises :class:`DataFileError` naming the file and what is wrong."""
         p = Path(path)
         try:
-            text = p.read_text(encoding="utf-8")
-        except OSError as exc:
-            raise SourceError(f"{p}: cannot read ({exc.strerror or exc})") from exc
-        try:
-            data = json.loads(text)
+            data = json.loads(read_text(p, "the gesture database"))
         except json.JSONDecodeError as exc:
             raise DataFileError(f"not JSON ({exc.msg})", path=str(p), line=exc.lineno) from None
         return cls.from_json(data, name=str(p))

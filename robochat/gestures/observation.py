@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from robochat.errors import DataFileError, SourceError
+from robochat.fileio import read_text
 
 __all__ = [
     "CSV_HEADER",
@@ -116,10 +117,7 @@ def _parse_rows(text: str, name: str) -> np.ndarray:
 def read_csv(path: str | Path) -> Observation:
     """Read an observation CSV. Raises :class:`DataFileError` naming the file and line."""
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise SourceError(f"{p}: cannot read ({exc.strerror or exc})") from exc
+    text = read_text(p, "the observation")
     return Observation(points=_parse_rows(text, str(p)))
 
 

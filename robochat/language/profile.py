@@ -16,7 +16,8 @@ from pathlib import Path
 from typing import Any
 
 from robochat._resources import data_file
-from robochat.errors import DataFileError, SourceError
+from robochat.errors import DataFileError
+from robochat.fileio import read_text
 
 __all__ = [
     "ACTION_MOTIONS",
@@ -199,10 +200,7 @@ def _from_dict(data: Mapping[str, Any], path: str) -> Profile:
 def load_profile(path: str | Path) -> Profile:
     """Read a profile TOML file; errors name the file (and the line for TOML syntax)."""
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise SourceError(f"{p}: cannot read profile ({exc.strerror or exc})") from exc
+    text = read_text(p, "the profile")
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

@@ -30,7 +30,8 @@ from pathlib import Path
 from typing import Any
 
 from robochat._resources import data_file
-from robochat.errors import DataFileError, InputError, SourceError
+from robochat.errors import DataFileError, InputError
+from robochat.fileio import read_text
 from robochat.language.profile import Profile, default_profile
 from robochat.vision.markers import DEFAULT_DICTIONARY, dictionary_size
 
@@ -201,11 +202,7 @@ def parse_deck(text: str, *, path: str = "<deck>", profile: Profile | None = Non
 def load_deck(path: str | Path, *, profile: Profile | None = None) -> Deck:
     """Read a deck file; a missing file is a :class:`SourceError`, a bad one a :class:`DataFileError`."""
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise SourceError(f"{p}: cannot read the deck ({exc.strerror or exc})") from exc
-    return parse_deck(text, path=str(p), profile=profile)
+    return parse_deck(read_text(p, "the deck"), path=str(p), profile=profile)
 
 
 @cache

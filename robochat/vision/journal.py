@@ -17,7 +17,8 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import IO, Any
 
-from robochat.errors import DataFileError, SourceError
+from robochat.errors import DataFileError
+from robochat.fileio import read_text
 from robochat.jsonl import JsonLinesWriter
 from robochat.vision.feedback import VisionEvent, observation_from_json
 
@@ -45,10 +46,7 @@ class Journal(JsonLinesWriter):
 def read_journal(path: str | Path) -> list[dict[str, Any]]:
     """Every record; :class:`DataFileError` names the line of a bad one."""
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise SourceError(f"{p}: cannot read the journal ({exc.strerror or exc})") from exc
+    text = read_text(p, "the journal")
     out: list[dict[str, Any]] = []
     for number, line in enumerate(text.splitlines(), start=1):
         if not line.strip():
