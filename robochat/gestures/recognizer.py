@@ -20,7 +20,7 @@ from robochat.gestures.features import Features, measure
 from robochat.gestures.icp import ConfigError, ICPConfig, match_batch, match_windows
 from robochat.gestures.observation import Observation
 from robochat.gestures.preprocess import Prepared, Rejected, prepare, prepare_windows
-from robochat.gestures.variants import apply_variant
+from robochat.gestures.variants import stack_variants
 
 __all__ = ["Recognition", "Recognizer"]
 
@@ -107,21 +107,11 @@ class Recognizer:
 
     def _build(self) -> None:
         db = self.database
-        clouds, ref_idx, var_names = [], [], []
-        for i, ref in enumerate(db.references):
-            for v in ref.variants:
-                clouds.append(apply_variant(ref.points, v))
-                ref_idx.append(i)
-                var_names.append(v)
-        m = max(len(c) for c in clouds)
-        stack = np.zeros((len(clouds), m, 3))
-        mask = np.zeros((len(clouds), m), dtype=bool)
-        for k, c in enumerate(clouds):
-            stack[k, : len(c)] = c
-            mask[k, : len(c)] = True
+        refs = db.references
+        stack, mask, ref_idx, _k, var_names = stack_variants([r.points for r in refs], [r.variants for r in refs])
         self._refs = stack
-        self._mask = None if mask.all() else mask
-        self._ref_idx = np.array(ref_idx)
+        self._mask = mask
+        self._ref_idx = ref_idx
         self._variants = var_names
         gi = {g: k for k, g in enumerate(db.gestures)}
         self._groups = np.array([gi[db.references[i].gesture] for i in ref_idx])

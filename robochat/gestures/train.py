@@ -29,7 +29,7 @@ from robochat.gestures.features import _rot
 from robochat.gestures.icp import ALIGNED_WEIGHT, DIRECTION_WEIGHT, ICPConfig, match_batch
 from robochat.gestures.observation import Observation, Sample
 from robochat.gestures.preprocess import Prepared, prepare, prepare_windows
-from robochat.gestures.variants import VARIANTS, apply_variant, compose_variants, variant
+from robochat.gestures.variants import VARIANTS, apply_variant, compose_variants, stack_variants, variant
 
 __all__ = [
     "DEFAULT_MAX_RATIO",
@@ -75,26 +75,14 @@ def error_matrix(
     Returns ``errors`` shape (n_obs, n_refs) and ``which`` (n_obs, n_refs): the index into
     ``variants[r]`` of the best variant. One batched ICP run per observation.
     """
-    cand, ref_of, var_of = [], [], []
-    for r, (pts, vs) in enumerate(zip(references, variants, strict=True)):
-        for k, v in enumerate(vs):
-            cand.append(apply_variant(pts, v))
-            ref_of.append(r)
-            var_of.append(k)
+    stack, mask, ref_arr, var_arr, _names = stack_variants(references, variants)
     n_obs, n_ref = len(observations), len(references)
     errors = np.full((n_obs, n_ref), np.inf)
     which = np.zeros((n_obs, n_ref), dtype=int)
-    if not cand:
+    if not len(stack):
         return errors, which
-    m = max(len(c) for c in cand)
-    stack = np.zeros((len(cand), m, 3))
-    mask = np.zeros((len(cand), m), dtype=bool)
-    for k, c in enumerate(cand):
-        stack[k, : len(c)] = c
-        mask[k, : len(c)] = True
-    ref_arr, var_arr = np.array(ref_of), np.array(var_of)
     for i, obs in enumerate(observations):
-        got = match_batch(obs, stack, cfg, None if mask.all() else mask, groups=ref_arr)
+        got = match_batch(obs, stack, cfg, mask, groups=ref_arr)
         err = np.where(got.coarse, np.inf, got.error)
         for r in range(n_ref):
             sel = np.flatnonzero(ref_arr == r)

@@ -8,11 +8,12 @@ Variant names are stable strings, stored in databases and reported with every re
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["VARIANTS", "Variant", "apply_variant", "compose_variants", "variant", "variant_matrix"]
+__all__ = ["VARIANTS", "Variant", "apply_variant", "compose_variants", "stack_variants", "variant", "variant_matrix"]
 
 
 @dataclass(frozen=True)
@@ -68,3 +69,31 @@ def compose_variants(a: str, b: str) -> str:
     """The variant equal to applying ``a`` then ``b`` (the eight form a group, Z2^3)."""
     va, vb = _BY_NAME[a], _BY_NAME[b]
     return _name(va.rotate != vb.rotate, va.mirror != vb.mirror, va.reverse != vb.reverse)
+
+
+def stack_variants(
+    clouds: Sequence[np.ndarray], variants: Sequence[Sequence[str]]
+) -> tuple[np.ndarray, np.ndarray | None, np.ndarray, np.ndarray, list[str]]:
+    """Every cloud (P_i, 3) in each of its variants, zero-padded into one batch.
+
+    Returns ``stack`` (C, P_max, 3), ``mask`` (C, P_max) of real points (None when no cloud
+    needed padding), the cloud index (C,) and the variant's index within its cloud's list (C,)
+    of every candidate, and the candidates' variant names.
+    """
+    cand: list[np.ndarray] = []
+    cloud_of: list[int] = []
+    index_of: list[int] = []
+    names: list[str] = []
+    for i, (pts, vs) in enumerate(zip(clouds, variants, strict=True)):
+        for k, v in enumerate(vs):
+            cand.append(apply_variant(pts, v))
+            cloud_of.append(i)
+            index_of.append(k)
+            names.append(v)
+    m = max((len(c) for c in cand), default=0)
+    stack = np.zeros((len(cand), m, 3))
+    mask = np.zeros((len(cand), m), dtype=bool)
+    for k, c in enumerate(cand):
+        stack[k, : len(c)] = c
+        mask[k, : len(c)] = True
+    return stack, None if mask.all() else mask, np.array(cloud_of, dtype=int), np.array(index_of, dtype=int), names
