@@ -10,7 +10,7 @@ the unfinished program, EXECUTE hands back the checked program.
 from __future__ import annotations
 
 import copy
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 
 from lark.exceptions import UnexpectedToken
@@ -116,6 +116,25 @@ class Composer:
 
     def _ok(self, word: str, program: Program | None = None, reason: str = "") -> Feedback:
         return Feedback(word, True, reason, self.expected(), self.pending, program)
+
+    def feed_all(self, words: Sequence[str]) -> tuple[Feedback, ...]:
+        """Feed several tokens as one unit (say, all a gesture emits): all or nothing.
+
+        Stops at the first rejected token and puts the composer back as it was before the first
+        word, so the feedback ends with that rejection. A program handed back on an EXECUTE within
+        ``words`` is not taken back: the rollback reaches only to the last EXECUTE.
+        """
+        saved = list(self._stack)
+        out: list[Feedback] = []
+        for w in words:
+            fb = self.feed(w)
+            out.append(fb)
+            if fb.program is not None:
+                saved = list(self._stack)
+            if not fb.accepted:
+                self._stack = saved
+                break
+        return tuple(out)
 
     def feed(self, word: str) -> Feedback:
         """Offer one token. Never raises for bad tokens: the feedback says what was wrong."""

@@ -184,22 +184,15 @@ class TokenStream:
 
     # -- composing ---------------------------------------------------------------------------
     def _feed(self, t: float, words: list[str], source: str) -> None:
-        accepted: list[str] = []
-        before = self.composer.pending
-        for word in words:
-            fb = self.composer.feed(word)
+        # A gesture is all or nothing: the composer takes all its tokens back if one is rejected.
+        for word, fb in zip(words, self.composer.feed_all(words), strict=False):
             if not fb.accepted:
-                if accepted:  # a gesture is all or nothing: rebuild the program as it was before it
-                    self.composer.clear()
-                    for w in before:
-                        self.composer.feed(w)
                 what = f"{word} (from the gesture {' '.join(words)})" if source == "gesture" else word
                 self._emit(
                     TokenEvent(t=t, token=what, source=source, accepted=False, reason=fb.reason,
                                expected=tuple(fb.expected), pending=self.composer.pending)
                 )  # fmt: skip
                 return
-            accepted.append(word)
             self._emit(TokenEvent(t=t, token=word, source=source, accepted=True, reason=fb.reason, pending=fb.pending))
             if fb.program is not None:
                 self._execute(t, fb.program)

@@ -73,3 +73,17 @@ def test_delete_after_an_action_does_not_duplicate_it() -> None:
     c = Composer()
     fb = feed_all(c, "3 DURATION 9 0 ANGLE TURN_LEFT 4 DELETE EXECUTE")[-1]
     assert fb.program == parse_program("3 DURATION 9 0 ANGLE TURN_LEFT")
+
+
+def test_feed_all_is_all_or_nothing() -> None:
+    c = Composer()
+    feed_all(c, "4 REPEAT")
+    fbs = c.feed_all(["9", "0", "ANGLE", "END", "TURN_LEFT"])  # END is fine, TURN_LEFT after it is too
+    assert all(fb.accepted for fb in fbs)
+    c.clear()
+    feed_all(c, "2 DURATION")
+    fbs = c.feed_all(["9", "0", "ANGLE", "END"])  # END without a block: the whole unit goes
+    assert [fb.accepted for fb in fbs] == [True, True, True, False]
+    assert c.pending == ("2", "DURATION")
+    fbs = c.feed_all(["HOVER", "EXECUTE", "END"])  # a program handed back is not taken back
+    assert fbs[1].program is not None and not fbs[2].accepted and c.pending == ()
