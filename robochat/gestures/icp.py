@@ -35,12 +35,14 @@ from robochat.errors import InputError
 __all__ = [
     "ALIGNED_WEIGHT",
     "DIRECTION_WEIGHT",
+    "MAX_STRETCH",
     "ConfigError",
     "ICPConfig",
     "MatchBatch",
     "match_batch",
     "match_windows",
     "symmetric_error",
+    "window_cost",
 ]
 
 Method = Literal["fast", "paper"]
@@ -53,6 +55,14 @@ ALIGNED_WEIGHT = 0.15
 # trimming windows: it tells corners from curves (brackets from braces). Same protocol, with
 # the aligned term: 0.02 gave E=3 99.58 %, 0.05 gave 99.72 % (E=1 98.89 % for both).
 DIRECTION_WEIGHT = 0.05
+
+
+# Bound on the fast method's affine refinement: the ratio of the singular values of the
+# map. On simulated divers (habitual stretch and slant up to ~20 %, three unseen sets of 6
+# divers) the refinement took the errors of true gestures down by a third to a half (square
+# q98 0.0028 -> 0.0017) and accepted-and-correct from 94.2/91.9/90.3 % to 97.2/96.7/96.4 %
+# at 1.5; 1.25 gave 96.9/95.0/95.0 %.
+MAX_STRETCH = 1.5
 
 
 class ConfigError(InputError, ValueError):
@@ -97,6 +107,8 @@ class ICPConfig:
     trim_weight: float = 3.0
     aligned_weight: float | None = None
     direction_weight: float | None = None
+    max_stretch: float | None = None
+    stretch_steps: int = 2
 
     def resolved(self) -> ICPConfig:
         """A copy with every None field set to the method's default."""
@@ -127,6 +139,7 @@ class ICPConfig:
             init=self.init or ("procrustes" if fast else "none"),
             aligned_weight=aligned,
             direction_weight=direction,
+            max_stretch=self.max_stretch if self.max_stretch is not None else (MAX_STRETCH if fast else 1.0),
         )
 
     def prepare_kwargs(self) -> dict[str, object]:
@@ -165,6 +178,14 @@ class MatchBatch:
     iterations: np.ndarray
     coarse: np.ndarray
     gap: np.ndarray | None = None
+
+
+def window_cost(error: np.ndarray, cost: np.ndarray, cfg: ICPConfig) -> np.ndarray:
+    """The error of a candidate in a trimmed window (past IV-C): ``error`` (C,) raised by the
+    window's ``cost`` (C,) (the arc share of what it cut inside the drawing, and how far
+    its kept track ends are from rest): ``error * (1 + trim_weight * cost)``. (An absolute
+    term as well, 0.002 x cost, cost 1-3 points of rejection on simulated divers.)"""
+    return error * (1.0 + cfg.trim_weight * cost)
 
 
 def _sqdist(x: np.ndarray, r: np.ndarray) -> np.ndarray:
@@ -252,6 +273,76 @@ def _survivors(err: np.ndarray, keep: int, groups: np.ndarray | None) -> np.ndar
     return alive
 
 
+def _stretch_step(
+    x: np.ndarray, y: np.ndarray, qx: np.ndarray, qy: np.ndarray, avg: np.ndarray, max_stretch: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """One bounded affine step on fixed pairs (past the paper): the least-squares linear map
+    of the centred points (C, N) onto their matches, its singular values pulled together
+    until their ratio is at most ``max_stretch``; reflections are refused (identity).
+
+    A diver's habitual stretch and slant (a square drawn 15 % wider than high) is not a
+    different gesture; a similarity cannot absorb it, a bounded affine map can without
+    turning one gesture of the vocabulary into another. Returns the moved points, the
+    (C, 2, 2) maps and (C, 2) shifts (x' = A x + b)."""
+    xb, yb, qxb, qyb = x @ avg, y @ avg, qx @ avg, qy @ avg
+    px, py = x - xb[:, None], y - yb[:, None]
+    cx, cy = qx - qxb[:, None], qy - qyb[:, None]
+    sxx = np.einsum("cn,cn->c", px, px)
+    sxy = np.einsum("cn,cn->c", px, py)
+    syy = np.einsum("cn,cn->c", py, py)
+    m = np.empty((len(x), 2, 2))
+    m[:, 0, 0] = np.einsum("cn,cn->c", cx, px)
+    m[:, 0, 1] = np.einsum("cn,cn->c", cx, py)
+    m[:, 1, 0] = np.einsum("cn,cn->c", cy, px)
+    m[:, 1, 1] = np.einsum("cn,cn->c", cy, py)
+    det_s = sxx * syy - sxy * sxy
+    ok = det_s > 1e-12 * np.maximum(sxx * syy, 1e-300)
+    inv = np.empty_like(m)
+    d = np.where(ok, det_s, 1.0)
+    inv[:, 0, 0], inv[:, 0, 1], inv[:, 1, 0], inv[:, 1, 1] = syy / d, -sxy / d, -sxy / d, sxx / d
+    a = m @ inv
+    u, sv, vt = np.linalg.svd(a)
+    ok &= (np.linalg.det(a) > 0) & (sv[:, 1] > 0)
+    g = np.sqrt(np.maximum(sv[:, 0] * sv[:, 1], 1e-300))
+    k = math.sqrt(max_stretch)
+    wide = sv[:, 0] / np.maximum(sv[:, 1], 1e-300) > max_stretch
+    s0 = np.where(wide, g * k, sv[:, 0])
+    s1 = np.where(wide, g / k, sv[:, 1])
+    a = u @ (np.stack([s0, s1], axis=1)[:, :, None] * vt)
+    a[~ok] = np.eye(2)
+    x2 = a[:, 0, 0, None] * px + a[:, 0, 1, None] * py + np.where(ok, qxb, xb)[:, None]
+    y2 = a[:, 1, 0, None] * px + a[:, 1, 1, None] * py + np.where(ok, qyb, yb)[:, None]
+    cen = np.column_stack([xb, yb])
+    tgt = np.column_stack([np.where(ok, qxb, xb), np.where(ok, qyb, yb)])
+    b = tgt - np.einsum("cij,cj->ci", a, cen)
+    return x2, y2, a, b
+
+
+def _stretch(
+    x0: np.ndarray, y0: np.ndarray, rp: np.ndarray, r2: np.ndarray,
+    flat_x: np.ndarray, flat_y: np.ndarray, offs: np.ndarray, avg: np.ndarray, stretch: float, steps: int,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The bounded affine refinement of the fast method from the similarity pose (C, N):
+    ``steps`` fits of the whole map from the similarity pose to fresh nearest-point matches
+    (so the bound holds for the result, not per step). Returns the points and the maps
+    (C, 2, 2), shifts (C, 2).
+
+    Nearest points slide along straight strokes and so see little stretch along them (a two
+    drawn wide along its bars). Starting from the i <-> i (equal arc length) pairs as well
+    and keeping the better fit recovers that, but on simulated divers it cost 1-4 points
+    (lead-in remnants make the pairs wrong and the looser fit raised the calibrated
+    thresholds), so it is not done."""
+    xy = np.empty((len(x0), x0.shape[1], 2))
+    x, y = x0, y0
+    a = np.broadcast_to(np.eye(2), (len(x0), 2, 2)).copy()
+    b = np.zeros((len(x0), 2))
+    for _ in range(steps):
+        xy[:, :, 0], xy[:, :, 1] = x, y
+        j = (rp - xy @ r2).argmin(axis=2) + offs
+        x, y, a, b = _stretch_step(x0, y0, flat_x[j], flat_y[j], avg, stretch)
+    return x, y, a, b
+
+
 def match_windows(
     windows: np.ndarray, refs: np.ndarray, cfg: ICPConfig, groups: np.ndarray | None = None
 ) -> MatchBatch:
@@ -267,7 +358,7 @@ def match_windows(
     separate arrays and the pose as a similarity (c, s, tx, ty). Shapes: ``windows``
     (W, N, 3), ``refs`` (R, N, 3), ``groups`` (R,) the gesture of each reference.
     """
-    if None in (cfg.max_iterations, cfg.windows, cfg.init, cfg.aligned_weight, cfg.direction_weight):
+    if None in (cfg.max_iterations, cfg.windows, cfg.init, cfg.aligned_weight, cfg.direction_weight, cfg.max_stretch):
         cfg = cfg.resolved()
     windows = np.asarray(windows, dtype=float)
     refs = np.asarray(refs, dtype=float)
@@ -332,6 +423,11 @@ def match_windows(
     # IV-E: symmetric error at the final pose.
     x = C[:, None] * Ox - S[:, None] * Oy + TX[:, None]
     y = S[:, None] * Ox + C[:, None] * Oy + TY[:, None]
+    aff = np.broadcast_to(np.eye(2), (len(live), 2, 2)).copy()
+    aff_t = np.zeros((len(live), 2))
+    stretch = float(cfg.max_stretch or 1.0)
+    if stretch > 1.0:
+        x, y, aff, aff_t = _stretch(x, y, rp, r2, flat_x, flat_y, offs, avg, stretch, int(cfg.stretch_steps))
     xy[:, :, 0], xy[:, :, 1] = x, y
     cost = (x * x + y * y)[:, :, None] + rp - xy @ r2
     np.maximum(cost, 0.0, out=cost)
@@ -368,6 +464,10 @@ def match_windows(
     cs[live], sn[live], tx[live], ty[live] = C, S, TX, TY
     a_mat = np.empty((c_all, 2, 2))
     a_mat[:, 0, 0], a_mat[:, 0, 1], a_mat[:, 1, 0], a_mat[:, 1, 1] = cs, -sn, sn, cs
+    shift = np.column_stack([tx, ty])
+    if stretch > 1.0 and len(live):
+        shift[live] = np.einsum("cij,cj->ci", aff, shift[live]) + aff_t
+        a_mat[live] = aff @ a_mat[live]
     return MatchBatch(
         error=error,
         forward=forward,
@@ -375,7 +475,7 @@ def match_windows(
         theta=np.arctan2(sn, cs),
         scale=np.hypot(cs, sn),
         transform=a_mat,
-        shift=np.column_stack([tx, ty]),
+        shift=shift,
         kept=np.tile(np.array([0, n - 1]), (c_all, 1)),
         iterations=iters,
         coarse=coarse,

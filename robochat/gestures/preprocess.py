@@ -39,10 +39,16 @@ MAX_RAW_POINTS = 4096
 MIN_POINTS = 5
 # The minor axis must carry at least this share of the major axis' spread; below, it is a line.
 MIN_ASPECT = 0.07
-# A terminal cut may drop at most this share of the arc length at each end.
+# A terminal cut may drop at most this share of the arc length at each end (0.75 for cuts of
+# approaches from outside made simulated near-lines into half arrows: 96 -> 82 % hindsight).
 MAX_CUT = 0.4
 # Candidate cuts per end besides the track's own end: windows = (1 + CUTS_PER_END) ** 2.
 CUTS_PER_END = 2
+# A window's end is at rest when the card moves at most REST_RATIO x its moving speed over
+# REST_SPAN seconds there; a window that keeps a moving track end pays up to UNREST_COST.
+REST_SPAN = 0.1
+REST_RATIO = 0.5
+UNREST_COST = 1.5
 
 TimeMode = Literal["time", "arclength"]
 AspectMode = Literal["unit", "keep"]
@@ -244,8 +250,9 @@ def prepare_windows(
     rel, origin, cm = got
     side = obs.side.get(origin) if obs.side else None
     starts, ends = _terminal_cuts(rel)
-    spans = [(0, len(rel) - 1, 0.0)] + [
-        (a, b, ca + cb) for a, ca in starts for b, cb in ends if not (a == 0 and b == len(rel) - 1)
+    spans = [(0, len(rel) - 1, starts[0][1] + ends[0][1])] + [
+        (a, b, ca + cb) for a, ca in starts for b, cb in ends
+        if not (a == 0 and b == len(rel) - 1) and (ca if a else 0.0) + (cb if b < len(rel) - 1 else 0.0) < MAX_CUT
     ]
     if points is not None and rotate:
         got_w = _normalise_windows(rel, spans, origin, cm, side, int(points), time_mode, aspect)
@@ -388,6 +395,32 @@ def _pause_runs(rel: np.ndarray) -> list[tuple[int, int]]:
     return [(int(a), int(b) - 1) for a, b in zip(edges[::2], edges[1::2], strict=True)]
 
 
+def _unrest(rel: np.ndarray) -> tuple[float, float]:
+    """How far from rest the track is at its first and last instant: the cost of a window
+    that starts (ends) there.
+
+    The paper asks divers to pause at the vertices, the first and last included: a track that
+    starts or ends while the card moves is entering or leaving the view (a lead-in or
+    lead-out), not drawing. Speed over the first (last) REST_SPAN seconds against the moving
+    speed (75th percentile of the step speeds); at or below REST_RATIO it is rest (cost 0),
+    then the cost grows linearly to UNREST_COST at REST_RATIO + 1.
+    """
+    t, xy = rel[:, 0], rel[:, 1:3]
+    steps = np.hypot(*np.diff(xy, axis=0).T) / np.maximum(np.diff(t), 1e-9)
+    moving = float(np.quantile(steps, 0.75))
+    if moving <= 0:
+        return 0.0, 0.0
+    k0 = min(int(np.searchsorted(t, t[0] + REST_SPAN)), len(t) - 1)
+    k1 = max(int(np.searchsorted(t, t[-1] - REST_SPAN)), 0)
+    v0 = float(np.hypot(*(xy[k0] - xy[0]))) / max(float(t[k0] - t[0]), 1e-9)
+    v1 = float(np.hypot(*(xy[-1] - xy[k1]))) / max(float(t[-1] - t[k1]), 1e-9)
+
+    def cost(v: float) -> float:
+        return UNREST_COST * min(max(v / moving - REST_RATIO, 0.0), 1.0)
+
+    return cost(v0), cost(v1)
+
+
 def _terminal_cuts(
     rel: np.ndarray, per_end: int | None = None
 ) -> tuple[list[tuple[int, float]], list[tuple[int, float]]]:
@@ -401,10 +434,11 @@ def _terminal_cuts(
     """
     per_end = CUTS_PER_END if per_end is None else per_end
     m = len(rel)
-    starts: list[tuple[int, float]] = [(0, 0.0)]
-    ends: list[tuple[int, float]] = [(m - 1, 0.0)]
     if m < 3 * MIN_POINTS:
-        return starts, ends
+        return [(0, 0.0)], [(m - 1, 0.0)]
+    first_still, last_still = _unrest(rel)
+    starts: list[tuple[int, float]] = [(0, first_still)]
+    ends: list[tuple[int, float]] = [(m - 1, last_still)]
     runs = _pause_runs(rel)
     xy = rel[:, 1:3]
     arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])

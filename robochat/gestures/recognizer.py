@@ -17,7 +17,7 @@ import numpy as np
 
 from robochat.gestures.database import GestureDatabase
 from robochat.gestures.features import Features, measure
-from robochat.gestures.icp import ConfigError, ICPConfig, match_batch, match_windows
+from robochat.gestures.icp import ConfigError, ICPConfig, match_batch, match_windows, window_cost
 from robochat.gestures.observation import Observation
 from robochat.gestures.preprocess import Prepared, Rejected, prepare, prepare_windows
 from robochat.gestures.variants import stack_variants
@@ -166,11 +166,11 @@ class Recognizer:
                 got = match_batch(wins[0].points, refs, cfg, mask, groups)
             else:
                 got = match_batch(np.stack([w.points for w in wins]), refs, cfg, mask, groups, obs_of)
-        if len(wins) > 1:
-            # A window that cuts what may be a stroke of the gesture pays for it (past IV-C).
-            lam = self.config.trim_weight
-            scale = 1.0 + lam * np.array([w.trim_cost for w in wins])
-            got = replace(got, error=got.error * scale[obs_of])
+        cost = np.array([w.trim_cost for w in wins])
+        if cost.any():
+            # A window that cuts what may be a stroke of the gesture, or keeps a moving track
+            # end, pays for it (past IV-C).
+            got = replace(got, error=window_cost(got.error, cost[obs_of], self.config))
         err = np.where(got.coarse, np.inf, got.error)
         # Best error per gesture in one call; pruning keeps every gesture's best candidate.
         # Pruned candidates carry only their coarse error, not comparable with the refined
@@ -183,7 +183,7 @@ class Recognizer:
         # Symmetric gestures (a two, a five) tie in several variants; the first of the tied
         # ones wins, so that rounding (a saved database) does not flip the reported variant.
         e_min = float(err.min())
-        b = int(np.argmax(err <= e_min + 1e-6 * abs(e_min))) if math.isfinite(e_min) else int(np.argmin(err))
+        b = int(np.argmax(err <= e_min + 1e-6 * abs(e_min) + 1e-9)) if math.isfinite(e_min) else int(np.argmin(err))
         if not math.isfinite(float(err[b])):
             return Recognition(gesture=None, scores=scores, reason="no reference could be matched")
         cand = b % c0
@@ -194,6 +194,16 @@ class Recognizer:
             if g != best_gesture:
                 runner, runner_err = g, e
                 break
+        # The ratio test weighs explanations of the same evidence: a rival that drops more of
+        # the drawing than the best match does (a half arrow in an hourglass's first two
+        # strokes) is not one, whatever its error.
+        rival_name, rival_err = runner, runner_err
+        if len(wins) > 1:
+            costs = np.array([w.trim_cost for w in wins])[obs_of]
+            rival = np.flatnonzero((costs <= costs[b] + 1e-9) & (groups != groups[b]))
+            k = rival[int(np.argmin(err[rival]))] if len(rival) else -1
+            rival_err = float(err[k]) if k >= 0 else math.inf
+            rival_name = db.references[self._ref_idx[k % c0]].gesture if k >= 0 else None
         ref = db.references[self._ref_idx[cand]]
         features = measure(
             obs_angle=prep.angle,
@@ -212,10 +222,10 @@ class Recognizer:
         limit = db.threshold_for(best_gesture) if self._own_thresholds else self.threshold
         if error > limit:
             reason = f"best match {best_gesture} has error {error:.5f} above the threshold {limit:.5f}"
-        elif error > self.max_ratio * runner_err:
+        elif error > self.max_ratio * rival_err:
             reason = (
                 f"best match {best_gesture} ({error:.5f}) is not clearly better than "
-                f"{runner} ({runner_err:.5f}); ratio above {self.max_ratio:g}"
+                f"{rival_name} ({rival_err:.5f}); ratio above {self.max_ratio:g}"
             )
         accepted = not reason
         return Recognition(

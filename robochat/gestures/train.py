@@ -26,7 +26,7 @@ import numpy as np
 from robochat.errors import InputError
 from robochat.gestures.database import Decision, GestureDatabase, Reference
 from robochat.gestures.features import _rot
-from robochat.gestures.icp import ALIGNED_WEIGHT, DIRECTION_WEIGHT, ICPConfig, match_batch
+from robochat.gestures.icp import ALIGNED_WEIGHT, DIRECTION_WEIGHT, ICPConfig, match_batch, window_cost
 from robochat.gestures.observation import Observation, Sample
 from robochat.gestures.preprocess import Prepared, prepare, prepare_windows
 from robochat.gestures.variants import VARIANTS, apply_variant, compose_variants, stack_variants, variant
@@ -224,9 +224,37 @@ def _best_window(
         return wins[0]
     e, _ = error_matrix([w.points for w in wins], refs, [tuple(var_all)] * len(refs), cfg)
     # As the recognizer weighs them; a trimmed window must also be clearly better (20 %).
-    cost = e.min(axis=1) * (1.0 + cfg.trim_weight * np.array([w.trim_cost for w in wins]))
+    cost = window_cost(e.min(axis=1), np.array([w.trim_cost for w in wins]), cfg)
     cost[1:] /= 0.8
     return wins[int(np.argmin(cost))]
+
+
+# A training sample whose best window is this many times the median error off its gesture's
+# canonical path (a lead-in the windows could not cut) may not become a reference.
+OUTLIER_FACTOR = 2.5
+
+
+def _inlier_medoids(
+    d: np.ndarray,
+    k: int,
+    cur: Sequence[Prepared],
+    tpl: Prepared | None,
+    var_all: Sequence[str],
+    cfg: ICPConfig,
+) -> list[int]:
+    """K medoids of ``d`` chosen among the samples that look like the canonical path.
+
+    k-medoids spends its second medoid on the outliers when there are some; a reference made
+    of a half arrow and the lead-out the windows kept matches everything."""
+    if tpl is None or len(cur) <= k:
+        return k_medoids(d, k)
+    e, _ = error_matrix([p.points for p in cur], [tpl.points], [tuple(var_all)], cfg)
+    et = e[:, 0]
+    inl = np.flatnonzero(et <= OUTLIER_FACTOR * float(np.median(et)))
+    if len(inl) <= k:
+        return k_medoids(d, k)
+    sub = k_medoids(d[np.ix_(inl, inl)], k)
+    return sorted(int(inl[i]) for i in sub)
 
 
 def train_database(
@@ -313,7 +341,7 @@ def train_database(
             seen[g] = {var_all[k] for k in np.unique(which[off_diag])}
             d = 0.5 * (e + e.T)
             np.fill_diagonal(d, 0.0)
-            chosen[g] = k_medoids(d, per_gesture)
+            chosen[g] = _inlier_medoids(d, per_gesture, cur, tpl, var_all, train_cfg)
             loo[g] = (d + np.diag(np.full(len(d), np.inf))).min(axis=1)
             if rnd == rounds - 1:
                 break
@@ -353,7 +381,9 @@ def train_database(
                 seen[g] = {var_all[k] for k in np.unique(which[~np.eye(len(pts), dtype=bool)])}
                 d = 0.5 * (e + e.T)
                 np.fill_diagonal(d, 0.0)
-                chosen[g] = k_medoids(d, per_gesture)
+                chosen[g] = _inlier_medoids(
+                    d, per_gesture, picked[g], _template(g, templates, cfg), var_all, train_cfg
+                )
                 loo[g] = (d + np.diag(np.full(len(d), np.inf))).min(axis=1)
     else:
         share = 0.0
@@ -454,7 +484,7 @@ def train_database(
             # threshold stays below those that match it best (a near-line can look like a
             # half arrow without costing the square its threshold).
             for r in got:
-                if r.best is not None and r.error <= max_ratio * r.runner_up_error:
+                if r.gesture is not None and r.best is not None:  # passed the ratio test
                     per[r.best] = min(per.get(r.best, thr), max(r.error * 0.95, MIN_THRESHOLD))
             calib["noise_limited"] = {g: round(v, 6) for g, v in sorted(per.items())}
         threshold = max(thr, MIN_THRESHOLD)

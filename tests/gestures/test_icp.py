@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 from robochat.gestures import ICPConfig
 from robochat.gestures.icp import match_batch
 from robochat.gestures.preprocess import prepare
+from robochat.gestures.simulate import GESTURE_PATHS
 from robochat.gestures.variants import VARIANTS, apply_variant, compose_variants, variant
 
 from ._helpers import gesture_observation
@@ -123,3 +124,49 @@ def test_variants_form_a_group_and_are_their_own_inverse() -> None:
 def test_unknown_method_is_refused() -> None:
     with pytest.raises(ValueError, match="method"):
         ICPConfig(method="magic").resolved()  # type: ignore[arg-type]
+
+
+def _stretched(cloud: np.ndarray, axis_deg: float, factor: float) -> np.ndarray:
+    """``cloud`` stretched by ``factor`` along the axis at ``axis_deg`` (a diver's habit)."""
+    a = math.radians(axis_deg)
+    u = np.array([math.cos(a), math.sin(a)])
+    m = np.eye(2) + (factor - 1.0) * np.outer(u, u)
+    out = cloud.copy()
+    out[:, :2] = cloud[:, :2] @ m.T
+    return out
+
+
+@given(axis=st.floats(0, 180), factor=st.floats(1.05, 1.2), name=st.sampled_from(["square", "hourglass"]))
+def test_bounded_stretch_absorbs_a_habitual_stretch(axis: float, factor: float, name: str) -> None:
+    ref = _cloud(name)
+    obs = _stretched(ref, axis, factor)
+    rigid = match_batch(obs, ref[None], ICPConfig(max_stretch=1.0)).error[0]
+    got = match_batch(obs, ref[None], FAST)
+    assert got.error[0] < 0.05 * rigid + 1e-7
+    sv = np.linalg.svd(got.transform[0], compute_uv=False)
+    assert sv[0] / sv[1] <= FAST.resolved().max_stretch * (1 + 1e-9)  # type: ignore[operator]
+
+
+@given(axis=st.floats(0, 180), factor=st.floats(0.7, 1.4), name=st.sampled_from(sorted(GESTURE_PATHS)))
+def test_stretch_never_does_worse_than_the_similarity_nor_mirrors(axis: float, factor: float, name: str) -> None:
+    # Nearest points slide along straight strokes and may see only part of a stretch along
+    # them (a two along its bars: see icp._stretch), but the refinement never hurts.
+    ref = _cloud(name)
+    obs = _stretched(ref, axis, factor)
+    rigid = match_batch(obs, ref[None], ICPConfig(max_stretch=1.0)).error[0]
+    got = match_batch(obs, ref[None], FAST)
+    assert got.error[0] <= rigid * 1.05 + 1e-9
+    assert np.linalg.det(got.transform[0]) > 0  # never a reflection: mirrors are variants
+
+
+def test_stretch_is_bounded_so_shapes_stay_apart() -> None:
+    # A square squeezed to a third of its height is a bar, not a square; the bound keeps
+    # the refinement from making it one (its error stays far above a true stretch's).
+    sq = _cloud("square")
+    bar = _stretched(sq, 90.0, 1 / 3)
+    mild = _stretched(sq, 90.0, 1 / 1.15)
+    e_bar = match_batch(bar, sq[None], FAST).error[0]
+    e_mild = match_batch(mild, sq[None], FAST).error[0]
+    assert e_bar > 20 * e_mild
+    sv = np.linalg.svd(match_batch(bar, sq[None], FAST).transform[0], compute_uv=False)
+    assert sv[0] / sv[1] <= 1.5 + 1e-9

@@ -129,3 +129,37 @@ def test_normalised_cloud_ignores_camera_motion_and_time_shift(
     assert a and b
     np.testing.assert_allclose(a.points, b.points, atol=1e-5)
     assert b.duration == pytest.approx(a.duration, abs=1e-6)
+
+
+def _held_square(lead_out: bool) -> Observation:
+    """A square drawn at constant speed with 0.3 s holds at both ends (the paper asks divers
+    to pause at vertices); with ``lead_out`` the card then moves on at drawing speed until
+    the track ends (it leaves the view)."""
+    v = np.array([(0, 1), (1, 1), (1, 0), (0, 0), (0, 1)], dtype=float) * 200.0
+    if lead_out:
+        v = np.vstack([v, v[-1] + (120.0, 80.0)])
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(v, axis=0).T))])
+    speed = 400.0  # px/s
+    t_move = s / speed
+    t = np.arange(0.0, 0.3 + t_move[4] + 0.3 + (t_move[-1] - t_move[4] if lead_out else 0.0), 1 / 30)
+    u = np.clip(t - 0.3, 0.0, None) * speed
+    after = s[4] + (t - 0.6 - t_move[4]) * speed  # the lead-out, after the final hold
+    u = np.where(t < 0.3 + t_move[4], np.minimum(u, s[4]), np.where(t < 0.6 + t_move[4], s[4], after))
+    x, y = np.interp(u, s, v[:, 0]), np.interp(u, s, v[:, 1])
+    free = np.column_stack([t, 320.0 + x, 400.0 - y])
+    org = np.column_stack([t, np.full(len(t), 100.0), np.full(len(t), 100.0)])
+    return Observation.from_tracks({0: org, 1: free})
+
+
+def test_a_track_that_ends_moving_pays_for_keeping_that_end() -> None:
+    # Past IV-C: a track ending at rest (the last vertex's pause) keeps its end for free;
+    # one that ends while the card moves on (a lead-out) pays when a window keeps that end,
+    # and the window that ends at the pause before it is free.
+    still = prepare_windows(_held_square(False))
+    moving = prepare_windows(_held_square(True))
+    assert still and moving
+    assert still[0].trim_cost == 0.0
+    assert moving[0].trim_cost > 0.5
+    n = moving[0].raw_count
+    cut = [w for w in moving if w.window[1] < n - 1]
+    assert cut and min(w.trim_cost for w in cut) == 0.0

@@ -22,6 +22,7 @@ from robochat.gestures import (
     simulate,
     train_database,
 )
+from robochat.gestures.preprocess import prepare
 from robochat.gestures.variants import variant
 
 from ._helpers import gesture_observation, move
@@ -205,3 +206,52 @@ def test_non_gestures_lower_the_threshold_of_the_gesture_they_resemble() -> None
     assert db.threshold_for("half_arrow") < db.threshold_for("square") == db.threshold
     square = Recognizer(db).recognize(move(data["square"][0], angle_deg=50, scale=0.7))
     assert square.gesture == "square"
+
+
+def test_a_rival_that_drops_more_of_the_drawing_does_not_veto_the_match() -> None:
+    # Two windows of one observation: the whole hourglass, and its first strokes, a perfect
+    # half arrow, that a cut inside the drawing left (trim cost c). The half arrow's error,
+    # raised by the cut, is 1.4 x the hourglass's: a close runner-up, but it explains less
+    # of the drawing, so the ratio test (max_ratio 0.5) must not reject the hourglass.
+    from dataclasses import replace
+
+    rec = Recognizer(default_database())
+    kw = rec.config.prepare_kwargs()
+    hg = prepare(gesture_observation("hourglass"), **kw)  # type: ignore[arg-type]
+    ha = prepare(gesture_observation("half_arrow"), **kw)  # type: ignore[arg-type]
+    assert hg and ha
+    e_h, e_a = rec.recognize_prepared(hg).error, rec.recognize_prepared(ha).error
+    c = (1.4 * e_h / e_a - 1.0) / rec.config.trim_weight
+    assert c > 0
+    got = rec.recognize_prepared([hg, replace(ha, trim_cost=c)])
+    assert got.gesture == "hourglass", got.reason
+    assert got.runner_up == "half_arrow"
+    assert got.runner_up_error == pytest.approx(1.4 * e_h, rel=1e-6)
+
+
+def _with_tail(obs: Observation, direction: tuple[float, float], length: float) -> Observation:
+    """``obs`` whose free card (marker 1) moves on from its last position by ``length`` px in
+    ``direction`` at 400 px/s: a lead-out too long for a trimming window to cut."""
+    p = obs.points
+    free, org = p[p[:, 1] == 1], p[p[:, 1] == 0]
+    k = int(length / 400.0 * 30) + 1
+    t = free[-1, 0] + np.arange(1, k + 1) / 30
+    d = np.asarray(direction) / np.hypot(*direction)
+    xy = free[-1, 2:4] + np.outer(np.arange(1, k + 1) * length / k, d)
+    free2 = np.vstack([free[:, [0, 2, 3]], np.column_stack([t, xy])])
+    org2 = np.vstack([org[:, [0, 2, 3]], np.column_stack([t, np.repeat(org[-1:, 2:4], k, axis=0)])])
+    return Observation.from_tracks({0: org2, 1: free2})
+
+
+def test_a_sample_unlike_its_gesture_never_becomes_a_reference() -> None:
+    # k-medoids spends a second medoid on an outlier when there is one: a half arrow with a
+    # lead-out longer than the arrow (no window can cut it) would become a reference that
+    # matches everything. Training picks medoids among the samples that look like the path.
+    data: dict[str, list[Observation]] = {
+        g: [_simulated(g, s, clean=True).observation for s in range(4)] for g in ("half_arrow", "triangle")
+    }
+    data["half_arrow"].append(_with_tail(_simulated("half_arrow", 9, clean=True).observation, (0.3, 1.0), 400.0))
+    db = train_database(data, per_gesture=2)
+    sources = {r.source for r in db.references if r.gesture == "half_arrow"}
+    assert len(sources) == 2
+    assert "half_arrow/4" not in sources
