@@ -120,8 +120,9 @@ class GestureDatabase:
         return {
             "schema": SCHEMA,
             "config": self.config.to_dict(),
-            "threshold": float(self.threshold),
-            "thresholds": {g: float(v) for g, v in self.thresholds.items()},
+            # 10 significant digits: the last bits differ between compiled and numpy matching.
+            "threshold": float(f"{self.threshold:.10g}"),
+            "thresholds": {g: float(f"{v:.10g}") for g, v in self.thresholds.items()},
             "max_ratio": float(self.max_ratio),
             "gestures": list(self.gestures),
             "handed": sorted(self.handed),

@@ -31,6 +31,7 @@ from typing import Literal
 import numpy as np
 
 from robochat.errors import InputError
+from robochat.gestures import _kernels
 
 __all__ = [
     "ALIGNED_WEIGHT",
@@ -46,6 +47,10 @@ __all__ = [
 ]
 
 Method = Literal["fast", "paper"]
+
+# Use the compiled refinement (robochat.gestures._kernels, numba) when it is installed; the
+# batched numpy loop gives the same results to rounding (tests compare them).
+USE_COMPILED = True
 
 # Weight of the i <-> i residual added to the fast method's symmetric error: on the $1 logs
 # (user-dependent protocol, 3 trials, 720 tests per E) 0.15 took E=3 from 99.17 % to 99.44 %
@@ -267,80 +272,108 @@ def _survivors(err: np.ndarray, keep: int, groups: np.ndarray | None) -> np.ndar
     alive = np.zeros(len(err), dtype=bool)
     alive[order[:keep]] = True
     if groups is not None:
-        g = groups[order]
-        _, firsts = np.unique(g, return_index=True)
-        alive[order[firsts]] = True
+        # By group, then error, then index (lexsort is stable): each group's first is its best.
+        by = np.lexsort((err, groups))
+        g = groups[by]
+        alive[by[np.flatnonzero(np.diff(g, prepend=g[0] - 1))]] = True
     return alive
 
 
-def _stretch_step(
-    x: np.ndarray, y: np.ndarray, qx: np.ndarray, qy: np.ndarray, avg: np.ndarray, max_stretch: float
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """One bounded affine step on fixed pairs (past the paper): the least-squares linear map
-    of the centred points (C, N) onto their matches, its singular values pulled together
-    until their ratio is at most ``max_stretch``; reflections are refused (identity).
+def _stretch(
+    z0: np.ndarray, rp: np.ndarray, r2: np.ndarray, flat_r: np.ndarray, offs: np.ndarray,
+    avg: np.ndarray, max_stretch: float, steps: int,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Bounded affine refinement of the fast method (past the paper), from the similarity
+    pose ``z0`` (C, N) complex: ``steps`` least-squares affine fits of the whole map from
+    ``z0`` to fresh nearest-point matches (so the bound holds for the result, not per step).
 
     A diver's habitual stretch and slant (a square drawn 15 % wider than high) is not a
     different gesture; a similarity cannot absorb it, a bounded affine map can without
-    turning one gesture of the vocabulary into another. Returns the moved points, the
-    (C, 2, 2) maps and (C, 2) shifts (x' = A x + b)."""
-    xb, yb, qxb, qyb = x @ avg, y @ avg, qx @ avg, qy @ avg
-    px, py = x - xb[:, None], y - yb[:, None]
-    cx, cy = qx - qxb[:, None], qy - qyb[:, None]
-    sxx = np.einsum("cn,cn->c", px, px)
-    sxy = np.einsum("cn,cn->c", px, py)
-    syy = np.einsum("cn,cn->c", py, py)
-    m = np.empty((len(x), 2, 2))
-    m[:, 0, 0] = np.einsum("cn,cn->c", cx, px)
-    m[:, 0, 1] = np.einsum("cn,cn->c", cx, py)
-    m[:, 1, 0] = np.einsum("cn,cn->c", cy, px)
-    m[:, 1, 1] = np.einsum("cn,cn->c", cy, py)
-    det_s = sxx * syy - sxy * sxy
-    ok = det_s > 1e-12 * np.maximum(sxx * syy, 1e-300)
-    inv = np.empty_like(m)
-    d = np.where(ok, det_s, 1.0)
-    inv[:, 0, 0], inv[:, 0, 1], inv[:, 1, 0], inv[:, 1, 1] = syy / d, -sxy / d, -sxy / d, sxx / d
-    a = m @ inv
-    u, sv, vt = np.linalg.svd(a)
-    ok &= (np.linalg.det(a) > 0) & (sv[:, 1] > 0)
-    g = np.sqrt(np.maximum(sv[:, 0] * sv[:, 1], 1e-300))
-    k = math.sqrt(max_stretch)
-    wide = sv[:, 0] / np.maximum(sv[:, 1], 1e-300) > max_stretch
-    s0 = np.where(wide, g * k, sv[:, 0])
-    s1 = np.where(wide, g / k, sv[:, 1])
-    a = u @ (np.stack([s0, s1], axis=1)[:, :, None] * vt)
-    a[~ok] = np.eye(2)
-    x2 = a[:, 0, 0, None] * px + a[:, 0, 1, None] * py + np.where(ok, qxb, xb)[:, None]
-    y2 = a[:, 1, 0, None] * px + a[:, 1, 1, None] * py + np.where(ok, qyb, yb)[:, None]
-    cen = np.column_stack([xb, yb])
-    tgt = np.column_stack([np.where(ok, qxb, xb), np.where(ok, qyb, yb)])
-    b = tgt - np.einsum("cij,cj->ci", a, cen)
-    return x2, y2, a, b
-
-
-def _stretch(
-    x0: np.ndarray, y0: np.ndarray, rp: np.ndarray, r2: np.ndarray,
-    flat_x: np.ndarray, flat_y: np.ndarray, offs: np.ndarray, avg: np.ndarray, stretch: float, steps: int,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """The bounded affine refinement of the fast method from the similarity pose (C, N):
-    ``steps`` fits of the whole map from the similarity pose to fresh nearest-point matches
-    (so the bound holds for the result, not per step). Returns the points and the maps
-    (C, 2, 2), shifts (C, 2).
+    turning one gesture of the vocabulary into another. In complex form the map is
+    z -> alpha z + beta conj(z) + t: alpha a similarity, beta the anisotropic part; its
+    singular values are |alpha| +- |beta|, so shrinking beta to |beta| <= |alpha| (k - 1) /
+    (k + 1) bounds their ratio by k = ``max_stretch`` and keeps the determinant positive
+    (mirrors are variants, not poses). The fit solves the 2x2 normal equations
+    alpha S + beta conj(T) = sum conj(p) q, alpha T + beta S = sum p q (S = sum |p|^2,
+    T = sum p^2, p the centred points) in closed form per candidate.
 
     Nearest points slide along straight strokes and so see little stretch along them (a two
     drawn wide along its bars). Starting from the i <-> i (equal arc length) pairs as well
     and keeping the better fit recovers that, but on simulated divers it cost 1-4 points
     (lead-in remnants make the pairs wrong and the looser fit raised the calibrated
-    thresholds), so it is not done."""
-    xy = np.empty((len(x0), x0.shape[1], 2))
-    x, y = x0, y0
-    a = np.broadcast_to(np.eye(2), (len(x0), 2, 2)).copy()
-    b = np.zeros((len(x0), 2))
+    thresholds), so it is not done. Returns the points (C, N) complex, the maps (C, 2, 2) and
+    shifts (C, 2) taking ``z0`` to them (x' = A x + b)."""
+    c_n, n = z0.shape
+    zb = z0 @ avg
+    p = z0 - zb[:, None]
+    pv = p.view(np.float64)
+    s_ = np.einsum("cn,cn->c", pv, pv)
+    t_ = np.einsum("cn,cn->c", p, p)
+    det = s_ * s_ - (t_.real**2 + t_.imag**2)
+    ok = det > 1e-9 * np.maximum(s_ * s_, 1e-300)
+    det = np.where(ok, det, 1.0)
+    alpha, beta, shift = np.ones(c_n, complex), np.zeros(c_n, complex), zb
+    z = z0
+    bound = (max_stretch - 1.0) / (max_stretch + 1.0)
     for _ in range(steps):
-        xy[:, :, 0], xy[:, :, 1] = x, y
-        j = (rp - xy @ r2).argmin(axis=2) + offs
-        x, y, a, b = _stretch_step(x0, y0, flat_x[j], flat_y[j], avg, stretch)
-    return x, y, a, b
+        j = (rp - z.view(np.float64).reshape(c_n, n, 2) @ r2).argmin(axis=2) + offs
+        q = flat_r[j]
+        a1 = np.einsum("cn,cn->c", p.conj(), q)
+        b1 = np.einsum("cn,cn->c", p, q)
+        alpha = np.where(ok, (a1 * s_ - b1 * t_.conj()) / det, 1.0)
+        beta = np.where(ok, (b1 * s_ - a1 * t_) / det, 0.0)
+        beta = beta * np.minimum(1.0, bound * np.abs(alpha) / np.maximum(np.abs(beta), 1e-300))
+        shift = np.where(ok, q @ avg, zb)
+        z = alpha[:, None] * p + beta[:, None] * p.conj() + shift[:, None]
+    # As a real map of z0: A = [[Re a + Re b, Im b - Im a], [Im a + Im b, Re a - Re b]].
+    mat = np.empty((c_n, 2, 2))
+    mat[:, 0, 0], mat[:, 0, 1] = alpha.real + beta.real, beta.imag - alpha.imag
+    mat[:, 1, 0], mat[:, 1, 1] = alpha.imag + beta.imag, alpha.real - beta.real
+    t = shift - alpha * zb - beta * zb.conj()
+    return z, mat, np.column_stack([t.real, t.imag])
+
+
+def _refine_numpy(
+    ox: np.ndarray, oy: np.ndarray, rx: np.ndarray, ry: np.ndarray, rp: np.ndarray, r2: np.ndarray,
+    cs: np.ndarray, sn: np.ndarray, tx: np.ndarray, ty: np.ndarray, iterations: int, max_rot: float,
+    lo_s: float, hi_s: float, stretch: float, steps: int, avg: np.ndarray,
+) -> tuple[np.ndarray, ...]:
+    """The fast method's refinement, batched numpy over the C surviving candidates (the
+    same as robochat.gestures._kernels when numba is installed): ``iterations`` similarity
+    steps (IV-B correspondences with the temporal penalty; Procrustes with scale, clamped),
+    then the bounded affine steps. Returns the final points (C, N) complex, the similarity
+    (c, s, tx, ty), and the affine map (C, 2, 2), (C, 2) applied on top of it."""
+    # Points as complex numbers x + iy: a similarity is one complex product, and the
+    # (C, N, 2) float view of a complex array is free, so the distance matrix stays one
+    # batched real product.
+    n_live, n = ox.shape
+    flat_r = (rx + 1j * ry).ravel()
+    offs = (np.arange(n_live) * n)[:, None]
+    obs_c = ox + 1j * oy
+    pose = cs + 1j * sn
+    move = tx + 1j * ty
+    for _ in range(iterations):
+        z = pose[:, None] * obs_c + move[:, None]
+        j = (rp - z.view(np.float64).reshape(n_live, n, 2) @ r2).argmin(axis=2) + offs
+        q = flat_r[j]
+        zb, qb = z @ avg, q @ avg
+        p = z - zb[:, None]
+        pv = p.view(np.float64)
+        # Procrustes with scale in one complex sum: sum conj(p) q = (a + i b) of IV-D/E.
+        num = np.einsum("cn,cn->c", p.conj(), q)
+        inn = np.einsum("cn,cn->c", pv, pv) + 1e-12
+        cur_th, cur_s = np.angle(pose), np.abs(pose)
+        dth = np.clip(cur_th + np.angle(num), -max_rot, max_rot) - cur_th
+        dsc = np.clip(np.abs(num) / inn, lo_s / cur_s, hi_s / cur_s)
+        step = dsc * np.exp(1j * dth)
+        # Compose z -> step (z - zb) + qb on top of the current pose.
+        pose, move = step * pose, step * (move - zb) + qb
+    z = pose[:, None] * obs_c + move[:, None]
+    aff = np.broadcast_to(np.eye(2), (n_live, 2, 2)).copy()
+    aff_t = np.zeros((n_live, 2))
+    if steps and n_live:
+        z, aff, aff_t = _stretch(z, rp, r2, flat_r, offs, avg, stretch, steps)
+    return z, pose.real, pose.imag, move.real, move.imag, aff, aff_t
 
 
 def match_windows(
@@ -393,46 +426,39 @@ def match_windows(
     lw, lr = w_of[live], r_of[live]
     Ox, Oy, Rx, Ry = ox[lw], oy[lw], rx[lr], ry[lr]
     C, S, TX, TY = cs[live], sn[live], tx[live], ty[live]
-    pen = cfg.penalty * (np.abs(ot[lw][:, :, None] - rt[lr][:, None, :]) > cfg.time_threshold)
-    # argmin_j |x - r_j|^2 + pen_ij = argmin_j (|r_j|^2 + pen_ij - 2 x . r_j): |x|^2 is constant.
-    rp = (Rx * Rx + Ry * Ry)[:, None, :] + pen
-    # (C, 2, M) with the factor 2 folded in: the cross term is one batched product.
-    r2 = 2.0 * np.stack([Rx, Ry], axis=1)
-    flat_x, flat_y = Rx.ravel(), Ry.ravel()
-    offs = (np.arange(len(live)) * n)[:, None]
-    xy = np.empty((len(live), n, 2))
-    for _ in range(int(cfg.max_iterations or 1)):
-        x = C[:, None] * Ox - S[:, None] * Oy + TX[:, None]
-        y = S[:, None] * Ox + C[:, None] * Oy + TY[:, None]
-        xy[:, :, 0], xy[:, :, 1] = x, y
-        j = (rp - xy @ r2).argmin(axis=2) + offs
-        qx, qy = flat_x[j], flat_y[j]
-        xb, yb, qxb, qyb = x @ avg, y @ avg, qx @ avg, qy @ avg
-        px, py = x - xb[:, None], y - yb[:, None]
-        ia = np.einsum("cn,cn->c", px, qx) + np.einsum("cn,cn->c", py, qy)
-        ib = np.einsum("cn,cn->c", px, qy) - np.einsum("cn,cn->c", py, qx)
-        inn = np.einsum("cn,cn->c", px, px) + np.einsum("cn,cn->c", py, py) + 1e-12
-        cur_th, cur_s = np.arctan2(S, C), np.hypot(C, S)
-        dth = np.clip(cur_th + np.arctan2(ib, ia), -max_rot, max_rot) - cur_th
-        dsc = np.clip(np.hypot(ia, ib) / inn, lo_s / cur_s, hi_s / cur_s)
-        mc, ms = dsc * np.cos(dth), dsc * np.sin(dth)
-        # Compose x -> m (x - xb) + qb on top of the current pose.
-        C, S = mc * C - ms * S, ms * C + mc * S
-        TX, TY = mc * (TX - xb) - ms * (TY - yb) + qxb, ms * (TX - xb) + mc * (TY - yb) + qyb
-    iters = np.where(coarse, 0, int(cfg.max_iterations or 1))
-    # IV-E: symmetric error at the final pose.
-    x = C[:, None] * Ox - S[:, None] * Oy + TX[:, None]
-    y = S[:, None] * Ox + C[:, None] * Oy + TY[:, None]
-    aff = np.broadcast_to(np.eye(2), (len(live), 2, 2)).copy()
-    aff_t = np.zeros((len(live), 2))
+    n_live = len(live)
+    iterations = int(cfg.max_iterations or 1)
     stretch = float(cfg.max_stretch or 1.0)
-    if stretch > 1.0:
-        x, y, aff, aff_t = _stretch(x, y, rp, r2, flat_x, flat_y, offs, avg, stretch, int(cfg.stretch_steps))
-    xy[:, :, 0], xy[:, :, 1] = x, y
-    cost = (x * x + y * y)[:, :, None] + rp - xy @ r2
-    np.maximum(cost, 0.0, out=cost)
-    # argmin then gather: a min along a short last axis is several times slower in numpy.
-    fwd_l = np.take_along_axis(cost, cost.argmin(axis=2)[:, :, None], 2)[:, :, 0].mean(axis=1)
+    steps = int(cfg.stretch_steps) if stretch > 1.0 else 0
+    kernel = _kernels.refine() if USE_COMPILED else None
+    if kernel is not None and n_live:
+        pose4, coef, x, y, errs = kernel(
+            Ox, Oy, ot[lw], Rx, Ry, rt[lr], float(cfg.penalty), float(cfg.time_threshold),
+            C, S, TX, TY, iterations, max_rot, lo_s, hi_s, stretch, steps,
+        )
+        C, S, TX, TY = pose4[:, 0], pose4[:, 1], pose4[:, 2], pose4[:, 3]
+        aff = np.stack([coef[:, 0:2], coef[:, 2:4]], axis=1)
+        aff_t = coef[:, 4:6]
+        fwd_l, inv_l, gap_l = errs[:, 0], errs[:, 1], errs[:, 2]
+    else:
+        pen = cfg.penalty * (np.abs(ot[lw][:, :, None] - rt[lr][:, None, :]) > cfg.time_threshold)
+        # argmin_j |x - r_j|^2 + pen_ij = argmin_j (|r_j|^2 + pen_ij - 2 x . r_j): |x|^2 is constant.
+        rp = (Rx * Rx + Ry * Ry)[:, None, :] + pen
+        # (C, 2, M) with the factor 2 folded in: the cross term is one batched product.
+        r2 = 2.0 * np.stack([Rx, Ry], axis=1)
+        z, C, S, TX, TY, aff, aff_t = _refine_numpy(
+            Ox, Oy, Rx, Ry, rp, r2, C, S, TX, TY, iterations, max_rot, lo_s, hi_s, stretch, steps, avg
+        )
+        # IV-E: symmetric error at the final pose.
+        xy = z.view(np.float64).reshape(n_live, n, 2)
+        x, y = z.real, z.imag
+        cost = (xy * xy).sum(axis=2)[:, :, None] + rp - xy @ r2
+        np.maximum(cost, 0.0, out=cost)
+        # argmin then gather: a min along a short last axis is several times slower in numpy.
+        fwd_l = np.take_along_axis(cost, cost.argmin(axis=2)[:, :, None], 2)[:, :, 0].mean(axis=1)
+        inv_min = cost.min(axis=1)
+        inv_l, gap_l = inv_min.mean(axis=1), inv_min.max(axis=1)
+    iters = np.where(coarse, 0, iterations)
     if cfg.aligned_weight:
         # Past IV-E: the i <-> i (equal arc length) residual at the final pose, as $1's path
         # distance; nearest-point ICP lets a square bracket's corners sit on a curly brace.
@@ -451,10 +477,8 @@ def match_windows(
         db = (dox @ dry.T - doy @ drx.T)[lw, lr]
         dot = (C * da + S * db) / ((n - 1) * np.hypot(C, S))
         fwd_l = fwd_l + 2.0 * cfg.direction_weight * (1.0 - dot)
-    inv_min = cost.min(axis=1)
-    inv_l = inv_min.mean(axis=1)
     gap = np.full(c_all, np.inf)
-    gap[live] = inv_min.max(axis=1)
+    gap[live] = gap_l
     forward = init_err.copy()
     inverse = np.full(c_all, np.inf)
     forward[live] = fwd_l
@@ -476,7 +500,7 @@ def match_windows(
         scale=np.hypot(cs, sn),
         transform=a_mat,
         shift=shift,
-        kept=np.tile(np.array([0, n - 1]), (c_all, 1)),
+        kept=np.broadcast_to(np.array([0, n - 1]), (c_all, 2)),
         iterations=iters,
         coarse=coarse,
         gap=gap,

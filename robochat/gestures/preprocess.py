@@ -407,7 +407,8 @@ def _unrest(rel: np.ndarray) -> tuple[float, float]:
     """
     t, xy = rel[:, 0], rel[:, 1:3]
     steps = np.hypot(*np.diff(xy, axis=0).T) / np.maximum(np.diff(t), 1e-9)
-    moving = float(np.quantile(steps, 0.75))
+    k = int(0.75 * (len(steps) - 1))
+    moving = float(np.partition(steps, k)[k])
     if moving <= 0:
         return 0.0, 0.0
     k0 = min(int(np.searchsorted(t, t[0] + REST_SPAN)), len(t) - 1)

@@ -185,7 +185,10 @@ def _frame(ref: Prepared, template: Prepared | None, cfg: ICPConfig) -> tuple[fl
         return ref.angle, False
     cands = np.stack([apply_variant(template.points, v) for v in VARIANTS])
     got = match_batch(ref.points, cands, replace(cfg, prune_after=0))
-    b = int(np.argmin(got.error))
+    # A symmetric gesture matches several variants equally: the first of the tied ones, with
+    # a tolerance, so that rounding (compiled or numpy matching) cannot flip the frame.
+    e_min = float(got.error.min())
+    b = int(np.argmax(got.error <= e_min + 1e-6 * abs(e_min) + 1e-9))
     f = _rot(-math.degrees(float(got.theta[b]))) @ variant(VARIANTS[b]).spatial @ _rot(-template.angle)
     mirrored = float(np.linalg.det(f)) < 0
     g = (np.diag([1.0, -1.0]) @ f) if mirrored else f

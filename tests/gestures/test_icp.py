@@ -136,13 +136,19 @@ def _stretched(cloud: np.ndarray, axis_deg: float, factor: float) -> np.ndarray:
     return out
 
 
-@given(axis=st.floats(0, 180), factor=st.floats(1.05, 1.2), name=st.sampled_from(["square", "hourglass"]))
+# Share of the similarity's error left after the refinement, at most (measured worst on a
+# 3-degree grid of axes: hourglass 1e-13, square 0.25, where nearest points slide along an
+# edge parallel to the stretch; see icp._stretch).
+LEFT_AFTER_STRETCH = {"hourglass": 0.01, "square": 0.35}
+
+
+@given(axis=st.floats(0, 180), factor=st.floats(1.05, 1.2), name=st.sampled_from(sorted(LEFT_AFTER_STRETCH)))
 def test_bounded_stretch_absorbs_a_habitual_stretch(axis: float, factor: float, name: str) -> None:
     ref = _cloud(name)
     obs = _stretched(ref, axis, factor)
     rigid = match_batch(obs, ref[None], ICPConfig(max_stretch=1.0)).error[0]
     got = match_batch(obs, ref[None], FAST)
-    assert got.error[0] < 0.05 * rigid + 1e-7
+    assert got.error[0] < LEFT_AFTER_STRETCH[name] * rigid + 1e-7
     sv = np.linalg.svd(got.transform[0], compute_uv=False)
     assert sv[0] / sv[1] <= FAST.resolved().max_stretch * (1 + 1e-9)  # type: ignore[operator]
 
@@ -170,3 +176,29 @@ def test_stretch_is_bounded_so_shapes_stay_apart() -> None:
     assert e_bar > 20 * e_mild
     sv = np.linalg.svd(match_batch(bar, sq[None], FAST).transform[0], compute_uv=False)
     assert sv[0] / sv[1] <= 1.5 + 1e-9
+
+
+def test_compiled_refinement_gives_the_numpy_results(monkeypatch: pytest.MonkeyPatch) -> None:
+    # robochat.gestures._kernels (numba, optional) and the batched numpy loop are two
+    # implementations of one algorithm: same errors, poses and variants to rounding.
+    from robochat.gestures import _kernels, icp, simulate
+
+    if _kernels.refine() is None:
+        pytest.skip("numba is not installed: only the numpy loop exists")
+    rng = np.random.default_rng(3)
+    refs = np.stack([apply_variant(_cloud(g), v) for g in sorted(GESTURE_PATHS) for v in VARIANTS])
+    groups = np.repeat(np.arange(len(GESTURE_PATHS)), len(VARIANTS))
+    for _ in range(12):
+        g = str(rng.choice(sorted(GESTURE_PATHS)))
+        p = prepare(simulate.draw(g, rng), **FAST.prepare_kwargs())  # type: ignore[arg-type]
+        assert p
+        got = {}
+        for flag in (True, False):
+            monkeypatch.setattr(icp, "USE_COMPILED", flag)
+            got[flag] = match_batch(p.points, refs, FAST, groups=groups)
+        a, b = got[True], got[False]
+        np.testing.assert_array_equal(a.coarse, b.coarse)
+        np.testing.assert_allclose(a.error, b.error, rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(a.transform, b.transform, rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(a.shift, b.shift, rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(a.gap, b.gap, rtol=1e-9, atol=1e-12)

@@ -1,0 +1,211 @@
+"""Compiled inner loop of the fast method (optional: needs numba, ``pip install robochat[fast]``).
+
+At 32 points per cloud and about a dozen surviving candidates, the batched numpy loop of
+:func:`robochat.gestures.icp.match_windows` spends its time in numpy's per-call overhead, not
+in arithmetic. This kernel runs the same refinement candidate by candidate, compiled: the
+similarity iterations (IV-B correspondences with the temporal penalty, Procrustes with
+scale, clamped), the bounded affine steps and the IV-E errors at the final pose (forward,
+inverse, gap). Same results as the numpy loop to rounding
+(tested); without numba, or when it cannot compile here, :func:`refine` returns None and
+the numpy loop runs.
+
+The first use compiles (a few seconds) and caches the machine code beside this module (or
+in numba's user cache); later processes load it in a fraction of a second.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Callable
+
+import numpy as np
+
+__all__ = ["refine"]
+
+_compiled: Callable[..., tuple[np.ndarray, ...]] | None = None
+_checked = False
+
+
+def refine() -> Callable[..., tuple[np.ndarray, ...]] | None:
+    """The compiled refinement, or None without numba (or when it fails to compile here:
+    the numpy loop is the fallback, so a broken JIT never breaks recognition)."""
+    global _compiled, _checked
+    if not _checked:
+        _checked = True
+        fn = _jit()
+        if fn is not None:
+            try:
+                z = np.zeros((1, 5))
+                fn(z, z, z, z, z, z, 0.5, 0.15, np.ones(1), np.zeros(1), np.zeros(1), np.zeros(1),
+                   1, 1.0, 0.5, 2.0, 1.5, 1)
+            except Exception as exc:  # noqa: BLE001 - any JIT failure falls back to numpy
+                warnings.warn(f"compiled gesture matching unavailable ({exc}); using numpy", stacklevel=2)
+                fn = None
+        _compiled = fn
+    return _compiled
+
+
+try:
+    from numba import njit
+except ImportError:  # pragma: no cover
+    njit = None  # type: ignore[assignment]
+
+if njit is not None:
+
+    @njit(cache=True, nogil=True)
+    def _nearest(
+        x: np.ndarray, y: np.ndarray, rx: np.ndarray, ry: np.ndarray, rr: np.ndarray,
+        to: np.ndarray, tr: np.ndarray, penalty: float, threshold: float,
+        qx: np.ndarray, qy: np.ndarray,
+    ) -> None:
+        """IV-B: each point's reference point minimising |x - r|^2 plus the temporal penalty
+        where |dt| exceeds the threshold (|x|^2 dropped: the same for every r)."""
+        n, m = len(x), len(rx)
+        for i in range(n):
+            best = math.inf
+            bj = 0
+            xi, yi = 2.0 * x[i], 2.0 * y[i]
+            for k in range(m):
+                v = rr[k] - (xi * rx[k] + yi * ry[k])
+                if abs(to[i] - tr[k]) > threshold:
+                    v += penalty
+                if v < best:
+                    best = v
+                    bj = k
+            qx[i] = rx[bj]
+            qy[i] = ry[bj]
+
+    @njit(cache=True, nogil=True)
+    def _refine(
+        ox: np.ndarray, oy: np.ndarray, ot: np.ndarray, rx: np.ndarray, ry: np.ndarray, rt: np.ndarray,
+        penalty: float, threshold: float, cs: np.ndarray, sn: np.ndarray, tx: np.ndarray, ty: np.ndarray,
+        iterations: int, max_rot: float, lo_s: float, hi_s: float, stretch: float, steps: int,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        n_c, n = ox.shape
+        m = rx.shape[1]
+        rr = np.empty(m)
+        pose = np.empty((n_c, 4))
+        aff = np.empty((n_c, 6))
+        out_x = np.empty((n_c, n))
+        out_y = np.empty((n_c, n))
+        errs = np.empty((n_c, 3))
+        x = np.empty(n)
+        y = np.empty(n)
+        qx = np.empty(n)
+        qy = np.empty(n)
+        bound = (stretch - 1.0) / (stretch + 1.0)
+        for c in range(n_c):
+            for k in range(m):
+                rr[k] = rx[c, k] * rx[c, k] + ry[c, k] * ry[c, k]
+            cc, ss, ttx, tty = cs[c], sn[c], tx[c], ty[c]
+            for _ in range(iterations):
+                for i in range(n):
+                    x[i] = cc * ox[c, i] - ss * oy[c, i] + ttx
+                    y[i] = ss * ox[c, i] + cc * oy[c, i] + tty
+                _nearest(x, y, rx[c], ry[c], rr, ot[c], rt[c], penalty, threshold, qx, qy)
+                xb = x.mean()
+                yb = y.mean()
+                qxb = qx.mean()
+                qyb = qy.mean()
+                ia = 0.0
+                ib = 0.0
+                inn = 1e-12
+                for i in range(n):
+                    px, py = x[i] - xb, y[i] - yb
+                    ia += px * qx[i] + py * qy[i]
+                    ib += px * qy[i] - py * qx[i]
+                    inn += px * px + py * py
+                cur_th = math.atan2(ss, cc)
+                cur_s = math.hypot(cc, ss)
+                dth = min(max(cur_th + math.atan2(ib, ia), -max_rot), max_rot) - cur_th
+                dsc = min(max(math.hypot(ia, ib) / inn, lo_s / cur_s), hi_s / cur_s)
+                mc, ms = dsc * math.cos(dth), dsc * math.sin(dth)
+                cc, ss = mc * cc - ms * ss, ms * cc + mc * ss
+                ttx, tty = mc * (ttx - xb) - ms * (tty - yb) + qxb, ms * (ttx - xb) + mc * (tty - yb) + qyb
+            pose[c, 0], pose[c, 1], pose[c, 2], pose[c, 3] = cc, ss, ttx, tty
+            for i in range(n):
+                x[i] = cc * ox[c, i] - ss * oy[c, i] + ttx
+                y[i] = ss * ox[c, i] + cc * oy[c, i] + tty
+            a_re, a_im, b_re, b_im = 1.0, 0.0, 0.0, 0.0
+            sh_x, sh_y = 0.0, 0.0
+            if stretch > 1.0 and steps > 0:
+                # The bounded affine fit of icp._stretch, in real arithmetic.
+                xb0 = x.mean()
+                yb0 = y.mean()
+                s_ = 0.0
+                t_re = 0.0
+                t_im = 0.0
+                for i in range(n):
+                    px, py = x[i] - xb0, y[i] - yb0
+                    s_ += px * px + py * py
+                    t_re += px * px - py * py
+                    t_im += 2.0 * px * py
+                det = s_ * s_ - (t_re * t_re + t_im * t_im)
+                ok = det > 1e-9 * max(s_ * s_, 1e-300)
+                sh_x, sh_y = xb0, yb0
+                zx = x.copy()
+                zy = y.copy()
+                for _ in range(steps):
+                    _nearest(zx, zy, rx[c], ry[c], rr, ot[c], rt[c], penalty, threshold, qx, qy)
+                    if not ok:
+                        continue
+                    a1_re = a1_im = b1_re = b1_im = 0.0
+                    for i in range(n):
+                        px, py = x[i] - xb0, y[i] - yb0
+                        a1_re += px * qx[i] + py * qy[i]
+                        a1_im += px * qy[i] - py * qx[i]
+                        b1_re += px * qx[i] - py * qy[i]
+                        b1_im += px * qy[i] + py * qx[i]
+                    # alpha = (a1 S - b1 conj(T)) / det, beta = (b1 S - a1 T) / det
+                    a_re = (a1_re * s_ - (b1_re * t_re + b1_im * t_im)) / det
+                    a_im = (a1_im * s_ - (b1_im * t_re - b1_re * t_im)) / det
+                    b_re = (b1_re * s_ - (a1_re * t_re - a1_im * t_im)) / det
+                    b_im = (b1_im * s_ - (a1_re * t_im + a1_im * t_re)) / det
+                    na, nb = math.hypot(a_re, a_im), math.hypot(b_re, b_im)
+                    if nb > bound * na:
+                        f = bound * na / nb
+                        b_re *= f
+                        b_im *= f
+                    sh_x, sh_y = qx.mean(), qy.mean()
+                    for i in range(n):
+                        px, py = x[i] - xb0, y[i] - yb0
+                        zx[i] = a_re * px - a_im * py + b_re * px + b_im * py + sh_x
+                        zy[i] = a_im * px + a_re * py + b_im * px - b_re * py + sh_y
+                x[:] = zx
+                y[:] = zy
+                # As a map of the similarity's points: shift = sh - alpha zb0 - beta conj(zb0).
+                sh_x = sh_x - (a_re * xb0 - a_im * yb0) - (b_re * xb0 + b_im * yb0)
+                sh_y = sh_y - (a_im * xb0 + a_re * yb0) - (b_im * xb0 - b_re * yb0)
+            aff[c, 0], aff[c, 1] = a_re + b_re, b_im - a_im
+            aff[c, 2], aff[c, 3] = a_im + b_im, a_re - b_re
+            aff[c, 4], aff[c, 5] = sh_x, sh_y
+            out_x[c] = x
+            out_y[c] = y
+            # IV-E: forward and inverse error at the final pose, both with the penalty, and
+            # the worst-covered reference point (gap).
+            col = np.full(m, math.inf)
+            fwd = 0.0
+            for i in range(n):
+                row = math.inf
+                xx = x[i] * x[i] + y[i] * y[i]
+                xi, yi = 2.0 * x[i], 2.0 * y[i]
+                for k in range(m):
+                    v = xx + rr[k] - (xi * rx[c, k] + yi * ry[c, k])
+                    if abs(ot[c, i] - rt[c, k]) > threshold:
+                        v += penalty
+                    v = max(v, 0.0)
+                    if v < row:
+                        row = v
+                    if v < col[k]:
+                        col[k] = v
+                fwd += row
+            errs[c, 0] = fwd / n
+            errs[c, 1] = col.mean()
+            errs[c, 2] = col.max()
+        return pose, aff, out_x, out_y, errs
+
+
+
+def _jit() -> Callable[..., tuple[np.ndarray, ...]] | None:
+    return _refine if njit is not None else None  # type: ignore[no-any-return]
