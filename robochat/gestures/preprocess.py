@@ -15,6 +15,7 @@ the reason (or :func:`prepare_or_raise` raises :class:`GestureInputError`).
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, replace
 from typing import Literal
@@ -298,7 +299,7 @@ def _normalise_windows(
     s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
     a_idx = np.array([a for a, _, _ in rest])
     b_idx = np.array([b for _, b, _ in rest])
-    frac = np.linspace(0.0, 1.0, n)
+    frac = _fractions(n)
     target = s[a_idx][:, None] + (s[b_idx] - s[a_idx])[:, None] * frac[None, :]  # (W, n)
     t = np.interp(target, s, rel[:, 0])
     x = np.interp(target, s, xy[:, 0])
@@ -316,43 +317,64 @@ def _normalise_windows(
     ex, ey = np.cos(phi), np.sin(phi)
     # The sign rule of _principal_axis: direction of drawing, else the third moment.
     proj = cx * ex[:, None] + cy * ey[:, None]
-    tc = tn - tn.mean(axis=1, keepdims=True)
+    if time_mode == "arclength":
+        tc = frac - frac.mean()
+        t_sd: np.ndarray | float = float(frac.std())
+    else:
+        tc = tn - tn.mean(axis=1, keepdims=True)
+        t_sd = tn.std(axis=1)
     drift = (tc * proj).sum(axis=1)
-    strong = np.abs(drift) > 1e-3 * np.sqrt(np.maximum(lam1, 1e-300)) * n * np.maximum(tn.std(axis=1), 1e-12)
+    strong = np.abs(drift) > 1e-3 * np.sqrt(np.maximum(lam1, 1e-300)) * n * np.maximum(t_sd, 1e-12)
     sign = np.where(strong, np.sign(drift), np.where((proj**3).mean(axis=1) >= 0, 1.0, -1.0))
     sign = np.where(sign == 0, 1.0, sign)
     ex, ey = ex * sign, ey * sign
     u = cx * ex[:, None] + cy * ey[:, None]
     v = -cx * ey[:, None] + cy * ex[:, None]
-    su, sv = u.std(axis=1), v.std(axis=1)
+    # The spreads along the axes are the covariance's eigenvalues (u, v are centred).
+    su, sv = np.sqrt(np.maximum(lam1, 0.0)), np.sqrt(np.maximum(lam2, 0.0))
     k = math.sqrt(12.0)
-    out = []
-    for w, (a, b, cost) in enumerate(rest):
-        if lam1[w] <= 0 or su[w] <= 0 or sv[w] <= 0 or math.sqrt(max(lam2[w], 0.0) / lam1[w]) < MIN_ASPECT:
-            if w == 0:
-                return Rejected("the drawing is a line (no spread across its principal axis)")
-            continue
-        if rel[b, 0] - rel[a, 0] <= 0:
-            continue
-        un = u[w] / (k * su[w])
-        vn = v[w] / (k * (sv[w] if aspect == "unit" else su[w]))
-        out.append(
-            Prepared(
-                points=np.column_stack([un, vn, tn[w]]),
-                seconds=t[w] - t[w, 0],
-                angle=math.degrees(math.atan2(ey[w], ex[w])),
-                extent=(k * float(su[w]), k * float(sv[w])),
-                duration=float(rel[b, 0] - rel[a, 0]),
-                origin=origin,
-                cloud_marker=cm,
-                side=float(side) if side else None,
-                isotropy=float(lam2[w] / lam1[w]),
-                raw_count=b - a + 1,
-                window=(a, b),
-                trim_cost=cost,
-            )
+    good = (lam1 > 0) & (su > 0) & (sv > 0)
+    good &= np.sqrt(np.maximum(lam2, 0.0) / np.where(lam1 > 0, lam1, 1.0)) >= MIN_ASPECT
+    if not good[0]:
+        return Rejected("the drawing is a line (no spread across its principal axis)")
+    good &= rel[b_idx, 0] - rel[a_idx, 0] > 0
+    su_safe = np.where(good, su, 1.0)
+    pts = np.empty((len(rest), n, 3))
+    pts[:, :, 0] = u / (k * su_safe[:, None])
+    pts[:, :, 1] = v / (k * (np.where(good, sv, 1.0) if aspect == "unit" else su_safe)[:, None])
+    pts[:, :, 2] = tn
+    secs = t - t[:, :1]
+    angles = np.degrees(np.arctan2(ey, ex)).tolist()
+    ext_u, ext_v = (k * su).tolist(), (k * sv).tolist()
+    iso = (lam2 / np.where(lam1 > 0, lam1, 1.0)).tolist()
+    dur = (rel[b_idx, 0] - rel[a_idx, 0]).tolist()
+    side_f = float(side) if side else None
+    return tuple(
+        Prepared(
+            points=pts[w],
+            seconds=secs[w],
+            angle=angles[w],
+            extent=(ext_u[w], ext_v[w]),
+            duration=dur[w],
+            origin=origin,
+            cloud_marker=cm,
+            side=side_f,
+            isotropy=iso[w],
+            raw_count=b - a + 1,
+            window=(a, b),
+            trim_cost=cost,
         )
-    return tuple(out)
+        for w, (a, b, cost) in enumerate(rest)
+        if good[w]
+    )
+
+
+@functools.lru_cache(maxsize=8)
+def _fractions(n: int) -> np.ndarray:
+    """Shape (n,): equal steps over [0, 1] (read-only, shared)."""
+    f = np.linspace(0.0, 1.0, n)
+    f.setflags(write=False)
+    return f
 
 
 def _outside(dropped: np.ndarray, kept: np.ndarray) -> bool:

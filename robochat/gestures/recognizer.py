@@ -176,7 +176,7 @@ class Recognizer:
         # Pruned candidates carry only their coarse error, not comparable with the refined
         # ones: the scores are the refined errors (every gesture keeps one survivor).
         best_per = np.minimum.reduceat(err[by_group], starts)
-        present = np.unique(groups)
+        present = groups[by_group[starts]]
         scores = {db.gestures[k]: float(v) for k, v in zip(present, best_per, strict=True)}
         for g in db.gestures:
             scores.setdefault(g, math.inf)
