@@ -12,7 +12,8 @@ training samples per gesture on:
   x-y projections need not differ (18 classes);
 - ``sim``: simulated divers (6 users x 6 gestures x 10 samples + 5 non-gestures each, seed 7).
 
-Recognisers: ``ours-fast`` (``ICPConfig()``, the default), ``ours-paper``
+Recognisers: ``ours-fast`` (``ICPConfig()``, the default), ``ours-oriented``
+(``ICPConfig.oriented()``, identity variant: for vocabularies that differ by direction), ``ours-paper``
 (``ICPConfig(method="paper")``), ``dollar1`` (benchmarks/dollar1.py) and ``dollarpy`` ($P,
 PyPI). dollarpy (pure Python) and ours-paper (the paper's settings, 30 iterations on all
 observed points) are slow, so they run fewer trials and tests: see the n column. Neither
@@ -127,9 +128,11 @@ def prepare(tmp: Path, which: Sequence[str], datasets: Path | None) -> dict[str,
 
 def trainers() -> dict[str, Any]:
     from robochat.gestures import ICPConfig
+    from robochat.gestures.icp import ORIENTED_VARIANTS
 
     return {
         "ours-fast": icp_trainer(ICPConfig()),
+        "ours-oriented": icp_trainer(ICPConfig.oriented(), ORIENTED_VARIANTS),
         "ours-paper": icp_trainer(ICPConfig(method="paper")),
         "dollar1": dollar1_trainer(),
         "dollarpy": dollarpy_trainer(),

@@ -68,12 +68,22 @@ def _samples(folder: str) -> list[Any]:
     return samples
 
 
+def _settings(args: argparse.Namespace) -> tuple[Any, tuple[str, ...]]:
+    """The ICP config and candidate variants of --method and --oriented."""
+    from robochat.gestures import VARIANTS, ICPConfig
+    from robochat.gestures.icp import ORIENTED_VARIANTS
+
+    if args.oriented:
+        return ICPConfig.oriented(method=args.method), ORIENTED_VARIANTS
+    return ICPConfig(method=args.method), VARIANTS
+
+
 def _cmd_train(args: argparse.Namespace) -> int:
-    from robochat.gestures import ICPConfig, train_database
+    from robochat.gestures import train_database
 
     samples = _samples(args.dir)
-    config = ICPConfig(method=args.method)
-    db = train_database(samples, per_gesture=args.per_gesture, config=config)
+    config, variants = _settings(args)
+    db = train_database(samples, per_gesture=args.per_gesture, config=config, variants=variants)
     db.save(args.out)
     print(
         f"trained {len(db.references)} references of {len(db.gestures)} gestures "
@@ -177,7 +187,6 @@ def _templates(text: str) -> list[int]:
 
 
 def _cmd_protocol(args: argparse.Namespace) -> int:
-    from robochat.gestures import ICPConfig
     from robochat.gestures.evaluate import icp_trainer, run_protocol
 
     samples = _samples(args.dir)
@@ -185,7 +194,7 @@ def _cmd_protocol(args: argparse.Namespace) -> int:
         samples,
         templates=args.templates,
         trials=args.trials,
-        trainer=icp_trainer(ICPConfig(method=args.method)),
+        trainer=icp_trainer(*_settings(args)),
         seed=args.seed,
         pool=args.pool,
         max_tests=args.max_tests,
@@ -236,6 +245,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--out", required=True, metavar="DB.json", help="database file to write")
     p.add_argument("--per-gesture", type=_positive, default=1, metavar="K", help="references per gesture (default 1)")
     p.add_argument("--method", choices=("fast", "paper"), default="fast", help="ICP settings (default fast)")
+    p.add_argument("--oriented", action="store_true",
+                   help="gestures differ by direction (swipes): no rotation invariance, identity variant only")
     p.set_defaults(func=_cmd_train)
 
     p = add_gesture_command("recognize", "recognise one observation CSV (t,marker,x,y)")
@@ -261,6 +272,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
                    help="test at most K samples per gesture and trial (1: exactly the $1 paper)")
     p.add_argument("--pool", action="store_true", help="treat all users as one (one sample per user and gesture)")
     p.add_argument("--method", choices=("fast", "paper"), default="fast", help="ICP settings (default fast)")
+    p.add_argument("--oriented", action="store_true",
+                   help="gestures differ by direction (swipes): no rotation invariance, identity variant only")
     p.add_argument("--json", action="store_true", help='print {"1": {...}, "3": {...}} as JSON')
     _progress_flag(p)
     p.set_defaults(func=_cmd_protocol)

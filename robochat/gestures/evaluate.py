@@ -228,13 +228,17 @@ def recognizer_classifier(recognizer: Any) -> Classifier:
     return classify
 
 
-def icp_trainer(config: Any = None) -> Trainer:
-    """Train RoboChat's ICP recogniser on samples (``per_gesture`` references each)."""
+def icp_trainer(config: Any = None, variants: Sequence[str] | None = None) -> Trainer:
+    """Train RoboChat's ICP recogniser on samples (``per_gesture`` references each);
+    ``variants``: the candidate variants (default all eight)."""
 
     def train(samples: Sequence[Sample], per_gesture: int) -> Classifier:
-        from robochat.gestures import Recognizer, train_database
+        from robochat.gestures import VARIANTS, Recognizer, train_database
 
-        db = train_database([s for s in samples if s.is_gesture], per_gesture=per_gesture, config=config)
+        db = train_database(
+            [s for s in samples if s.is_gesture], per_gesture=per_gesture, config=config,
+            variants=VARIANTS if variants is None else variants,
+        )
         return recognizer_classifier(Recognizer(db))
 
     return train

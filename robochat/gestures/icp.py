@@ -32,11 +32,14 @@ import numpy as np
 
 from robochat.errors import InputError
 from robochat.gestures import _kernels
+from robochat.gestures.preprocess import MIN_ASPECT
 
 __all__ = [
     "ALIGNED_WEIGHT",
     "DIRECTION_WEIGHT",
     "MAX_STRETCH",
+    "ORIENTED_ROTATION",
+    "ORIENTED_VARIANTS",
     "ConfigError",
     "ICPConfig",
     "MatchBatch",
@@ -68,6 +71,14 @@ DIRECTION_WEIGHT = 0.05
 # q98 0.0028 -> 0.0017) and accepted-and-correct from 94.2/91.9/90.3 % to 97.2/96.7/96.4 %
 # at 1.5; 1.25 gave 96.9/95.0/95.0 %.
 MAX_STRETCH = 1.5
+
+
+# The orientation-sensitive settings (ICPConfig.oriented): on the 3DTCGS mid-air set (pooled,
+# 3 trials, all tests) they took the fast method from 58.8 / 69.6 % to 72.1 / 83.1 % at E = 1 / 3
+# (with lines accepted); the rotation-invariant default fits pen data ($1 logs: 98.2 % at E = 1
+# oriented against 98.9 %).
+ORIENTED_ROTATION = 30.0
+ORIENTED_VARIANTS: tuple[str, ...] = ("identity",)
 
 
 class ConfigError(InputError, ValueError):
@@ -114,6 +125,16 @@ class ICPConfig:
     direction_weight: float | None = None
     max_stretch: float | None = None
     stretch_steps: int = 2
+    min_aspect: float | None = None
+
+    @classmethod
+    def oriented(cls, **fields: object) -> ICPConfig:
+        """Settings for a vocabulary whose gestures differ by direction (a left and a right
+        swipe, 3DTCGS): the image frame instead of the principal axis, ICP rotation bounded to
+        ORIENTED_ROTATION degrees. Train with ``variants=ORIENTED_VARIANTS`` (the identity)."""
+        base: dict[str, object] = {"rotate": False, "max_rotation": ORIENTED_ROTATION}
+        base.update(fields)
+        return cls(**base)  # type: ignore[arg-type]
 
     def resolved(self) -> ICPConfig:
         """A copy with every None field set to the method's default."""
@@ -145,6 +166,7 @@ class ICPConfig:
             aligned_weight=aligned,
             direction_weight=direction,
             max_stretch=self.max_stretch if self.max_stretch is not None else (MAX_STRETCH if fast else 1.0),
+            min_aspect=self.min_aspect if self.min_aspect is not None else MIN_ASPECT,
         )
 
     def prepare_kwargs(self) -> dict[str, object]:
@@ -156,6 +178,7 @@ class ICPConfig:
             "aspect": r.aspect,
             "rotate": r.rotate,
             "cap": r.cap,
+            "min_aspect": r.min_aspect,
         }
 
     def to_dict(self) -> dict[str, object]:

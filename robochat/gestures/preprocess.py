@@ -206,6 +206,7 @@ def prepare(
     aspect: AspectMode = "unit",
     rotate: bool = True,
     cap: int = 256,
+    min_aspect: float = MIN_ASPECT,
 ) -> Prepared | Rejected:
     """Normalise an observation (IV-A). Returns a falsy :class:`Rejected` when degenerate.
 
@@ -215,6 +216,8 @@ def prepare(
     length (the paper), "keep" scales both by the principal spread (keeps the shape's aspect).
     ``rotate``: align the principal axis (the paper); False keeps the image frame.
     ``cap``: without resampling, observed points are decimated uniformly to at most this many.
+    ``min_aspect``: below this minor/major spread the drawing is a line and rejected (0 accepts
+    lines, for vocabularies with straight swipes; needs ``aspect="keep"``).
     """
     got = _cloud(obs)
     if isinstance(got, str):
@@ -222,9 +225,11 @@ def prepare(
     rel, origin, cm = got
     side = obs.side.get(origin) if obs.side else None
     if points is not None and rotate:
-        one = _normalise_windows(rel, [(0, len(rel) - 1, 0.0)], origin, cm, side, int(points), time_mode, aspect)
+        one = _normalise_windows(
+            rel, [(0, len(rel) - 1, 0.0)], origin, cm, side, int(points), time_mode, aspect, min_aspect
+        )
         return one if isinstance(one, Rejected) else one[0]
-    return _normalise(rel, origin, cm, side, points, time_mode, aspect, rotate, cap)
+    return _normalise(rel, origin, cm, side, points, time_mode, aspect, rotate, cap, min_aspect)
 
 
 def prepare_windows(
@@ -235,6 +240,7 @@ def prepare_windows(
     aspect: AspectMode = "unit",
     rotate: bool = True,
     cap: int = 256,
+    min_aspect: float = MIN_ASPECT,
 ) -> tuple[Prepared, ...] | Rejected:
     """The whole observation and its candidate trims of terminal outliers (past IV-C).
 
@@ -256,14 +262,14 @@ def prepare_windows(
         if not (a == 0 and b == len(rel) - 1) and (ca if a else 0.0) + (cb if b < len(rel) - 1 else 0.0) < MAX_CUT
     ]
     if points is not None and rotate:
-        got_w = _normalise_windows(rel, spans, origin, cm, side, int(points), time_mode, aspect)
+        got_w = _normalise_windows(rel, spans, origin, cm, side, int(points), time_mode, aspect, min_aspect)
         return got_w
-    whole = _normalise(rel, origin, cm, side, points, time_mode, aspect, rotate, cap)
+    whole = _normalise(rel, origin, cm, side, points, time_mode, aspect, rotate, cap, min_aspect)
     if isinstance(whole, Rejected):
         return whole
     out = [whole]
     for a, b, cost in spans[1:]:
-        w = _normalise(rel[a : b + 1], origin, cm, side, points, time_mode, aspect, rotate, cap)
+        w = _normalise(rel[a : b + 1], origin, cm, side, points, time_mode, aspect, rotate, cap, min_aspect)
         if w:
             assert isinstance(w, Prepared)
             out.append(replace(w, window=(a, b), trim_cost=cost))
@@ -279,6 +285,7 @@ def _normalise_windows(
     n: int,
     time_mode: TimeMode,
     aspect: AspectMode,
+    min_aspect: float = MIN_ASPECT,
 ) -> tuple[Prepared, ...] | Rejected:
     """IV-A for several windows of one cloud at once (resampling, PCA, normalisation).
 
@@ -333,8 +340,8 @@ def _normalise_windows(
     # The spreads along the axes are the covariance's eigenvalues (u, v are centred).
     su, sv = np.sqrt(np.maximum(lam1, 0.0)), np.sqrt(np.maximum(lam2, 0.0))
     k = math.sqrt(12.0)
-    good = (lam1 > 0) & (su > 0) & (sv > 0)
-    good &= np.sqrt(np.maximum(lam2, 0.0) / np.where(lam1 > 0, lam1, 1.0)) >= MIN_ASPECT
+    good = (lam1 > 0) & (su > 0) & ((sv > 0) | (aspect == "keep"))
+    good &= np.sqrt(np.maximum(lam2, 0.0) / np.where(lam1 > 0, lam1, 1.0)) >= min_aspect
     if not good[0]:
         return Rejected("the drawing is a line (no spread across its principal axis)")
     good &= rel[b_idx, 0] - rel[a_idx, 0] > 0
@@ -490,6 +497,7 @@ def _normalise(
     aspect: AspectMode,
     rotate: bool,
     cap: int,
+    min_aspect: float = MIN_ASPECT,
 ) -> Prepared | Rejected:
     """IV-A on a relative cloud (M, 3) t, x, y (y up): resample, align, normalise."""
     raw_count = len(rel)
@@ -514,7 +522,7 @@ def _normalise(
     if time_mode == "arclength" and frac is not None:
         tn = frac
     axis, iso, vals = _principal_axis(xy, tn)
-    if vals[1] <= 0 or math.sqrt(max(vals[0], 0.0) / vals[1]) < MIN_ASPECT:
+    if vals[1] <= 0 or math.sqrt(max(vals[0], 0.0) / vals[1]) < min_aspect:
         return Rejected("the drawing is a line (no spread across its principal axis)")
     c = xy - xy.mean(axis=0)
     if rotate:
@@ -525,14 +533,17 @@ def _normalise(
         u, v = c[:, 0], c[:, 1]
         angle = 0.0
     su, sv = float(np.std(u)), float(np.std(v))
-    if su <= 0 or sv <= 0:
+    if aspect == "unit" and (su <= 0 or sv <= 0):
         return Rejected("the drawing is a line (no spread across its principal axis)")
     # Unit length: a uniform segment of length 1 has standard deviation 1/sqrt(12).
     k = math.sqrt(12.0)
     if aspect == "unit":
         un, vn = u / (k * su), v / (k * sv)
     else:
-        un, vn = u / (k * su), v / (k * su)
+        # One scale for both axes: the principal spread (the x spread when not rotated could
+        # be nothing: a vertical swipe).
+        main = math.sqrt(max(float(vals[1]), 1e-300))
+        un, vn = u / (k * main), v / (k * main)
     pts = np.column_stack([un, vn, tn])
     return Prepared(
         points=pts,

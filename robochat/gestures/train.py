@@ -28,7 +28,7 @@ from robochat.gestures.database import Decision, GestureDatabase, Reference
 from robochat.gestures.features import _rot
 from robochat.gestures.icp import ALIGNED_WEIGHT, DIRECTION_WEIGHT, ICPConfig, match_batch, window_cost
 from robochat.gestures.observation import Observation, Sample
-from robochat.gestures.preprocess import Prepared, prepare, prepare_windows
+from robochat.gestures.preprocess import Prepared, Rejected, prepare, prepare_windows
 from robochat.gestures.variants import VARIANTS, apply_variant, compose_variants, stack_variants, variant
 
 __all__ = [
@@ -201,13 +201,12 @@ def _templates() -> Mapping[str, Sequence[tuple[float, float]]]:
     return GESTURE_PATHS
 
 
-def _windows(o: Observation, cfg: ICPConfig) -> tuple[Prepared, ...] | None:
+def _windows(o: Observation, cfg: ICPConfig) -> tuple[Prepared, ...] | Rejected:
     kw = cfg.prepare_kwargs()
     if cfg.windows:
-        got = prepare_windows(o, **kw)  # type: ignore[arg-type]
-        return got if isinstance(got, tuple) else None
+        return prepare_windows(o, **kw)  # type: ignore[arg-type]
     one = prepare(o, **kw)  # type: ignore[arg-type]
-    return (one,) if isinstance(one, Prepared) else None
+    return (one,) if isinstance(one, Prepared) else one
 
 
 def _template(
@@ -304,9 +303,23 @@ def train_database(
     by_gesture: dict[str, list[tuple[str, tuple[Prepared, ...]]]] = {}
     noise: list[tuple[Prepared, ...]] = []
     rejected: list[str] = []
+    lines: dict[str, int] = {}
+    counts: dict[str, int] = {}
+    prepared: list[tuple[str, str, tuple[Prepared, ...] | Rejected]] = []
     for g, sid, o in items:
         wins = _windows(o, cfg)
-        if wins is None:
+        prepared.append((g, sid, wins))
+        counts[g] = counts.get(g, 0) + 1
+        if isinstance(wins, Rejected) and "line" in wins.reason and not g.startswith("_"):
+            lines[g] = lines.get(g, 0) + 1
+    auto_lines = config is None or config.min_aspect is None
+    if auto_lines and cfg.aspect == "keep" and any(2 * k >= counts[g] for g, k in lines.items()):
+        # A vocabulary with straight swipes (3DTCGS's left and right swipes): at least half
+        # of a gesture's samples are lines, so lines are gestures here, not degenerate input.
+        cfg = replace(cfg, min_aspect=0.0)
+        prepared = [(g, sid, _windows(o, cfg)) for g, sid, o in items]
+    for g, sid, wins in prepared:
+        if isinstance(wins, Rejected):
             rejected.append(sid)
             continue
         if g.startswith("_"):

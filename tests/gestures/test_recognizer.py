@@ -25,7 +25,7 @@ from robochat.gestures import (
 from robochat.gestures.preprocess import prepare
 from robochat.gestures.variants import variant
 
-from ._helpers import gesture_observation, move
+from ._helpers import gesture_observation, move, polyline_observation
 
 
 @pytest.fixture(scope="module")
@@ -255,3 +255,32 @@ def test_a_sample_unlike_its_gesture_never_becomes_a_reference() -> None:
     sources = {r.source for r in db.references if r.gesture == "half_arrow"}
     assert len(sources) == 2
     assert "half_arrow/4" not in sources
+
+
+def test_a_vocabulary_of_swipes_accepts_lines() -> None:
+    # A straight line is degenerate input for the six diver gestures, but a vocabulary with
+    # swipes (3DTCGS) has them as gestures: training then accepts lines. Swipes differ by
+    # direction only, so they need the orientation-sensitive settings (no PCA rotation,
+    # small ICP rotation, the identity variant): then left, right and up are told apart.
+    swipes = {
+        "right": [(0, 0), (1, 0)],
+        "left": [(1, 0), (0, 0)],
+        "up": [(0, 0), (0, 1)],
+        "corner": [(0, 0), (1, 0), (1, 1)],
+    }
+    rng = np.random.default_rng(0)
+
+    def drawn(path: list[tuple[int, int]]) -> Observation:
+        bent = np.asarray(path, float) + rng.normal(0, 0.01, (len(path), 2))
+        return polyline_observation(bent)
+
+    data = {g: [drawn(p) for _ in range(3)] for g, p in swipes.items()}
+    db = train_database(data, config=ICPConfig.oriented(), variants=("identity",))
+    assert db.config.min_aspect == 0.0
+    rec = Recognizer(db)
+    for g, p in swipes.items():
+        got = rec.recognize(drawn(p))
+        assert got.gesture == g, got.reason
+    # The diver vocabulary still refuses a line.
+    line = polyline_observation([(0, 0), (1, 0)])
+    assert "line" in Recognizer(default_database()).recognize(line).reason
