@@ -10,6 +10,9 @@ Measures the median time per observation (one core: BLAS threads are pinned to 1
    target: no slower than $1);
 3. how the time grows with points per observation (resampling N) and with references.
 
+With numba installed (``pip install '.[fast]'``) the refinement loop is compiled
+(robochat/gestures/_kernels.py); rows marked "numpy loop" switch that off in the same run.
+
 Every number is a median over the observations of the best of ``--repeats`` rounds; ratios
 are against $1 measured on the same observations in the same run.
 
@@ -42,14 +45,16 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 from _machine import machine  # noqa: E402
 from dollar1 import DollarOne, stroke_of  # noqa: E402
 
-from robochat.gestures import (  # noqa: E402
+from robochat.gestures import (  # noqa: E402  # noqa: E402
     GESTURES,
     VARIANTS,
     GestureDatabase,
     ICPConfig,
     Observation,
     Recognizer,
+    _kernels,
     default_database,
+    icp,
     simulate,
     train_database,
 )
@@ -110,6 +115,12 @@ def main(argv: list[str] | None = None) -> int:
     rows: list[tuple[str, float, int]] = []
     full = Recognizer(all_variants(base), threshold=np.inf)
     rows.append(("default db, all 8 variants (fast)", median_ms(full.recognize, test, reps), len(full._refs)))
+    if _kernels.refine() is not None:
+        icp.USE_COMPILED = False
+        rows.append(("  same, numpy loop (numba not used)", median_ms(full.recognize, test, reps), len(full._refs)))
+        icp.USE_COMPILED = True
+    else:
+        print("numba is not installed: every row is the numpy loop (pip install '.[fast]')")
     learnt = Recognizer(base, threshold=np.inf)
     rows.append(("default db, learnt variants (fast)", median_ms(learnt.recognize, test, reps), len(learnt._refs)))
     no_win = Recognizer(all_variants(replace(base, config=replace(base.config, windows=False))), threshold=np.inf)
@@ -148,12 +159,16 @@ def main(argv: list[str] | None = None) -> int:
         t16d = median_ms(lambda o: d16.recognize(stroke_of(o)), te16, reps)
         r16all = Recognizer(all_variants(db16), threshold=np.inf)
         t16all = median_ms(r16all.recognize, te16, reps)
+        icp.USE_COMPILED = False
+        t16np = median_ms(r16.recognize, te16, reps)
+        icp.USE_COMPILED = True
         print("\n2. sixteen gestures, E = 3, $1 logs (s02 medium)")
         print(f"{'recogniser':42s} {'candidates':>10s} {'ms':>8s} {'x $1':>7s}")
         print(f"{'ours (fast), learnt variants':42s} {len(r16._refs):10d} {t16:8.3f} {t16 / t16d:7.2f}")
         print(f"{'ours (fast), all 8 variants':42s} {len(r16all._refs):10d} {t16all:8.3f} {t16all / t16d:7.2f}")
+        print(f"{'ours (fast), learnt variants, numpy loop':42s} {len(r16._refs):10d} {t16np:8.3f} {t16np / t16d:7.2f}")
         print(f"{'clean-room $1, 48 templates':42s} {48:10d} {t16d:8.3f} {1.0:7.2f}")
-        out["sixteen"] = {"ours_ms": t16, "ours_all_variants_ms": t16all, "dollar1_ms": t16d,
+        out["sixteen"] = {"ours_ms": t16, "ours_all_variants_ms": t16all, "ours_numpy_ms": t16np, "dollar1_ms": t16d,
                           "candidates": len(r16._refs), "ratio": t16 / t16d}
     else:
         print("\n2. skipped: the shared $1 logs are not present")

@@ -131,8 +131,10 @@ class ICPConfig:
     def oriented(cls, **fields: object) -> ICPConfig:
         """Settings for a vocabulary whose gestures differ by direction (a left and a right
         swipe, 3DTCGS): the image frame instead of the principal axis, ICP rotation bounded to
-        ORIENTED_ROTATION degrees. Train with ``variants=ORIENTED_VARIANTS`` (the identity)."""
-        base: dict[str, object] = {"rotate": False, "max_rotation": ORIENTED_ROTATION}
+        ORIENTED_ROTATION degrees, no affine stretch (on 3DTCGS it cost 2.6 points at E = 3:
+        hand-drawn shapes in the air are not a diver's habitual slant). Train with
+        ``variants=ORIENTED_VARIANTS`` (the identity)."""
+        base: dict[str, object] = {"rotate": False, "max_rotation": ORIENTED_ROTATION, "max_stretch": 1.0}
         base.update(fields)
         return cls(**base)  # type: ignore[arg-type]
 

@@ -131,3 +131,15 @@ def test_other_parts_can_add_gesture_subcommands() -> None:
     args = parser.parse_args(["gestures", "record", "--camera", "2"])
     assert args.camera == 2 and args.func(args) == 0
     assert cli_gestures.gesture_subparsers() is not None
+
+
+def test_train_oriented_keeps_the_image_frame_and_the_identity_only(
+    data: dict[str, Path], capsys: pytest.CaptureFixture[str]
+) -> None:
+    from robochat.gestures import GestureDatabase
+
+    out = data["root"] / "oriented.json"
+    assert main(["gestures", "train", str(data["train"]), "--out", str(out), "--oriented"]) == 0
+    db = GestureDatabase.load(out)
+    assert db.config.rotate is False and db.config.max_rotation == 30.0 and db.config.max_stretch == 1.0
+    assert all(r.variants == ("identity",) for r in db.references)
