@@ -21,7 +21,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-__all__ = ["refine"]
+__all__ = ["match", "refine"]
 
 _compiled: Callable[..., tuple[np.ndarray, ...]] | None = None
 _checked = False
@@ -209,3 +209,142 @@ if njit is not None:
 
 def _jit() -> Callable[..., tuple[np.ndarray, ...]] | None:
     return _refine if njit is not None else None  # type: ignore[no-any-return]
+
+if njit is not None:
+
+    @njit(cache=True, nogil=True)
+    def _match(
+        windows: np.ndarray, refs: np.ndarray, groups: np.ndarray, use_groups: bool, keep: int, prune: bool,
+        penalty: float, threshold: float, iterations: int, max_rot: float, lo_s: float, hi_s: float,
+        stretch: float, steps: int, aligned_w: float, direction_w: float,
+    ) -> tuple[np.ndarray, ...]:
+        """All of icp.match_windows: the initial pose of every window x reference (the i <-> i
+        similarity, as Protractor), pruning to the ``keep`` best plus each group's best, the
+        refinement of the survivors and the IV-E errors with the shape terms."""
+        n_w, n, _ = windows.shape
+        n_r = refs.shape[0]
+        n_c = n_w * n_r
+        cs = np.empty(n_c)
+        sn = np.empty(n_c)
+        tx = np.empty(n_c)
+        ty = np.empty(n_c)
+        init_err = np.empty(n_c)
+        rxb = np.empty(n_r)
+        ryb = np.empty(n_r)
+        qq = np.empty(n_r)
+        for r in range(n_r):
+            rxb[r] = refs[r, :, 0].mean()
+            ryb[r] = refs[r, :, 1].mean()
+            s = 0.0
+            for i in range(n):
+                qx, qy = refs[r, i, 0] - rxb[r], refs[r, i, 1] - ryb[r]
+                s += qx * qx + qy * qy
+            qq[r] = s
+        for w in range(n_w):
+            oxb = windows[w, :, 0].mean()
+            oyb = windows[w, :, 1].mean()
+            nn = 1e-12
+            for i in range(n):
+                px, py = windows[w, i, 0] - oxb, windows[w, i, 1] - oyb
+                nn += px * px + py * py
+            for r in range(n_r):
+                a = 0.0
+                b = 0.0
+                for i in range(n):
+                    px, py = windows[w, i, 0] - oxb, windows[w, i, 1] - oyb
+                    qx, qy = refs[r, i, 0] - rxb[r], refs[r, i, 1] - ryb[r]
+                    a += px * qx + py * qy
+                    b += px * qy - py * qx
+                th = min(max(math.atan2(b, a), -max_rot), max_rot)
+                sc = min(max(math.hypot(a, b) / nn, lo_s), hi_s)
+                c = w * n_r + r
+                cs[c], sn[c] = sc * math.cos(th), sc * math.sin(th)
+                e = nn * sc * sc - 2.0 * (cs[c] * a + sn[c] * b) + qq[r]
+                init_err[c] = max(e, 0.0) / n
+                tx[c] = rxb[r] - (cs[c] * oxb - sn[c] * oyb)
+                ty[c] = ryb[r] - (sn[c] * oxb + cs[c] * oyb)
+        coarse = np.zeros(n_c, dtype=np.bool_)
+        if prune and n_c > keep:
+            # As icp._survivors: single precision, then index (ties of symmetric variants).
+            order = np.argsort(init_err.astype(np.float32), kind="mergesort")
+            alive = np.zeros(n_c, dtype=np.bool_)
+            for k in range(keep):
+                alive[order[k]] = True
+            if use_groups:
+                seen = np.zeros(groups.max() + 1, dtype=np.bool_)
+                for k in range(n_c):
+                    g = groups[order[k] % n_r]
+                    if not seen[g]:
+                        seen[g] = True
+                        alive[order[k]] = True
+            coarse = ~alive
+        live = np.nonzero(~coarse)[0]
+        n_l = len(live)
+        lox = np.empty((n_l, n))
+        loy = np.empty((n_l, n))
+        lot = np.empty((n_l, n))
+        lrx = np.empty((n_l, n))
+        lry = np.empty((n_l, n))
+        lrt = np.empty((n_l, n))
+        for j in range(n_l):
+            w, r = live[j] // n_r, live[j] % n_r
+            lox[j], loy[j], lot[j] = windows[w, :, 0], windows[w, :, 1], windows[w, :, 2]
+            lrx[j], lry[j], lrt[j] = refs[r, :, 0], refs[r, :, 1], refs[r, :, 2]
+        pose, aff, xs, ys, errs = _refine(
+            lox, loy, lot, lrx, lry, lrt, penalty, threshold, cs[live], sn[live], tx[live], ty[live],
+            iterations, max_rot, lo_s, hi_s, stretch, steps,
+        )
+        error = init_err.copy()
+        forward = init_err.copy()
+        inverse = np.full(n_c, math.inf)
+        gap = np.full(n_c, math.inf)
+        mat = np.empty((n_c, 2, 2))
+        shift = np.empty((n_c, 2))
+        for c in range(n_c):
+            mat[c, 0, 0], mat[c, 0, 1], mat[c, 1, 0], mat[c, 1, 1] = cs[c], -sn[c], sn[c], cs[c]
+            shift[c, 0], shift[c, 1] = tx[c], ty[c]
+        for j in range(n_l):
+            c = live[j]
+            cc, ss = pose[j, 0], pose[j, 1]
+            cs[c], sn[c] = cc, ss
+            fwd = errs[j, 0]
+            if aligned_w != 0.0:
+                # Past IV-E: the i <-> i residual at the final pose ($1's path distance).
+                s = 0.0
+                for i in range(n):
+                    dx, dy = xs[j, i] - lrx[j, i], ys[j, i] - lry[j, i]
+                    s += dx * dx + dy * dy
+                fwd += 2.0 * aligned_w * s / n
+            if direction_w != 0.0:
+                # i <-> i tangent directions after the similarity's rotation: 1 - mean cos.
+                da = 0.0
+                db = 0.0
+                for i in range(n - 1):
+                    ux, uy = lox[j, i + 1] - lox[j, i], loy[j, i + 1] - loy[j, i]
+                    nu = math.hypot(ux, uy) + 1e-12
+                    vx, vy = lrx[j, i + 1] - lrx[j, i], lry[j, i + 1] - lry[j, i]
+                    nv = math.hypot(vx, vy) + 1e-12
+                    ux, uy, vx, vy = ux / nu, uy / nu, vx / nv, vy / nv
+                    da += ux * vx + uy * vy
+                    db += ux * vy - uy * vx
+                dot = (cc * da + ss * db) / ((n - 1) * math.hypot(cc, ss))
+                fwd += 2.0 * direction_w * (1.0 - dot)
+            forward[c] = fwd
+            inverse[c] = errs[j, 1]
+            gap[c] = errs[j, 2]
+            error[c] = 0.5 * (fwd + errs[j, 1])
+            a00, a01, a10, a11 = aff[j, 0], aff[j, 1], aff[j, 2], aff[j, 3]
+            mat[c, 0, 0], mat[c, 0, 1] = a00 * cc + a01 * ss, -a00 * ss + a01 * cc
+            mat[c, 1, 0], mat[c, 1, 1] = a10 * cc + a11 * ss, -a10 * ss + a11 * cc
+            ptx, pty = pose[j, 2], pose[j, 3]
+            shift[c, 0] = a00 * ptx + a01 * pty + aff[j, 4]
+            shift[c, 1] = a10 * ptx + a11 * pty + aff[j, 5]
+        theta = np.arctan2(sn, cs)
+        scale = np.hypot(cs, sn)
+        return error, forward, inverse, theta, scale, mat, shift, coarse, gap
+
+
+def match() -> Callable[..., tuple[np.ndarray, ...]] | None:
+    """The whole compiled fast match (:func:`robochat.gestures.icp.match_windows`), or None
+    when the compiled refinement is unavailable (see :func:`refine`)."""
+    return _match if refine() is not None else None  # type: ignore[no-any-return]

@@ -293,12 +293,15 @@ def _fixed_error(x: np.ndarray, q: np.ndarray, w: np.ndarray) -> np.ndarray:
 def _survivors(err: np.ndarray, keep: int, groups: np.ndarray | None) -> np.ndarray:
     """Boolean mask of the ``keep`` lowest errors plus each group's best (so that the
     runner-up gesture is measured, not guessed). ``err`` shape (C,)."""
-    order = np.argsort(err, kind="stable")
+    # Sorted by the error in single precision, then by index: variants of a symmetric shape
+    # tie up to the last bits, which differ between the compiled and the numpy code.
+    key = err.astype(np.float32)
+    order = np.argsort(key, kind="stable")
     alive = np.zeros(len(err), dtype=bool)
     alive[order[:keep]] = True
     if groups is not None:
         # By group, then error, then index (lexsort is stable): each group's first is its best.
-        by = np.lexsort((err, groups))
+        by = np.lexsort((key, groups))
         g = groups[by]
         alive[by[np.flatnonzero(np.diff(g, prepend=g[0] - 1))]] = True
     return alive
@@ -418,9 +421,26 @@ def match_windows(
     """
     if None in (cfg.max_iterations, cfg.windows, cfg.init, cfg.aligned_weight, cfg.direction_weight, cfg.max_stretch):
         cfg = cfg.resolved()
-    windows = np.asarray(windows, dtype=float)
-    refs = np.asarray(refs, dtype=float)
+    windows = np.ascontiguousarray(windows, dtype=float)
+    refs = np.ascontiguousarray(refs, dtype=float)
     w_n, n = windows.shape[0], windows.shape[1]
+    iterations = int(cfg.max_iterations or 1)
+    stretch = float(cfg.max_stretch or 1.0)
+    steps = int(cfg.stretch_steps) if stretch > 1.0 else 0
+    compiled = _kernels.match() if USE_COMPILED else None
+    if compiled is not None and len(refs) and w_n:
+        grp = np.zeros(len(refs), np.int64) if groups is None else np.asarray(groups, dtype=np.int64)
+        error, forward, inverse, theta, scale, mat, shift, coarse, gap = compiled(
+            windows, refs, grp, groups is not None, int(cfg.keep), bool(cfg.prune_after),
+            float(cfg.penalty), float(cfg.time_threshold), iterations, math.radians(cfg.max_rotation),
+            1.0 / cfg.max_scale, float(cfg.max_scale), stretch, steps,
+            float(cfg.aligned_weight or 0.0), float(cfg.direction_weight or 0.0),
+        )
+        return MatchBatch(
+            error=error, forward=forward, inverse=inverse, theta=theta, scale=scale, transform=mat,
+            shift=shift, kept=np.broadcast_to(np.array([0, n - 1]), (len(error), 2)),
+            iterations=np.where(coarse, 0, iterations), coarse=coarse, gap=gap,
+        )
     avg = np.full(n, 1.0 / n)  # row means as matrix-vector products: faster than .mean here
     r_n = len(refs)
     c_all = w_n * r_n
@@ -452,37 +472,23 @@ def match_windows(
     Ox, Oy, Rx, Ry = ox[lw], oy[lw], rx[lr], ry[lr]
     C, S, TX, TY = cs[live], sn[live], tx[live], ty[live]
     n_live = len(live)
-    iterations = int(cfg.max_iterations or 1)
-    stretch = float(cfg.max_stretch or 1.0)
-    steps = int(cfg.stretch_steps) if stretch > 1.0 else 0
-    kernel = _kernels.refine() if USE_COMPILED else None
-    if kernel is not None and n_live:
-        pose4, coef, x, y, errs = kernel(
-            Ox, Oy, ot[lw], Rx, Ry, rt[lr], float(cfg.penalty), float(cfg.time_threshold),
-            C, S, TX, TY, iterations, max_rot, lo_s, hi_s, stretch, steps,
-        )
-        C, S, TX, TY = pose4[:, 0], pose4[:, 1], pose4[:, 2], pose4[:, 3]
-        aff = np.stack([coef[:, 0:2], coef[:, 2:4]], axis=1)
-        aff_t = coef[:, 4:6]
-        fwd_l, inv_l, gap_l = errs[:, 0], errs[:, 1], errs[:, 2]
-    else:
-        pen = cfg.penalty * (np.abs(ot[lw][:, :, None] - rt[lr][:, None, :]) > cfg.time_threshold)
-        # argmin_j |x - r_j|^2 + pen_ij = argmin_j (|r_j|^2 + pen_ij - 2 x . r_j): |x|^2 is constant.
-        rp = (Rx * Rx + Ry * Ry)[:, None, :] + pen
-        # (C, 2, M) with the factor 2 folded in: the cross term is one batched product.
-        r2 = 2.0 * np.stack([Rx, Ry], axis=1)
-        z, C, S, TX, TY, aff, aff_t = _refine_numpy(
-            Ox, Oy, Rx, Ry, rp, r2, C, S, TX, TY, iterations, max_rot, lo_s, hi_s, stretch, steps, avg
-        )
-        # IV-E: symmetric error at the final pose.
-        xy = z.view(np.float64).reshape(n_live, n, 2)
-        x, y = z.real, z.imag
-        cost = (xy * xy).sum(axis=2)[:, :, None] + rp - xy @ r2
-        np.maximum(cost, 0.0, out=cost)
-        # argmin then gather: a min along a short last axis is several times slower in numpy.
-        fwd_l = np.take_along_axis(cost, cost.argmin(axis=2)[:, :, None], 2)[:, :, 0].mean(axis=1)
-        inv_min = cost.min(axis=1)
-        inv_l, gap_l = inv_min.mean(axis=1), inv_min.max(axis=1)
+    pen = cfg.penalty * (np.abs(ot[lw][:, :, None] - rt[lr][:, None, :]) > cfg.time_threshold)
+    # argmin_j |x - r_j|^2 + pen_ij = argmin_j (|r_j|^2 + pen_ij - 2 x . r_j): |x|^2 is constant.
+    rp = (Rx * Rx + Ry * Ry)[:, None, :] + pen
+    # (C, 2, M) with the factor 2 folded in: the cross term is one batched product.
+    r2 = 2.0 * np.stack([Rx, Ry], axis=1)
+    z, C, S, TX, TY, aff, aff_t = _refine_numpy(
+        Ox, Oy, Rx, Ry, rp, r2, C, S, TX, TY, iterations, max_rot, lo_s, hi_s, stretch, steps, avg
+    )
+    # IV-E: symmetric error at the final pose.
+    xy = z.view(np.float64).reshape(n_live, n, 2)
+    x, y = z.real, z.imag
+    cost = (xy * xy).sum(axis=2)[:, :, None] + rp - xy @ r2
+    np.maximum(cost, 0.0, out=cost)
+    # argmin then gather: a min along a short last axis is several times slower in numpy.
+    fwd_l = np.take_along_axis(cost, cost.argmin(axis=2)[:, :, None], 2)[:, :, 0].mean(axis=1)
+    inv_min = cost.min(axis=1)
+    inv_l, gap_l = inv_min.mean(axis=1), inv_min.max(axis=1)
     iters = np.where(coarse, 0, iterations)
     if cfg.aligned_weight:
         # Past IV-E: the i <-> i (equal arc length) residual at the final pose, as $1's path

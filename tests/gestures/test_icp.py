@@ -178,12 +178,12 @@ def test_stretch_is_bounded_so_shapes_stay_apart() -> None:
     assert sv[0] / sv[1] <= 1.5 + 1e-9
 
 
-def test_compiled_refinement_gives_the_numpy_results(monkeypatch: pytest.MonkeyPatch) -> None:
-    # robochat.gestures._kernels (numba, optional) and the batched numpy loop are two
-    # implementations of one algorithm: same errors, poses and variants to rounding.
+def test_compiled_match_gives_the_numpy_results(monkeypatch: pytest.MonkeyPatch) -> None:
+    # robochat.gestures._kernels (numba, optional) and the batched numpy code are two
+    # implementations of one algorithm: same errors, poses and gaps to rounding.
     from robochat.gestures import _kernels, icp, simulate
 
-    if _kernels.refine() is None:
+    if _kernels.match() is None:
         pytest.skip("numba is not installed: only the numpy loop exists")
     rng = np.random.default_rng(3)
     refs = np.stack([apply_variant(_cloud(g), v) for g in sorted(GESTURE_PATHS) for v in VARIANTS])
@@ -197,8 +197,18 @@ def test_compiled_refinement_gives_the_numpy_results(monkeypatch: pytest.MonkeyP
             monkeypatch.setattr(icp, "USE_COMPILED", flag)
             got[flag] = match_batch(p.points, refs, FAST, groups=groups)
         a, b = got[True], got[False]
-        np.testing.assert_array_equal(a.coarse, b.coarse)
-        np.testing.assert_allclose(a.error, b.error, rtol=1e-9, atol=1e-12)
-        np.testing.assert_allclose(a.transform, b.transform, rtol=1e-9, atol=1e-12)
-        np.testing.assert_allclose(a.shift, b.shift, rtol=1e-9, atol=1e-12)
-        np.testing.assert_allclose(a.gap, b.gap, rtol=1e-9, atol=1e-12)
+        # Pruning may break an exact tie of initial errors (two variants of a symmetric
+        # shape) the other way after a last-bit difference: compare what both refined, and
+        # the best refined error of every gesture.
+        both = ~a.coarse & ~b.coarse
+        assert both.sum() >= len(refs) // 8
+        np.testing.assert_allclose(a.error[both], b.error[both], rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(a.transform[both], b.transform[both], rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(a.shift[both], b.shift[both], rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(a.gap[both], b.gap[both], rtol=1e-9, atol=1e-12)
+        pruned = a.coarse & b.coarse  # their initial errors
+        np.testing.assert_allclose(a.error[pruned], b.error[pruned], rtol=1e-9, atol=1e-12)
+        for k in range(len(GESTURE_PATHS)):
+            ea = np.where(a.coarse, np.inf, a.error)[groups == k].min()
+            eb = np.where(b.coarse, np.inf, b.error)[groups == k].min()
+            assert ea == pytest.approx(eb, rel=1e-9, abs=1e-12)
