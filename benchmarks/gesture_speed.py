@@ -115,7 +115,7 @@ def main(argv: list[str] | None = None) -> int:
     rows: list[tuple[str, float, int]] = []
     full = Recognizer(all_variants(base), threshold=np.inf)
     rows.append(("default db, all 8 variants (fast)", median_ms(full.recognize, test, reps), len(full._refs)))
-    if _kernels.refine() is not None:
+    if _kernels.match() is not None:
         icp.USE_COMPILED = False
         rows.append(("  same, numpy loop (numba not used)", median_ms(full.recognize, test, reps), len(full._refs)))
         icp.USE_COMPILED = True

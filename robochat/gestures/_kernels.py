@@ -1,16 +1,16 @@
-"""Compiled inner loop of the fast method (optional: needs numba, ``pip install robochat[fast]``).
+"""The fast method compiled (optional: needs numba, ``pip install robochat[fast]``).
 
-At 32 points per cloud and about a dozen surviving candidates, the batched numpy loop of
+At 32 points per cloud and about a dozen surviving candidates, the batched numpy code of
 :func:`robochat.gestures.icp.match_windows` spends its time in numpy's per-call overhead, not
-in arithmetic. This kernel runs the same refinement candidate by candidate, compiled: the
-similarity iterations (IV-B correspondences with the temporal penalty, Procrustes with
-scale, clamped), the bounded affine steps and the IV-E errors at the final pose (forward,
-inverse, gap). Same results as the numpy loop to rounding
-(tested); without numba, or when it cannot compile here, :func:`refine` returns None and
-the numpy loop runs.
+in arithmetic. :func:`match` runs the same steps in one compiled call: the initial pose of
+every window x reference (the i <-> i similarity), pruning, and per surviving candidate the
+similarity iterations (IV-B correspondences with the temporal penalty, Procrustes with scale,
+clamped), the bounded affine steps and the IV-E errors with the shape terms. Same results as
+the numpy code to rounding (tested); without numba, or when it cannot compile here,
+:func:`match` returns None and the numpy code runs.
 
-The first use compiles (a few seconds) and caches the machine code beside this module (or
-in numba's user cache); later processes load it in a fraction of a second.
+The first use compiles (10-20 s on the development machine) and caches the machine code beside
+this module (or in numba's user cache); later processes load it in a fraction of a second.
 """
 
 from __future__ import annotations
@@ -21,24 +21,25 @@ from collections.abc import Callable
 
 import numpy as np
 
-__all__ = ["match", "refine"]
+__all__ = ["match"]
 
 _compiled: Callable[..., tuple[np.ndarray, ...]] | None = None
 _checked = False
 
 
-def refine() -> Callable[..., tuple[np.ndarray, ...]] | None:
-    """The compiled refinement, or None without numba (or when it fails to compile here:
-    the numpy loop is the fallback, so a broken JIT never breaks recognition)."""
+def match() -> Callable[..., tuple[np.ndarray, ...]] | None:
+    """The compiled fast match (:func:`robochat.gestures.icp.match_windows` in one call), or
+    None without numba, or when it fails to compile here: the numpy code is the fallback, so
+    a broken JIT never breaks recognition. The first call compiles (or loads the cache)."""
     global _compiled, _checked
     if not _checked:
         _checked = True
-        fn = _jit()
+        fn: Callable[..., tuple[np.ndarray, ...]] | None = _match if njit is not None else None
         if fn is not None:
             try:
-                z = np.zeros((1, 5))
-                fn(z, z, z, z, z, z, 0.5, 0.15, np.ones(1), np.zeros(1), np.zeros(1), np.zeros(1),
-                   1, 1.0, 0.5, 2.0, 1.5, 1)
+                w = np.zeros((1, 5, 3))
+                w[0, :, 0] = np.arange(5.0)
+                fn(w, w.copy(), np.zeros(1, np.int64), True, 8, True, 0.5, 0.15, 1, 1.0, 0.5, 2.0, 1.5, 1, 0.1, 0.1)
             except Exception as exc:  # noqa: BLE001 - any JIT failure falls back to numpy
                 warnings.warn(f"compiled gesture matching unavailable ({exc}); using numpy", stacklevel=2)
                 fn = None
@@ -207,9 +208,6 @@ if njit is not None:
 
 
 
-def _jit() -> Callable[..., tuple[np.ndarray, ...]] | None:
-    return _refine if njit is not None else None  # type: ignore[no-any-return]
-
 if njit is not None:
 
     @njit(cache=True, nogil=True)
@@ -343,8 +341,3 @@ if njit is not None:
         scale = np.hypot(cs, sn)
         return error, forward, inverse, theta, scale, mat, shift, coarse, gap
 
-
-def match() -> Callable[..., tuple[np.ndarray, ...]] | None:
-    """The whole compiled fast match (:func:`robochat.gestures.icp.match_windows`), or None
-    when the compiled refinement is unavailable (see :func:`refine`)."""
-    return _match if refine() is not None else None  # type: ignore[no-any-return]
