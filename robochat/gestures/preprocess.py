@@ -110,9 +110,9 @@ def _marker_track(points: np.ndarray, marker: float) -> np.ndarray | str:
             return f"repeated timestamps in the track of marker {int(marker)}"
         rows = rows[idx]
     dt = np.diff(rows[:, 0])
-    if np.any(dt < 0):
-        return f"time goes backwards in the track of marker {int(marker)}"
-    if np.any(dt == 0):
+    if len(dt) and dt.min() <= 0:
+        if np.any(dt < 0):
+            return f"time goes backwards in the track of marker {int(marker)}"
         return f"repeated timestamps in the track of marker {int(marker)}"
     return rows
 
@@ -126,7 +126,15 @@ def _cloud(obs: Observation) -> tuple[np.ndarray, int, int] | str:
         return "empty observation"
     if not np.all(np.isfinite(pts)):
         return "observation contains NaN or infinite values"
-    markers, counts = np.unique(pts[:, 1], return_counts=True)
+    ids = pts[:, 1]
+    rest = ids[ids != ids[0]]
+    if len(rest) and bool((rest == rest[0]).all()):
+        # The usual case, two cards: no sort needed.
+        markers = np.array([min(ids[0], rest[0]), max(ids[0], rest[0])])
+        n_other = len(rest)
+        counts = np.array([len(ids) - n_other, n_other] if ids[0] < rest[0] else [n_other, len(ids) - n_other])
+    else:
+        markers, counts = np.unique(ids, return_counts=True)
     if len(markers) < 2:
         return "only one marker seen; a gesture needs the origin card and the drawing card"
     # Two cards draw a gesture; with more, the two best-tracked ones are taken.
@@ -325,14 +333,16 @@ def _normalise_windows(
     # The sign rule of _principal_axis: direction of drawing, else the third moment.
     proj = cx * ex[:, None] + cy * ey[:, None]
     if time_mode == "arclength":
-        tc = frac - frac.mean()
-        t_sd: np.ndarray | float = float(frac.std())
+        tc, t_sd = _fraction_moments(n)
     else:
         tc = tn - tn.mean(axis=1, keepdims=True)
         t_sd = tn.std(axis=1)
     drift = (tc * proj).sum(axis=1)
     strong = np.abs(drift) > 1e-3 * np.sqrt(np.maximum(lam1, 1e-300)) * n * np.maximum(t_sd, 1e-12)
-    sign = np.where(strong, np.sign(drift), np.where((proj**3).mean(axis=1) >= 0, 1.0, -1.0))
+    if strong.all():
+        sign = np.sign(drift)
+    else:
+        sign = np.where(strong, np.sign(drift), np.where((proj**3).mean(axis=1) >= 0, 1.0, -1.0))
     sign = np.where(sign == 0, 1.0, sign)
     ex, ey = ex * sign, ey * sign
     u = cx * ex[:, None] + cy * ey[:, None]
@@ -384,6 +394,15 @@ def _fractions(n: int) -> np.ndarray:
     return f
 
 
+@functools.lru_cache(maxsize=8)
+def _fraction_moments(n: int) -> tuple[np.ndarray, float]:
+    """The centred equal steps of :func:`_fractions` and their standard deviation."""
+    f = _fractions(n)
+    tc = f - f.mean()
+    tc.setflags(write=False)
+    return tc, float(f.std())
+
+
 def _outside(dropped: np.ndarray, kept: np.ndarray) -> bool:
     """True when the dropped points reach clearly outside the kept drawing's bounding box
     (more than 15 % of its diagonal): an approach from elsewhere, not a stroke of the shape."""
@@ -417,14 +436,14 @@ def _pause_runs(rel: np.ndarray) -> list[tuple[int, int]]:
     moving = float(np.partition(speed, q)[q])
     if moving <= 0:
         return []
-    slow = np.empty(m, dtype=np.int8)
-    slow[0] = 1
-    slow[1:] = speed < 0.15 * moving
-    edges = np.flatnonzero(np.diff(slow, prepend=0, append=0))
+    slow = np.zeros(m + 2, dtype=np.int8)  # padded with a moving sample at each side
+    slow[1] = 1
+    slow[2:-1] = speed < 0.15 * moving
+    edges = np.flatnonzero(slow[1:] != slow[:-1])
     return [(int(a), int(b) - 1) for a, b in zip(edges[::2], edges[1::2], strict=True)]
 
 
-def _unrest(rel: np.ndarray) -> tuple[float, float]:
+def _unrest(rel: np.ndarray, seg: np.ndarray) -> tuple[float, float]:
     """How far from rest the track is at its first and last instant: the cost of a window
     that starts (ends) there.
 
@@ -432,10 +451,11 @@ def _unrest(rel: np.ndarray) -> tuple[float, float]:
     starts or ends while the card moves is entering or leaving the view (a lead-in or
     lead-out), not drawing. Speed over the first (last) REST_SPAN seconds against the moving
     speed (75th percentile of the step speeds); at or below REST_RATIO it is rest (cost 0),
-    then the cost grows linearly to UNREST_COST at REST_RATIO + 1.
+    then the cost grows linearly to UNREST_COST at REST_RATIO + 1. ``seg``: the (M - 1,) step
+    lengths of the track.
     """
     t, xy = rel[:, 0], rel[:, 1:3]
-    steps = np.hypot(*np.diff(xy, axis=0).T) / np.maximum(np.diff(t), 1e-9)
+    steps = seg / np.maximum(np.diff(t), 1e-9)
     k = int(0.75 * (len(steps) - 1))
     moving = float(np.partition(steps, k)[k])
     if moving <= 0:
@@ -466,12 +486,14 @@ def _terminal_cuts(
     m = len(rel)
     if m < 3 * MIN_POINTS:
         return [(0, 0.0)], [(m - 1, 0.0)]
-    first_still, last_still = _unrest(rel)
+    xy = rel[:, 1:3]
+    seg = np.hypot(*np.diff(xy, axis=0).T)
+    first_still, last_still = _unrest(rel, seg)
     starts: list[tuple[int, float]] = [(0, first_still)]
     ends: list[tuple[int, float]] = [(m - 1, last_still)]
     runs = _pause_runs(rel)
-    xy = rel[:, 1:3]
-    arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
+    arc = np.zeros(m)
+    np.cumsum(seg, out=arc[1:])
     total = arc[-1] if arc[-1] > 0 else 1.0
     inner = [r for r in runs if r[0] > 0 and r[1] < m - 1]
     for _a, b in inner:
