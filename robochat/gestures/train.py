@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import replace
+from typing import Literal
 
 import numpy as np
 
@@ -259,6 +260,30 @@ def _inlier_medoids(
     return sorted(int(inl[i]) for i in sub)
 
 
+# Two references of different gestures this close in the identity variant of the
+# rotation-invariant frame are the same shape drawn in other directions (3DTCGS's left and
+# right swipes: 0.003); the closest different gestures of the $1 logs and of the diver
+# vocabulary are 0.012-0.015 apart. About twice CONFLICT_FLOOR.
+MERGE_FLOOR = 0.005
+
+
+def _merged_by_rotation(
+    ref_list: Sequence[tuple[str, str, Prepared]], cfg: ICPConfig
+) -> tuple[str, str, float] | None:
+    """The closest pair of different gestures whose references the rotation-invariant
+    frame makes nearly identical (identity variant, below MERGE_FLOOR), or None."""
+    pts = [p.points for _, _, p in ref_list]
+    e, _ = error_matrix(pts, pts, [("identity",)] * len(pts), cfg)
+    d = np.minimum(e, e.T)
+    best: tuple[str, str, float] | None = None
+    for i, (gi, _, _) in enumerate(ref_list):
+        for j in range(i + 1, len(ref_list)):
+            gj = ref_list[j][0]
+            if gi != gj and d[i, j] < MERGE_FLOOR and (best is None or d[i, j] < best[2]):
+                best = (gi, gj, float(d[i, j]))
+    return best
+
+
 def train_database(
     samples: Iterable[Sample] | Mapping[str, Sequence[Observation]],
     *,
@@ -271,6 +296,7 @@ def train_database(
     cross_check: bool = True,
     templates: Mapping[str, Sequence[tuple[float, float]]] | None = None,
     meta: Mapping[str, object] | None = None,
+    orientation: Literal["auto", "invariant"] = "auto",
 ) -> GestureDatabase:
     """Train a database from samples (IV-F).
 
@@ -285,7 +311,12 @@ def train_database(
     with ``learn_variants`` only those the training samples show (plus the 180° rotation)
     stay, and the cross-check then disables those that merge two gestures. ``templates``: canonical vertex paths that
     define orientation (default: the six gestures of issue 4). Raises :class:`InputError`
-    when no gesture has a usable sample.
+    when no gesture has a usable sample. ``orientation="auto"``: when the rotation-invariant
+    frame makes two gestures of the vocabulary nearly identical (a left and a right swipe;
+    references of different gestures within MERGE_FLOOR in the identity variant), the
+    vocabulary tells gestures by direction and the database is trained with
+    :meth:`ICPConfig.oriented` and the identity variant instead (recorded in ``meta``);
+    "invariant" never switches.
     """
     auto_aligned = config is None or config.aligned_weight is None
     auto_direction = config is None or config.direction_weight is None
@@ -293,6 +324,8 @@ def train_database(
     if templates is None:
         templates = _templates()
     items: list[tuple[str, str, Observation]] = []
+    if not isinstance(samples, Mapping):
+        samples = list(samples)  # may be needed twice (orientation)
     if isinstance(samples, Mapping):
         for g, obs_list in samples.items():
             for n, o in enumerate(obs_list):
@@ -407,6 +440,19 @@ def train_database(
     ref_list: list[tuple[str, str, Prepared]] = [
         (g, by_gesture[g][i][0], picked[g][i]) for g in gestures for i in chosen[g]
     ]
+    if orientation == "auto" and cfg.rotate and len(gestures) > 1:
+        merged = _merged_by_rotation(ref_list, train_cfg)
+        if merged is not None:
+            from robochat.gestures.icp import ORIENTED_VARIANTS
+
+            oriented_meta = dict(meta or {})
+            oriented_meta["oriented"] = {"merged": list(merged[:2]), "error": round(merged[2], 6)}
+            return train_database(
+                samples, per_gesture=per_gesture, config=ICPConfig.oriented(method=cfg.method),
+                threshold=threshold, max_ratio=max_ratio, variants=ORIENTED_VARIANTS,
+                learn_variants=learn_variants, cross_check=cross_check, templates=templates,
+                meta=oriented_meta, orientation="invariant",
+            )
     allowed: dict[str, set[str]] = {g: set(var_all) for g in gestures}
     decisions: list[Decision] = []
     if learn_variants:

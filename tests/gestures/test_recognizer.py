@@ -284,3 +284,23 @@ def test_a_vocabulary_of_swipes_accepts_lines() -> None:
     # The diver vocabulary still refuses a line.
     line = polyline_observation([(0, 0), (1, 0)])
     assert "line" in Recognizer(default_database()).recognize(line).reason
+
+
+def test_training_turns_orientation_sensitive_when_rotation_merges_two_gestures() -> None:
+    # Left and right swipes are one shape in the rotation-invariant frame: training notices
+    # (their references coincide) and trains in the image frame, where they differ.
+    rng = np.random.default_rng(1)
+
+    def drawn(path: list[tuple[int, int]]) -> Observation:
+        return polyline_observation(np.asarray(path, float) + rng.normal(0, 0.01, (len(path), 2)))
+
+    paths = {"right": [(0, 0), (1, 0)], "left": [(1, 0), (0, 0)], "corner": [(0, 0), (1, 0), (1, 1)]}
+    db = train_database({g: [drawn(p) for _ in range(2)] for g, p in paths.items()})
+    assert db.config.rotate is False
+    assert set(db.meta["oriented"]["merged"]) == {"left", "right"}  # type: ignore[index]
+    rec = Recognizer(db)
+    assert [rec.recognize(drawn(p)).gesture for p in paths.values()] == list(paths)
+    # The diver vocabulary has no such pair: rotation invariance stays.
+    assert default_database().config.rotate is True
+    assert train_database({g: [drawn(p) for _ in range(2)] for g, p in paths.items()},
+                          orientation="invariant").config.rotate is True
