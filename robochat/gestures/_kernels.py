@@ -78,6 +78,32 @@ if njit is not None:
             qy[i] = ry[bj]
 
     @njit(cache=True, nogil=True)
+    def _errors(
+        x: np.ndarray, y: np.ndarray, rx: np.ndarray, ry: np.ndarray, rr: np.ndarray,
+        to: np.ndarray, tr: np.ndarray, penalty: float, threshold: float,
+    ) -> tuple[float, float, float]:
+        """IV-E: forward and inverse error of the points (x, y), both with the penalty, and
+        the worst-covered reference point (gap)."""
+        n, m = len(x), len(rx)
+        col = np.full(m, math.inf)
+        fwd = 0.0
+        for i in range(n):
+            row = math.inf
+            xx = x[i] * x[i] + y[i] * y[i]
+            xi, yi = 2.0 * x[i], 2.0 * y[i]
+            for k in range(m):
+                v = xx + rr[k] - (xi * rx[k] + yi * ry[k])
+                if abs(to[i] - tr[k]) > threshold:
+                    v += penalty
+                v = max(v, 0.0)
+                if v < row:
+                    row = v
+                if v < col[k]:
+                    col[k] = v
+            fwd += row
+        return fwd / n, col.mean(), col.max()
+
+    @njit(cache=True, nogil=True)
     def _refine(
         ox: np.ndarray, oy: np.ndarray, ot: np.ndarray, rx: np.ndarray, ry: np.ndarray, rt: np.ndarray,
         penalty: float, threshold: float, cs: np.ndarray, sn: np.ndarray, tx: np.ndarray, ty: np.ndarray,
@@ -130,6 +156,8 @@ if njit is not None:
                 y[i] = ss * ox[c, i] + cc * oy[c, i] + tty
             a_re, a_im, b_re, b_im = 1.0, 0.0, 0.0, 0.0
             sh_x, sh_y = 0.0, 0.0
+            zx = x.copy()
+            zy = y.copy()
             if stretch > 1.0 and steps > 0:
                 # The bounded affine fit of icp._stretch, in real arithmetic.
                 xb0 = x.mean()
@@ -145,8 +173,6 @@ if njit is not None:
                 det = s_ * s_ - (t_re * t_re + t_im * t_im)
                 ok = det > 1e-9 * max(s_ * s_, 1e-300)
                 sh_x, sh_y = xb0, yb0
-                zx = x.copy()
-                zy = y.copy()
                 for _ in range(steps):
                     _nearest(zx, zy, rx[c], ry[c], rr, ot[c], rt[c], penalty, threshold, qx, qy)
                     if not ok:
@@ -173,37 +199,26 @@ if njit is not None:
                         px, py = x[i] - xb0, y[i] - yb0
                         zx[i] = a_re * px - a_im * py + b_re * px + b_im * py + sh_x
                         zy[i] = a_im * px + a_re * py + b_im * px - b_re * py + sh_y
-                x[:] = zx
-                y[:] = zy
                 # As a map of the similarity's points: shift = sh - alpha zb0 - beta conj(zb0).
                 sh_x = sh_x - (a_re * xb0 - a_im * yb0) - (b_re * xb0 + b_im * yb0)
                 sh_y = sh_y - (a_im * xb0 + a_re * yb0) - (b_im * xb0 - b_re * yb0)
+            fwd, inv, gap = _errors(x, y, rx[c], ry[c], rr, ot[c], rt[c], penalty, threshold)
+            if stretch > 1.0 and steps > 0:
+                # Verified, as the paper's rotation step: the affine pose is kept only where it
+                # lowers the symmetric error.
+                f2, i2, g2 = _errors(zx, zy, rx[c], ry[c], rr, ot[c], rt[c], penalty, threshold)
+                if f2 + i2 < fwd + inv:
+                    fwd, inv, gap = f2, i2, g2
+                    x[:] = zx
+                    y[:] = zy
+                else:
+                    a_re, a_im, b_re, b_im, sh_x, sh_y = 1.0, 0.0, 0.0, 0.0, 0.0, 0.0
             aff[c, 0], aff[c, 1] = a_re + b_re, b_im - a_im
             aff[c, 2], aff[c, 3] = a_im + b_im, a_re - b_re
             aff[c, 4], aff[c, 5] = sh_x, sh_y
             out_x[c] = x
             out_y[c] = y
-            # IV-E: forward and inverse error at the final pose, both with the penalty, and
-            # the worst-covered reference point (gap).
-            col = np.full(m, math.inf)
-            fwd = 0.0
-            for i in range(n):
-                row = math.inf
-                xx = x[i] * x[i] + y[i] * y[i]
-                xi, yi = 2.0 * x[i], 2.0 * y[i]
-                for k in range(m):
-                    v = xx + rr[k] - (xi * rx[c, k] + yi * ry[c, k])
-                    if abs(ot[c, i] - rt[c, k]) > threshold:
-                        v += penalty
-                    v = max(v, 0.0)
-                    if v < row:
-                        row = v
-                    if v < col[k]:
-                        col[k] = v
-                fwd += row
-            errs[c, 0] = fwd / n
-            errs[c, 1] = col.mean()
-            errs[c, 2] = col.max()
+            errs[c, 0], errs[c, 1], errs[c, 2] = fwd, inv, gap
         return pose, aff, out_x, out_y, errs
 
 

@@ -396,12 +396,13 @@ def _refine_numpy(
         step = dsc * np.exp(1j * dth)
         # Compose z -> step (z - zb) + qb on top of the current pose.
         pose, move = step * pose, step * (move - zb) + qb
-    z = pose[:, None] * obs_c + move[:, None]
+    z_sim = pose[:, None] * obs_c + move[:, None]
+    z = z_sim
     aff = np.broadcast_to(np.eye(2), (n_live, 2, 2)).copy()
     aff_t = np.zeros((n_live, 2))
     if steps and n_live:
-        z, aff, aff_t = _stretch(z, rp, r2, flat_r, offs, avg, stretch, steps)
-    return z, pose.real, pose.imag, move.real, move.imag, aff, aff_t
+        z, aff, aff_t = _stretch(z_sim, rp, r2, flat_r, offs, avg, stretch, steps)
+    return z, z_sim, pose.real, pose.imag, move.real, move.imag, aff, aff_t
 
 
 def match_windows(
@@ -477,18 +478,31 @@ def match_windows(
     rp = (Rx * Rx + Ry * Ry)[:, None, :] + pen
     # (C, 2, M) with the factor 2 folded in: the cross term is one batched product.
     r2 = 2.0 * np.stack([Rx, Ry], axis=1)
-    z, C, S, TX, TY, aff, aff_t = _refine_numpy(
+    z, z_sim, C, S, TX, TY, aff, aff_t = _refine_numpy(
         Ox, Oy, Rx, Ry, rp, r2, C, S, TX, TY, iterations, max_rot, lo_s, hi_s, stretch, steps, avg
     )
-    # IV-E: symmetric error at the final pose.
-    xy = z.view(np.float64).reshape(n_live, n, 2)
+
+    def iv_e(zz: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """IV-E: forward, inverse error and gap of the points zz (C, N) complex."""
+        xy = zz.view(np.float64).reshape(n_live, n, 2)
+        cost = (xy * xy).sum(axis=2)[:, :, None] + rp - xy @ r2
+        np.maximum(cost, 0.0, out=cost)
+        # argmin then gather: a min along a short last axis is several times slower in numpy.
+        fwd = np.take_along_axis(cost, cost.argmin(axis=2)[:, :, None], 2)[:, :, 0].mean(axis=1)
+        inv_min = cost.min(axis=1)
+        return fwd, inv_min.mean(axis=1), inv_min.max(axis=1)
+
+    fwd_l, inv_l, gap_l = iv_e(z)
+    if steps and n_live:
+        # Verified, as the paper's rotation step: the affine pose only where it lowers the
+        # symmetric error.
+        f_s, i_s, g_s = iv_e(z_sim)
+        sim = ~(fwd_l + inv_l < f_s + i_s)
+        fwd_l, inv_l, gap_l = np.where(sim, f_s, fwd_l), np.where(sim, i_s, inv_l), np.where(sim, g_s, gap_l)
+        z = np.where(sim[:, None], z_sim, z)
+        aff[sim] = np.eye(2)
+        aff_t[sim] = 0.0
     x, y = z.real, z.imag
-    cost = (xy * xy).sum(axis=2)[:, :, None] + rp - xy @ r2
-    np.maximum(cost, 0.0, out=cost)
-    # argmin then gather: a min along a short last axis is several times slower in numpy.
-    fwd_l = np.take_along_axis(cost, cost.argmin(axis=2)[:, :, None], 2)[:, :, 0].mean(axis=1)
-    inv_min = cost.min(axis=1)
-    inv_l, gap_l = inv_min.mean(axis=1), inv_min.max(axis=1)
     iters = np.where(coarse, 0, iterations)
     if cfg.aligned_weight:
         # Past IV-E: the i <-> i (equal arc length) residual at the final pose, as $1's path
