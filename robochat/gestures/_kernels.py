@@ -58,11 +58,14 @@ if njit is not None:
     def _nearest(
         x: np.ndarray, y: np.ndarray, rx: np.ndarray, ry: np.ndarray, rr: np.ndarray,
         to: np.ndarray, tr: np.ndarray, penalty: float, threshold: float,
-        qx: np.ndarray, qy: np.ndarray,
-    ) -> None:
+        qx: np.ndarray, qy: np.ndarray, idx: np.ndarray,
+    ) -> bool:
         """IV-B: each point's reference point minimising |x - r|^2 plus the temporal penalty
-        where |dt| exceeds the threshold (|x|^2 dropped: the same for every r)."""
+        where |dt| exceeds the threshold (|x|^2 dropped: the same for every r). ``idx`` holds
+        the previous matches and gets the new ones; returns whether any changed (when none
+        did, the next pose equals this one: the iterations have converged)."""
         n, m = len(x), len(rx)
+        changed = False
         for i in range(n):
             best = math.inf
             bj = 0
@@ -76,6 +79,10 @@ if njit is not None:
                     bj = k
             qx[i] = rx[bj]
             qy[i] = ry[bj]
+            if idx[i] != bj:
+                idx[i] = bj
+                changed = True
+        return changed
 
     @njit(cache=True, nogil=True)
     def _errors(
@@ -121,16 +128,19 @@ if njit is not None:
         y = np.empty(n)
         qx = np.empty(n)
         qy = np.empty(n)
+        idx = np.empty(n, dtype=np.int64)
         bound = (stretch - 1.0) / (stretch + 1.0)
         for c in range(n_c):
             for k in range(m):
                 rr[k] = rx[c, k] * rx[c, k] + ry[c, k] * ry[c, k]
             cc, ss, ttx, tty = cs[c], sn[c], tx[c], ty[c]
+            idx[:] = -1
             for _ in range(iterations):
                 for i in range(n):
                     x[i] = cc * ox[c, i] - ss * oy[c, i] + ttx
                     y[i] = ss * ox[c, i] + cc * oy[c, i] + tty
-                _nearest(x, y, rx[c], ry[c], rr, ot[c], rt[c], penalty, threshold, qx, qy)
+                if not _nearest(x, y, rx[c], ry[c], rr, ot[c], rt[c], penalty, threshold, qx, qy, idx):
+                    break  # same matches: the Procrustes step would return this pose again
                 xb = x.mean()
                 yb = y.mean()
                 qxb = qx.mean()
@@ -173,8 +183,10 @@ if njit is not None:
                 det = s_ * s_ - (t_re * t_re + t_im * t_im)
                 ok = det > 1e-9 * max(s_ * s_, 1e-300)
                 sh_x, sh_y = xb0, yb0
+                idx[:] = -1
                 for _ in range(steps):
-                    _nearest(zx, zy, rx[c], ry[c], rr, ot[c], rt[c], penalty, threshold, qx, qy)
+                    if not _nearest(zx, zy, rx[c], ry[c], rr, ot[c], rt[c], penalty, threshold, qx, qy, idx):
+                        break  # same matches: the same affine fit again
                     if not ok:
                         continue
                     a1_re = a1_im = b1_re = b1_im = 0.0
@@ -242,6 +254,24 @@ if njit is not None:
         tx = np.empty(n_c)
         ty = np.empty(n_c)
         init_err = np.empty(n_c)
+        # Centred coordinates once, in contiguous rows (the (W, R) products are most of the
+        # work before pruning).
+        pwx = np.empty((n_w, n))
+        pwy = np.empty((n_w, n))
+        oxb = np.empty(n_w)
+        oyb = np.empty(n_w)
+        nn = np.empty(n_w)
+        for w in range(n_w):
+            oxb[w] = windows[w, :, 0].mean()
+            oyb[w] = windows[w, :, 1].mean()
+            s = 1e-12
+            for i in range(n):
+                pwx[w, i] = windows[w, i, 0] - oxb[w]
+                pwy[w, i] = windows[w, i, 1] - oyb[w]
+                s += pwx[w, i] * pwx[w, i] + pwy[w, i] * pwy[w, i]
+            nn[w] = s
+        qrx = np.empty((n_r, n))
+        qry = np.empty((n_r, n))
         rxb = np.empty(n_r)
         ryb = np.empty(n_r)
         qq = np.empty(n_r)
@@ -250,32 +280,30 @@ if njit is not None:
             ryb[r] = refs[r, :, 1].mean()
             s = 0.0
             for i in range(n):
-                qx, qy = refs[r, i, 0] - rxb[r], refs[r, i, 1] - ryb[r]
-                s += qx * qx + qy * qy
+                qrx[r, i] = refs[r, i, 0] - rxb[r]
+                qry[r, i] = refs[r, i, 1] - ryb[r]
+                s += qrx[r, i] * qrx[r, i] + qry[r, i] * qry[r, i]
             qq[r] = s
         for w in range(n_w):
-            oxb = windows[w, :, 0].mean()
-            oyb = windows[w, :, 1].mean()
-            nn = 1e-12
-            for i in range(n):
-                px, py = windows[w, i, 0] - oxb, windows[w, i, 1] - oyb
-                nn += px * px + py * py
             for r in range(n_r):
                 a = 0.0
                 b = 0.0
                 for i in range(n):
-                    px, py = windows[w, i, 0] - oxb, windows[w, i, 1] - oyb
-                    qx, qy = refs[r, i, 0] - rxb[r], refs[r, i, 1] - ryb[r]
-                    a += px * qx + py * qy
-                    b += px * qy - py * qx
-                th = min(max(math.atan2(b, a), -max_rot), max_rot)
-                sc = min(max(math.hypot(a, b) / nn, lo_s), hi_s)
+                    a += pwx[w, i] * qrx[r, i] + pwy[w, i] * qry[r, i]
+                    b += pwx[w, i] * qry[r, i] - pwy[w, i] * qrx[r, i]
+                h = math.sqrt(a * a + b * b)
+                sc = min(max(h / nn[w], lo_s), hi_s)
                 c = w * n_r + r
-                cs[c], sn[c] = sc * math.cos(th), sc * math.sin(th)
-                e = nn * sc * sc - 2.0 * (cs[c] * a + sn[c] * b) + qq[r]
+                th = math.atan2(b, a)
+                if abs(th) > max_rot or h <= 0.0:
+                    th = min(max(th, -max_rot), max_rot)
+                    cs[c], sn[c] = sc * math.cos(th), sc * math.sin(th)
+                else:  # cos and sin of atan2(b, a) without the trigonometry
+                    cs[c], sn[c] = sc * a / h, sc * b / h
+                e = nn[w] * sc * sc - 2.0 * (cs[c] * a + sn[c] * b) + qq[r]
                 init_err[c] = max(e, 0.0) / n
-                tx[c] = rxb[r] - (cs[c] * oxb - sn[c] * oyb)
-                ty[c] = ryb[r] - (sn[c] * oxb + cs[c] * oyb)
+                tx[c] = rxb[r] - (cs[c] * oxb[w] - sn[c] * oyb[w])
+                ty[c] = ryb[r] - (sn[c] * oxb[w] + cs[c] * oyb[w])
         coarse = np.zeros(n_c, dtype=np.bool_)
         if prune and n_c > keep:
             # As icp._survivors: single precision, then index (ties of symmetric variants).
