@@ -265,9 +265,11 @@ def prepare_windows(
     rel, origin, cm = got
     side = obs.side.get(origin) if obs.side else None
     starts, ends = _terminal_cuts(rel)
-    spans = [(0, len(rel) - 1, starts[0][1] + ends[0][1])] + [
-        (a, b, ca + cb) for a, ca in starts for b, cb in ends
-        if not (a == 0 and b == len(rel) - 1) and (ca if a else 0.0) + (cb if b < len(rel) - 1 else 0.0) < MAX_CUT
+    # The whole track first; then every pair of cuts whose drops inside the drawing stay
+    # under MAX_CUT together.
+    spans = [(0, len(rel) - 1, starts[0][2] + ends[0][2])] + [
+        (a, b, ca + cb) for a, sa, ca in starts for b, sb, cb in ends
+        if (a, b) != (0, len(rel) - 1) and sa + sb < MAX_CUT
     ]
     if points is not None and rotate:
         got_w = _normalise_windows(rel, spans, origin, cm, side, int(points), time_mode, aspect, min_aspect)
@@ -350,7 +352,7 @@ def _normalise_windows(
     # The spreads along the axes are the covariance's eigenvalues (u, v are centred).
     su, sv = np.sqrt(np.maximum(lam1, 0.0)), np.sqrt(np.maximum(lam2, 0.0))
     k = math.sqrt(12.0)
-    good = (lam1 > 0) & (su > 0) & ((sv > 0) | (aspect == "keep"))
+    good = (lam1 > 0) & ((sv > 0) | (aspect == "keep"))
     good &= np.sqrt(np.maximum(lam2, 0.0) / np.where(lam1 > 0, lam1, 1.0)) >= min_aspect
     if not good[0]:
         return Rejected("the drawing is a line (no spread across its principal axis)")
@@ -473,24 +475,26 @@ def _unrest(rel: np.ndarray, seg: np.ndarray) -> tuple[float, float]:
 
 def _terminal_cuts(
     rel: np.ndarray, per_end: int | None = None
-) -> tuple[list[tuple[int, float]], list[tuple[int, float]]]:
-    """Candidate first and last indices of the gesture proper, with their trimming cost.
+) -> tuple[list[tuple[int, float, float]], list[tuple[int, float, float]]]:
+    """Candidate first and last indices of the gesture proper: (index, share, cost), where
+    share is the arc fraction a cut drops inside the drawing and cost what the window pays.
 
-    Besides the track's ends (cost 0): the end of each of the first ``per_end`` pauses after
-    some movement (the start of the last pauses before the final movement) that cut off less
-    than MAX_CUT of the arc length. A cut whose dropped part reaches outside the rest of the
-    drawing (an approach from elsewhere) costs nothing; one that does not costs the arc
-    fraction it drops, since it may be a stroke of the gesture itself.
+    The track's own ends come first; they drop nothing but cost how far the track is from rest
+    there (:func:`_unrest`). Then the end of each of the first ``per_end`` pauses after some
+    movement (the start of the last pauses before the final movement) that cut off less than
+    MAX_CUT of the arc length. A cut whose dropped part reaches outside the rest of the
+    drawing (an approach from elsewhere) drops and costs nothing; one that does not drops and
+    costs the arc fraction, since it may be a stroke of the gesture itself.
     """
     per_end = CUTS_PER_END if per_end is None else per_end
     m = len(rel)
     if m < 3 * MIN_POINTS:
-        return [(0, 0.0)], [(m - 1, 0.0)]
+        return [(0, 0.0, 0.0)], [(m - 1, 0.0, 0.0)]
     xy = rel[:, 1:3]
     seg = np.hypot(*np.diff(xy, axis=0).T)
     first_still, last_still = _unrest(rel, seg)
-    starts: list[tuple[int, float]] = [(0, first_still)]
-    ends: list[tuple[int, float]] = [(m - 1, last_still)]
+    starts: list[tuple[int, float, float]] = [(0, 0.0, first_still)]
+    ends: list[tuple[int, float, float]] = [(m - 1, 0.0, last_still)]
     runs = _pause_runs(rel)
     arc = np.zeros(m)
     np.cumsum(seg, out=arc[1:])
@@ -500,12 +504,14 @@ def _terminal_cuts(
         f = float(arc[b] / total)
         if f >= MAX_CUT or len(starts) > per_end:
             break
-        starts.append((b, 0.0 if _outside(xy[:b], xy[b:]) else f))
+        inside = 0.0 if _outside(xy[:b], xy[b:]) else f
+        starts.append((b, inside, inside))
     for a, _b in inner[::-1]:
         f = float((total - arc[a]) / total)
         if f >= MAX_CUT or len(ends) > per_end:
             break
-        ends.append((a, 0.0 if _outside(xy[a + 1 :], xy[: a + 1]) else f))
+        inside = 0.0 if _outside(xy[a + 1 :], xy[: a + 1]) else f
+        ends.append((a, inside, inside))
     return starts, ends
 
 

@@ -166,11 +166,11 @@ class Recognizer:
                 got = match_batch(wins[0].points, refs, cfg, mask, groups)
             else:
                 got = match_batch(np.stack([w.points for w in wins]), refs, cfg, mask, groups, obs_of)
-        cost = np.array([w.trim_cost for w in wins])
-        if cost.any():
+        cand_cost = np.array([w.trim_cost for w in wins])[obs_of]  # each candidate's window's
+        if cand_cost.any():
             # A window that cuts what may be a stroke of the gesture, or keeps a moving track
             # end, pays for it (past IV-C).
-            got = replace(got, error=window_cost(got.error, cost[obs_of], self.config))
+            got = replace(got, error=window_cost(got.error, cand_cost, self.config))
         err = np.where(got.coarse, np.inf, got.error)
         # Best error per gesture in one call; pruning keeps every gesture's best candidate.
         # Pruned candidates carry only their coarse error, not comparable with the refined
@@ -199,8 +199,7 @@ class Recognizer:
         # strokes) is not one, whatever its error.
         rival_name, rival_err = runner, runner_err
         if len(wins) > 1:
-            costs = np.array([w.trim_cost for w in wins])[obs_of]
-            rival = np.flatnonzero((costs <= costs[b] + 1e-9) & (groups != groups[b]))
+            rival = np.flatnonzero((cand_cost <= cand_cost[b] + 1e-9) & (groups != groups[b]))
             k = rival[int(np.argmin(err[rival]))] if len(rival) else -1
             rival_err = float(err[k]) if k >= 0 else math.inf
             rival_name = db.references[self._ref_idx[k % c0]].gesture if k >= 0 else None
