@@ -27,7 +27,14 @@ import numpy as np
 from robochat.errors import InputError
 from robochat.gestures.database import Decision, GestureDatabase, Reference
 from robochat.gestures.features import _rot
-from robochat.gestures.icp import ALIGNED_WEIGHT, DIRECTION_WEIGHT, ICPConfig, match_batch, window_cost
+from robochat.gestures.icp import (
+    ALIGNED_WEIGHT,
+    DIRECTION_WEIGHT,
+    ORIENTED_VARIANTS,
+    ICPConfig,
+    match_batch,
+    window_cost,
+)
 from robochat.gestures.observation import Observation, Sample
 from robochat.gestures.preprocess import Prepared, Rejected, prepare, prepare_windows
 from robochat.gestures.variants import VARIANTS, apply_variant, compose_variants, stack_variants, variant
@@ -221,15 +228,18 @@ def _template(
 
 def _best_window(
     wins: Sequence[Prepared], refs: Sequence[np.ndarray], var_all: Sequence[str], cfg: ICPConfig
-) -> Prepared:
-    """The window of a sample that best matches any of ``refs`` (in any variant)."""
-    if len(wins) == 1:
-        return wins[0]
+) -> tuple[Prepared, float]:
+    """The window of a sample that best matches any of ``refs`` (in any variant), and its
+    error against them (without the window's cost)."""
     e, _ = error_matrix([w.points for w in wins], refs, [tuple(var_all)] * len(refs), cfg)
+    best = e.min(axis=1)
+    if len(wins) == 1:
+        return wins[0], float(best[0])
     # As the recognizer weighs them; a trimmed window must also be clearly better (20 %).
-    cost = window_cost(e.min(axis=1), np.array([w.trim_cost for w in wins]), cfg)
+    cost = window_cost(best, np.array([w.trim_cost for w in wins]), cfg)
     cost[1:] /= 0.8
-    return wins[int(np.argmin(cost))]
+    k = int(np.argmin(cost))
+    return wins[k], float(best[k])
 
 
 # A training sample whose best window is this many times the median error off its gesture's
@@ -237,23 +247,15 @@ def _best_window(
 OUTLIER_FACTOR = 2.5
 
 
-def _inlier_medoids(
-    d: np.ndarray,
-    k: int,
-    cur: Sequence[Prepared],
-    tpl: Prepared | None,
-    var_all: Sequence[str],
-    cfg: ICPConfig,
-) -> list[int]:
-    """K medoids of ``d`` chosen among the samples that look like the canonical path.
+def _inlier_medoids(d: np.ndarray, k: int, path_err: np.ndarray | None) -> list[int]:
+    """K medoids of ``d`` chosen among the samples that look like the canonical path
+    (``path_err``: each sample's error against it; None: no canonical path, all samples).
 
     k-medoids spends its second medoid on the outliers when there are some; a reference made
     of a half arrow and the lead-out the windows kept matches everything."""
-    if tpl is None or len(cur) <= k:
+    if path_err is None or len(path_err) <= k:
         return k_medoids(d, k)
-    e, _ = error_matrix([p.points for p in cur], [tpl.points], [tuple(var_all)], cfg)
-    et = e[:, 0]
-    inl = np.flatnonzero(et <= OUTLIER_FACTOR * float(np.median(et)))
+    inl = np.flatnonzero(path_err <= OUTLIER_FACTOR * float(np.median(path_err)))
     if len(inl) <= k:
         return k_medoids(d, k)
     sub = k_medoids(d[np.ix_(inl, inl)], k)
@@ -376,9 +378,12 @@ def train_database(
         items_g[:] = items_g[:MAX_TRAINING_SAMPLES]
         cur = [w[0] for _, w in items_g]
         tpl = _template(g, templates, cfg) if cfg.windows else None
+        path_err = None
         if tpl is not None:
             # The canonical path picks each sample's window: lead-ins never seed a medoid.
-            cur = [_best_window(w, [tpl.points], var_all, train_cfg) for _, w in items_g]
+            best = [_best_window(w, [tpl.points], var_all, train_cfg) for _, w in items_g]
+            cur = [p for p, _ in best]
+            path_err = np.array([e for _, e in best])
         rounds = 2 if cfg.windows and len(cur) > 1 and tpl is None else 1
         for rnd in range(rounds):
             pts = [p.points for p in cur]
@@ -390,13 +395,13 @@ def train_database(
             seen[g] = {var_all[k] for k in np.unique(which[off_diag])}
             d = 0.5 * (e + e.T)
             np.fill_diagonal(d, 0.0)
-            chosen[g] = _inlier_medoids(d, per_gesture, cur, tpl, var_all, train_cfg)
+            chosen[g] = _inlier_medoids(d, per_gesture, path_err)
             loo[g] = (d + np.diag(np.full(len(d), np.inf))).min(axis=1)
             if rnd == rounds - 1:
                 break
             meds = [cur[i].points for i in chosen[g]]
             cur = [
-                cur[i] if i in chosen[g] else _best_window(wins, meds, var_all, train_cfg)
+                cur[i] if i in chosen[g] else _best_window(wins, meds, var_all, train_cfg)[0]
                 for i, (_sid, wins) in enumerate(items_g)
             ]
         picked[g] = cur
@@ -430,9 +435,11 @@ def train_database(
                 seen[g] = {var_all[k] for k in np.unique(which[~np.eye(len(pts), dtype=bool)])}
                 d = 0.5 * (e + e.T)
                 np.fill_diagonal(d, 0.0)
-                chosen[g] = _inlier_medoids(
-                    d, per_gesture, picked[g], _template(g, templates, cfg), var_all, train_cfg
-                )
+                tpl = _template(g, templates, cfg)
+                path_err = None
+                if tpl is not None and len(pts) > per_gesture:
+                    path_err = error_matrix(pts, [tpl.points], [var_all], train_cfg)[0][:, 0]
+                chosen[g] = _inlier_medoids(d, per_gesture, path_err)
                 loo[g] = (d + np.diag(np.full(len(d), np.inf))).min(axis=1)
     else:
         share = 0.0
@@ -443,8 +450,6 @@ def train_database(
     if orientation == "auto" and cfg.rotate and len(gestures) > 1:
         merged = _merged_by_rotation(ref_list, train_cfg)
         if merged is not None:
-            from robochat.gestures.icp import ORIENTED_VARIANTS
-
             oriented_meta = dict(meta or {})
             oriented_meta["oriented"] = {"merged": list(merged[:2]), "error": round(merged[2], 6)}
             return train_database(
@@ -546,7 +551,7 @@ def train_database(
             # threshold stays below those that match it best (a near-line can look like a
             # half arrow without costing the square its threshold).
             for r in got:
-                if r.gesture is not None and r.best is not None:  # passed the ratio test
+                if r.best is not None and r.gesture is not None:  # passed the ratio test
                     per[r.best] = min(per.get(r.best, thr), max(r.error * 0.95, MIN_THRESHOLD))
             calib["noise_limited"] = {g: round(v, 6) for g, v in sorted(per.items())}
         threshold = max(thr, MIN_THRESHOLD)
