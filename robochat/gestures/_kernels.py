@@ -238,6 +238,27 @@ if njit is not None:
 if njit is not None:
 
     @njit(cache=True, nogil=True)
+    def _centred(clouds: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Clouds (K, N, >=2) centred: x and y rows (K, N), the centroids (K,) and the sums
+        of squared distances to them (K,)."""
+        k_n, n = clouds.shape[0], clouds.shape[1]
+        px = np.empty((k_n, n))
+        py = np.empty((k_n, n))
+        xb = np.empty(k_n)
+        yb = np.empty(k_n)
+        ss = np.empty(k_n)
+        for k in range(k_n):
+            xb[k] = clouds[k, :, 0].mean()
+            yb[k] = clouds[k, :, 1].mean()
+            s = 0.0
+            for i in range(n):
+                px[k, i] = clouds[k, i, 0] - xb[k]
+                py[k, i] = clouds[k, i, 1] - yb[k]
+                s += px[k, i] * px[k, i] + py[k, i] * py[k, i]
+            ss[k] = s
+        return px, py, xb, yb, ss
+
+    @njit(cache=True, nogil=True)
     def _match(
         windows: np.ndarray, refs: np.ndarray, groups: np.ndarray, use_groups: bool, keep: int, prune: bool,
         penalty: float, threshold: float, iterations: int, max_rot: float, lo_s: float, hi_s: float,
@@ -256,34 +277,9 @@ if njit is not None:
         init_err = np.empty(n_c)
         # Centred coordinates once, in contiguous rows (the (W, R) products are most of the
         # work before pruning).
-        pwx = np.empty((n_w, n))
-        pwy = np.empty((n_w, n))
-        oxb = np.empty(n_w)
-        oyb = np.empty(n_w)
-        nn = np.empty(n_w)
-        for w in range(n_w):
-            oxb[w] = windows[w, :, 0].mean()
-            oyb[w] = windows[w, :, 1].mean()
-            s = 1e-12
-            for i in range(n):
-                pwx[w, i] = windows[w, i, 0] - oxb[w]
-                pwy[w, i] = windows[w, i, 1] - oyb[w]
-                s += pwx[w, i] * pwx[w, i] + pwy[w, i] * pwy[w, i]
-            nn[w] = s
-        qrx = np.empty((n_r, n))
-        qry = np.empty((n_r, n))
-        rxb = np.empty(n_r)
-        ryb = np.empty(n_r)
-        qq = np.empty(n_r)
-        for r in range(n_r):
-            rxb[r] = refs[r, :, 0].mean()
-            ryb[r] = refs[r, :, 1].mean()
-            s = 0.0
-            for i in range(n):
-                qrx[r, i] = refs[r, i, 0] - rxb[r]
-                qry[r, i] = refs[r, i, 1] - ryb[r]
-                s += qrx[r, i] * qrx[r, i] + qry[r, i] * qry[r, i]
-            qq[r] = s
+        pwx, pwy, oxb, oyb, nn = _centred(windows)
+        nn += 1e-12
+        qrx, qry, rxb, ryb, qq = _centred(refs)
         for w in range(n_w):
             for r in range(n_r):
                 a = 0.0
