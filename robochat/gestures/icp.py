@@ -74,9 +74,9 @@ MAX_STRETCH = 1.5
 
 
 # The orientation-sensitive settings (ICPConfig.oriented): on the 3DTCGS mid-air set (pooled,
-# 3 trials, all tests) they took the fast method from 58.8 / 69.6 % to 72.1 / 83.1 % at E = 1 / 3
-# (with lines accepted); the rotation-invariant default fits pen data ($1 logs: 98.2 % at E = 1
-# oriented against 98.9 %).
+# 3 trials, all tests) they took the fast method from 61.0 / 71.7 % to 71.9 / 83.8 % at E = 1 / 3
+# (lines accepted in both); on the $1 logs they score as the default (98.89 / 99.66 %). The
+# diver gestures are drawn in any orientation, so rotation invariance stays the default.
 ORIENTED_ROTATION = 30.0
 ORIENTED_VARIANTS: tuple[str, ...] = ("identity",)
 
