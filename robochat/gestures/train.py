@@ -286,6 +286,30 @@ def _merged_by_rotation(
     return best
 
 
+def _train_oriented(
+    samples: Iterable[Sample] | Mapping[str, Sequence[Observation]],
+    per_gesture: int,
+    cfg: ICPConfig,
+    threshold: float | None,
+    max_ratio: float | None,
+    learn_variants: bool,
+    cross_check: bool,
+    templates: Mapping[str, Sequence[tuple[float, float]]] | None,
+    meta: Mapping[str, object] | None,
+    why: dict[str, object],
+) -> GestureDatabase:
+    """Train again in the image frame (:meth:`ICPConfig.oriented`, identity variant), with
+    ``why`` the vocabulary needs it recorded in ``meta["oriented"]``."""
+    oriented_meta = dict(meta or {})
+    oriented_meta["oriented"] = why
+    return train_database(
+        samples, per_gesture=per_gesture, config=ICPConfig.oriented(method=cfg.method),
+        threshold=threshold, max_ratio=max_ratio, variants=ORIENTED_VARIANTS,
+        learn_variants=learn_variants, cross_check=cross_check, templates=templates,
+        meta=oriented_meta, orientation="invariant",
+    )
+
+
 def train_database(
     samples: Iterable[Sample] | Mapping[str, Sequence[Observation]],
     *,
@@ -314,9 +338,10 @@ def train_database(
     stay, and the cross-check then disables those that merge two gestures. ``templates``: canonical vertex paths that
     define orientation (default: the six gestures of issue 4). Raises :class:`InputError`
     when no gesture has a usable sample. ``orientation="auto"``: when the rotation-invariant
-    frame makes two gestures of the vocabulary nearly identical (a left and a right swipe;
-    references of different gestures within MERGE_FLOOR in the identity variant), the
-    vocabulary tells gestures by direction and the database is trained with
+    frame makes two gestures of the vocabulary nearly identical (references of different
+    gestures within MERGE_FLOOR in the identity variant, or two gestures that are straight
+    lines, as a left and a right swipe), the vocabulary tells gestures by direction and the
+    database is trained with
     :meth:`ICPConfig.oriented` and the identity variant instead (recorded in ``meta``);
     "invariant" never switches.
     """
@@ -352,6 +377,14 @@ def train_database(
         # A vocabulary with straight swipes (3DTCGS's left and right swipes): at least half
         # of a gesture's samples are lines, so lines are gestures here, not degenerate input.
         cfg = replace(cfg, min_aspect=0.0)
+        line_gestures = sorted(g for g, k in lines.items() if 2 * k >= counts[g])
+        if orientation == "auto" and cfg.rotate and len(line_gestures) > 1:
+            # Two line gestures are one shape in the rotation-invariant frame (the 180°
+            # rotation is always admissible): only orientation tells them apart, whether or
+            # not their references happen to fall within MERGE_FLOOR of each other.
+            return _train_oriented(samples, per_gesture, cfg, threshold, max_ratio,
+                                   learn_variants, cross_check, templates, meta,
+                                   {"lines": line_gestures})
         prepared = [(g, sid, _windows(o, cfg)) for g, sid, o in items]
     for g, sid, wins in prepared:
         if isinstance(wins, Rejected):
@@ -450,14 +483,9 @@ def train_database(
     if orientation == "auto" and cfg.rotate and len(gestures) > 1:
         merged = _merged_by_rotation(ref_list, train_cfg)
         if merged is not None:
-            oriented_meta = dict(meta or {})
-            oriented_meta["oriented"] = {"merged": list(merged[:2]), "error": round(merged[2], 6)}
-            return train_database(
-                samples, per_gesture=per_gesture, config=ICPConfig.oriented(method=cfg.method),
-                threshold=threshold, max_ratio=max_ratio, variants=ORIENTED_VARIANTS,
-                learn_variants=learn_variants, cross_check=cross_check, templates=templates,
-                meta=oriented_meta, orientation="invariant",
-            )
+            return _train_oriented(samples, per_gesture, cfg, threshold, max_ratio,
+                                   learn_variants, cross_check, templates, meta,
+                                   {"merged": list(merged[:2]), "error": round(merged[2], 6)})
     allowed: dict[str, set[str]] = {g: set(var_all) for g in gestures}
     decisions: list[Decision] = []
     if learn_variants:

@@ -287,20 +287,50 @@ def test_a_vocabulary_of_swipes_accepts_lines() -> None:
 
 
 def test_training_turns_orientation_sensitive_when_rotation_merges_two_gestures() -> None:
-    # Left and right swipes are one shape in the rotation-invariant frame: training notices
-    # (their references coincide) and trains in the image frame, where they differ.
+    # An L drawn eastwards and the same L turned a quarter are one shape in the
+    # rotation-invariant frame: training notices (their references coincide) and trains in
+    # the image frame, where they differ.
     rng = np.random.default_rng(1)
 
     def drawn(path: list[tuple[int, int]]) -> Observation:
         return polyline_observation(np.asarray(path, float) + rng.normal(0, 0.01, (len(path), 2)))
 
-    paths = {"right": [(0, 0), (1, 0)], "left": [(1, 0), (0, 0)], "corner": [(0, 0), (1, 0), (1, 1)]}
+    paths = {
+        "east": [(0, 0), (2, 0), (2, 1)],
+        "north": [(0, 0), (0, 2), (-1, 2)],
+        "zigzag": [(0, 0), (1, 1), (2, 0), (3, 1)],
+    }
     db = train_database({g: [drawn(p) for _ in range(2)] for g, p in paths.items()})
     assert db.config.rotate is False
-    assert set(db.meta["oriented"]["merged"]) == {"left", "right"}  # type: ignore[index]
+    assert set(db.meta["oriented"]["merged"]) == {"east", "north"}  # type: ignore[index]
     rec = Recognizer(db)
     assert [rec.recognize(drawn(p)).gesture for p in paths.values()] == list(paths)
     # The diver vocabulary has no such pair: rotation invariance stays.
     assert default_database().config.rotate is True
     assert train_database({g: [drawn(p) for _ in range(2)] for g, p in paths.items()},
                           orientation="invariant").config.rotate is True
+
+
+def test_two_line_gestures_train_orientation_sensitive_however_their_references_fall() -> None:
+    # Two straight swipes can only differ by orientation. A swipe that starts with a small
+    # backward jerk (as one 3DTCGS left swipe does) is not within MERGE_FLOOR of the other
+    # swipe point by point, yet both are lines: training goes to the image frame anyway.
+    rng = np.random.default_rng(2)
+
+    def drawn(path: list[tuple[float, float]], wobble: float = 0.003) -> Observation:
+        pts = np.asarray(path, float)
+        return polyline_observation(pts + rng.normal(0, wobble, pts.shape))
+
+    data = {
+        "right": [drawn([(0, 0), (0.5, 0), (1, 0)])],
+        "left": [drawn([(1, 0), (1.15, 0), (0.5, 0), (0, 0)])],
+        "corner": [drawn([(0, 0), (1, 0), (1, 1)], 0.01)],
+    }
+    db = train_database(data)
+    assert db.config.rotate is False
+    assert db.meta["oriented"] == {"lines": ["left", "right"]}
+    rec = Recognizer(db)
+    assert rec.recognize(drawn([(0, 0), (1, 0)])).gesture == "right"
+    assert rec.recognize(drawn([(1, 0), (0, 0)])).gesture == "left"
+    # One line gesture among shapes is no reason: the invariant frame tells it from them.
+    assert train_database({"right": data["right"], "corner": data["corner"]}).config.rotate is True
