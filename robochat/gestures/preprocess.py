@@ -31,6 +31,7 @@ __all__ = [
     "Rejected",
     "prepare",
     "prepare_or_raise",
+    "count_strokes",
     "prepare_windows",
     "resample",
 ]
@@ -41,8 +42,12 @@ MIN_POINTS = 5
 # The minor axis must carry at least this share of the major axis' spread; below, it is a line.
 MIN_ASPECT = 0.07
 # A terminal cut may drop at most this share of the arc length at each end (0.75 for cuts of
-# approaches from outside made simulated near-lines into half arrows: 96 -> 82 % hindsight).
+# approaches from outside made simulated near-lines into half arrows: 96 -> 82 % hindsight)...
 MAX_CUT = 0.4
+# ... except the approach itself: one movement from outside the drawing to its first pause (or
+# from its last pause out) may be up to MAX_APPROACH of the arc (a half arrow is short beside
+# the diver's reach; 0.7 and 0.85 did no better on simulated divers).
+MAX_APPROACH = 0.6
 # Candidate cuts per end besides the track's own end: windows = (1 + CUTS_PER_END) ** 2.
 CUTS_PER_END = 2
 # A window's end is at rest when the card moves at most REST_RATIO x its moving speed over
@@ -50,6 +55,15 @@ CUTS_PER_END = 2
 REST_SPAN = 0.1
 REST_RATIO = 0.5
 UNREST_COST = 1.5
+# Speeds are displacements over a span of time either side of each sample (interpolated, so
+# that frames the detector lost during a fast movement do not look like a pause):
+# PAUSE_SPAN for pauses (two frames at 30 fps), STROKE_SPAN for counting movements.
+PAUSE_SPAN = 0.067
+STROKE_SPAN = 0.035
+# A movement (count_strokes) starts where the speed rises above STROKE_HIGH x the moving speed
+# and ends where it falls below STROKE_LOW x it.
+STROKE_LOW = 0.45
+STROKE_HIGH = 0.7
 
 TimeMode = Literal["time", "arclength"]
 AspectMode = Literal["unit", "keep"]
@@ -416,26 +430,45 @@ def _outside(dropped: np.ndarray, kept: np.ndarray) -> bool:
     return float(np.hypot(out[:, 0], out[:, 1]).max()) > 0.15 * diag
 
 
-def _pause_runs(rel: np.ndarray) -> list[tuple[int, int]]:
-    """Index runs (first, last) where the smoothed speed is below 15 % of the moving speed.
+def _speed(rel: np.ndarray, span: float) -> np.ndarray:
+    """Shape (M,): the speed of a cloud (M, 3) t, x, y at each sample, from its positions
+    ``span`` seconds before and after (linear interpolation, clamped to the track)."""
+    t = rel[:, 0]
+    t0 = np.maximum(t - span, t[0])
+    t1 = np.minimum(t + span, t[-1])
+    dx = np.interp(t1, t, rel[:, 1]) - np.interp(t0, t, rel[:, 1])
+    dy = np.interp(t1, t, rel[:, 2]) - np.interp(t0, t, rel[:, 2])
+    return np.hypot(dx, dy) / np.maximum(t1 - t0, 1e-9)
 
-    Positions are smoothed by a 5-sample moving average (edge-padded, by cumulative sums);
-    the moving speed is the 75th percentile of the speeds.
-    """
-    k = 5
-    m = len(rel)
-    xy = np.empty((m + k - 1, 2))
-    xy[k // 2 : k // 2 + m] = rel[:, 1:3]
-    xy[: k // 2] = rel[0, 1:3]
-    xy[k // 2 + m :] = rel[-1, 1:3]
-    c = np.cumsum(xy, axis=0)
-    sm = np.empty((m, 2))
-    sm[0] = c[k - 1]
-    sm[1:] = c[k:] - c[:-k]
-    d = np.diff(sm, axis=0) / k
-    speed = np.sqrt((d * d).sum(axis=1)) / np.maximum(np.diff(rel[:, 0]), 1e-9)
+
+def _moving_speed(speed: np.ndarray) -> float:
+    """The 75th percentile of the speeds: how fast the card goes when it moves."""
     q = int(0.75 * (len(speed) - 1))
-    moving = float(np.partition(speed, q)[q])
+    return float(np.partition(speed, q)[q])
+
+
+def count_strokes(speed: np.ndarray, moving: float) -> int:
+    """How many movements ``speed`` (shape (S,), the card's speed at each sample) makes: runs
+    above STROKE_HIGH x ``moving`` separated by a fall below STROKE_LOW x it (hysteresis, so
+    that jitter about one level is not a new movement). The paper asks divers to pause at the
+    vertices, and a hand slows at a corner even when it does not stop."""
+    lab = np.where(speed > STROKE_HIGH * moving, 1, np.where(speed < STROKE_LOW * moving, -1, 0))
+    lab = lab[lab != 0]
+    if len(lab) == 0 or moving <= 0:
+        return 0
+    return int(np.count_nonzero((lab[1:] == 1) & (lab[:-1] == -1)) + int(lab[0] == 1))
+
+
+def _pause_runs(rel: np.ndarray) -> list[tuple[int, int]]:
+    """Index runs (first, last) where the speed (over PAUSE_SPAN either side) is below 15 %
+    of the moving speed. Measured in time, not samples, pauses are found alike at any frame
+    rate and across lost frames; with the long approach cuts it took accepted-and-correct on
+    simulated divers from 96.9 / 92.9 / 95.0 % to 98.0 / 95.4 / 95.8 % (three groups of three
+    unseen sets; a 5-sample moving average before). Spans of 0.05 and 0.1 s did worse, mostly
+    through the half arrow's threshold, which one training non-gesture sets."""
+    m = len(rel)
+    speed = _speed(rel, PAUSE_SPAN)[1:]
+    moving = _moving_speed(speed)
     if moving <= 0:
         return []
     slow = np.zeros(m + 2, dtype=np.int8)  # padded with a moving sample at each side
@@ -484,7 +517,10 @@ def _terminal_cuts(
     movement (the start of the last pauses before the final movement) that cut off less than
     MAX_CUT of the arc length. A cut whose dropped part reaches outside the rest of the
     drawing (an approach from elsewhere) drops and costs nothing; one that does not drops and
-    costs the arc fraction, since it may be a stroke of the gesture itself.
+    costs the arc fraction, since it may be a stroke of the gesture itself. The approach
+    proper (the first pause after a single movement from outside, or the last pause before a
+    single movement out) may be longer, up to MAX_APPROACH: bringing the card in is one
+    movement, a gesture's strokes are several.
     """
     per_end = CUTS_PER_END if per_end is None else per_end
     m = len(rel)
@@ -500,17 +536,26 @@ def _terminal_cuts(
     np.cumsum(seg, out=arc[1:])
     total = arc[-1] if arc[-1] > 0 else 1.0
     inner = [r for r in runs if r[0] > 0 and r[1] < m - 1]
-    for _a, b in inner:
+    speed = _speed(rel, STROKE_SPAN) if inner else np.zeros(0)
+    moving = _moving_speed(speed) if inner else 0.0
+    for k, (_a, b) in enumerate(inner):
         f = float(arc[b] / total)
-        if f >= MAX_CUT or len(starts) > per_end:
+        if f >= MAX_APPROACH or len(starts) > per_end:
             break
-        inside = 0.0 if _outside(xy[:b], xy[b:]) else f
+        outside = _outside(xy[:b], xy[b:])
+        # Past MAX_CUT only the approach: the first pause, after one movement from outside.
+        if f >= MAX_CUT and not (k == 0 and outside and count_strokes(speed[: b + 1], moving) <= 1):
+            break
+        inside = 0.0 if outside else f
         starts.append((b, inside, inside))
-    for a, _b in inner[::-1]:
+    for k, (a, _b) in enumerate(inner[::-1]):
         f = float((total - arc[a]) / total)
-        if f >= MAX_CUT or len(ends) > per_end:
+        if f >= MAX_APPROACH or len(ends) > per_end:
             break
-        inside = 0.0 if _outside(xy[a + 1 :], xy[: a + 1]) else f
+        outside = _outside(xy[a + 1 :], xy[: a + 1])
+        if f >= MAX_CUT and not (k == 0 and outside and count_strokes(speed[a:], moving) <= 1):
+            break
+        inside = 0.0 if outside else f
         ends.append((a, inside, inside))
     return starts, ends
 

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from robochat.gestures import GESTURES, ICPConfig, Observation, Recognizer, train_database
+from robochat.gestures import GESTURES, ICPConfig, Observation, Recognizer, default_database, train_database
 from robochat.gestures.preprocess import GestureInputError, prepare, prepare_or_raise, prepare_windows
 
 from ._helpers import gesture_observation, move
@@ -163,3 +163,102 @@ def test_a_track_that_ends_moving_pays_for_keeping_that_end() -> None:
     n = moving[0].raw_count
     cut = [w for w in moving if w.window[1] < n - 1]
     assert cut and min(w.trim_cost for w in cut) == 0.0
+
+
+def _timed(pieces: list[tuple[str, list[tuple[float, float]], float]], fps: float = 30.0,
+           keep: np.ndarray | None = None) -> Observation:
+    """An observation from moves (min-jerk, through the given points) and holds, in pixels
+    (y up); ``keep`` drops the free card's frames where False (lost by the detector)."""
+    from robochat.gestures.simulate import _Timeline
+
+    tl = _Timeline()
+    for kind, pts, seconds in pieces:
+        p = np.asarray(pts, dtype=float)
+        if kind == "move":
+            tl.move(p, seconds)
+        else:
+            tl.hold(p[0], seconds)
+    t = np.arange(int(tl.t * fps) + 1) / fps
+    xy = tl.sample(t)
+    sel = np.ones(len(t), bool) if keep is None else keep[: len(t)]
+    free = np.column_stack([t[sel], 320.0 + xy[sel, 0], 240.0 - xy[sel, 1]])
+    org = np.column_stack([t, np.full(len(t), 100.0), np.full(len(t), 100.0)])
+    return Observation.from_tracks({0: org, 1: free})
+
+
+def test_pauses_are_found_alike_at_any_frame_rate_and_across_lost_frames() -> None:
+    # A half arrow paused briefly at its vertices, between an approach and a lead-out. The
+    # windows start and end at the same instants whether the camera runs at 30 or 60 fps, and
+    # frames lost in the middle of the fast shaft (motion blur) are not a pause.
+    pieces = [
+        ("move", [(-150, -150), (0, 0)], 0.4), ("hold", [(0, 0)], 0.12),
+        ("move", [(0, 0), (200, 0)], 0.5), ("hold", [(200, 0)], 0.12),
+        ("move", [(200, 0), (144, 56)], 0.3), ("hold", [(144, 56)], 0.12),
+        ("move", [(144, 56), (300, 200)], 0.4),
+    ]
+
+    def bounds(obs: Observation) -> np.ndarray:
+        wins = prepare_windows(obs)
+        assert wins
+        t = np.unique(obs.points[obs.points[:, 1] == 1, 0])
+        return np.array(sorted((float(t[w.window[0]]), float(t[w.window[1]])) for w in wins))
+
+    def alike(a: np.ndarray, b: np.ndarray) -> bool:  # the same windows, ends within 50 ms
+        return a.shape == b.shape and bool(np.all(np.abs(a - b) <= 0.05))
+
+    at30 = bounds(_timed(pieces, fps=30.0))
+    assert len(at30) > 1
+    assert alike(at30, bounds(_timed(pieces, fps=60.0)))
+    keep = np.ones(200, bool)
+    keep[17:21] = False  # 0.57-0.7 s: the middle of the shaft
+    assert alike(at30, bounds(_timed(pieces, fps=30.0, keep=keep)))
+
+
+def test_a_long_approach_from_outside_is_cut_when_it_is_one_movement() -> None:
+    # A half arrow (arc 280 px) after a 310 px approach from outside: the approach is 53 %
+    # of the arc, more than MAX_CUT, but it is one movement into the first vertex's pause.
+    half = [
+        ("move", [(0, 0), (200, 0)], 0.5), ("hold", [(200, 0)], 0.3),
+        ("move", [(200, 0), (144, 56)], 0.3), ("hold", [(144, 56)], 0.4),
+    ]
+    one = [("move", [(-220, -220), (0, 0)], 0.5), ("hold", [(0, 0)], 0.3)] + half
+    wins = prepare_windows(_timed(one))
+    assert wins
+    start = int(0.55 * 30)  # into the pause at the first vertex
+    assert any(w.window[0] >= start for w in wins)
+    got = Recognizer(default_database()).recognize(_timed(one))
+    assert got.gesture == "half_arrow", got.reason
+    # The same approach in two movements (a stop on the way) is not one; past MAX_CUT it stays.
+    two = [("move", [(-220, -220), (-110, -110)], 0.3), ("hold", [(-110, -110)], 0.3),
+           ("move", [(-110, -110), (0, 0)], 0.3), ("hold", [(0, 0)], 0.3)] + half
+    wins2 = prepare_windows(_timed(two))
+    assert wins2
+    assert all(w.window[0] < int(0.9 * 30) for w in wins2)
+
+
+@given(
+    st.lists(
+        st.tuples(st.floats(0.0, 360.0), st.floats(80.0, 200.0), st.floats(0.7, 1.3), st.floats(0.0, 0.3)),
+        min_size=1, max_size=5,
+    )
+)
+def test_each_stop_and_go_segment_is_one_movement(segments: list[tuple[float, float, float, float]]) -> None:
+    # A path drawn segment by segment, each a human reach (minimum jerk: from rest to rest)
+    # at speeds within 30 % of each other, with or without a pause between: one movement per
+    # segment, whatever the directions, lengths and pauses. (At 30 fps a stop between two
+    # reaches of under about 0.2 s each falls between frames: hypothesis found 2 x 0.16 s.)
+    from robochat.gestures.preprocess import STROKE_SPAN, _moving_speed, _speed, count_strokes
+
+    pieces: list[tuple[str, list[tuple[float, float]], float]] = [("hold", [(0.0, 0.0)], 0.2)]
+    p = np.zeros(2)
+    for angle, length, pace, pause in segments:
+        q = p + length * np.array([np.cos(np.radians(angle)), np.sin(np.radians(angle))])
+        pieces.append(("move", [tuple(p), tuple(q)], length / (250.0 * pace)))  # >= 0.25 s
+        pieces.append(("hold", [tuple(q)], pause))
+        p = q
+    pieces.append(("hold", [tuple(p)], 0.2))
+    obs = _timed(pieces)
+    pts = obs.points[obs.points[:, 1] == 1]
+    rel = np.column_stack([pts[:, 0], pts[:, 2], -pts[:, 3]])
+    v = _speed(rel, STROKE_SPAN)
+    assert count_strokes(v, _moving_speed(v)) == len(segments)
