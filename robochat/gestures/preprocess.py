@@ -29,9 +29,9 @@ __all__ = [
     "GestureInputError",
     "Prepared",
     "Rejected",
+    "count_strokes",
     "prepare",
     "prepare_or_raise",
-    "count_strokes",
     "prepare_windows",
     "resample",
 ]
@@ -46,7 +46,7 @@ MIN_ASPECT = 0.07
 MAX_CUT = 0.4
 # ... except the approach itself: one movement from outside the drawing to its first pause (or
 # from its last pause out) may be up to MAX_APPROACH of the arc (a half arrow is short beside
-# the diver's reach; 0.7 and 0.85 did no better on simulated divers).
+# the diver's reach; 0.7 and 0.85 did no better on simulated divers, with the old pauses).
 MAX_APPROACH = 0.6
 # Candidate cuts per end besides the track's own end: windows = (1 + CUTS_PER_END) ** 2.
 CUTS_PER_END = 2
@@ -55,9 +55,9 @@ CUTS_PER_END = 2
 REST_SPAN = 0.1
 REST_RATIO = 0.5
 UNREST_COST = 1.5
-# Speeds are displacements over a span of time either side of each sample (interpolated, so
-# that frames the detector lost during a fast movement do not look like a pause):
-# PAUSE_SPAN for pauses (two frames at 30 fps), STROKE_SPAN for counting movements.
+# Speeds are displacements over a span of time either side of each sample (interpolated: the
+# same at any frame rate and across frames the detector lost): PAUSE_SPAN for pauses (two
+# frames at 30 fps), STROKE_SPAN for counting movements.
 PAUSE_SPAN = 0.067
 STROKE_SPAN = 0.035
 # A movement (count_strokes) starts where the speed rises above STROKE_HIGH x the moving speed
