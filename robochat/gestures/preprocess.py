@@ -286,8 +286,7 @@ def prepare_windows(
         if (a, b) != (0, len(rel) - 1) and sa + sb < MAX_CUT
     ]
     if points is not None and rotate:
-        got_w = _normalise_windows(rel, spans, origin, cm, side, int(points), time_mode, aspect, min_aspect)
-        return got_w
+        return _normalise_windows(rel, spans, origin, cm, side, int(points), time_mode, aspect, min_aspect)
     whole = _normalise(rel, origin, cm, side, points, time_mode, aspect, rotate, cap, min_aspect)
     if isinstance(whole, Rejected):
         return whole
@@ -490,9 +489,7 @@ def _unrest(rel: np.ndarray, seg: np.ndarray) -> tuple[float, float]:
     lengths of the track.
     """
     t, xy = rel[:, 0], rel[:, 1:3]
-    steps = seg / np.maximum(np.diff(t), 1e-9)
-    k = int(0.75 * (len(steps) - 1))
-    moving = float(np.partition(steps, k)[k])
+    moving = _moving_speed(seg / np.maximum(np.diff(t), 1e-9))
     if moving <= 0:
         return 0.0, 0.0
     k0 = min(int(np.searchsorted(t, t[0] + REST_SPAN)), len(t) - 1)
@@ -536,15 +533,20 @@ def _terminal_cuts(
     np.cumsum(seg, out=arc[1:])
     total = arc[-1] if arc[-1] > 0 else 1.0
     inner = [r for r in runs if r[0] > 0 and r[1] < m - 1]
-    speed = _speed(rel, STROKE_SPAN) if inner else np.zeros(0)
-    moving = _moving_speed(speed) if inner else 0.0
+    speed: list[np.ndarray] = []  # computed only when a cut past MAX_CUT asks (rarely)
+
+    def one_movement(part: slice) -> bool:
+        if not speed:
+            speed.append(_speed(rel, STROKE_SPAN))
+        return count_strokes(speed[0][part], _moving_speed(speed[0])) <= 1
+
     for k, (_a, b) in enumerate(inner):
         f = float(arc[b] / total)
         if f >= MAX_APPROACH or len(starts) > per_end:
             break
         outside = _outside(xy[:b], xy[b:])
         # Past MAX_CUT only the approach: the first pause, after one movement from outside.
-        if f >= MAX_CUT and not (k == 0 and outside and count_strokes(speed[: b + 1], moving) <= 1):
+        if f >= MAX_CUT and not (k == 0 and outside and one_movement(slice(0, b + 1))):
             break
         inside = 0.0 if outside else f
         starts.append((b, inside, inside))
@@ -553,7 +555,7 @@ def _terminal_cuts(
         if f >= MAX_APPROACH or len(ends) > per_end:
             break
         outside = _outside(xy[a + 1 :], xy[: a + 1])
-        if f >= MAX_CUT and not (k == 0 and outside and count_strokes(speed[a:], moving) <= 1):
+        if f >= MAX_CUT and not (k == 0 and outside and one_movement(slice(a, None))):
             break
         inside = 0.0 if outside else f
         ends.append((a, inside, inside))
