@@ -187,6 +187,7 @@ class Recognizer:
         if not math.isfinite(float(err[b])):
             return Recognition(gesture=None, scores=scores, reason="no reference could be matched")
         cand = b % c0
+        self._dbg = (got, b)
         prep = wins[b // c0]
         best_gesture = db.references[self._ref_idx[cand]].gesture
         runner, runner_err = None, math.inf

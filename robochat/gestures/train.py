@@ -262,6 +262,20 @@ def _inlier_medoids(d: np.ndarray, k: int, path_err: np.ndarray | None) -> list[
     return sorted(int(inl[i]) for i in sub)
 
 
+def _medoids(
+    pts: Sequence[np.ndarray], k: int, path_err: np.ndarray | None, var_all: Sequence[str], cfg: ICPConfig
+) -> tuple[list[int], np.ndarray, set[str]]:
+    """IV-F on one gesture's training clouds (at least two): its K medoids (among path-like
+    samples, :func:`_inlier_medoids`), each sample's leave-one-out error (against its nearest
+    other sample) and the variants in which the samples match each other best."""
+    e, which = error_matrix(pts, pts, [tuple(var_all)] * len(pts), cfg)
+    seen = {var_all[v] for v in np.unique(which[~np.eye(len(pts), dtype=bool)])}
+    d = 0.5 * (e + e.T)
+    np.fill_diagonal(d, 0.0)
+    loo = (d + np.diag(np.full(len(d), np.inf))).min(axis=1)
+    return _inlier_medoids(d, k, path_err), loo, seen
+
+
 # Two references of different gestures this close in the identity variant of the
 # rotation-invariant frame are the same shape drawn in other directions (3DTCGS's left and
 # right swipes: 0.003); the closest different gestures of the $1 logs and of the diver
@@ -423,13 +437,7 @@ def train_database(
             if len(pts) == 1:
                 chosen[g], loo[g] = [0], np.array([np.inf])
                 break
-            e, which = error_matrix(pts, pts, [var_all] * len(pts), train_cfg)
-            off_diag = ~np.eye(len(pts), dtype=bool)
-            seen[g] = {var_all[k] for k in np.unique(which[off_diag])}
-            d = 0.5 * (e + e.T)
-            np.fill_diagonal(d, 0.0)
-            chosen[g] = _inlier_medoids(d, per_gesture, path_err)
-            loo[g] = (d + np.diag(np.full(len(d), np.inf))).min(axis=1)
+            chosen[g], loo[g], seen[g] = _medoids(pts, per_gesture, path_err, var_all, train_cfg)
             if rnd == rounds - 1:
                 break
             meds = [cur[i].points for i in chosen[g]]
@@ -464,16 +472,11 @@ def train_database(
                 pts = [p.points for p in picked[g]]
                 if len(pts) < 2:
                     continue
-                e, which = error_matrix(pts, pts, [var_all] * len(pts), train_cfg)
-                seen[g] = {var_all[k] for k in np.unique(which[~np.eye(len(pts), dtype=bool)])}
-                d = 0.5 * (e + e.T)
-                np.fill_diagonal(d, 0.0)
                 tpl = _template(g, templates, cfg)
                 path_err = None
                 if tpl is not None and len(pts) > per_gesture:
                     path_err = error_matrix(pts, [tpl.points], [var_all], train_cfg)[0][:, 0]
-                chosen[g] = _inlier_medoids(d, per_gesture, path_err)
-                loo[g] = (d + np.diag(np.full(len(d), np.inf))).min(axis=1)
+                chosen[g], loo[g], seen[g] = _medoids(pts, per_gesture, path_err, var_all, train_cfg)
     else:
         share = 0.0
 
@@ -553,6 +556,7 @@ def train_database(
             first_m = next(v for v in VARIANTS if variant(v).mirror and v in allowed[g])
             decisions.append(Decision(g, first_m, g, dist, HANDED_MIN, "handedness"))
 
+    references = tuple(_make_refs(ref_list, allowed, templates, cfg))
     # Acceptance threshold: above nearly all leave-one-out own errors, below every non-gesture.
     finite = np.concatenate([x[np.isfinite(x)] for x in loo.values()]) if loo else np.zeros(0)
     calib: dict[str, object] = {}
@@ -567,7 +571,7 @@ def train_database(
         thr = max(thr, DEFAULT_THRESHOLD if noise else LENIENT_THRESHOLD + float(cfg.direction_weight or 0.0))
         if noise:
             rec_db = GestureDatabase(
-                references=tuple(_make_refs(ref_list, allowed, templates, cfg)),
+                references=references,
                 config=cfg, threshold=math.inf, max_ratio=max_ratio, gestures=gestures,
                 handed=frozenset(handed),
             )
@@ -595,7 +599,7 @@ def train_database(
     }
     info.update(dict(meta or {}))
     return GestureDatabase(
-        references=tuple(_make_refs(ref_list, allowed, templates, cfg)),
+        references=references,
         config=cfg,
         threshold=float(threshold),
         thresholds=per,
