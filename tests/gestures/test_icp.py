@@ -10,7 +10,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from robochat.gestures import ICPConfig
-from robochat.gestures.icp import match_batch
+from robochat.gestures.icp import MatchBatch, match_batch
 from robochat.gestures.preprocess import prepare
 from robochat.gestures.simulate import GESTURE_PATHS
 from robochat.gestures.variants import VARIANTS, apply_variant, compose_variants, variant
@@ -136,6 +136,15 @@ def _stretched(cloud: np.ndarray, axis_deg: float, factor: float) -> np.ndarray:
     return out
 
 
+def _similarity_and_refined(name: str, axis: float, factor: float) -> tuple[float, MatchBatch]:
+    """A gesture's cloud stretched along ``axis``, matched to itself without and with the
+    affine refinement: the similarity's error and the default (refined) match."""
+    ref = _cloud(name)
+    obs = _stretched(ref, axis, factor)
+    rigid = float(match_batch(obs, ref[None], ICPConfig(max_stretch=1.0)).error[0])
+    return rigid, match_batch(obs, ref[None], FAST)
+
+
 # Share of the similarity's error left after the refinement, at most (measured worst on a
 # 3-degree grid of axes: hourglass 1e-13, square 0.25, where nearest points slide along an
 # edge parallel to the stretch; see icp._stretch).
@@ -144,10 +153,7 @@ LEFT_AFTER_STRETCH = {"hourglass": 0.01, "square": 0.35}
 
 @given(axis=st.floats(0, 180), factor=st.floats(1.05, 1.2), name=st.sampled_from(sorted(LEFT_AFTER_STRETCH)))
 def test_bounded_stretch_absorbs_a_habitual_stretch(axis: float, factor: float, name: str) -> None:
-    ref = _cloud(name)
-    obs = _stretched(ref, axis, factor)
-    rigid = match_batch(obs, ref[None], ICPConfig(max_stretch=1.0)).error[0]
-    got = match_batch(obs, ref[None], FAST)
+    rigid, got = _similarity_and_refined(name, axis, factor)
     assert got.error[0] < LEFT_AFTER_STRETCH[name] * rigid + 1e-7
     sv = np.linalg.svd(got.transform[0], compute_uv=False)
     assert sv[0] / sv[1] <= FAST.resolved().max_stretch * (1 + 1e-9)  # type: ignore[operator]
@@ -157,10 +163,7 @@ def test_bounded_stretch_absorbs_a_habitual_stretch(axis: float, factor: float, 
 def test_stretch_never_does_worse_than_the_similarity_nor_mirrors(axis: float, factor: float, name: str) -> None:
     # Nearest points slide along straight strokes and may see only part of a stretch along
     # them (a two along its bars: see icp._stretch), but the refinement never hurts.
-    ref = _cloud(name)
-    obs = _stretched(ref, axis, factor)
-    rigid = match_batch(obs, ref[None], ICPConfig(max_stretch=1.0)).error[0]
-    got = match_batch(obs, ref[None], FAST)
+    rigid, got = _similarity_and_refined(name, axis, factor)
     assert got.error[0] <= rigid * 1.05 + 1e-9
     assert np.linalg.det(got.transform[0]) > 0  # never a reflection: mirrors are variants
 
