@@ -46,8 +46,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", help="write the rows here")
     args = ap.parse_args(argv)
     db = GestureDatabase.load(args.db) if args.db else default_database()
-    rec = Recognizer(db)
-    loose = Recognizer(db, threshold=math.inf)  # the ratio test only, for the ceiling
+    # The ratio test only (no threshold): the database's own decision is this one plus its
+    # thresholds, and the ceiling needs the errors of what passes the ratio test.
+    loose = Recognizer(db, threshold=math.inf, max_ratio=db.max_ratio)
     rows = []
     everything: list[tuple[str, str | None, float, bool]] = []
     with tempfile.TemporaryDirectory(prefix="robochat-sim-") as tmp:
@@ -56,18 +57,18 @@ def main(argv: list[str] | None = None) -> int:
             generate_dataset(root, seed=seed, noise_per_user=10)
             n = right = rejected = wrong = top2 = fa = noise = 0
             for s in iter_dataset(root):
-                got = rec.recognize(s.observation)
                 r = loose.recognize(s.observation)
                 everything.append((s.gesture, r.best, r.error, r.gesture is not None))
+                accepted = r.gesture if r.gesture is not None and r.error <= db.threshold_for(r.gesture) else None
                 if not s.is_gesture:
                     noise += 1
-                    fa += got.gesture is not None
+                    fa += accepted is not None
                     continue
                 n += 1
-                right += got.gesture == s.gesture
-                rejected += got.gesture is None
-                wrong += got.gesture is not None and got.gesture != s.gesture
-                top2 += s.gesture in (got.best, got.runner_up)
+                right += accepted == s.gesture
+                rejected += accepted is None
+                wrong += accepted is not None and accepted != s.gesture
+                top2 += s.gesture in (r.best, r.runner_up)
             rows.append({"seed": seed, "n": n, "correct": right, "rejected": rejected, "wrong": wrong,
                          "top2": top2, "noise": noise, "false_accepts": fa})
     print(f"Machine: {machine()}\n")
