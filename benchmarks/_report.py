@@ -36,8 +36,7 @@ def markdown_table(header: list[str], rows: list[list[object]]) -> str:
     return "\n".join(lines)
 
 
-def write_section(name: str, title: str, *, command: str, machine: str, body: str,
-                  path: Path = PERFORMANCE_MD) -> Path:
+def write_section(name: str, title: str, *, command: str, machine: str, body: str, path: Path = PERFORMANCE_MD) -> Path:
     """Replace (or append) the section ``name`` of the performance page; returns the page path."""
     if not re.fullmatch(r"[a-z0-9_-]+", name):
         raise ValueError(f"section name {name!r}: lower-case letters, digits, '_' and '-' only")
@@ -48,7 +47,10 @@ def write_section(name: str, title: str, *, command: str, machine: str, body: st
     )
     text = path.read_text(encoding="utf-8") if path.exists() else _HEADER
     pattern = re.compile(rf"<!-- BEGIN {re.escape(name)} -->.*?<!-- END {re.escape(name)} -->", re.S)
-    text = pattern.sub(lambda _m: block, text, count=1) if pattern.search(text) else text.rstrip() + "\n\n" + block + "\n"
+    if pattern.search(text):
+        text = pattern.sub(lambda _m: block, text, count=1)
+    else:
+        text = text.rstrip() + "\n\n" + block + "\n"
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(text if text.endswith("\n") else text + "\n", encoding="utf-8")
     return path
