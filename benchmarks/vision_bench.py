@@ -31,12 +31,12 @@ import numpy as np  # noqa: E402
 from _machine import machine as _machine_name  # noqa: E402
 
 from robochat.interpreter import Session  # noqa: E402
+from robochat.live.demo import fig1_script  # noqa: E402
+from robochat.live.stream import TokenStream  # noqa: E402
 from robochat.vision.deck import default_deck  # noqa: E402
-from robochat.vision.demo import fig1_script  # noqa: E402
 from robochat.vision.frontend import FrontEnd  # noqa: E402
 from robochat.vision.markers import MarkerDetector  # noqa: E402
 from robochat.vision.render import SceneRenderer, Script, Water  # noqa: E402
-from robochat.vision.stream import TokenStream  # noqa: E402
 
 MODES = ("classic", "fast", "aruco3")
 

@@ -12,8 +12,8 @@ from robochat.cli import main
 from robochat.errors import DataFileError, SourceError
 from robochat.gestures import GestureDatabase, read_csv
 from robochat.language import load_profile
+from robochat.live.journal import read_journal
 from robochat.vision.deck import load_deck
-from robochat.vision.journal import read_journal
 
 READERS: list[Callable[[Path], Any]] = [read_csv, load_profile, load_deck, read_journal, GestureDatabase.load]
 

@@ -72,7 +72,7 @@ def _summary(res: Any) -> str:
 
 
 def _cmd_watch(args: argparse.Namespace) -> int:
-    from robochat.vision.watch import watch
+    from robochat.live.camera import watch
 
     progress = _Progress("watch", enabled=args.progress if args.progress is not None else sys.stderr.isatty())
     res = watch(
@@ -89,7 +89,7 @@ def _cmd_watch(args: argparse.Namespace) -> int:
 
 
 def _cmd_replay(args: argparse.Namespace) -> int:
-    from robochat.vision.watch import replay
+    from robochat.live.replay import replay
 
     res = replay(
         args.journal_file, database=args.db, backend=args.backend, profile=profile_from_args(args),
@@ -137,7 +137,7 @@ def _cmd_cards(args: argparse.Namespace) -> int:
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
-    from robochat.vision.demo import FIG1, run_demo
+    from robochat.live.demo import FIG1, run_demo
 
     print(f"robochat demo: a diver programs the square patrol of the paper's Fig. 1:\n  {FIG1}")
     print("cards for 4 REPEAT 9 0 ANGLE, the gesture 'two' for the 2, cards for the rest", flush=True)

@@ -3,7 +3,8 @@
 Per frame, :class:`FrontEnd` detects the markers, counts token cards (:mod:`.cards`), follows
 the gesture cards (:mod:`.capture`) and hands finished gestures to the recognizer on a
 worker thread, so a slow recognition never stalls the frames. Cards and gestures are then
-merged back in source-time order before they reach the :class:`~.stream.TokenStream`: a card
+merged back in source-time order before they reach the token sink (a :class:`TokenSink`, in a
+dive the live layer's :class:`~robochat.live.stream.TokenStream`): a card
 counted while a gesture is being captured or recognised waits, if the gesture came first.
 That makes a session deterministic: the same video gives the same tokens, programs and robot
 trace, however fast this machine is.
@@ -20,7 +21,7 @@ import itertools
 from collections.abc import Callable, Sequence
 from concurrent.futures import Future
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -29,12 +30,30 @@ from robochat.vision.capture import CapturedGesture, GestureCapture, Recognition
 from robochat.vision.cards import CardDebouncer, CountedCard
 from robochat.vision.deck import Deck
 from robochat.vision.markers import Detections, MarkerDetector
-from robochat.vision.stream import TokenStream
 
-__all__ = ["FrameInfo", "FrontEnd"]
+__all__ = ["FrameInfo", "FrontEnd", "TokenSink"]
 
 Recognize = Callable[[Observation], Any]
 TokensFor = Callable[[Any], Sequence[str]]
+
+
+class TokenSink(Protocol):
+    """What the front end hands its time-ordered inputs to (the live layer's token stream)."""
+
+    @property
+    def pending(self) -> tuple[str, ...]:
+        """The tokens of the unfinished program (shown on the annotated video)."""
+        ...
+
+    def card(self, t: float, token: str, marker: int = -1, since: float | None = None) -> None: ...
+
+    def gesture(
+        self, t: float, t_start: float, observation: Observation, recognition: Any, tokens: Sequence[str]
+    ) -> None: ...
+
+    def advance(self, t: float) -> None: ...
+
+    def finish(self, t: float) -> None: ...
 
 
 @dataclass(frozen=True, eq=False)
@@ -69,7 +88,7 @@ class FrontEnd:
     def __init__(
         self,
         deck: Deck,
-        stream: TokenStream,
+        stream: TokenSink,
         recognize: Recognize,
         tokens_for: TokensFor,
         *,
@@ -120,7 +139,7 @@ class FrontEnd:
             self._release(t, wait=False)
         return FrameInfo(
             t=t, detections=det, capturing=self.capture.active, counted=tuple(counted),
-            pending=self.stream.composer.pending,
+            pending=self.stream.pending,
         )  # fmt: skip
 
     def drain(self) -> None:

@@ -1,4 +1,4 @@
-"""The vision commands: markers, cards, deck errors, replay, gestures record, demo."""
+"""The vision commands: markers, cards, deck errors, gestures record, rendering."""
 
 from __future__ import annotations
 
@@ -6,15 +6,13 @@ import json
 from pathlib import Path
 
 import cv2
-import numpy as np
 import pytest
 
 from robochat.cli import main
 from robochat.gestures.observation import read_csv
+from robochat.live.demo import fig1_script
 from robochat.vision.deck import default_deck
-from robochat.vision.demo import fig1_script, run_demo
 from robochat.vision.markers import MarkerDetector
-from robochat.vision.watch import watch
 
 
 def test_markers_json_on_real_photographs(datasets, capsys) -> None:
@@ -55,19 +53,6 @@ def test_bad_deck_exits_1_naming_file_and_line(tmp_path: Path, capsys) -> None:
     assert f"{bad}:7" in err and "WIGGLE" in err
 
 
-def test_replay_cli_with_another_database(scenes, shipped_database, tmp_path: Path, capsys) -> None:
-    scene = scenes.get("fig1", fig1_script())
-    watch(scene.path, database=shipped_database, journal=tmp_path / "j.jsonl")
-    db = tmp_path / "db.json"
-    shipped_database.save(db)
-    assert main(["replay", str(tmp_path / "j.jsonl"), "--db", str(db), "--trace", str(tmp_path / "t.jsonl")]) == 0
-    assert "gesture two" in capsys.readouterr().out
-    assert len((tmp_path / "t.jsonl").read_text().splitlines()) == 8
-    (tmp_path / "bad.jsonl").write_text('{"type": "session", "version": 1}\n{"type": "card", "t": 1}\nnot json\n{}\n')
-    assert main(["replay", str(tmp_path / "bad.jsonl"), "--db", str(db)]) == 1
-    assert "bad.jsonl:3" in capsys.readouterr().err
-
-
 def test_gestures_record_writes_one_csv_per_gesture(scenes, tmp_path: Path, capsys) -> None:
     scene = scenes.get("fig1", fig1_script())
     assert main(["gestures", "record", str(scene.path), "--label", "two", "--out", str(tmp_path / "me")]) == 0
@@ -76,14 +61,6 @@ def test_gestures_record_writes_one_csv_per_gesture(scenes, tmp_path: Path, caps
     obs = read_csv(files[0])
     deck = default_deck()
     assert obs.markers == [deck.origin, deck.free] and obs.duration > 1.0
-
-
-def test_demo_yields_fig1_and_writes_its_folder(shipped_database, tmp_path: Path) -> None:
-    res = run_demo(tmp_path / "demo", size=(320, 240), database=shipped_database)
-    assert res.ok
-    for name in ("scene.avi", "annotated.avi", "journal.jsonl", "trace.jsonl", "path.png"):
-        assert (tmp_path / "demo" / name).stat().st_size > 0
-    assert np.asarray(cv2.imread(str(tmp_path / "demo" / "path.png"))).size > 0
 
 
 def test_render_refuses_an_unknown_video_type(tmp_path: Path) -> None:

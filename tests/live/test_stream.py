@@ -11,10 +11,10 @@ import pytest
 from robochat.gestures.observation import Observation
 from robochat.interpreter import RecordingBackend, Session
 from robochat.language import parse_program
+from robochat.live.stream import TokenStream
 from robochat.vision.deck import default_deck
 from robochat.vision.frontend import FrontEnd
 from robochat.vision.markers import Detections, Marker
-from robochat.vision.stream import TokenStream
 
 OBS = Observation(points=np.zeros((0, 4)))
 

@@ -14,9 +14,10 @@ from robochat.gestures import train_database
 from robochat.gestures.simulate import simulate
 from robochat.interpreter import read_trace
 from robochat.language import parse_program
-from robochat.vision.demo import FIG1, fig1_script
+from robochat.live.camera import watch
+from robochat.live.demo import FIG1, fig1_script
+from robochat.live.replay import replay
 from robochat.vision.render import CardShot, GestureShot, Script
-from robochat.vision.watch import replay, watch
 
 
 @pytest.fixture(scope="module")

@@ -37,7 +37,7 @@ from robochat.interpreter import (
     Session,
 )
 from robochat.language import Composer, Program, render_text
-from robochat.vision.feedback import (
+from robochat.live.feedback import (
     ActionEvent,
     CardEvent,
     EStopEvent,
@@ -256,6 +256,11 @@ class TokenStream:
             return
         self._emit(ProgramEvent(t=self.t, status=r.status, program=r.program, text=render_text(ex.plan.program),
                                 message=f"{r.n_done} actions done"))  # fmt: skip
+
+    @property
+    def pending(self) -> tuple[str, ...]:
+        """The tokens of the program being composed."""
+        return self.composer.pending
 
     @property
     def done(self) -> bool:

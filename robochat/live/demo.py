@@ -23,9 +23,10 @@ from robochat.gestures import GestureDatabase
 from robochat.interpreter import read_trace
 from robochat.interpreter.plot import plot_trace
 from robochat.language import Program, parse_program
-from robochat.vision.feedback import VisionEvent
+from robochat.live.camera import watch
+from robochat.live.dive import SessionResult
+from robochat.live.feedback import VisionEvent
 from robochat.vision.render import RenderResult, Script, render_video
-from robochat.vision.watch import SessionResult, watch
 
 __all__ = ["FIG1", "DemoResult", "fig1_script", "run_demo"]
 

@@ -12,8 +12,8 @@ from collections import deque
 import cv2
 import numpy as np
 
+from robochat.live.feedback import EStopEvent, GestureEvent, ProgramEvent, TokenEvent, VisionEvent
 from robochat.vision.deck import Deck
-from robochat.vision.feedback import EStopEvent, GestureEvent, ProgramEvent, TokenEvent, VisionEvent
 from robochat.vision.frontend import FrameInfo
 
 __all__ = ["Annotator"]

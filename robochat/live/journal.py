@@ -20,7 +20,7 @@ from typing import IO, Any
 from robochat.errors import DataFileError
 from robochat.fileio import read_text
 from robochat.jsonl import JsonLinesWriter
-from robochat.vision.feedback import VisionEvent, observation_from_json
+from robochat.live.feedback import VisionEvent, observation_from_json
 
 __all__ = ["JOURNAL_VERSION", "Journal", "JournalInput", "iter_inputs", "read_journal"]
 

@@ -1,0 +1,70 @@
+"""The live layer: a dive wired together from the four parts.
+
+    from robochat.live import watch
+    result = watch("dive.mp4", journal="dive.jsonl", on_event=lambda e: print(e.describe()))
+
+* :class:`TokenStream`: time-ordered cards and gestures -> composer -> robot, and the feedback
+  events (:mod:`.feedback`) that come back.
+* :func:`watch`: a whole session from a video, image folder or camera (needs OpenCV).
+* :func:`replay`: a session again from its :class:`Journal` (no camera, no OpenCV).
+* :func:`run_demo`: ``robochat demo``, the paper's Fig. 1 end to end (needs OpenCV).
+
+``import robochat.live`` does not load OpenCV: :func:`watch`, :func:`run_demo` and ``FIG1``
+are imported on first use.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+from robochat.live.dive import SessionResult, load_database, make_session
+from robochat.live.feedback import (
+    ActionEvent,
+    CardEvent,
+    EStopEvent,
+    GestureEvent,
+    ProgramEvent,
+    ResumeEvent,
+    TokenEvent,
+    VisionEvent,
+)
+from robochat.live.journal import Journal, read_journal
+from robochat.live.replay import replay
+from robochat.live.stream import TokenStream
+
+if TYPE_CHECKING:
+    from robochat.live.camera import watch
+    from robochat.live.demo import FIG1, run_demo
+
+__all__ = [
+    "FIG1",
+    "ActionEvent",
+    "CardEvent",
+    "EStopEvent",
+    "GestureEvent",
+    "Journal",
+    "ProgramEvent",
+    "ResumeEvent",
+    "SessionResult",
+    "TokenEvent",
+    "TokenStream",
+    "VisionEvent",
+    "load_database",
+    "make_session",
+    "read_journal",
+    "replay",
+    "run_demo",
+    "watch",
+]
+
+_CAMERA = {"watch": "robochat.live.camera", "run_demo": "robochat.live.demo", "FIG1": "robochat.live.demo"}
+
+
+def __getattr__(name: str) -> Any:
+    # The camera parts load OpenCV; a replay or a unit test of the stream should not pay for it.
+    module = _CAMERA.get(name)
+    if module is None:
+        raise AttributeError(f"module 'robochat.live' has no attribute {name!r}")
+    import importlib
+
+    return getattr(importlib.import_module(module), name)

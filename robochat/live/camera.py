@@ -1,0 +1,126 @@
+"""The camera side of a dive: frames -> front end -> token stream -> robot.
+
+:func:`watch` opens a source, runs every frame through the :class:`~robochat.vision.frontend.FrontEnd`,
+the token stream and the robot (on the source's clock), and writes the optional annotated video,
+trace and journal. With :mod:`.annotate` and :mod:`.demo`, the only live modules that load OpenCV.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import cv2
+
+from robochat.errors import SourceError
+from robochat.gestures import GestureDatabase, Recognizer, Vocabulary, default_vocabulary
+from robochat.language import Profile, default_profile
+from robochat.live.annotate import Annotator
+from robochat.live.dive import SessionResult, load_database, make_session
+from robochat.live.feedback import VisionEvent
+from robochat.live.journal import Journal
+from robochat.live.stream import TokenStream
+from robochat.vision.deck import Deck, default_deck, load_deck
+from robochat.vision.frontend import FrontEnd
+from robochat.vision.markers import MarkerDetector
+from robochat.vision.sources import Source, open_source
+
+__all__ = ["Progress", "watch"]
+
+Progress = Callable[[int, int | None, float], None]
+
+
+def watch(
+    source: str | Path | int | Source,
+    *,
+    deck: Deck | str | Path | None = None,
+    database: str | Path | GestureDatabase | None = None,
+    vocabulary: Vocabulary | None = None,
+    backend: str | Any | None = None,
+    profile: Profile | None = None,
+    annotate: str | Path | None = None,
+    trace: str | Path | None = None,
+    journal: str | Path | None = None,
+    on_event: Callable[[VisionEvent], None] | None = None,
+    progress: Progress | None = None,
+    fps: float | None = None,
+    hold: float = 0.3,
+    release: float = 0.25,
+    timeout: float = 0.5,
+    detector_mode: str = "fast",
+    threaded: bool = True,
+) -> SessionResult:
+    """Run a source through the whole pipeline; see the module docstring."""
+    prof = profile or default_profile()
+    src = source if isinstance(source, Source) else open_source(source, fps=fps)
+    dk = deck if isinstance(deck, Deck) else (load_deck(deck, profile=prof) if deck else default_deck())
+    db = load_database(database)
+    vocab = vocabulary or default_vocabulary()
+    session = make_session(backend, profile=prof, trace=trace)
+    stream = TokenStream(session)
+    jr = Journal(journal) if journal else None
+    annotator = Annotator(dk) if annotate else None
+    writer: cv2.VideoWriter | None = None
+    if on_event is not None:
+        stream.subscribe(on_event)
+    if jr is not None:
+        jr.header(
+            source=src.name, fps=src.fps, deck=dk.path, dictionary=dk.dictionary,
+            database=str(database) if database is not None and not isinstance(database, GestureDatabase) else None,
+            hold=hold, release=release, timeout=timeout,
+        )  # fmt: skip
+        stream.subscribe(jr.event, first=True)
+    if annotator is not None:
+        stream.subscribe(annotator.on_event)
+    recognizer = Recognizer(db)
+    front = FrontEnd(
+        dk, stream, recognizer.recognize, vocab.tokens_for,
+        detector=MarkerDetector(dk.dictionary, mode=detector_mode),  # type: ignore[arg-type]
+        frame_interval=src.frame_interval, hold=hold, release=release, timeout=timeout, threaded=threaded,
+    )  # fmt: skip
+    total = getattr(src, "frame_count", None)
+    started = time.perf_counter()
+    frames = 0
+    try:
+        for frame in src:
+            info = front.process(frame.image, frame.t)
+            frames += 1
+            if annotator is not None and annotate is not None:
+                if writer is None:
+                    writer = _video_writer(Path(annotate), src.fps, frame.image.shape[1], frame.image.shape[0])
+                writer.write(annotator.draw(frame.image, info))
+            if progress is not None:
+                progress(frames, total, frame.t)
+        front.drain()
+        if jr is not None:
+            jr.write({"type": "end", "t": float(front.t), "frames": frames})
+        stream.finish(front.t)
+    except KeyboardInterrupt:
+        # Ctrl-C is an operator's e-stop: stop the robot at once, keep the journal, then quit.
+        stream.estop(front.t, "interrupted (Ctrl-C)")
+        raise
+    finally:
+        src.close()
+        if writer is not None:
+            writer.release()
+        session.close()
+        if jr is not None:
+            jr.close()
+    return SessionResult(
+        frames=frames, duration=front.t, programs=tuple(stream.programs), events=tuple(stream.events),
+        pose=session.pose, elapsed=time.perf_counter() - started, session=session,
+    )  # fmt: skip
+
+
+def _video_writer(path: Path, fps: float, w: int, h: int) -> cv2.VideoWriter:
+    fourcc = {".avi": "MJPG", ".mp4": "mp4v"}.get(path.suffix.lower())
+    if fourcc is None:
+        raise SourceError(f"{path}: the annotated video must be .avi (MJPG) or .mp4 (mp4v)")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    code = cv2.VideoWriter_fourcc(*fourcc)  # type: ignore[attr-defined]
+    writer = cv2.VideoWriter(str(path), code, fps, (w, h))
+    if not writer.isOpened():
+        raise SourceError(f"{path}: cannot write a {fourcc} video here")
+    return writer

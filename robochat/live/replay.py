@@ -1,0 +1,81 @@
+"""Replaying a session from its journal.
+
+:func:`replay` re-runs a journal's inputs through the same :class:`~.stream.TokenStream` a live
+session uses: its cards as they were counted, its gestures re-recognised from their stored
+observations, possibly with another gesture database. It needs no camera.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from robochat.errors import DataFileError
+from robochat.gestures import GestureDatabase, Recognizer, Vocabulary, default_vocabulary
+from robochat.language import Profile
+from robochat.live.dive import SessionResult, load_database, make_session
+from robochat.live.feedback import VisionEvent
+from robochat.live.journal import Journal, iter_inputs, read_journal
+from robochat.live.stream import TokenStream
+
+__all__ = ["replay"]
+
+
+def replay(
+    path: str | Path,
+    *,
+    database: str | Path | GestureDatabase | None = None,
+    vocabulary: Vocabulary | None = None,
+    backend: str | Any | None = None,
+    profile: Profile | None = None,
+    trace: str | Path | None = None,
+    journal: str | Path | None = None,
+    on_event: Callable[[VisionEvent], None] | None = None,
+) -> SessionResult:
+    """Re-run a journal: its cards as counted, its gestures re-recognised (see the module docstring)."""
+    records = read_journal(path)
+    head = records[0]
+    db = load_database(database)
+    vocab = vocabulary or default_vocabulary()
+    recognizer = Recognizer(db)
+    session = make_session(backend, profile=profile, trace=trace)
+    stream = TokenStream(session)
+    jr = Journal(journal) if journal else None
+    if on_event is not None:
+        stream.subscribe(on_event)
+    if jr is not None:
+        jr.header(**{k: v for k, v in head.items() if k not in ("type", "version")}, replay_of=str(path))
+        stream.subscribe(jr.event, first=True)
+    started = time.perf_counter()
+    t_end = 0.0
+    frames = 0
+    try:
+        for item in iter_inputs(records):
+            rec = item.record
+            t_end = max(t_end, item.t)
+            if item.type == "card":
+                token = rec.get("token")
+                if not isinstance(token, str):
+                    raise DataFileError(f"a card record at t={item.t} has no token", path=str(path))
+                stream.card(item.t, token, int(rec.get("marker", -1)), float(rec.get("since", item.t)))
+            elif item.type == "gesture":
+                if item.observation is None:
+                    raise DataFileError(f"the gesture at t={item.t} has no observation", path=str(path))
+                result = recognizer.recognize(item.observation)
+                tokens = tuple(vocab.tokens_for(result)) if result else ()
+                stream.gesture(item.t, float(rec.get("t_start", item.t)), item.observation, result, tokens)
+            else:  # end
+                frames = int(rec.get("frames", 0))
+                if jr is not None:
+                    jr.write({"type": "end", "t": item.t, "frames": frames})
+        stream.finish(t_end)
+    finally:
+        session.close()
+        if jr is not None:
+            jr.close()
+    return SessionResult(
+        frames=frames, duration=t_end, programs=tuple(stream.programs), events=tuple(stream.events),
+        pose=session.pose, elapsed=time.perf_counter() - started, session=session,
+    )  # fmt: skip
