@@ -7,36 +7,23 @@ import os
 import signal
 import sys
 from types import FrameType
+from typing import Any
 
-from robochat.cli.language import add_profile_option, profile_from_args
-from robochat.fileio import read_text
+from robochat.cli._output import print_json, read_program, shown_name
+from robochat.cli.language import add_json_option, add_profile_option, profile_from_args
 from robochat.interpreter.backend import BackendSpecError, load_backend
 from robochat.interpreter.events import ActionFinished, ActionStarted, Event, ProgramEmergencyStopped
-from robochat.interpreter.model import ORIGIN
-from robochat.interpreter.plan import Plan, plan_program
+from robochat.interpreter.execution import RunResult
+from robochat.interpreter.model import Pose
+from robochat.interpreter.plan import Plan
+from robochat.interpreter.script import plan_script
 from robochat.interpreter.session import Session
-from robochat.interpreter.trace import TraceWriter
-from robochat.language import check_program, parse
+from robochat.interpreter.trace import TraceWriter, trace_record
+from robochat.language import parse
 from robochat.language.nodes import Script
 from robochat.language.profile import Profile
 
 __all__ = ["register"]
-
-
-def _plans(script: Script, profile: Profile, source: str, filename: str) -> list[Plan]:
-    """Plan every program of a file in order, as one session would run them."""
-    macros: dict = {}
-    params = profile.defaults()
-    pose = ORIGIN
-    plans = []
-    for prog in script.programs:
-        check_program(prog, profile=profile, macros=macros, source=source, filename=filename)
-        plan = plan_program(
-            prog, profile=profile, macros=macros, params=params, pose=pose, source=source, filename=filename
-        )
-        plans.append(plan)
-        macros, params, pose = dict(plan.macros_after), dict(plan.params_after), plan.end_pose
-    return plans
 
 
 def _totals(plans: list[Plan]) -> str:
@@ -51,11 +38,44 @@ def _fmt_params(params: dict[str, float]) -> str:
     return " ".join(f"{k}={v:g}" for k, v in params.items())
 
 
+def _plans(path: str, profile: Profile) -> tuple[Script, str, list[Plan]]:
+    """Read, parse and plan a whole file: refused before anything moves (``-``: stdin)."""
+    name = shown_name(path)
+    text = read_program(path)
+    script = parse(text, profile=profile, filename=name)
+    return script, text, plan_script(script, profile=profile, source=text, filename=name)
+
+
+def _plan_json(name: str, plans: list[Plan]) -> dict[str, Any]:
+    """The plan as JSON: each program's totals and its ``planned`` actions, with the trace's keys
+    (``seq`` and times counted over the whole file, as ``run`` would write them)."""
+    seq, t0 = 0, 0.0
+    programs = []
+    for k, plan in enumerate(plans, 1):
+        actions = [trace_record(seq + a.seq, a.command, t0 + a.t_start, t0 + a.t_end, a.pose) for a in plan]
+        programs.append({"program": k, **plan.totals(), "planned": actions})
+        seq += len(plan)
+        t0 += plan.duration
+    totals = {
+        "programs": len(plans),
+        "actions": seq,
+        "duration": t0,
+        "max_depth": max((p.max_depth for p in plans), default=0.0),
+        "distance": sum(p.distance for p in plans),
+    }
+    return {"file": name, "programs": programs, "totals": totals}
+
+
 def _plan(args: argparse.Namespace) -> int:
     profile = profile_from_args(args)
-    text = read_text(args.file, "the program")
-    script = parse(text, profile=profile, filename=args.file)
-    plans = _plans(script, profile, text, args.file)
+    _script, _text, plans = _plans(args.file, profile)
+    if args.json:
+        out = _plan_json(shown_name(args.file), plans)
+        if args.totals:
+            for prog in out["programs"]:
+                del prog["planned"]
+        print_json(out)
+        return 0
     seq, t0 = 0, 0.0
     out = sys.stdout
     for k, plan in enumerate(plans, 1):
@@ -76,6 +96,28 @@ def _plan(args: argparse.Namespace) -> int:
     return 0
 
 
+def _run_json(
+    name: str, session: Session, script: Script, results: list[RunResult], args: argparse.Namespace
+) -> dict[str, Any]:
+    """The summary of ``run --json``: how each program ended and where the robot is."""
+    ran = [r.to_json() for r in results]
+    failed = next((r.status for r in results if not r.ok), None)
+    # a program not run at all was refused by a latched e-stop
+    status = failed or ("finished" if len(results) == len(script.programs) else "estopped")
+    return {
+        "file": name,
+        "ok": status == "finished",
+        "status": status,
+        "programs": len(script.programs),
+        "ran": ran,
+        "actions": session.actions,
+        "time": session.time,
+        "pose": Pose(*session.pose).as_dict(),
+        "trace": args.trace,
+        "plot": args.plot,
+    }
+
+
 def _printer(quiet: bool, starts: bool):  # type: ignore[no-untyped-def]
     def show(ev: Event) -> None:
         if quiet and isinstance(ev, ActionStarted | ActionFinished):
@@ -89,7 +131,8 @@ def _printer(quiet: bool, starts: bool):  # type: ignore[no-untyped-def]
 
 def _run(args: argparse.Namespace) -> int:
     profile = profile_from_args(args)
-    text = read_text(args.file, "the program")
+    name = shown_name(args.file)
+    script, text, _ = _plans(args.file, profile)  # refuse the whole file before anything moves
     if args.backend == "sim":
         backend = load_backend("sim", realtime=args.realtime, time_scale=args.time_scale)
     else:
@@ -98,8 +141,6 @@ def _run(args: argparse.Namespace) -> int:
         if os.getcwd() not in sys.path:  # let `module:Class` name a module next to the user
             sys.path.insert(0, os.getcwd())
         backend = load_backend(args.backend)
-    script = parse(text, profile=profile, filename=args.file)
-    _plans(script, profile, text, args.file)  # refuse the whole file before anything moves
     keep = args.plot is not None
     trace = TraceWriter(args.trace, keep=keep) if args.trace else (TraceWriter(keep=True) if keep else None)
     session = Session(backend, profile=profile, trace=trace)
@@ -109,7 +150,8 @@ def _run(args: argparse.Namespace) -> int:
         if isinstance(ev, ProgramEmergencyStopped):
             stopped.append(ev.t)
 
-    session.subscribe(_printer(args.quiet, starts=getattr(backend, "clock", "real") != "simulated"))
+    if not args.json:  # stdout holds the JSON summary alone
+        session.subscribe(_printer(args.quiet, starts=getattr(backend, "clock", "real") != "simulated"))
     session.subscribe(note_stop)
 
     def on_sigint(signum: int, frame: FrameType | None) -> None:
@@ -119,6 +161,7 @@ def _run(args: argparse.Namespace) -> int:
 
     previous = signal.signal(signal.SIGINT, on_sigint)
     status = 0
+    results: list[RunResult] = []
     try:
         with session:
             for prog in script.programs:
@@ -126,11 +169,12 @@ def _run(args: argparse.Namespace) -> int:
                     print("emergency stop latched: the remaining programs do not run", file=sys.stderr)
                     status = 1
                     break
-                ex = session.run_async(session.plan(prog, source=text, filename=args.file))
+                ex = session.run_async(session.plan(prog, source=text, filename=name))
                 while ex.wait(0.05) is None:  # short waits: SIGINT is handled on this thread
                     pass
                 result = ex.result
                 assert result is not None
+                results.append(result)
                 if not result.ok:
                     print(f"error: {result.error}", file=sys.stderr)
                     status = 1
@@ -140,10 +184,13 @@ def _run(args: argparse.Namespace) -> int:
     if args.plot is not None and trace is not None:
         from robochat.interpreter.plot import plot_trace
 
-        plot_trace(trace.records, args.plot, title=os.path.basename(args.file),
+        plot_trace(trace.records, args.plot, title=os.path.basename(name),
                    stopped_at=stopped[0] if stopped else None)  # fmt: skip
-        print(f"plot: {args.plot}")
-    if status == 0:
+        if not args.json:
+            print(f"plot: {args.plot}")
+    if args.json:
+        print_json(_run_json(name, session, script, results, args))
+    elif status == 0:
         n = session.actions
         print(f"done: {n} action{'' if n == 1 else 's'}, {session.time:.2f} s")
     return status
@@ -152,13 +199,14 @@ def _run(args: argparse.Namespace) -> int:
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     """Add ``plan`` and ``run``."""
     p = sub.add_parser("plan", help="expand a RoboChat file into actions, with times, poses and totals")
-    p.add_argument("file", metavar="FILE")
+    p.add_argument("file", metavar="FILE", help="a program file; - reads standard input")
     p.add_argument("--totals", action="store_true", help="print only the totals of each program")
+    add_json_option(p)
     add_profile_option(p)
     p.set_defaults(func=_plan)
 
     p = sub.add_parser("run", help="run a RoboChat file on a robot backend (the simulator by default)")
-    p.add_argument("file", metavar="FILE")
+    p.add_argument("file", metavar="FILE", help="a program file; - reads standard input")
     p.add_argument("--trace", metavar="OUT.jsonl", help="write one JSON line per executed action")
     p.add_argument("--plot", metavar="OUT.png", help="draw the path (top view, depth over time)")
     p.add_argument("--backend", default="sim", metavar="sim|module:Class",
@@ -167,5 +215,6 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--time-scale", type=float, default=1.0, metavar="X",
                    help="with --realtime: run X times faster than real time")  # fmt: skip
     p.add_argument("--quiet", action="store_true", help="print program events only, not every action")
+    add_json_option(p)
     add_profile_option(p)
     p.set_defaults(func=_run)

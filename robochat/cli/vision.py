@@ -54,6 +54,23 @@ class _Progress:
         print(("\r" + end + " " * 20) if self.tty else end, file=sys.stderr, flush=True)
 
 
+def _dictionary(name: str) -> str:
+    """``--dict``: a bad value is a usage error (exit 2), like every bad option value."""
+    from robochat.vision.markers import dictionary_size
+
+    try:
+        dictionary_size(name)
+    except InputError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
+    return name
+
+
+def _label(text: str) -> str:
+    if not text or "/" in text or "\\" in text or text.startswith("."):
+        raise argparse.ArgumentTypeError(f"{text!r}: expected a gesture name such as 'triangle' (or '_noise')")
+    return text
+
+
 def _printer(quiet: bool) -> Any:
     def show(ev: Any) -> None:
         if ev.kind != "card" and not quiet:  # cards are echoed by their token line
@@ -113,7 +130,8 @@ def _cmd_markers(args: argparse.Namespace) -> int:
         if image is None:
             raise SourceError(f"{name}: cannot read as an image (corrupt or unsupported)")
         det = detector.detect(image)
-        report.append({"file": name, "dictionary": args.dict, "markers": [m.to_dict() for m in det.markers]})
+        markers = [{k: v for k, v in m.to_dict().items() if k != "t"} for m in det.markers]  # a still has no time
+        report.append({"file": name, "dictionary": args.dict, "markers": markers})
         if not args.json:
             print(f"{name}: {len(det.markers)} marker(s) of {args.dict}")
             for m in det.markers:
@@ -177,8 +195,6 @@ def _cmd_record(args: argparse.Namespace) -> int:
     from robochat.vision.markers import MarkerDetector
     from robochat.vision.sources import open_source
 
-    if not args.label or "/" in args.label or args.label.startswith("."):
-        raise InputError(f"--label {args.label!r}: expected a gesture name such as 'triangle' (or '_noise')")
     deck = load_deck(args.deck) if args.deck else default_deck()
     src = open_source(args.source, fps=args.fps)
     detector = MarkerDetector(deck.dictionary)
@@ -238,7 +254,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 
     p = sub.add_parser("markers", help="print the markers found in still images")
     p.add_argument("images", nargs="+", metavar="IMAGE")
-    p.add_argument("--dict", default="DICT_APRILTAG_36h11", metavar="NAME", help="marker dictionary (OpenCV name)")
+    p.add_argument("--dict", default="DICT_APRILTAG_36h11", type=_dictionary, metavar="NAME",
+                   help="marker dictionary (OpenCV name)")  # fmt: skip
     p.add_argument(
         "--detector", choices=("fast", "classic", "aruco3"), default="fast", help="marker detector mode (default fast)"
     )
@@ -274,7 +291,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         return
     p = add_gesture_command("record", "record gestures from a video, image folder or camera: one CSV each")
     p.add_argument("source", metavar="SOURCE", help="a video file, a folder of images, or a camera index")
-    p.add_argument("--label", required=True, metavar="NAME", help="the gesture drawn (folder name, e.g. triangle)")
+    p.add_argument("--label", required=True, type=_label, metavar="NAME",
+                   help="the gesture drawn (folder name, e.g. triangle)")  # fmt: skip
     p.add_argument("--out", required=True, metavar="DIR", help="writes DIR/NAME/01.csv ... (DIR: a user's folder)")
     p.add_argument("--deck", metavar="D", help="card deck TOML naming the gesture cards")
     p.add_argument("--fps", type=float, help="frame rate of an image folder (default 15)")

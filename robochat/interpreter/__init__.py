@@ -2,7 +2,8 @@
 
 * :class:`Session`: parameters and macros that persist across programs, the e-stop, events,
   the trace; runs programs inline, on a worker thread, or stepped by an external clock.
-* :func:`plan_program` / :class:`Plan`: the expansion and the safety envelope.
+* :func:`plan_program` / :class:`Plan`: the expansion and the safety envelope;
+  :func:`plan_script`: every program of a file, in order, as a session would run them.
 * Backends: the :class:`Backend` protocol, :class:`SimRobot`, :class:`RecordingBackend`,
   :class:`FailingBackend`, :func:`load_backend`.
 * :class:`EStop`: the out-of-band emergency stop.
@@ -24,6 +25,7 @@ from robochat.interpreter.execution import Execution, RunResult
 from robochat.interpreter.model import ORIGIN, Command, Pose, advance
 from robochat.interpreter.plan import Plan, PlannedAction, plan_program
 from robochat.interpreter.recording import Call, FailingBackend, RecordingBackend
+from robochat.interpreter.script import plan_script
 from robochat.interpreter.session import Session
 from robochat.interpreter.sim import SimRobot
 from robochat.interpreter.trace import TRACE_KEYS, TraceWriter, read_trace, trace_record
@@ -57,6 +59,7 @@ __all__ = [
     "advance",
     "load_backend",
     "plan_program",
+    "plan_script",
     "read_trace",
     "trace_record",
 ]

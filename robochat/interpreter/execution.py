@@ -17,7 +17,7 @@ from __future__ import annotations
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from robochat.errors import EmergencyStopped, ExecutionError
 from robochat.interpreter.estop import EStop
@@ -67,6 +67,20 @@ class RunResult:
     @property
     def n_started(self) -> int:
         return self.n_done + (1 if self.cut else 0)
+
+    def to_json(self) -> dict[str, Any]:
+        """This result as a JSON object (``error``: its message, or None)."""
+        return {
+            "program": self.program,
+            "status": self.status,
+            "n_planned": self.n_planned,
+            "n_done": self.n_done,
+            "t_start": self.t_start,
+            "t_end": self.t_end,
+            "pose": Pose(*self.pose).as_dict(),
+            "cut": self.cut,
+            "error": str(self.error) if self.error is not None else None,
+        }
 
     def raise_for_status(self) -> RunResult:
         if self.error is not None:
@@ -375,4 +389,3 @@ class Execution:
 
     def __repr__(self) -> str:
         return f"<Execution program={self.program} state={self.state} actions={len(self.plan)}>"
-
