@@ -12,11 +12,16 @@ it the first time) and leaves every other section alone:
 
 from __future__ import annotations
 
+import argparse
+import math
 import re
+import shlex
+import sys
+from collections.abc import Sequence
 from datetime import date
 from pathlib import Path
 
-__all__ = ["PERFORMANCE_MD", "markdown_table", "write_section"]
+__all__ = ["PERFORMANCE_MD", "add_write_option", "invocation", "markdown_table", "sig", "write_section"]
 
 PERFORMANCE_MD = Path(__file__).resolve().parents[1] / "docs" / "performance.md"
 
@@ -27,6 +32,30 @@ table regenerates it, with `--write`). The machine is named in each section: fig
 2-core machine vary by tens of percent between runs, so speed is given as ratios against a peer
 measured in the same run.
 """
+
+
+def add_write_option(parser: argparse.ArgumentParser) -> None:
+    """The ``--write`` flag every benchmark takes (its tables into docs/performance.md)."""
+    parser.add_argument("--write", action="store_true", help="also write the tables into docs/performance.md")
+
+
+def invocation(argv: Sequence[str] | None = None) -> str:
+    """The command line that ran this benchmark, as a reader would type it from the checkout."""
+    script = Path(sys.argv[0]).resolve()
+    try:
+        shown = script.relative_to(PERFORMANCE_MD.parents[1]).as_posix()
+    except ValueError:
+        shown = script.name
+    args = list(sys.argv[1:] if argv is None else argv)
+    return shlex.join(["python", shown, *args])
+
+
+def sig(x: float, digits: int = 3) -> str:
+    """``x`` to ``digits`` significant figures, never in exponent form (12345 -> "12,300", 0.01234 -> "0.0123")."""
+    if not math.isfinite(x) or x == 0:
+        return f"{x:g}"
+    places = digits - 1 - math.floor(math.log10(abs(x)))
+    return f"{round(x, places):,.{max(0, places)}f}"
 
 
 def markdown_table(header: list[str], rows: list[list[object]]) -> str:

@@ -21,7 +21,10 @@ peer rejects anything, so their false accepts count every non-gesture.
 
 Also ``default-db``: the shipped default database evaluated on unseen simulated divers.
 
-Usage: ``python benchmarks/gesture_accuracy.py [--trials 3] [--quick] [--json out.json]``.
+Usage: ``python benchmarks/gesture_accuracy.py [--trials 3] [--quick] [--json out.json] [--write]``.
+``--write`` puts the tables into docs/performance.md, one section per dataset family run
+(``gesture_accuracy-dollar``, ``gesture_accuracy-midair``, ``gesture_accuracy-sim``), so the
+families can be run with different settings for the slow recognisers.
 The data are unpacked into a temporary folder (never into the repository).
 """
 
@@ -45,6 +48,7 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from _machine import machine  # noqa: E402
+from _report import add_write_option, invocation, markdown_table, sig, write_section  # noqa: E402
 from dollar1 import dollar1_trainer, stroke_of  # noqa: E402
 
 from robochat.gestures.evaluate import Classifier, Guess, Summary, icp_trainer, run_protocol  # noqa: E402
@@ -141,9 +145,17 @@ def trainers() -> dict[str, Any]:
 
 def row(dataset: str, e: str, name: str, s: Summary, seconds: float) -> dict[str, Any]:
     return {
-        "dataset": dataset, "E": e, "recognizer": name, "top1": s.top1, "top2": s.top2, "n": s.n,
-        "rejected": s.rejected, "false_accepts": s.false_accepts,
-        "noise": sum(1 for r in s.records if not r.is_gesture), "ms_median": s.ms_median, "seconds": seconds,
+        "dataset": dataset,
+        "E": e,
+        "recognizer": name,
+        "top1": s.top1,
+        "top2": s.top2,
+        "n": s.n,
+        "rejected": s.rejected,
+        "false_accepts": s.false_accepts,
+        "noise": sum(1 for r in s.records if not r.is_gesture),
+        "ms_median": s.ms_median,
+        "seconds": seconds,
     }
 
 
@@ -161,6 +173,71 @@ def table(rows: Sequence[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
+NAMES = {
+    "ours-fast": "ours (default)",
+    "ours-oriented": "ours, `--oriented`",
+    "ours-paper": "ours, the paper's method",
+    "dollar1": "clean-room $1",
+    "dollarpy": "dollarpy ($P)",
+    "default-db": "shipped default database",
+}
+FAMILIES = {
+    "dollar": ("$1 unistroke logs", {"dollar": "$1 logs, 15 groups"}),
+    "midair": ("3DTCGS mid-air set", {"midair": "3DTCGS, all 26 classes", "midair-2d": "3DTCGS, 18 planar classes"}),
+    "sim": ("simulated divers", {"sim": "simulated divers (seed 7)", "sim-unseen": "unseen divers (seed 1000)"}),
+}
+
+
+def pivot(rows: Sequence[dict[str, Any]], labels: dict[str, str]) -> str:
+    """Top-1 (n) per dataset and E in rows, one column per recogniser, then the median times."""
+    names = list(dict.fromkeys(r["recognizer"] for r in rows))
+    cell = {(r["dataset"], r["E"], r["recognizer"]): r for r in rows}
+    out = []
+    for dname, label in labels.items():
+        for e in dict.fromkeys(r["E"] for r in rows if r["dataset"] == dname):
+            cells = []
+            for name in names:
+                r = cell.get((dname, e, name))
+                extra = f", rejected {100 * r['rejected']:.1f} %" if r and r["rejected"] else ""
+                if r and r["noise"]:
+                    extra += f", {r['false_accepts']}/{r['noise']} non-gestures accepted"
+                cells.append(f"{100 * r['top1']:.2f} % ({r['n']}{extra})" if r else "")
+            out.append([f"{label}, E={e}" if e != "-" else label, *cells])
+        times = [
+            " / ".join(sig(cell[(dname, e, n)]["ms_median"], 2) for e in ("1", "3", "-") if (dname, e, n) in cell)
+            for n in names
+        ]
+        if any(times):
+            out.append([f"{label}: ms per recognition (median{', E=1 / E=3' if dname != 'sim-unseen' else ''})",
+                        *times])  # fmt: skip
+    return markdown_table(["top-1 (n tests)", *(NAMES.get(n, n) for n in names)], out)
+
+
+def write_families(rows: Sequence[dict[str, Any]], args: argparse.Namespace, argv: Sequence[str] | None) -> None:
+    """One section of docs/performance.md per dataset family present in ``rows``."""
+    for family, (title, labels) in FAMILIES.items():
+        mine = [r for r in rows if r["dataset"] in labels]
+        if not mine:
+            continue
+        slow = ", ".join(sorted(SLOW & {r["recognizer"] for r in mine}))
+        setting = f"trials: {args.trials}, tests per gesture and trial: {args.max_tests or 'all remaining'}"
+        if slow:
+            setting += f" ({slow}: {args.slow_trials} trials, {args.slow_max_tests} tests per gesture and trial)"
+        es = " and ".join(args.templates.split(","))
+        intro = (
+            f"The $1 paper's user-dependent protocol at E = {es} training samples per gesture, {setting}"
+            + ("; pooled over users (one sample per user and gesture)" if family == "midair" else "")
+            + ". All recognisers in the same run; neither peer rejects anything. Cells: top-1 accuracy (tests)."
+        )
+        if family == "sim":
+            intro += (" Simulated divers: 6 divers x 6 gestures x 10 samples and 5 non-gestures each; the shipped "
+                      "database is evaluated on a seed it was not trained on.")  # fmt: skip
+        body = f"{intro}\n\n{pivot(mine, labels)}\n\nEvery row of the run:\n\n{table(mine)}"
+        path = write_section(f"gesture_accuracy-{family}", f"Gesture accuracy: {title}", command=invocation(argv),
+                             machine=machine(), body=body)  # fmt: skip
+        print(f"wrote {path}", file=sys.stderr)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--trials", type=int, default=3, help="trials per user and E (default 3; the paper used 100)")
@@ -173,6 +250,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="1 trial, 1 test per gesture: a few minutes")
     ap.add_argument("--json", metavar="FILE", help="also write the rows as JSON")
     ap.add_argument("--progress", action=argparse.BooleanOptionalAction, default=sys.stderr.isatty())
+    add_write_option(ap)
     args = ap.parse_args(argv)
     if args.quick:
         args.trials, args.max_tests = 1, 1
@@ -232,6 +310,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(table(rows))
     if args.json:
         Path(args.json).write_text(json.dumps({"machine": machine(), "rows": rows}, indent=1) + "\n")
+    if args.write:
+        write_families(rows, args, argv)
     return 0
 
 

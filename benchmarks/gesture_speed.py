@@ -16,7 +16,8 @@ With numba installed (``pip install '.[fast]'``) the refinement loop is compiled
 Every number is a median over the observations of the best of ``--repeats`` rounds; ratios
 are against $1 measured on the same observations in the same run.
 
-Usage: ``python benchmarks/gesture_speed.py [--repeats 3] [--quick] [--json out.json]``.
+Usage: ``python benchmarks/gesture_speed.py [--repeats 3] [--quick] [--json out.json] [--write]``
+(``--write``: the tables into docs/performance.md).
 """
 
 from __future__ import annotations
@@ -43,6 +44,7 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from _machine import machine  # noqa: E402
+from _report import add_write_option, invocation, markdown_table, sig, write_section  # noqa: E402
 from dollar1 import DollarOne, stroke_of  # noqa: E402
 
 from robochat.gestures import (  # noqa: E402  # noqa: E402
@@ -98,6 +100,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--quick", action="store_true", help="fewer observations and table rows")
     ap.add_argument("--json", type=Path, help="also write the numbers here")
+    add_write_option(ap)
     args = ap.parse_args(argv)
     reps = args.repeats
     n_obs = 4 if args.quick else 10
@@ -136,6 +139,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{'clean-room $1, 6 templates':42s} {6:10d} {t_dollar6:8.3f} {1.0:7.2f}")
     out["six"] = {name: {"ms": ms, "candidates": c, "x_dollar": ms / t_dollar6} for name, ms, c in rows}
     out["six"]["dollar1"] = {"ms": t_dollar6, "candidates": 6, "x_dollar": 1.0}  # type: ignore[index]
+    table_rows = [[name.strip(), c, sig(ms), sig(ms / t_dollar6)] for name, ms, c in rows]
+    table_rows.append(["clean-room $1, 6 templates (peer)", 6, sig(t_dollar6), "1"])
 
     # 2. 16 gestures, E = 3, on the $1 logs (when the shared datasets are present).
     shared = Path(os.environ.get("ROBOCHAT_DATASETS", str(ROOT.parent / "shared" / "datasets")))
@@ -168,8 +173,21 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{'ours (fast), all 8 variants':42s} {len(r16all._refs):10d} {t16all:8.3f} {t16all / t16d:7.2f}")
         print(f"{'ours (fast), learnt variants, numpy loop':42s} {len(r16._refs):10d} {t16np:8.3f} {t16np / t16d:7.2f}")
         print(f"{'clean-room $1, 48 templates':42s} {48:10d} {t16d:8.3f} {1.0:7.2f}")
-        out["sixteen"] = {"ours_ms": t16, "ours_all_variants_ms": t16all, "ours_numpy_ms": t16np, "dollar1_ms": t16d,
-                          "candidates": len(r16._refs), "ratio": t16 / t16d}
+        table_rows += [
+            ["16 gestures, E=3 database ($1 logs, s02 medium), learnt variants", len(r16._refs), sig(t16),
+             sig(t16 / t16d)],
+            ["  same, all 8 variants", len(r16all._refs), sig(t16all), sig(t16all / t16d)],
+            ["  same, learnt variants, numpy loop", len(r16._refs), sig(t16np), sig(t16np / t16d)],
+            ["clean-room $1, 48 templates (peer)", 48, sig(t16d), "1"],
+        ]  # fmt: skip
+        out["sixteen"] = {
+            "ours_ms": t16,
+            "ours_all_variants_ms": t16all,
+            "ours_numpy_ms": t16np,
+            "dollar1_ms": t16d,
+            "candidates": len(r16._refs),
+            "ratio": t16 / t16d,
+        }
     else:
         print("\n2. skipped: the shared $1 logs are not present")
 
@@ -184,16 +202,31 @@ def main(argv: list[str] | None = None) -> int:
         cfg = ICPConfig(points=n, windows=False)
         row = {}
         for k in ks:
-            db = all_variants(train_database({g: v[:k] for g, v in train.items()}, per_gesture=k, config=cfg,
-                                             threshold=1.0, learn_variants=False, cross_check=False))
+            db = all_variants(
+                train_database(
+                    {g: v[:k] for g, v in train.items()},
+                    per_gesture=k,
+                    config=cfg,
+                    threshold=1.0,
+                    learn_variants=False,
+                    cross_check=False,
+                )
+            )
             row[str(6 * k)] = median_ms(Recognizer(db, threshold=np.inf).recognize, few, reps)
         table[str(n)] = row
         print(f"{n:<26d}" + "".join(f"{row[str(6 * k)]:9.3f}" for k in ks))
     paper_row = {}
     for k in ks[:3]:
-        db = all_variants(train_database({g: v[:k] for g, v in train.items()}, per_gesture=k,
-                                         config=ICPConfig(method="paper"), threshold=1.0,
-                                         learn_variants=False, cross_check=False))
+        db = all_variants(
+            train_database(
+                {g: v[:k] for g, v in train.items()},
+                per_gesture=k,
+                config=ICPConfig(method="paper"),
+                threshold=1.0,
+                learn_variants=False,
+                cross_check=False,
+            )
+        )
         paper_row[str(6 * k)] = median_ms(Recognizer(db, threshold=np.inf).recognize, few[:6], 1)
     print(f"{'paper (observed points)':26s}" + "".join(f"{paper_row[str(6 * k)]:9.3f}" for k in ks[:3]))
     out["growth"] = table
@@ -201,6 +234,27 @@ def main(argv: list[str] | None = None) -> int:
     print(f"\n$1 (6 templates) on the same machine: {t_dollar6:.3f} ms")
     if args.json:
         args.json.write_text(json.dumps(out, indent=1))
+    if args.write:
+        compiled = "numba installed" if _kernels.match() is not None else "numba not installed: numpy loop only"
+        body = "\n".join([
+            f"Median per observation of the best of {reps} rounds, one core (BLAS threads pinned to 1), {compiled}; "
+            f"{len(test)} simulated-diver observations (seed 99). Each ratio is against the clean-room $1 "
+            "(`benchmarks/dollar1.py`) timed on the same observations in the same run: the six-gesture rows against "
+            "$1 with 6 templates, the 16-gesture rows against $1 with their 48. Targets: ≤ 1 ms for the six "
+            "gestures with all 8 variants; no slower than $1 on the 16 gestures.\n",
+            markdown_table(["recogniser", "candidates", "ms / observation", "x $1"],
+                           [[r[0].replace("  same", "same"), *r[1:]] for r in table_rows]),
+            "\nGrowth (fast method, all 8 variants, one window, trained from the simulator), ms per observation; "
+            "the last row is the paper's method on the observed points.\n",
+            markdown_table(["points \\ references", *(str(6 * k) for k in ks)],
+                           [[n, *(sig(table[str(n)][str(6 * k)]) for k in ks)] for n in sizes]
+                           + [["paper (observed points)", *(sig(paper_row[str(6 * k)]) for k in ks[:3]),
+                               *([""] * (len(ks) - 3))]]),
+        ])  # fmt: skip
+        path = write_section(
+            "gesture_speed", "Gesture recognition speed", command=invocation(argv), machine=out["machine"], body=body
+        )  # type: ignore[arg-type]
+        print(f"wrote {path}")
     return 0
 
 

@@ -1,6 +1,7 @@
 """Interpreter benchmarks: dry-run throughput, plan time, e-stop latency.
 
-Run: ``python benchmarks/interpreter_bench.py`` (``--quick`` for a smoke run). Prints the
+Run: ``python benchmarks/interpreter_bench.py [--quick] [--write]`` (``--quick`` for a smoke run,
+``--write`` to put the table into docs/performance.md). Prints the
 machine, then medians over repeats; each figure comes with a peer measured in the same run (a
 bare loop doing the same kinematics, the parser on the same text) so the ratios mean something
 on a noisy machine.
@@ -25,6 +26,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from _machine import machine  # noqa: E402
+from _report import add_write_option, invocation, markdown_table, sig, write_section  # noqa: E402
 
 from robochat.interpreter import Session, SimRobot, plan_program  # noqa: E402
 from robochat.interpreter.model import ORIGIN, advance  # noqa: E402
@@ -46,7 +48,7 @@ def pct(xs: list[float], q: float) -> float:
     return xs[min(len(xs) - 1, int(round(q / 100 * (len(xs) - 1))))]
 
 
-def bench_throughput(repeats: int) -> None:
+def bench_throughput(repeats: int) -> list[list[object]]:
     prof = wide_profile()
     prog = parse_program(BIG, profile=prof)
     plan_s, run_s, both_s, peer_s = [], [], [], []
@@ -87,9 +89,18 @@ def bench_throughput(repeats: int) -> None:
     print(f"  run a ready plan                 {n / r:12,.0f} actions/s  ({r * 1e3:.0f} ms)")
     print(f"  peer: bare advance() loop        {n / q:12,.0f} actions/s  ({q * 1e3:.0f} ms)")
     print(f"  ratio end to end / bare loop     {q / b:.2f}")
+    peer = f"bare `advance()` loop: {sig(n / q)} actions/s"
+    return [
+        [f"dry run, {n:,} actions, `Session.run(program)` end to end", f"{sig(n / b)} actions/s", peer,
+         f"{q / b:.2f}", "≥ 200,000 actions/s"],
+        ["plan only", f"{sig(n / p)} actions/s", peer, f"{q / p:.2f}", ""],
+        ["plan only, no loop-iteration replay (GOTO_DEPTH in the loop)", f"{sig(n / sl)} actions/s", peer,
+         f"{q / sl:.2f}", ""],
+        ["run a ready plan", f"{sig(n / r)} actions/s", peer, f"{q / r:.2f}", ""],
+    ]  # fmt: skip
 
 
-def bench_plan_10k(repeats: int) -> None:
+def bench_plan_10k(repeats: int) -> list[list[object]]:
     unit = "1 DURATION MOVE_FORWARD 9 0 ANGLE TURN_LEFT 2 SPEED RESET "  # 10 tokens
     text = unit * 1000
     assert len(text.split()) == 10_000
@@ -106,6 +117,9 @@ def bench_plan_10k(repeats: int) -> None:
     print(f"10,000-token program ({len(plan):,} actions, median of {repeats}):")
     print(f"  plan_program                     {pl * 1e3:8.2f} ms")
     print(f"  peer: parse_program              {pa * 1e3:8.2f} ms   (plan / parse = {pl / pa:.2f})")
+    return [
+        ["plan a 10,000-token program", f"{pl * 1e3:.1f} ms", f"parsing it: {pa * 1e3:.0f} ms", f"{pl / pa:.3f}", ""]
+    ]
 
 
 class _TimedSim(SimRobot):
@@ -129,7 +143,7 @@ class _TimedSim(SimRobot):
         super().stop()
 
 
-def bench_estop(triggers: int) -> None:
+def bench_estop(triggers: int) -> list[list[object]]:
     sim = _TimedSim()
     session = Session(sim)
     plan = session.plan("6 0 DURATION HOVER")  # a minute-long action: always mid-action
@@ -168,6 +182,17 @@ def bench_estop(triggers: int) -> None:
     _row("trigger -> stop() entered", to_stop, "   (target p99 <= 1000 us)")
     _row("trigger -> perform() returned", to_return, "   (target p99 <= 20000 us)")
     _row("peer: Event.set -> thread awake", peer, "")
+    floor = f"`Event.set()` → waiting thread awake: p50 {pct(peer, 50) * 1e6:.0f} µs, p99 {pct(peer, 99) * 1e6:.0f} µs"
+    return [
+        [f"e-stop trigger → `stop()` entered, real-time simulator mid-action, {triggers} triggers", _us(to_stop),
+         floor, f"{pct(to_stop, 99) / pct(peer, 99):.2f}", "p99 ≤ 1 ms"],
+        ["e-stop trigger → `perform()` returned", _us(to_return), floor, f"{pct(to_return, 99) / pct(peer, 99):.2f}",
+         "p99 ≤ 20 ms"],
+    ]  # fmt: skip
+
+
+def _us(xs: list[float]) -> str:
+    return f"p50 {pct(xs, 50) * 1e6:.0f} µs, p99 {pct(xs, 99) * 1e6:.0f} µs"
 
 
 def _row(label: str, xs: list[float], note: str) -> None:
@@ -177,11 +202,20 @@ def _row(label: str, xs: list[float], note: str) -> None:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer repeats (a smoke run)")
+    add_write_option(ap)
     args = ap.parse_args()
     print(f"machine: {machine()}")
-    bench_throughput(2 if args.quick else 7)
-    bench_plan_10k(2 if args.quick else 7)
-    bench_estop(100 if args.quick else 1000)
+    repeats = 2 if args.quick else 7
+    rows = bench_throughput(repeats) + bench_plan_10k(repeats) + bench_estop(100 if args.quick else 1000)
+    if args.write:
+        header = ["measure", "result", "peer, same run", "ratio", "target"]
+        body = (
+            f"Medians of {repeats} repeats. Ratio: the peer's time over ours for throughput (1.00 would be as fast "
+            "as the bare kinematic loop), ours over the peer's for plan time and latency (p99 against p99).\n\n"
+            + markdown_table(header, rows)
+        )
+        path = write_section("interpreter", "Interpreter", command=invocation(), machine=machine(), body=body)
+        print(f"wrote {path}")
 
 
 if __name__ == "__main__":

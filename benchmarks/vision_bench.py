@@ -3,6 +3,7 @@
     python benchmarks/vision_bench.py            # full run (about a minute)
     python benchmarks/vision_bench.py --quick    # fewer repeats and frames
     python benchmarks/vision_bench.py --json out.json
+    python benchmarks/vision_bench.py --write    # the tables into docs/performance.md
 
 1. Throughput: frames per second of the whole front end (marker detection, card debouncing,
    gesture capture, the time-ordered merge, the composer and the robot on the video clock;
@@ -12,7 +13,9 @@
    repeats.
 2. Detection rate: the fraction of rendered frames (one card, random pose, the underwater
    model) in which the card is found, against the marker's side in pixels, lens blur and
-   sensor noise, for the default (classic) detector and OpenCV's ArUco3 mode.
+   sensor noise, for the three detector modes.
+3. Real photographs (the shared marker-images, when present): markers found per mode against
+   the ids their README lists.
 """
 
 from __future__ import annotations
@@ -29,6 +32,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import cv2  # noqa: E402
 import numpy as np  # noqa: E402
 from _machine import machine as _machine_name  # noqa: E402
+from _report import add_write_option, invocation, markdown_table, write_section  # noqa: E402
 
 from robochat.interpreter import Session  # noqa: E402
 from robochat.live.demo import fig1_script  # noqa: E402
@@ -126,10 +130,77 @@ def detection_rates(n: int) -> dict[str, list[dict[str, float]]]:
     return out
 
 
+# The ids each photograph holds, from ../shared/datasets/marker-images/README.md (with the dictionary).
+PHOTOS: dict[str, tuple[str | None, int]] = {
+    "swat_IMG_0612.jpg": (None, 1),
+    "swat_IMG_0615.jpg": (None, 1),
+    "swat_clipboard00.png": (None, 20),
+    "ocvc_singlemarkersoriginal.jpg": ("DICT_6X6_250", 6),
+    "ocvc_choriginal.jpg": ("DICT_6X6_250", 17),
+}
+
+
+def photographs() -> list[dict[str, object]]:
+    """Markers found in the real photographs by each mode (empty without the shared datasets)."""
+    import os
+
+    root = Path(os.environ.get("ROBOCHAT_DATASETS", Path(__file__).resolve().parents[2] / "shared" / "datasets"))
+    rows: list[dict[str, object]] = []
+    for name, (dictionary, listed) in PHOTOS.items():
+        path = root / "marker-images" / name
+        image = cv2.imread(str(path)) if path.is_file() else None
+        if image is None:
+            continue
+        row: dict[str, object] = {"photo": name, "listed": listed}
+        for mode in MODES:
+            det = MarkerDetector(dictionary, mode=mode) if dictionary else MarkerDetector(mode=mode)  # type: ignore[arg-type]
+            row[mode] = len(det.detect(image).ids)
+        rows.append(row)
+    return rows
+
+
+def _write(report: dict[str, object], repeats: int, n: int) -> Path:
+    thr = report["throughput"]
+    assert isinstance(thr, dict)
+    rows = [
+        [size, f"**{mode}** (default)" if mode == "fast" else mode, f"{r['detect_ms']:.2f}", f"{r['frontend_ms']:.2f}",
+         f"{r['fps']:.0f}", f"{r['frontend_over_detect']:.2f}", f"{r['time_vs_classic']:.2f}"]
+        for size, res in thr.items() for mode, r in res.items()
+    ]  # fmt: skip
+    body = [
+        f"Whole front end (detection, debouncing, gesture capture with the shipped database on its worker thread, "
+        f"merge, composer, simulated robot), frames rendered into memory first so decoding is excluded; the "
+        f"rendered Fig. 1 scene, medians of {repeats} runs with the modes interleaved. Peer in the same run: the "
+        f"`classic` detector (OpenCV's default settings); `front/detect` compares the whole front end with "
+        f"detection alone.\n",
+        markdown_table(["frame", "detector", "detection ms", "front end ms", "fps", "front/detect", "time vs classic"],
+                       rows),
+        f"\nDetection rate: the fraction of {n} rendered 640x480 frames (one card, random pose, underwater model) "
+        "in which the card is found.\n",
+    ]  # fmt: skip
+    det = report["detection"]
+    assert isinstance(det, dict)
+    drows = []
+    for axis, points in det.items():
+        for r in points:
+            cond = {"side": f"side {r['side_px']:.0f} px (blur 0.9, noise 5)",
+                    "blur": f"blur σ {r['blur']:.1f} px (48 px card)",
+                    "noise": f"noise σ {r['noise']:.0f} grey levels (48 px card)"}[axis]  # fmt: skip
+            drows.append([cond, *(f"{r[m]:.2f}" for m in MODES)])
+    body.append(markdown_table(["condition", *MODES], drows))
+    photos = report.get("photographs") or []
+    if photos:
+        body.append("\nReal photographs (`../shared/datasets/marker-images`): markers found, of those listed.\n")
+        prow = [[f"`{r['photo']}`", r["listed"], *(r[m] for m in MODES)] for r in photos]  # type: ignore[index]
+        body.append(markdown_table(["photograph", "listed", *MODES], prow))
+    return write_section("vision", "Vision front end", command=invocation(), machine=machine(), body="\n".join(body))
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--json", metavar="OUT")
+    add_write_option(ap)
     args = ap.parse_args()
     repeats, step, n = (3, 3, 20) if args.quick else (7, 1, 60)
     print(f"machine: {machine()}")
@@ -150,10 +221,19 @@ def main() -> int:
     for axis, rows in rates.items():
         print(f"  against {axis}:")
         for row in rows:
-            print(f"    side {row['side_px']:5.0f} px  blur {row['blur']:4.1f}  noise {row['noise']:4.1f}   "
-                  + "   ".join(f"{m} {row[m]:5.2f}" for m in MODES))
+            print(
+                f"    side {row['side_px']:5.0f} px  blur {row['blur']:4.1f}  noise {row['noise']:4.1f}   "
+                + "   ".join(f"{m} {row[m]:5.2f}" for m in MODES)
+            )
+    report["photographs"] = photos = photographs()
+    if photos:
+        print("\nreal photographs: markers found (listed)")
+        for r in photos:
+            print(f"  {r['photo']:32} listed {r['listed']:3}   " + "   ".join(f"{m} {r[m]:3}" for m in MODES))
     if args.json:
         Path(args.json).write_text(json.dumps(report, indent=2))
+    if args.write:
+        print(f"wrote {_write(report, repeats, n)}")
     return 0
 
 
