@@ -13,7 +13,7 @@ from typing import Any
 from robochat.errors import SourceError
 from robochat.interpreter.model import ORIGIN, Pose
 
-__all__ = ["plot_trace"]
+__all__ = ["plot_trace", "trace_figure"]
 
 # One colour per kind of motion, read from the pose change (so a user's actions get one too).
 _KIND_COLOURS = {
@@ -57,6 +57,27 @@ def plot_trace(
 
     ``stopped_at`` (session time, s) marks an emergency stop on the depth panel.
     """
+    import matplotlib.pyplot as plt
+
+    fig = trace_figure(records, start=start, title=title, stopped_at=stopped_at)
+    out = Path(path)
+    try:
+        fig.savefig(out, facecolor=fig.get_facecolor())
+    except OSError as exc:
+        raise SourceError(f"{out}: cannot write the plot ({exc.strerror or exc})") from exc
+    finally:
+        plt.close(fig)
+    return out
+
+
+def trace_figure(
+    records: Sequence[Mapping[str, Any]],
+    *,
+    start: Pose = ORIGIN,
+    title: str = "RoboChat run",
+    stopped_at: float | None = None,
+) -> Any:
+    """The matplotlib figure of :func:`plot_trace` (Agg backend; close it when done)."""
     import matplotlib
 
     matplotlib.use("Agg", force=True)
@@ -98,9 +119,7 @@ def plot_trace(
         elif kind == "vertical":
             top.plot(b.x, b.y, "o", ms=7, color=_KIND_COLOURS["vertical"], zorder=4)
             spot = (round(b.x, 3), round(b.y, 3))
-            labelled.setdefault(spot, []).append(
-                f"{rec['seq']} {_short(str(rec['action']))} {b.depth:g} m"
-            )
+            labelled.setdefault(spot, []).append(f"{rec['seq']} {_short(str(rec['action']))} {b.depth:g} m")
     span = max(max(xs) - min(xs), max(ys) - min(ys), 1.0)
     spots = list(labelled.items())
     step = max(1, len(spots) // _MAX_LABELS)
@@ -173,21 +192,14 @@ def plot_trace(
     side.set_xlim(t0, tmax + 0.02 * (tmax - t0))
     side.set_xlabel("time (s)")
     side.set_ylabel("depth (m)")
-    side.set_title("Depth over time (shaded: what each action does)", fontsize=10, pad=70)
+    # Matplotlib lifts the title above the action labels on the top axis by itself; an extra pad
+    # would float it up to the figure's title, away from its own panel.
+    side.set_title("Depth over time (shaded: what each action does)", fontsize=10)
     side.legend(
         handles=[Patch(color=c, alpha=0.35, label=k) for k, c in _KIND_COLOURS.items()],
         loc="upper center", bbox_to_anchor=(0.5, -0.11), ncol=4, fontsize=8, frameon=False,
     )  # fmt: skip
 
-    dist = sum(
-        math.dist((a.x, a.y, a.depth), (b.x, b.y, b.depth)) for a, b in zip(poses, poses[1:], strict=False)
-    )
+    dist = sum(math.dist((a.x, a.y, a.depth), (b.x, b.y, b.depth)) for a, b in zip(poses, poses[1:], strict=False))
     fig.suptitle(f"{title}: {n} actions, {ts[-1] - t0:.1f} s, {dist:.2f} m travelled", fontsize=12)
-    out = Path(path)
-    try:
-        fig.savefig(out, facecolor=fig.get_facecolor())
-    except OSError as exc:
-        raise SourceError(f"{out}: cannot write the plot ({exc.strerror or exc})") from exc
-    finally:
-        plt.close(fig)
-    return out
+    return fig

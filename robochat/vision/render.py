@@ -10,23 +10,27 @@ sensor noise and a slow camera drift. Videos are MJPG ``.avi`` or mp4v ``.mp4`` 
 headless OpenCV wheel has no H.264 encoder), or a folder of PNG frames.
 
 Everything is drawn from one seeded generator: the same script and seed give the same video.
+The script's types live in :mod:`robochat.vision.script`, the video writer in
+:mod:`robochat.vision.video`; both are re-exported here.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Iterator, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Iterator
+from dataclasses import dataclass
 from pathlib import Path
 
 import cv2
 import numpy as np
 
-from robochat.errors import InputError, SourceError
+from robochat.errors import InputError
 from robochat.gestures.simulate import SimulatedDiver, simulate, simulate_noise
 from robochat.vision.deck import Deck, default_deck
 from robochat.vision.markers import marker_image
+from robochat.vision.script import CardShot, GestureShot, RenderResult, Script, Water
+from robochat.vision.video import write_video
 
 __all__ = [
     "CardShot",
@@ -38,104 +42,6 @@ __all__ = [
     "render_video",
     "write_video",
 ]
-
-
-@dataclass(frozen=True)
-class Water:
-    """How the water and the camera spoil the picture.
-
-    ``transmission`` is the fraction of each B, G, R channel that survives the path through
-    the water (red goes first); what is lost is replaced by the ``haze`` colour (BGR),
-    which also lowers contrast. ``blur`` is the lens blur (Gaussian sigma, px at 640 px
-    width), ``noise`` the sensor noise (std, grey levels), ``drift`` the camera's slow
-    wander (px at 640 px width), ``motion_blur`` the exposure as a fraction of a frame.
-    """
-
-    transmission: tuple[float, float, float] = (0.80, 0.70, 0.38)
-    haze: tuple[float, float, float] = (150.0, 118.0, 40.0)
-    blur: float = 0.9
-    noise: float = 5.0
-    drift: float = 12.0
-    motion_blur: float = 0.5
-    snow: int = 40
-
-    @classmethod
-    def clear(cls) -> Water:
-        """A swimming pool: little cast, no haze, no noise (for measurements)."""
-        return cls(transmission=(1.0, 1.0, 1.0), haze=(0, 0, 0), blur=0.0, noise=0.0, drift=0.0, snow=0)
-
-
-@dataclass(frozen=True)
-class CardShot:
-    """A token card held up from ``t`` for ``duration`` seconds."""
-
-    token: str
-    t: float
-    duration: float
-
-
-@dataclass(frozen=True)
-class GestureShot:
-    """A gesture (or a non-gesture, ``gesture="_noise"`` with a ``kind``) drawn from ``t``."""
-
-    gesture: str
-    t: float
-    duration: float
-    options: tuple[tuple[str, object], ...] = ()
-    kind: str | None = None
-
-
-@dataclass
-class Script:
-    """What the diver shows, built step by step; the cursor ``t`` advances as you add.
-
-    ``hold`` is how long each card is held up, ``gap`` the pause between showings (longer
-    than the card debouncer's release, so a repeated card counts twice), ``settle`` the
-    pause after a gesture (longer than the capture timeout).
-    """
-
-    hold: float = 0.7
-    gap: float = 0.4
-    settle: float = 0.8
-    t: float = 0.5
-    shots: list[CardShot | GestureShot] = field(default_factory=list)
-
-    def cards(self, text: str, *, hold: float | None = None, gap: float | None = None) -> Script:
-        for word in text.split():
-            h = self.hold if hold is None else hold
-            self.shots.append(CardShot(word.upper(), self.t, h))
-            self.t += h + (self.gap if gap is None else gap)
-        return self
-
-    def gesture(self, name: str, **options: object) -> Script:
-        """Draw ``name`` with the simulated diver; options go to ``simulate`` (e.g. rotation_deg)."""
-        # The drawing takes as long as the simulated diver needs: the renderer moves later shots.
-        self.shots.append(GestureShot(name, self.t, 0.0, tuple(sorted(options.items()))))
-        return self
-
-    def noise(self, kind: str = "scribble", **options: object) -> Script:
-        """Draw a non-gesture (scribble, near_line, circle, spiral, wander) with the gesture cards."""
-        self.shots.append(GestureShot("_noise", self.t, 0.0, tuple(sorted(options.items())), kind=kind))
-        return self
-
-    def pause(self, seconds: float) -> Script:
-        self.t += seconds
-        return self
-
-
-@dataclass(frozen=True)
-class RenderResult:
-    """What was rendered: the frame count and the shots with their final times."""
-
-    path: Path
-    frames: int
-    fps: float
-    size: tuple[int, int]
-    shots: tuple[CardShot | GestureShot, ...]
-
-    @property
-    def duration(self) -> float:
-        return self.frames / self.fps
 
 
 @dataclass(frozen=True, eq=False)
@@ -301,7 +207,7 @@ class SceneRenderer:
                         roll=float(rng.normal(0, 8)), yaw=float(rng.normal(0, 12)),
                         pitch=float(rng.normal(0, 10)), arm_from=arm,
                     )
-                )
+                )  # fmt: skip
             end = float(drawing.observation.points[:, 0].max())
             duration = end - t0
             self.shots.append(dataclasses.replace(shot, t=t0, duration=duration))
@@ -335,7 +241,7 @@ class SceneRenderer:
         spots = [
             (lo[0] - half[0] - 4, mid), (hi[0] + half[0] + 4, mid),
             ((lo[0] + hi[0]) / 2, hi[1] + half[1] + 4), ((lo[0] + hi[0]) / 2, lo[1] - half[1] - 4),
-        ]
+        ]  # fmt: skip
         inside = [p for p in spots if edge[0] <= p[0] <= w - edge[0] and edge[1] <= p[1] <= h - low_edge]
         if not inside:
             return origin
@@ -364,7 +270,7 @@ class SceneRenderer:
             marker, token, times, xy, side,
             roll=float(rng.normal(0, 10)), yaw=float(rng.normal(0, 15)), pitch=float(rng.normal(0, 12)),
             arm_from=arm,
-        )
+        )  # fmt: skip
 
     # -- drawing ------------------------------------------------------------------------
 
@@ -442,7 +348,7 @@ class SceneRenderer:
             c = n // 2
             ang = math.atan2(vy, vx)
             cv2.line(kernel, (int(c - c * math.cos(ang)), int(c - c * math.sin(ang))),
-                     (int(c + c * math.cos(ang)), int(c + c * math.sin(ang))), 1.0, 1)
+                     (int(c + c * math.cos(ang)), int(c + c * math.sin(ang))), 1.0, 1)  # fmt: skip
             kernel /= max(kernel.sum(), 1e-6)
             warped = cv2.filter2D(warped, -1, kernel)
             alpha = cv2.filter2D(alpha, -1, kernel)
@@ -513,36 +419,6 @@ class SceneRenderer:
     def __iter__(self) -> Iterator[np.ndarray]:
         for i in range(self.frames):
             yield self.frame(i)
-
-
-def write_video(frames: Sequence[np.ndarray] | Iterator[np.ndarray], path: str | Path, fps: float) -> int:
-    """Write frames (H, W, 3) BGR to ``.avi`` (MJPG), ``.mp4`` (mp4v) or a folder of PNGs."""
-    p = Path(path)
-    suffix = p.suffix.lower()
-    count = 0
-    if suffix in ("", ".d") or p.is_dir():
-        p.mkdir(parents=True, exist_ok=True)
-        for count, img in enumerate(frames, start=1):
-            cv2.imwrite(str(p / f"{count - 1:05d}.png"), img)
-        return count
-    fourcc = {".avi": "MJPG", ".mp4": "mp4v"}.get(suffix)
-    if fourcc is None:
-        raise InputError(f"{p}: cannot write {suffix!r} videos; use .avi (MJPG), .mp4 (mp4v) or a folder")
-    p.parent.mkdir(parents=True, exist_ok=True)
-    writer: cv2.VideoWriter | None = None
-    try:
-        for img in frames:
-            if writer is None:
-                code = cv2.VideoWriter_fourcc(*fourcc)  # type: ignore[attr-defined]
-                writer = cv2.VideoWriter(str(p), code, fps, (img.shape[1], img.shape[0]))
-                if not writer.isOpened():
-                    raise SourceError(f"{p}: cannot open for writing with {fourcc}")
-            writer.write(img)
-            count += 1
-    finally:
-        if writer is not None:
-            writer.release()
-    return count
 
 
 def render_video(
