@@ -142,13 +142,22 @@ def _cmd_markers(args: argparse.Namespace) -> int:
 
 
 def _cmd_cards(args: argparse.Namespace) -> int:
+    from robochat.cli import EXIT_USAGE, report
     from robochat.vision.deck import default_deck, load_deck
-    from robochat.vision.printing import print_deck
+    from robochat.vision.printing import card_layout, print_deck
 
+    try:
+        layout = card_layout(args.paper, args.card_mm)
+    except InputError as err:  # a bad option value: a usage error
+        report(err)
+        return EXIT_USAGE
     deck = load_deck(args.deck, profile=profile_from_args(args)) if args.deck else default_deck()
-    files = print_deck(deck, args.out)
+    files = print_deck(deck, args.out, paper=args.paper, card_mm=args.card_mm)
     n = len(deck.cards) + 2
-    print(f"{n} cards ({len(deck.cards)} tokens + origin and free gesture cards) of deck {deck.name!r}:")
+    print(
+        f"{n} cards ({len(deck.cards)} tokens + origin and free gesture cards) of deck {deck.name!r}, "
+        f"{args.card_mm:g} mm markers, {layout.per_page} to a {layout.paper} page:"
+    )
     for f in files:
         print(f"  {f}")
     return 0
@@ -264,7 +273,9 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 
     p = sub.add_parser("cards", help="print the card deck (PDF, or PNG pages)")
     p.add_argument("--deck", metavar="D", help="card deck TOML (default: the shipped deck)")
-    p.add_argument("--out", required=True, metavar="FILE", help="cards.pdf, or cards.png for cards-1.png ...")
+    p.add_argument("--out", required=True, metavar="FILE", help="cards.pdf (vector), or cards.png for cards-1.png ...")
+    p.add_argument("--paper", default="a4", type=str.lower, choices=("a4", "letter"), help="paper size (default a4)")
+    p.add_argument("--card-mm", type=float, default=70.0, metavar="MM", help="marker side in mm (default 70)")
     add_profile_option(p)
     p.set_defaults(func=_cmd_cards)
 

@@ -29,6 +29,7 @@ __all__ = [
     "MarkerDetector",
     "dictionary_names",
     "dictionary_size",
+    "marker_cells",
     "marker_image",
 ]
 
@@ -98,9 +99,7 @@ def _dictionary(name: str) -> cv2.aruco.Dictionary:
     if value is None:
         value = getattr(cv2.aruco, key.upper(), None)
     if not isinstance(value, int):
-        raise InputError(
-            f"unknown marker dictionary {name!r}; expected one of: {', '.join(dictionary_names())}"
-        )
+        raise InputError(f"unknown marker dictionary {name!r}; expected one of: {', '.join(dictionary_names())}")
     return cv2.aruco.getPredefinedDictionary(value)
 
 
@@ -186,6 +185,12 @@ class MarkerDetector:
             if m.id not in found or found[m.id].side < m.side:
                 found[m.id] = m
         return Detections(t=float(t), markers=tuple(found[k] for k in sorted(found)))
+
+
+def marker_cells(marker_id: int, dictionary: str = DEFAULT_DICTIONARY) -> np.ndarray:
+    """The marker's cells (C, C) bool, True for black, the black border included: what a
+    vector drawing of the marker fills."""
+    return marker_image(marker_id, _dictionary(dictionary).markerSize + 2, dictionary) < 128
 
 
 def marker_image(marker_id: int, side: int, dictionary: str = DEFAULT_DICTIONARY) -> np.ndarray:
