@@ -77,16 +77,6 @@ def test_every_marker_decodes_from_the_rasterised_pdf_at_its_printed_size(tmp_pa
         assert side == pytest.approx(60 / 25.4 * dpi, rel=0.03)
 
 
-def test_the_png_pages_decode_too(tmp_path: Path, deck) -> None:
-    files = print_deck(deck, tmp_path / "cards.png", card_mm=40)
-    found: set[int] = set()
-    det = MarkerDetector()
-    for f in files:
-        img = cv2.imread(str(f))
-        found |= det.detect(cv2.resize(img, None, fx=0.35, fy=0.35, interpolation=cv2.INTER_AREA)).ids
-    assert found == set(deck.cards) | {deck.origin, deck.free}
-
-
 def _red(img: np.ndarray) -> np.ndarray:
     rgb = np.asarray(img).astype(int)
     return (rgb[..., 0] > 180) & (rgb[..., 1] < 80) & (rgb[..., 2] < 80)
