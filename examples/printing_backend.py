@@ -1,6 +1,6 @@
 """A custom RoboChat backend in 15 lines (see README and docs/interpreter.md).
 
-    robochat run examples/square.rc --backend printing_backend:PrintingRobot   # from examples/
+    robochat run examples/square.rc --backend examples/printing_backend.py:PrintingRobot   # from the repo root
 """
 
 import threading

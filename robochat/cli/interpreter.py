@@ -9,9 +9,10 @@ import sys
 from types import FrameType
 from typing import Any
 
+from robochat.backends.loader import BackendSpecError
 from robochat.cli._output import print_json, read_program, shown_name
+from robochat.cli.backends import add_backend_arguments, backend_from_args, close_backend
 from robochat.cli.language import add_json_option, add_profile_option, profile_from_args
-from robochat.interpreter.backend import BackendSpecError, load_backend
 from robochat.interpreter.events import ActionFinished, ActionStarted, Event, ProgramEmergencyStopped
 from robochat.interpreter.execution import RunResult
 from robochat.interpreter.model import Pose
@@ -134,13 +135,11 @@ def _run(args: argparse.Namespace) -> int:
     name = shown_name(args.file)
     script, text, _ = _plans(args.file, profile)  # refuse the whole file before anything moves
     if args.backend == "sim":
-        backend = load_backend("sim", realtime=args.realtime, time_scale=args.time_scale)
+        backend = backend_from_args(args, profile, realtime=args.realtime, time_scale=args.time_scale)
     else:
         if args.realtime:
             raise BackendSpecError("--realtime applies to the simulator (--backend sim) only")
-        if os.getcwd() not in sys.path:  # let `module:Class` name a module next to the user
-            sys.path.insert(0, os.getcwd())
-        backend = load_backend(args.backend)
+        backend = backend_from_args(args, profile)
     keep = args.plot is not None
     trace = TraceWriter(args.trace, keep=keep) if args.trace else (TraceWriter(keep=True) if keep else None)
     session = Session(backend, profile=profile, trace=trace)
@@ -163,6 +162,11 @@ def _run(args: argparse.Namespace) -> int:
     status = 0
     results: list[RunResult] = []
     try:
+        try:  # connect now: an unreachable robot is reported before anything moves
+            session.connect()
+        except BaseException:
+            close_backend(backend)
+            raise
         with session:
             for prog in script.programs:
                 if session.estop.latched:
@@ -209,8 +213,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("file", metavar="FILE", help="a program file; - reads standard input")
     p.add_argument("--trace", metavar="OUT.jsonl", help="write one JSON line per executed action")
     p.add_argument("--plot", metavar="OUT.png", help="draw the path (top view, depth over time)")
-    p.add_argument("--backend", default="sim", metavar="sim|module:Class",
-                   help="robot backend: the simulator (default) or a class with perform() and stop()")  # fmt: skip
+    add_backend_arguments(p)
     p.add_argument("--realtime", action="store_true", help="the simulator takes real time (Ctrl-C stops it)")
     p.add_argument("--time-scale", type=float, default=1.0, metavar="X",
                    help="with --realtime: run X times faster than real time")  # fmt: skip

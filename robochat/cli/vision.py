@@ -9,6 +9,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from robochat.cli.backends import add_backend_arguments, close_backend, open_backend
 from robochat.cli.language import add_profile_option, profile_from_args
 from robochat.errors import InputError, SourceError
 
@@ -92,11 +93,16 @@ def _cmd_watch(args: argparse.Namespace) -> int:
     from robochat.live.camera import watch
 
     progress = _Progress("watch", enabled=args.progress if args.progress is not None else sys.stderr.isatty())
-    res = watch(
-        args.source, deck=args.deck, database=args.db, backend=args.backend, profile=profile_from_args(args),
-        annotate=args.annotate, trace=args.trace, journal=args.journal, on_event=_printer(args.quiet),
-        progress=progress, fps=args.fps, hold=args.hold, timeout=args.timeout, detector_mode=args.detector,
-    )  # fmt: skip
+    profile = profile_from_args(args)
+    backend = open_backend(args, profile)
+    try:
+        res = watch(
+            args.source, deck=args.deck, database=args.db, backend=backend, profile=profile,
+            annotate=args.annotate, trace=args.trace, journal=args.journal, on_event=_printer(args.quiet),
+            progress=progress, fps=args.fps, hold=args.hold, timeout=args.timeout, detector_mode=args.detector,
+        )  # fmt: skip
+    finally:
+        close_backend(backend)
     progress.done()
     print(_summary(res))
     for what, path in (("annotated video", args.annotate), ("trace", args.trace), ("journal", args.journal)):
@@ -108,10 +114,15 @@ def _cmd_watch(args: argparse.Namespace) -> int:
 def _cmd_replay(args: argparse.Namespace) -> int:
     from robochat.live.replay import replay
 
-    res = replay(
-        args.journal_file, database=args.db, backend=args.backend, profile=profile_from_args(args),
-        trace=args.trace, journal=args.journal, on_event=_printer(args.quiet),
-    )  # fmt: skip
+    profile = profile_from_args(args)
+    backend = open_backend(args, profile)
+    try:
+        res = replay(
+            args.journal_file, database=args.db, backend=backend, profile=profile,
+            trace=args.trace, journal=args.journal, on_event=_printer(args.quiet),
+        )  # fmt: skip
+    finally:
+        close_backend(backend)
     print(_summary(res))
     return 0
 
@@ -176,7 +187,12 @@ def _cmd_demo(args: argparse.Namespace) -> int:
         bars[stage](i, n)
 
     t0 = time.perf_counter()
-    res = run_demo(args.out, seed=args.seed, database=args.db, on_event=_printer(args.quiet), progress=progress)
+    backend = open_backend(args, profile_from_args(args))
+    try:
+        res = run_demo(args.out, seed=args.seed, database=args.db, on_event=_printer(args.quiet), progress=progress,
+                       backend=backend)  # fmt: skip
+    finally:
+        close_backend(backend)
     for b in bars.values():
         b._last = -1
     print(_summary(res.session))
@@ -246,7 +262,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("source", metavar="SOURCE", help="a video file, a folder of images, or a camera index (0)")
     p.add_argument("--deck", metavar="D", help="card deck TOML (default: the shipped deck)")
     p.add_argument("--db", metavar="DB", help="gesture database JSON (default: the shipped one)")
-    p.add_argument("--backend", default="sim", help="robot backend: sim (default) or module:Class")
+    add_backend_arguments(p)
     p.add_argument("--annotate", metavar="OUT.avi", help="write the annotated video (.avi MJPG or .mp4 mp4v)")
     p.add_argument("--trace", metavar="T.jsonl", help="write the robot's trace (JSON lines)")
     p.add_argument("--journal", metavar="J.jsonl", help="write the session journal (JSON lines)")
@@ -282,7 +298,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = sub.add_parser("replay", help="re-run a session from its journal (e.g. with another gesture database)")
     p.add_argument("journal_file", metavar="JOURNAL")
     p.add_argument("--db", metavar="DB", help="gesture database to re-recognise the gestures with")
-    p.add_argument("--backend", default="sim", help="robot backend: sim (default) or module:Class")
+    add_backend_arguments(p)
     p.add_argument("--trace", metavar="T.jsonl", help="write the robot's trace")
     p.add_argument("--journal", metavar="J.jsonl", help="write the replayed session's journal")
     p.add_argument("--quiet", action="store_true", help="print only the summary")
@@ -294,6 +310,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--seed", type=int, default=2, help="seed of the rendered scene")
     p.add_argument("--db", metavar="DB", help="gesture database JSON (default: the shipped one)")
     p.add_argument("--quiet", action="store_true", help="do not print the feedback events")
+    add_backend_arguments(p)
     p.set_defaults(func=_cmd_demo)
 
     try:

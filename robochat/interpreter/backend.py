@@ -1,4 +1,4 @@
-"""The robot backend protocol, and loading a user's backend from ``module:Class``.
+"""The robot backend protocol (:func:`load_backend` lives in :mod:`robochat.backends`).
 
 A backend is anything with ``perform(command)`` and ``stop()``. The interpreter calls
 ``perform`` once per planned action, in order, from the thread that runs the program, and
@@ -27,10 +27,10 @@ controller may need tens of milliseconds to act on it. Document yours.
 
 from __future__ import annotations
 
-import importlib
-from typing import Any, Protocol, runtime_checkable
+from typing import Protocol, runtime_checkable
 
-from robochat.errors import SourceError
+# The loader lives in robochat.backends (it imports nothing of the interpreter at import time).
+from robochat.backends.loader import BackendSpecError, load_backend
 from robochat.interpreter.model import Command
 
 __all__ = ["Backend", "BackendSpecError", "load_backend"]
@@ -47,37 +47,3 @@ class Backend(Protocol):
     def stop(self) -> None:
         """Halt now (called from another thread while :meth:`perform` may run)."""
         ...
-
-
-class BackendSpecError(SourceError):
-    """``--backend module:Class`` cannot be imported or built (a usage error: exit 2)."""
-
-
-def load_backend(spec: str, **kwargs: Any) -> Backend:
-    """Build the backend named by ``spec``: ``sim`` or ``module:Class`` (called with no
-    arguments, or ``kwargs``). The module is imported from ``sys.path`` (the CLI adds the
-    current directory)."""
-    if spec == "sim":
-        from robochat.interpreter.sim import SimRobot
-
-        return SimRobot(**kwargs)
-    module_name, sep, attr = spec.partition(":")
-    if not sep or not module_name or not attr:
-        raise BackendSpecError(f"backend {spec!r}: expected 'sim' or 'module:Class'")
-    try:
-        module = importlib.import_module(module_name)
-    except ImportError as exc:
-        raise BackendSpecError(f"backend {spec!r}: cannot import {module_name} ({exc})") from exc
-    obj: Any = module
-    for part in attr.split("."):
-        try:
-            obj = getattr(obj, part)
-        except AttributeError:
-            raise BackendSpecError(f"backend {spec!r}: {module_name} has no {attr}") from None
-    try:
-        backend = obj(**kwargs)
-    except Exception as exc:  # a user's constructor: report it as a bad spec
-        raise BackendSpecError(f"backend {spec!r}: constructing {attr} failed: {exc}") from exc
-    if not callable(getattr(backend, "perform", None)) or not callable(getattr(backend, "stop", None)):
-        raise BackendSpecError(f"backend {spec!r}: {attr} has no perform(command) and stop() methods")
-    return backend  # type: ignore[no-any-return]

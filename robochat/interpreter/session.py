@@ -116,6 +116,10 @@ class Session:
             if fn is not None:
                 fn()
             self._connected = True
+            if self.programs == 0:  # a real robot knows where it is (its depth) only once connected
+                start = getattr(self.backend, "pose", None)
+                if start is not None:
+                    self.pose = Pose(*start)
 
     def close(self) -> None:
         cur = self._current

@@ -91,6 +91,8 @@ class Profile:
     envelope: Envelope = field(default_factory=Envelope)
     description: str = ""
     path: str | None = None
+    #: ``[backend.<name>]`` tables: settings of a backend (the backend validates each value).
+    backends: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
 
     def defaults(self) -> dict[str, float]:
         """Every parameter at its default value."""
@@ -136,6 +138,33 @@ def _num(table: Mapping[str, Any], key: str, where: str, path: str, default: flo
     if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
         raise DataFileError(f"{where}.{key} must be a finite number, got {value!r}", path=path)
     return float(value)
+
+
+def _option_value(value: Any) -> bool:
+    """A backend setting: a string, a finite number, a boolean, or an array of them."""
+    if isinstance(value, list):
+        return all(_option_value(v) for v in value)
+    if isinstance(value, float):
+        return math.isfinite(value)
+    return isinstance(value, str | int | bool)
+
+
+def _backend_tables(data: Any, path: str) -> dict[str, dict[str, Any]]:
+    if not isinstance(data, dict):
+        raise DataFileError("backend must be a table of [backend.<name>] tables", path=path)
+    out: dict[str, dict[str, Any]] = {}
+    for name, table in data.items():
+        if not isinstance(table, dict):
+            raise DataFileError(f"backend.{name} must be a table ([backend.{name}])", path=path)
+        for key, value in table.items():
+            if not _option_value(value):
+                raise DataFileError(
+                    f"backend.{name}.{key}: expected a string, a finite number, a boolean or an array of them, "
+                    f"got {value!r}",
+                    path=path,
+                )
+        out[name] = dict(table)
+    return out
 
 
 def _from_dict(data: Mapping[str, Any], path: str) -> Profile:
@@ -194,6 +223,7 @@ def _from_dict(data: Mapping[str, Any], path: str) -> Profile:
         envelope=envelope,
         description=str(head.get("description", "")),
         path=path,
+        backends=_backend_tables(data.get("backend", {}), path),
     )
 
 

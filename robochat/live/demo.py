@@ -18,6 +18,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from robochat.gestures import GestureDatabase
 from robochat.interpreter import read_trace
@@ -44,6 +45,9 @@ class DemoResult:
     render: RenderResult
     session: SessionResult
     expected: Program
+    #: How close to the start the robot must end (m, deg): exact for the simulator; a real
+    #: vehicle's measured square closes to within 0.5 m and 10 degrees.
+    closure: tuple[float, float] = (1e-6, 1e-6)
 
     @property
     def ok(self) -> bool:
@@ -51,8 +55,8 @@ class DemoResult:
         p = self.session.pose
         return (
             list(self.session.programs) == [self.expected]
-            and math.hypot(p.x, p.y) < 1e-6
-            and abs(((p.heading + 180.0) % 360.0) - 180.0) < 1e-6
+            and math.hypot(p.x, p.y) < self.closure[0]
+            and abs(((p.heading + 180.0) % 360.0) - 180.0) < self.closure[1]
         )
 
 
@@ -65,6 +69,7 @@ def run_demo(
     database: str | Path | GestureDatabase | None = None,
     on_event: Callable[[VisionEvent], None] | None = None,
     progress: Callable[[str, int, int | None], None] | None = None,
+    backend: Any = None,
 ) -> DemoResult:
     """Render, watch, run and plot the Fig. 1 scene into ``out``; see the module docstring."""
     folder = Path(out)
@@ -76,6 +81,7 @@ def run_demo(
     session = watch(
         scene,
         database=database,
+        backend=backend,
         annotate=folder / "annotated.avi",
         journal=folder / "journal.jsonl",
         trace=folder / "trace.jsonl",
@@ -84,4 +90,6 @@ def run_demo(
     )
     records = read_trace(folder / "trace.jsonl")
     plot_trace(records, folder / "path.png", title="robochat demo: Fig. 1 square patrol, programmed by a diver")
-    return DemoResult(folder=folder, render=render, session=session, expected=parse_program(FIG1))
+    measured = backend is not None and getattr(backend, "clock", "real") != "simulated"
+    return DemoResult(folder=folder, render=render, session=session, expected=parse_program(FIG1),
+                      closure=(0.5, 10.0) if measured else (1e-6, 1e-6))  # fmt: skip

@@ -1,0 +1,32 @@
+"""Robot backends and how ``--backend`` finds them.
+
+* :func:`load_backend`: ``sim`` | ``mavlink`` | an installed entry point (group
+  ``robochat.backends``) | ``path/to/file.py:Class`` | ``module:Class``; see
+  :mod:`robochat.backends.loader`.
+* :mod:`robochat.backends.mavlink`: ArduSub (BlueROV2) over MAVLink (the ``robochat[mavlink]``
+  extra); :mod:`robochat.backends.mavlink_sim`: a MAVLink vehicle simulator for its tests.
+* The simulated robot stays :class:`robochat.interpreter.SimRobot` (built-in name ``sim``).
+
+This package imports nothing of the interpreter at import time, so the interpreter can use
+the loader without a cycle.
+"""
+
+from robochat.backends.loader import (
+    BUILTIN,
+    ENTRY_POINT_GROUP,
+    BackendOptionError,
+    BackendSpecError,
+    available_backends,
+    load_backend,
+    parse_option,
+)
+
+__all__ = [
+    "BUILTIN",
+    "ENTRY_POINT_GROUP",
+    "BackendOptionError",
+    "BackendSpecError",
+    "available_backends",
+    "load_backend",
+    "parse_option",
+]
