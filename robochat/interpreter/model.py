@@ -14,7 +14,7 @@ import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
-__all__ = ["Command", "Pose", "advance", "ORIGIN"]
+__all__ = ["Command", "Pose", "advance", "cos_sin", "ORIGIN"]
 
 
 class Pose(NamedTuple):
@@ -69,7 +69,7 @@ class Command:
 _TRIG: dict[float, tuple[float, float]] = {}
 
 
-def _cos_sin(heading: float) -> tuple[float, float]:
+def cos_sin(heading: float) -> tuple[float, float]:
     """cos/sin of a heading in degrees; exact at multiples of 90 so squares close exactly."""
     cs = _TRIG.get(heading)
     if cs is None:
@@ -92,7 +92,7 @@ def advance(pose: Pose, cmd: Command, fraction: float = 1.0) -> Pose:
     """
     x, y, depth, heading = pose
     if cmd.distance:
-        c, s = _cos_sin(heading)
+        c, s = cos_sin(heading)
         d = cmd.distance * fraction
         x += d * c
         y += d * s

@@ -8,16 +8,19 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 
-from robochat.errors import RoboChatSemanticError
+from robochat.errors import EnvelopeError, RoboChatSemanticError
 from robochat.language.nodes import Action, MacroDef, Pos, Program, Repeat, RunMacro, Script, SetParam, Stmt
 from robochat.language.profile import Profile, default_profile
 
 __all__ = [
+    "MAX_DIGITS",
     "MacroGraph",
     "check_program",
     "check_script",
     "macro_calls",
+    "rule_digits",
     "rule_macro_def",
+    "rule_nesting",
     "rule_param",
     "rule_repeat",
     "rule_run",
@@ -25,6 +28,24 @@ __all__ = [
 
 #: macro number -> the macro numbers its body runs
 MacroGraph = Mapping[int, frozenset[int]]
+
+#: The most digits a number may have (leading zeros included): every value a profile can
+#: sensibly allow fits, and a float holds such a whole number exactly.
+MAX_DIGITS = 15
+
+
+def rule_digits(n_digits: int) -> str | None:
+    if n_digits > MAX_DIGITS:
+        return f"a number has at most {MAX_DIGITS} digits; this digit would be number {n_digits}"
+    return None
+
+
+def rule_nesting(depth: int, profile: Profile) -> str | None:
+    """``depth``: how many REPEAT/MACRO blocks the new block is inside, plus one."""
+    limit = profile.envelope.max_nesting
+    if depth > limit:
+        return f"blocks nested {depth} deep; limit max_nesting = {limit}"
+    return None
 
 
 def rule_param(param: str, value: float, profile: Profile) -> str | None:
@@ -98,10 +119,24 @@ class _Checker:
 
     def fail(self, message: str, pos: Pos, token: str) -> RoboChatSemanticError:
         return RoboChatSemanticError(
-            message, token=token, index=pos.index, line=pos.line, column=pos.column, **self.ctx  # type: ignore[arg-type]
+            message,
+            token=token,
+            index=pos.index,
+            line=pos.line,
+            column=pos.column,
+            **self.ctx,  # type: ignore[arg-type]
         )
 
-    def body(self, body: Sequence[Stmt], inside: str | None, defining: int | None) -> None:
+    def nesting(self, s: Repeat | MacroDef, depth: int) -> None:
+        problem = rule_nesting(depth, self.profile)
+        if problem:
+            pos = s.keyword_pos
+            raise EnvelopeError(
+                problem, limit="max_nesting", value=depth, token="REPEAT" if isinstance(s, Repeat) else "MACRO",
+                index=pos.index, line=pos.line, column=pos.column, **self.ctx,  # type: ignore[arg-type]
+            )  # fmt: skip
+
+    def body(self, body: Sequence[Stmt], inside: str | None, defining: int | None, depth: int = 0) -> None:
         for s in body:
             if isinstance(s, SetParam):
                 if s.param not in self.profile.parameters:
@@ -113,12 +148,14 @@ class _Checker:
                 problem = rule_repeat(s.count, self.profile)
                 if problem:
                     raise self.fail(problem, s.keyword_pos, "REPEAT")
-                self.body(s.body, inside or "a REPEAT", defining)
+                self.nesting(s, depth + 1)
+                self.body(s.body, inside or "a REPEAT", defining, depth + 1)
             elif isinstance(s, MacroDef):
                 problem = rule_macro_def(s.number, inside)
                 if problem:
                     raise self.fail(problem, s.keyword_pos, "MACRO")
-                self.body(s.body, f"MACRO {s.number}", s.number)
+                self.nesting(s, depth + 1)
+                self.body(s.body, f"MACRO {s.number}", s.number, depth + 1)
                 self.macros[s.number] = s
                 self.graph[s.number] = macro_calls(s.body)
             elif isinstance(s, RunMacro):

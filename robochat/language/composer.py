@@ -19,14 +19,16 @@ from robochat.errors import RoboChatError, RoboChatSemanticError, RoboChatSyntax
 from robochat.language.checker import (
     check_program,
     macro_calls,
+    rule_digits,
     rule_macro_def,
+    rule_nesting,
     rule_param,
     rule_repeat,
     rule_run,
 )
 from robochat.language.explain import expand_expected, explain_unexpected, number_text
 from robochat.language.grammar import lark_parser
-from robochat.language.lexer import Tok, describe_word
+from robochat.language.lexer import Tok, canonical_word, describe_word
 from robochat.language.nodes import MacroDef, Pos, Program
 from robochat.language.parser import parse_toks, to_lark
 from robochat.language.profile import EDITING, OUT_OF_BAND, Profile, default_profile
@@ -138,7 +140,7 @@ class Composer:
 
     def feed(self, word: str) -> Feedback:
         """Offer one token. Never raises for bad tokens: the feedback says what was wrong."""
-        w = str(word).strip().upper()
+        w = canonical_word(str(word))
         if w == "DELETE":
             if len(self._stack) == 1:
                 return self._reject(w, "DELETE: there is no token to delete")
@@ -189,9 +191,15 @@ class Composer:
         num = number_text(toks, tok.index)
         defining = next((b.number for b in blocks if b.kind == "MACRO"), None)
         problem: str | None = None
-        if tok.kind == "PARAM":
+        if tok.kind == "DIGIT":
+            problem = rule_digits(sum(ch != "." for ch in number_text(toks, tok.index + 1)))
+        elif tok.kind == "PARAM":
             problem = rule_param(tok.word, float(num), self.profile)
-        elif tok.kind == "REPEAT":
+        elif tok.kind in ("REPEAT", "MACRO"):
+            problem = rule_nesting(len(blocks) + 1, self.profile)
+        if problem:
+            return None, problem
+        if tok.kind == "REPEAT":
             problem = rule_repeat(int(num), self.profile)
             blocks = blocks + (_Block("REPEAT", int(num)),)
         elif tok.kind == "MACRO":
@@ -222,5 +230,3 @@ class Composer:
         self.macros = macros
         self._stack = [self._fresh()]
         return Feedback(word, True, "program complete", self.expected(), (), program)
-
-

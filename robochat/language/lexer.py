@@ -3,6 +3,10 @@
 Text: words separated by whitespace, case-insensitive, ``#`` starts a comment to the end of the
 line; a word of digits (``90``) or a decimal (``2.5``) stands for its digit and POINT tokens.
 A token stream (cards, gestures) is a sequence of words, one token each.
+
+Tokens are ASCII: only ``0``-``9`` are digits (``\u0669`` or a fullwidth nine is not), and
+case is folded the ASCII way, so ``TAKE_P\u0131CTURE`` (a dotless i) is not ``TAKE_PICTURE``.
+A UTF-8 byte order mark at the start of a text is ignored.
 """
 
 from __future__ import annotations
@@ -14,9 +18,21 @@ from dataclasses import dataclass
 from robochat.errors import RoboChatSyntaxError
 from robochat.language.profile import EDITING, OUT_OF_BAND, Profile, default_profile
 
-__all__ = ["Tok", "describe_word", "tokenize", "tokenize_words"]
+__all__ = ["Tok", "canonical_word", "describe_word", "is_digit", "tokenize", "tokenize_words"]
 
-_NUMBER = re.compile(r"\d+(?:\.\d+)?\Z")
+_NUMBER = re.compile(r"[0-9]+(?:\.[0-9]+)?\Z", re.ASCII)
+_ASCII_UPPER = str.maketrans("abcdefghijklmnopqrstuvwxyz", "ABCDEFGHIJKLMNOPQRSTUVWXYZ")
+
+
+def canonical_word(raw: str) -> str:
+    """The word as the vocabulary spells it: stripped, ASCII letters upper-cased, nothing else
+    folded (``str.upper`` maps ``\u017f`` to ``S``, so ``\u017fPEED`` would pass as ``SPEED``)."""
+    return raw.strip().translate(_ASCII_UPPER)
+
+
+def is_digit(word: str) -> bool:
+    """One ASCII digit (``str.isdigit`` also accepts ``\u00b2`` and other scripts' digits)."""
+    return len(word) == 1 and "0" <= word <= "9"
 
 
 @dataclass(frozen=True)
@@ -41,7 +57,7 @@ def describe_word(word: str, profile: Profile, shown: str | None = None) -> str 
         return f"{word} is an editing token of the live composer; it cannot appear in a file"
     if word in OUT_OF_BAND:
         return f"{word} is out of band: it goes to the emergency-stop channel, never into a program"
-    if word.isdigit() and len(word) == 1:
+    if is_digit(word):
         return None
     if word in profile.words():
         return None
@@ -49,7 +65,7 @@ def describe_word(word: str, profile: Profile, shown: str | None = None) -> str 
 
 
 def _classify(word: str, profile: Profile, words: dict[str, str]) -> str:
-    if len(word) == 1 and word.isdigit():
+    if is_digit(word):
         return "DIGIT"
     return words.get(word, "")
 
@@ -65,12 +81,14 @@ def tokenize(
     prof = profile or default_profile()
     words = prof.words()
     out: list[Tok] = []
+    if source.startswith("\ufeff"):  # a BOM; columns stay those an editor shows
+        source = source[1:]
     for lineno, line in enumerate(source.splitlines(), start=1):
         code = line.split("#", 1)[0]
         for m in re.finditer(r"\S+", code):
             raw = m.group(0)
             col = m.start() + 1
-            word = raw.upper()
+            word = canonical_word(raw)
             if _NUMBER.match(word):
                 offset = 0
                 for ch in word:
@@ -91,16 +109,14 @@ def tokenize(
     return out
 
 
-def tokenize_words(
-    words: Iterable[str], *, profile: Profile | None = None, allow_editing: bool = False
-) -> list[Tok]:
+def tokenize_words(words: Iterable[str], *, profile: Profile | None = None, allow_editing: bool = False) -> list[Tok]:
     """Tokens of a stream of words (one token per word; ``90`` is not split here)."""
     prof = profile or default_profile()
     table = prof.words()
     seq: Sequence[str] = [str(w) for w in words]
     out: list[Tok] = []
     for i, raw in enumerate(seq):
-        word = raw.strip().upper()
+        word = canonical_word(raw)
         kind = _classify(word, prof, table)
         problem = None if kind else describe_word(word, prof, raw)
         if kind in EDITING + OUT_OF_BAND and not allow_editing:

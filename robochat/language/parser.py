@@ -12,7 +12,8 @@ from decimal import Decimal
 from lark import Token, Tree
 from lark.exceptions import UnexpectedInput, UnexpectedToken
 
-from robochat.errors import RoboChatSyntaxError
+from robochat.errors import EnvelopeError, PositionalError, RoboChatSyntaxError
+from robochat.language.checker import rule_digits, rule_nesting
 from robochat.language.explain import expand_expected, explain_unexpected
 from robochat.language.grammar import lark_parser
 from robochat.language.lexer import Tok, tokenize, tokenize_words
@@ -119,11 +120,53 @@ def _syntax_error(
     )
 
 
+def _bounds(toks: Sequence[Tok], profile: Profile) -> tuple[str, str | None, int, Tok] | None:
+    """The first token past the lexical bounds: a number too long, or a block nested too deep.
+
+    Checked on the tokens, before the parser builds anything, so a hostile file costs time
+    in proportion to its length (no recursion as deep as the nesting, no 5000-digit int)."""
+    digits = 0
+    depth = 0
+    for t in toks:
+        kind = t.kind
+        if kind == "DIGIT":
+            digits += 1
+            problem = rule_digits(digits)
+            if problem:
+                return problem, None, digits, t
+            continue
+        if kind != "POINT":
+            digits = 0
+        if kind in ("REPEAT", "MACRO"):
+            depth += 1
+            problem = rule_nesting(depth, profile)
+            if problem:
+                return problem, "max_nesting", depth, t
+        elif kind == "END" and depth:
+            depth -= 1
+        elif kind == "EXECUTE":
+            depth = 0
+    return None
+
+
 def parse_toks(
     toks: Sequence[Tok], *, profile: Profile | None = None, source: str | None = None, filename: str | None = None
 ) -> Script:
     """Parse already-lexed tokens into a :class:`Script`."""
     prof = profile or default_profile()
+    bad = _bounds(toks, prof)
+    if bad is not None:
+        message, limit, value, t = bad
+        where = {
+            "token": t.word, "index": t.index, "line": t.line, "column": t.column, "source": source,
+            "tokens": None if source is not None else [x.text or x.word for x in toks], "filename": filename,
+        }  # fmt: skip
+        err: PositionalError
+        if limit is None:
+            err = RoboChatSyntaxError(message, **where)  # type: ignore[arg-type]
+        else:
+            err = EnvelopeError(message, limit=limit, value=value, **where)
+        raise err
     try:
         tree = lark_parser().parse([to_lark(t) for t in toks], start="start")  # type: ignore[arg-type]
     except UnexpectedToken as exc:

@@ -128,7 +128,7 @@ class Profile:
 
     def kind(self, word: str) -> str | None:
         """The token class of an upper-case word, or None when it is not in the vocabulary."""
-        if len(word) == 1 and word.isdigit():
+        if len(word) == 1 and "0" <= word <= "9":  # ASCII digits only
             return "DIGIT"
         return self._words.get(word)
 
@@ -207,9 +207,7 @@ def _from_dict(data: Mapping[str, Any], path: str) -> Profile:
     base_env = Envelope()
     try:
         limits = Limits(max_repeat=int(lim.get("max_repeat", Limits.max_repeat)))
-        envelope = Envelope(
-            **{k: type(getattr(base_env, k))(v) for k, v in env.items() if hasattr(base_env, k)}
-        )
+        envelope = Envelope(**{k: type(getattr(base_env, k))(v) for k, v in env.items() if hasattr(base_env, k)})
     except (TypeError, ValueError) as exc:
         raise DataFileError(f"[limits] or [envelope]: {exc}", path=path) from None
     unknown = set(env) - set(Envelope.__dataclass_fields__)
