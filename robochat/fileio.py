@@ -6,11 +6,13 @@ A file that cannot be opened is a :class:`SourceError` (exit 2); a file that is 
 
 from __future__ import annotations
 
+import os
+import tempfile
 from pathlib import Path
 
 from robochat.errors import DataFileError, SourceError
 
-__all__ = ["read_text"]
+__all__ = ["read_text", "write_text_atomic"]
 
 
 def read_text(path: str | Path, what: str = "the file") -> str:
@@ -24,3 +26,27 @@ def read_text(path: str | Path, what: str = "the file") -> str:
         raise SourceError(f"{p}: cannot read {what} ({exc.strerror or exc})") from exc
     except UnicodeDecodeError as exc:
         raise DataFileError(f"{what} is not UTF-8 text (byte {exc.start})", path=str(p)) from None
+
+
+def write_text_atomic(path: str | Path, text: str) -> None:
+    """Replace ``path`` with ``text`` all at once: readers see the old file or the new one,
+    never half of it, and a failure leaves the old file as it was. The file keeps its mode."""
+    p = Path(path)
+    try:
+        mode = p.stat().st_mode & 0o7777
+    except FileNotFoundError:
+        mode = 0o644
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent)
+    except OSError as exc:
+        raise SourceError(f"{p}: cannot write ({exc.strerror or exc})") from exc
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        os.chmod(tmp, mode)
+        os.replace(tmp, p)
+    except OSError as exc:
+        Path(tmp).unlink(missing_ok=True)
+        raise SourceError(f"{p}: cannot write ({exc.strerror or exc})") from exc

@@ -71,11 +71,11 @@ def _plan(args: argparse.Namespace) -> int:
     profile = profile_from_args(args)
     _script, _text, plans = _plans(args.file, profile)
     if args.json:
-        out = _plan_json(shown_name(args.file), plans)
+        doc = _plan_json(shown_name(args.file), plans)
         if args.totals:
-            for prog in out["programs"]:
+            for prog in doc["programs"]:
                 del prog["planned"]
-        print_json(out)
+        print_json(doc)
         return 0
     seq, t0 = 0, 0.0
     out = sys.stdout

@@ -7,11 +7,13 @@ import sys
 from dataclasses import asdict
 from typing import Any
 
-from robochat.cli._output import error_json, exit_code, print_json, read_program, shown_name
+from robochat.cli import report
+from robochat.cli._output import STDIN, error_json, exit_code, print_json, read_program, shown_name
 from robochat.errors import PositionalError, RoboChatError
-from robochat.fileio import read_text
+from robochat.fileio import write_text_atomic
 from robochat.interpreter.script import plan_script
-from robochat.language import check_script, default_profile, load_profile, parse, render_pretty, render_text
+from robochat.language import default_profile, load_profile, parse
+from robochat.language.format import format_source
 from robochat.language.profile import Profile
 
 __all__ = ["add_json_option", "add_profile_option", "profile_from_args", "register"]
@@ -66,16 +68,37 @@ def _check(args: argparse.Namespace) -> int:
     return worst
 
 
-def _fmt(args: argparse.Namespace) -> int:
-    profile = profile_from_args(args)
-    text = read_text(args.file, "the program")
-    script = parse(text, profile=profile, filename=args.file)
-    check_script(script, profile=profile, source=text, filename=args.file)
-    if args.oneline:
-        print(render_text(script))
+def _fmt_one(path: str, profile: Profile, args: argparse.Namespace) -> int:
+    name = shown_name(path)
+    try:
+        text = read_program(path)
+        canonical = format_source(text, profile=profile, filename=name, oneline=args.oneline)
+    except RoboChatError as err:
+        report(err)
+        return exit_code(err)
+    if args.check:
+        if canonical != text:
+            print(f"{name}: not in canonical form (robochat fmt --write {name})")
+            return 1
+    elif args.write:
+        if canonical != text:
+            write_text_atomic(path, canonical)
+            print(f"{name}: formatted")
     else:
-        print(render_pretty(script), end="")
+        print(canonical, end="")
     return 0
+
+
+def _fmt(args: argparse.Namespace) -> int:
+    """Print one file's canonical form, or ``--check`` / ``--write`` several; the worst code wins."""
+    if not (args.check or args.write) and len(args.files) != 1:
+        print("error: fmt prints one file; use --check or --write for several", file=sys.stderr)
+        return 2
+    if args.write and STDIN in args.files:
+        print("error: fmt --write cannot write standard input back; leave out --write", file=sys.stderr)
+        return 2
+    profile = profile_from_args(args)
+    return max(_fmt_one(path, profile, args) for path in args.files)
 
 
 _BLOCKS = ("<n> REPEAT ... END", "<n> MACRO ... END", "<n> RUN", "RESET", "EXECUTE")
@@ -131,8 +154,11 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     add_json_option(p)
     add_profile_option(p)
     p.set_defaults(func=_check)
-    p = sub.add_parser("fmt", help="print a file in canonical form")
-    p.add_argument("file", metavar="FILE")
+    p = sub.add_parser("fmt", help="print a file in canonical form (comments and blank lines kept)")
+    p.add_argument("files", nargs="+", metavar="FILE", help="program files; - reads standard input")
+    mode = p.add_mutually_exclusive_group()
+    mode.add_argument("--check", action="store_true", help="exit 1 and name each file not in canonical form")
+    mode.add_argument("--write", action="store_true", help="rewrite the files in place (atomically)")
     p.add_argument("--oneline", action="store_true", help="one line per file, like the paper's Fig. 1")
     add_profile_option(p)
     p.set_defaults(func=_fmt)

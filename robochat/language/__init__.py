@@ -2,6 +2,7 @@
 
 from robochat.language.checker import check_program, check_script
 from robochat.language.composer import Composer, Feedback
+from robochat.language.format import format_source
 from robochat.language.lexer import Tok, tokenize, tokenize_words
 from robochat.language.nodes import (
     Action,
@@ -37,6 +38,7 @@ __all__ = [
     "check_program",
     "check_script",
     "default_profile",
+    "format_source",
     "load_profile",
     "parse",
     "parse_program",
