@@ -51,6 +51,7 @@ from _machine import machine  # noqa: E402
 from _report import add_write_option, invocation, markdown_table, sig, write_section  # noqa: E402
 from dollar1 import dollar1_trainer, stroke_of  # noqa: E402
 
+from robochat.gestures import jit  # noqa: E402
 from robochat.gestures.evaluate import Classifier, Guess, Summary, icp_trainer, run_protocol  # noqa: E402
 from robochat.gestures.observation import Observation, Sample  # noqa: E402
 
@@ -252,6 +253,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--progress", action=argparse.BooleanOptionalAction, default=sys.stderr.isatty())
     add_write_option(ap)
     args = ap.parse_args(argv)
+    jit.warm_up()  # time the compiled kernel, not the numpy code that serves while it compiles
     if args.quick:
         args.trials, args.max_tests = 1, 1
     env = os.environ.get("ROBOCHAT_DATASETS")

@@ -11,7 +11,7 @@ Measures the median time per observation (one core: BLAS threads are pinned to 1
 3. how the time grows with points per observation (resampling N) and with references.
 
 With numba installed (``pip install '.[fast]'``) the refinement loop is compiled
-(robochat/gestures/_kernels.py); rows marked "numpy loop" switch that off in the same run.
+(robochat/gestures/_kernels.py, compiled before timing); rows marked "numpy loop" switch that off in the same run.
 
 Every number is a median over the observations of the best of ``--repeats`` rounds; ratios
 are against $1 measured on the same observations in the same run.
@@ -54,9 +54,9 @@ from robochat.gestures import (  # noqa: E402  # noqa: E402
     ICPConfig,
     Observation,
     Recognizer,
-    _kernels,
     default_database,
     icp,
+    jit,
     simulate,
     train_database,
 )
@@ -102,6 +102,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", type=Path, help="also write the numbers here")
     add_write_option(ap)
     args = ap.parse_args(argv)
+    jit.warm_up()  # time the compiled kernel, not the numpy code that serves while it compiles
     reps = args.repeats
     n_obs = 4 if args.quick else 10
     out: dict[str, object] = {"machine": machine()}
@@ -118,7 +119,7 @@ def main(argv: list[str] | None = None) -> int:
     rows: list[tuple[str, float, int]] = []
     full = Recognizer(all_variants(base), threshold=np.inf)
     rows.append(("default db, all 8 variants (fast)", median_ms(full.recognize, test, reps), len(full._refs)))
-    if _kernels.match() is not None:
+    if jit.kernel(wait=True) is not None:
         icp.USE_COMPILED = False
         rows.append(("  same, numpy loop (numba not used)", median_ms(full.recognize, test, reps), len(full._refs)))
         icp.USE_COMPILED = True
@@ -235,7 +236,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         args.json.write_text(json.dumps(out, indent=1))
     if args.write:
-        compiled = "numba installed" if _kernels.match() is not None else "numba not installed: numpy loop only"
+        compiled = "numba installed" if jit.kernel(wait=True) is not None else "numba not installed: numpy loop only"
         body = "\n".join([
             f"Median per observation of the best of {reps} rounds, one core (BLAS threads pinned to 1), {compiled}; "
             f"{len(test)} simulated-diver observations (seed 99). Each ratio is against the clean-room $1 "

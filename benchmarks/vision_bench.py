@@ -34,6 +34,7 @@ import numpy as np  # noqa: E402
 from _machine import machine as _machine_name  # noqa: E402
 from _report import add_write_option, invocation, markdown_table, write_section  # noqa: E402
 
+from robochat.gestures import jit  # noqa: E402
 from robochat.interpreter import Session  # noqa: E402
 from robochat.live.demo import fig1_script  # noqa: E402
 from robochat.live.stream import TokenStream  # noqa: E402
@@ -202,6 +203,7 @@ def main() -> int:
     ap.add_argument("--json", metavar="OUT")
     add_write_option(ap)
     args = ap.parse_args()
+    jit.warm_up()  # time the compiled kernel, not the numpy code that serves while it compiles
     repeats, step, n = (3, 3, 20) if args.quick else (7, 1, 60)
     print(f"machine: {machine()}")
     report: dict[str, object] = {"machine": machine(), "throughput": {}, "detection": {}}

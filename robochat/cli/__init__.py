@@ -22,14 +22,14 @@ EXIT_USAGE = 2
 
 
 def _build_parser() -> argparse.ArgumentParser:
-    from robochat.cli import gestures, interpreter, language, vision
+    from robochat.cli import gestures, interpreter, language, vision, warmup
 
     parser = argparse.ArgumentParser(
         prog="robochat", description="Program an underwater robot with marker cards and gestures."
     )
     parser.add_argument("--version", action="version", version=f"robochat {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for module in (language, interpreter, gestures, vision):
+    for module in (language, interpreter, gestures, vision, warmup):
         module.register(sub)
     return parser
 

@@ -31,7 +31,7 @@ from typing import Literal
 import numpy as np
 
 from robochat.errors import InputError
-from robochat.gestures import _kernels
+from robochat.gestures import jit
 from robochat.gestures.preprocess import MIN_ASPECT
 
 __all__ = [
@@ -51,8 +51,9 @@ __all__ = [
 
 Method = Literal["fast", "paper"]
 
-# Use the compiled refinement (robochat.gestures._kernels, numba) when it is installed; the
-# batched numpy loop gives the same results to rounding (tests compare them).
+# Use the compiled refinement (robochat.gestures._kernels, numba) when it is installed and
+# compiled (robochat.gestures.jit: never waited for); the batched numpy loop gives the same
+# results to rounding (tests compare them).
 USE_COMPILED = True
 
 # Weight of the i <-> i residual added to the fast method's symmetric error: on the $1 logs
@@ -428,7 +429,7 @@ def match_windows(
     iterations = int(cfg.max_iterations or 1)
     stretch = float(cfg.max_stretch or 1.0)
     steps = int(cfg.stretch_steps) if stretch > 1.0 else 0
-    compiled = _kernels.match() if USE_COMPILED else None
+    compiled = jit.kernel() if USE_COMPILED else None
     if compiled is not None and len(refs) and w_n:
         grp = np.zeros(len(refs), np.int64) if groups is None else np.asarray(groups, dtype=np.int64)
         error, forward, inverse, theta, scale, mat, shift, coarse, gap = compiled(

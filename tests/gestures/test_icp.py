@@ -184,9 +184,9 @@ def test_stretch_is_bounded_so_shapes_stay_apart() -> None:
 def test_compiled_match_gives_the_numpy_results(monkeypatch: pytest.MonkeyPatch) -> None:
     # robochat.gestures._kernels (numba, optional) and the batched numpy code are two
     # implementations of one algorithm: same errors, poses and gaps to rounding.
-    from robochat.gestures import _kernels, icp, simulate
+    from robochat.gestures import icp, jit, simulate
 
-    if _kernels.match() is None:
+    if jit.kernel(wait=True) is None:
         pytest.skip("numba is not installed: only the numpy loop exists")
     rng = np.random.default_rng(3)
     refs = np.stack([apply_variant(_cloud(g), v) for g in sorted(GESTURE_PATHS) for v in VARIANTS])

@@ -1,0 +1,138 @@
+"""Recognition never waits for the compiler: numpy serves until the compiled kernel is ready."""
+
+from __future__ import annotations
+
+import logging
+import threading
+from collections.abc import Iterator
+
+import numpy as np
+import pytest
+
+from robochat.gestures import Recognizer, _kernels, icp, jit
+from robochat.gestures.simulate import simulate
+
+# Generous bounds: they only keep a broken build from hanging the suite, they time nothing.
+BOUND = 120.0
+
+
+class SlowCompile:
+    """Stands in for numba's first compile: blocks until the test lets it finish."""
+
+    def __init__(self) -> None:
+        self.real = _kernels.match
+        self.release = threading.Event()
+        self.started = threading.Event()
+
+    def __call__(self):  # type: ignore[no-untyped-def]
+        self.started.set()
+        self.release.wait(2 * BOUND)
+        return self.real()
+
+
+@pytest.fixture
+def slow_compile(monkeypatch: pytest.MonkeyPatch) -> Iterator[SlowCompile]:
+    """A fresh, never-started jit state whose compile is :class:`SlowCompile`."""
+    fake = SlowCompile()
+    monkeypatch.setattr(_kernels, "match", fake)
+    for name, value in (("_done", threading.Event()), ("_thread", None), ("_kernel", None), ("_noticed", False)):
+        monkeypatch.setattr(jit, name, value)
+    monkeypatch.setattr(jit, "NOTICE_AFTER", 0.05)
+    monkeypatch.setattr(icp, "USE_COMPILED", True)
+    yield fake
+    fake.release.set()
+    thread = jit._thread
+    if thread is not None:
+        thread.join(BOUND)
+
+
+def _in_thread(fn):  # type: ignore[no-untyped-def]
+    """Run ``fn`` on a thread; its result, or None if it did not return within the bound."""
+    out: list[object] = []
+    t = threading.Thread(target=lambda: out.append(fn()), daemon=True)
+    t.start()
+    t.join(BOUND)
+    return out[0] if out else None
+
+
+def test_a_recognition_returns_on_the_numpy_path_while_the_kernel_compiles(
+    slow_compile: SlowCompile, shipped_database, caplog: pytest.LogCaptureFixture
+) -> None:
+    obs = simulate("triangle", np.random.default_rng(5)).observation
+    rec = Recognizer(shipped_database)
+    with caplog.at_level(logging.WARNING, logger="robochat"):
+        got = _in_thread(lambda: rec.recognize(obs))
+        # It came back while the compiler was still busy: it never waited for it.
+        assert got is not None, "the recognition waited for the compiler"
+        assert slow_compile.started.wait(BOUND) and not slow_compile.release.is_set()
+        assert jit.state() == "compiling"
+        # One line says what is going on (after a moment: a cache load says nothing).
+        for _ in range(200):
+            if any("compiling the gesture kernels" in r.getMessage() for r in caplog.records):
+                break
+            threading.Event().wait(0.05)
+        notices = [r for r in caplog.records if "compiling the gesture kernels" in r.getMessage()]
+        assert len(notices) == 1 and notices[0].name.startswith("robochat")
+        # The same answer as the numpy code alone.
+        icp.USE_COMPILED = False
+        numpy_only = rec.recognize(obs)
+        icp.USE_COMPILED = True
+        assert (got.gesture, got.best) == (numpy_only.gesture, numpy_only.best)  # type: ignore[attr-defined]
+        assert got.scores == numpy_only.scores  # type: ignore[attr-defined]
+        # Once compiled, the kernel serves, with the same answer to rounding.
+        slow_compile.release.set()
+        ready = jit.kernel(wait=True, timeout=BOUND)
+        assert jit.state() == ("ready" if ready is not None else "unavailable")
+        compiled = rec.recognize(obs)
+        assert (compiled.gesture, compiled.best) == (numpy_only.gesture, numpy_only.best)
+        for g, e in numpy_only.scores.items():
+            assert compiled.scores[g] == pytest.approx(e, rel=1e-9, abs=1e-12)
+
+
+def test_a_watch_with_a_gesture_finishes_while_the_kernel_still_compiles(
+    slow_compile: SlowCompile, scenes, shipped_database
+) -> None:
+    from robochat.language import parse_program
+    from robochat.live.camera import watch
+    from robochat.live.demo import FIG1, fig1_script
+
+    scene = scenes.get("fig1", fig1_script())
+    res = _in_thread(lambda: watch(scene.path, database=shipped_database))
+    assert res is not None, "the watch stalled on the compiler"
+    assert not slow_compile.release.is_set()
+    assert [g.gesture for g in res.of("gesture")] == ["two"]  # type: ignore[attr-defined]
+    assert list(res.programs) == [parse_program(FIG1)]  # type: ignore[attr-defined]
+
+
+def test_warm_up_waits_and_reports(slow_compile: SlowCompile) -> None:
+    threading.Timer(0.2, slow_compile.release.set).start()
+    report = jit.warm_up(timeout=BOUND)
+    assert slow_compile.release.is_set()
+    assert report.state in ("ready", "unavailable")
+    assert (report.state == "ready") == (report.numba is not None and _kernels.njit is not None)
+    assert report.to_json()["state"] == report.state and report.describe()
+
+
+def test_a_failing_compile_leaves_numpy_serving(monkeypatch: pytest.MonkeyPatch, shipped_database) -> None:
+    def broken():  # type: ignore[no-untyped-def]
+        raise RuntimeError("no LLVM here")
+
+    monkeypatch.setattr(_kernels, "match", broken)
+    for name, value in (("_done", threading.Event()), ("_thread", None), ("_kernel", None), ("_noticed", False)):
+        monkeypatch.setattr(jit, name, value)
+    assert jit.warm_up(timeout=BOUND).state == "unavailable"
+    assert jit.kernel() is None
+    assert Recognizer(shipped_database).recognize(simulate("square", np.random.default_rng(1)).observation)
+
+
+def test_the_warmup_command_reports_in_text_and_json(capsys: pytest.CaptureFixture[str]) -> None:
+    import json
+
+    from robochat.cli import main
+
+    assert main(["warmup"]) == 0
+    out = capsys.readouterr().out
+    assert "gesture kernels ready" in out or "numba is not installed" in out
+    assert main(["warmup", "--json"]) == 0
+    got = json.loads(capsys.readouterr().out)
+    assert got["state"] in ("ready", "unavailable") and set(got) == {"state", "seconds", "numba"}
