@@ -22,14 +22,15 @@ import logging
 import math
 from collections import deque
 from collections.abc import Callable, Sequence
-from typing import Any
 
 from robochat.errors import RoboChatError
 from robochat.gestures.observation import Observation
+from robochat.gestures.recognizer import Recognition
 from robochat.interpreter import (
     ActionFinished,
     Event,
     Execution,
+    Pose,
     ProgramEmergencyStopped,
     ProgramFailed,
     ProgramFinished,
@@ -66,7 +67,7 @@ def _guarded(fn: Subscriber) -> Subscriber:
     return call
 
 
-def _pose(p: Any) -> tuple[float, float, float, float]:
+def _pose(p: Pose | None) -> tuple[float, float, float, float]:
     if p is None:
         return (0.0, 0.0, 0.0, 0.0)
     x, y, d, h = (float(v) for v in p)
@@ -119,16 +120,16 @@ class TokenStream:
             self._feed(t, [word], "card")
 
     def gesture(
-        self, t: float, t_start: float, observation: Observation, recognition: Any, tokens: Sequence[str]
+        self, t: float, t_start: float, observation: Observation, recognition: Recognition, tokens: Sequence[str]
     ) -> None:
         """A recognised (or rejected: falsy ``recognition``) gesture that ended at ``t``."""
         self.advance(t)
-        rec = recognition.to_json() if hasattr(recognition, "to_json") else dict(recognition or {})
+        rec = recognition.to_json()
         ok = bool(recognition)
-        reason = "" if ok else (getattr(recognition, "reason", "") or rec.get("reason") or "no gesture")
+        reason = "" if ok else (recognition.reason or "no gesture")
         self._emit(
             GestureEvent(
-                t=t, t_start=t_start, gesture=rec.get("gesture") if ok else None, tokens=tuple(tokens) if ok else (),
+                t=t, t_start=t_start, gesture=recognition.gesture if ok else None, tokens=tuple(tokens) if ok else (),
                 reason=str(reason), recognition=rec, observation=observation,
             )
         )  # fmt: skip

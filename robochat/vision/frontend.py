@@ -21,20 +21,23 @@ import itertools
 from collections.abc import Callable, Sequence
 from concurrent.futures import Future
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import Protocol
 
 import numpy as np
 
 from robochat.gestures.observation import Observation
+from robochat.gestures.recognizer import Recognition
 from robochat.vision.capture import CapturedGesture, GestureCapture, RecognitionWorker
 from robochat.vision.cards import CardDebouncer, CountedCard
 from robochat.vision.deck import Deck
 from robochat.vision.markers import Detections, MarkerDetector
 
-__all__ = ["FrameInfo", "FrontEnd", "TokenSink"]
+__all__ = ["FrameInfo", "FrontEnd", "Recognize", "TokenSink", "TokensFor"]
 
-Recognize = Callable[[Observation], Any]
-TokensFor = Callable[[Any], Sequence[str]]
+# The recognition seam: what the frame loop runs on a finished gesture, and how a result becomes
+# tokens; e.g. ``Recognizer(db).recognize`` and ``default_vocabulary().tokens_for``.
+Recognize = Callable[[Observation], Recognition]
+TokensFor = Callable[[Recognition], Sequence[str]]
 
 
 class TokenSink(Protocol):
@@ -48,7 +51,7 @@ class TokenSink(Protocol):
     def card(self, t: float, token: str, marker: int = -1, since: float | None = None) -> None: ...
 
     def gesture(
-        self, t: float, t_start: float, observation: Observation, recognition: Any, tokens: Sequence[str]
+        self, t: float, t_start: float, observation: Observation, recognition: Recognition, tokens: Sequence[str]
     ) -> None: ...
 
     def advance(self, t: float) -> None: ...
@@ -74,14 +77,14 @@ class _Item:
     kind: str = field(compare=False)
     card: CountedCard | None = field(default=None, compare=False)
     gesture: CapturedGesture | None = field(default=None, compare=False)
-    future: Future[Any] | None = field(default=None, compare=False)
+    future: Future[Recognition] | None = field(default=None, compare=False)
 
 
 class FrontEnd:
     """Turns frames into tokens for ``stream`` (see the module docstring).
 
-    ``recognize`` maps an :class:`Observation` to a recognition (falsy: no gesture) and
-    ``tokens_for`` a recognition to its tokens; e.g. ``Recognizer(db).recognize`` and
+    ``recognize`` maps an :class:`Observation` to a :class:`Recognition` (falsy: no gesture)
+    and ``tokens_for`` a recognition to its tokens; e.g. ``Recognizer(db).recognize`` and
     ``default_vocabulary().tokens_for``. ``frame_interval`` is the source's (s).
     """
 
@@ -106,7 +109,7 @@ class FrontEnd:
         self.capture = GestureCapture(deck.origin, deck.free, timeout=timeout)
         self._recognize = recognize
         self._tokens_for = tokens_for
-        self._worker: RecognitionWorker[Any] | None = RecognitionWorker(recognize) if threaded else None
+        self._worker: RecognitionWorker[Recognition] | None = RecognitionWorker(recognize) if threaded else None
         self._heap: list[_Item] = []
         self._seq = itertools.count()
         self.t = 0.0
@@ -159,6 +162,7 @@ class FrontEnd:
 
     # -- merging -------------------------------------------------------------------------------
     def _push_gesture(self, g: CapturedGesture) -> None:
+        fut: Future[Recognition]
         if self._worker is not None:
             fut = self._worker.submit(g.observation)
         else:
@@ -190,17 +194,6 @@ class FrontEnd:
         try:
             rec = item.future.result()
         except Exception as exc:  # noqa: BLE001 - a recognizer crash must not end the dive
-            rec = _Failed(f"the recognizer failed: {exc}")
+            rec = Recognition(gesture=None, reason=f"the recognizer failed: {exc}")
         tokens = tuple(self._tokens_for(rec)) if rec else ()
         self.stream.gesture(g.t_end, g.t_start, g.observation, rec, tokens)
-
-
-@dataclass(frozen=True)
-class _Failed:
-    reason: str
-
-    def __bool__(self) -> bool:
-        return False
-
-    def to_json(self) -> dict[str, Any]:
-        return {"gesture": None, "reason": self.reason}

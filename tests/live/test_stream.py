@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
 
 import numpy as np
 import pytest
 
 from robochat.gestures.observation import Observation
+from robochat.gestures.recognizer import Recognition
 from robochat.interpreter import RecordingBackend, Session
 from robochat.language import parse_program
 from robochat.live.stream import TokenStream
@@ -17,18 +17,6 @@ from robochat.vision.frontend import FrontEnd
 from robochat.vision.markers import Detections, Marker
 
 OBS = Observation(points=np.zeros((0, 4)))
-
-
-@dataclass(frozen=True)
-class Rec:
-    gesture: str | None
-    reason: str = ""
-
-    def __bool__(self) -> bool:
-        return self.gesture is not None
-
-    def to_json(self) -> dict:
-        return {"gesture": self.gesture, "reason": self.reason}
 
 
 def feed(stream: TokenStream, text: str, t0: float = 0.0, dt: float = 1.0) -> float:
@@ -73,13 +61,13 @@ def test_a_gesture_is_all_or_nothing() -> None:
     stream = TokenStream(Session())
     feed(stream, "3 DURATION")
     # "9 0 ANGLE TURN_LEFT" fits; then a gesture whose second token cannot follow a number.
-    stream.gesture(5.0, 4.0, OBS, Rec("half_arrow"), ("9", "0", "ANGLE", "TURN_LEFT"))
+    stream.gesture(5.0, 4.0, OBS, Recognition("half_arrow"), ("9", "0", "ANGLE", "TURN_LEFT"))
     before = stream.composer.pending
-    stream.gesture(7.0, 6.0, OBS, Rec("bogus"), ("5", "DURATION", "END"))
+    stream.gesture(7.0, 6.0, OBS, Recognition("bogus"), ("5", "DURATION", "END"))
     assert stream.composer.pending == before
     rejected = [e for e in stream.events if e.kind == "token" and not e.accepted]
     assert len(rejected) == 1 and "END" in rejected[0].token and rejected[0].reason
-    stream.gesture(8.0, 7.5, OBS, Rec(None, "no match"), ())
+    stream.gesture(8.0, 7.5, OBS, Recognition(None, reason="no match"), ())
     assert stream.composer.pending == before
     feed(stream, "EXECUTE", t0=9.0)
     assert stream.programs == [parse_program("3 DURATION 9 0 ANGLE TURN_LEFT EXECUTE")]
@@ -121,9 +109,9 @@ def test_cards_and_a_slow_gesture_are_merged_in_source_time_order() -> None:
     o, f = deck.origin, deck.free
     four, repeat = deck.marker_for("4"), deck.marker_for("REPEAT")
 
-    def slow(obs: Observation) -> Rec:
+    def slow(obs: Observation) -> Recognition:
         time.sleep(0.3)  # far slower than the frames arrive
-        return Rec("two")
+        return Recognition("two")
 
     stream = TokenStream(Session())
     front = FrontEnd(deck, stream, slow, lambda r: ("2",), frame_interval=1 / 15)
@@ -156,3 +144,19 @@ def test_a_real_time_backend_runs_on_its_own_thread_and_the_estop_card_stops_it(
     feed(stream, "RESUME 1 DURATION HOVER EXECUTE", t0=7.0)
     stream.finish(20.0)
     assert stream.session.last_result.status == "finished"
+
+
+def test_a_recognizer_crash_is_a_rejected_gesture_not_the_end_of_the_dive() -> None:
+    deck = default_deck()
+
+    def broken(obs: Observation) -> Recognition:
+        raise RuntimeError("boom")
+
+    stream = TokenStream(Session())
+    front = FrontEnd(deck, stream, broken, lambda r: ("2",), frame_interval=1 / 15, threaded=False)
+    for i in range(15):
+        front.process_detections(_det(i / 15, deck.origin, deck.free))
+    front.close()
+    (g,) = [e for e in stream.events if e.kind == "gesture"]
+    assert g.gesture is None and "the recognizer failed: boom" in g.reason
+    assert g.to_json()["recognition"]["gesture"] is None
