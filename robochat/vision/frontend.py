@@ -167,7 +167,10 @@ class FrontEnd:
             fut = self._worker.submit(g.observation)
         else:
             fut = Future()
-            fut.set_result(self._recognize(g.observation))
+            try:
+                fut.set_result(self._recognize(g.observation))
+            except Exception as exc:  # noqa: BLE001 - delivered as a rejection, as on the worker thread
+                fut.set_exception(exc)
         heapq.heappush(self._heap, _Item(g.t_end, next(self._seq), "gesture", gesture=g, future=fut))
 
     def _release(self, t: float, *, wait: bool) -> None:

@@ -146,14 +146,15 @@ def test_a_real_time_backend_runs_on_its_own_thread_and_the_estop_card_stops_it(
     assert stream.session.last_result.status == "finished"
 
 
-def test_a_recognizer_crash_is_a_rejected_gesture_not_the_end_of_the_dive() -> None:
+@pytest.mark.parametrize("threaded", [True, False])
+def test_a_recognizer_crash_is_a_rejected_gesture_not_the_end_of_the_dive(threaded: bool) -> None:
     deck = default_deck()
 
     def broken(obs: Observation) -> Recognition:
         raise RuntimeError("boom")
 
     stream = TokenStream(Session())
-    front = FrontEnd(deck, stream, broken, lambda r: ("2",), frame_interval=1 / 15, threaded=False)
+    front = FrontEnd(deck, stream, broken, lambda r: ("2",), frame_interval=1 / 15, threaded=threaded)
     for i in range(15):
         front.process_detections(_det(i / 15, deck.origin, deck.free))
     front.close()
