@@ -1,7 +1,8 @@
 """The RoboChat interpreter: plan a program, run it on a robot backend, stop it at once.
 
-* :class:`Session`: parameters and macros that persist across programs, the e-stop, events,
-  the trace; runs programs inline, on a worker thread, or stepped by an external clock.
+* :class:`Session`: parameters and macros that persist across programs (its :class:`DiveState`),
+  the e-stop, events, the trace; runs programs inline, on a worker thread, or stepped by an
+  external clock.
 * :func:`plan_program` / :class:`Plan`: the expansion and the safety envelope;
   :func:`plan_script`: every program of a file, in order, as a session would run them.
 * Backends: the :class:`Backend` protocol, :class:`SimRobot`, :class:`RecordingBackend`,
@@ -28,6 +29,7 @@ from robochat.interpreter.recording import Call, FailingBackend, RecordingBacken
 from robochat.interpreter.script import plan_script
 from robochat.interpreter.session import Session
 from robochat.interpreter.sim import SimRobot
+from robochat.interpreter.state import DiveState
 from robochat.interpreter.trace import TRACE_KEYS, TraceWriter, read_trace, trace_record
 
 __all__ = [
@@ -37,6 +39,7 @@ __all__ = [
     "BackendSpecError",
     "Call",
     "Command",
+    "DiveState",
     "EStop",
     "Event",
     "EventBus",

@@ -1,8 +1,10 @@
 """A RoboChat session: one robot, its parameters and macros, its e-stop, its programs.
 
 Nothing here is global: two sessions in one process share nothing. Parameters start at the
-profile's defaults and persist from program to program; so do macros. A program is planned
-(and refused, with nothing moved, if it breaks the envelope) before its first action runs.
+profile's defaults and persist from program to program; so do macros: the session owns them,
+as one :class:`~robochat.interpreter.state.DiveState` (:attr:`Session.dive`) that the live
+composer reads too. A program is planned (and refused, with nothing moved and nothing kept, if
+it breaks the envelope) before its first action runs.
 
 >>> from robochat.interpreter import Session
 >>> s = Session()                                         # the simulated robot, dry run
@@ -15,7 +17,7 @@ from __future__ import annotations
 
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import IO, Any
 
@@ -27,6 +29,7 @@ from robochat.interpreter.execution import RUNNING, Execution, RunResult
 from robochat.interpreter.model import ORIGIN, Pose
 from robochat.interpreter.plan import Plan, plan_program, state_after
 from robochat.interpreter.sim import SimRobot
+from robochat.interpreter.state import DiveState
 from robochat.interpreter.trace import TraceWriter
 from robochat.language.nodes import MacroDef, Program, Script
 from robochat.language.profile import Profile, default_profile
@@ -43,7 +46,8 @@ class Session:
     """A robot session. ``backend`` defaults to a dry-run :class:`SimRobot`; ``trace`` is a
     path or text stream that receives the JSON-lines trace of every program.
 
-    State: :attr:`params`, :attr:`macros` (persist across programs), :attr:`pose`,
+    State: :attr:`dive` (:attr:`params` and :attr:`macros`, which persist across programs;
+    read-only, replaced when a program ends), :attr:`pose`,
     :attr:`time` (session clock, s), :attr:`state` (``idle``, ``running``, ``estopped``),
     :attr:`estop` (the channel; ``session.estop.trigger(reason)`` from any thread),
     :attr:`last_result`.
@@ -68,8 +72,7 @@ class Session:
             self.trace = trace
         else:
             self.trace = TraceWriter(trace)
-        self.params: dict[str, float] = self.profile.defaults()
-        self.macros: dict[int, MacroDef] = {}
+        self.dive = DiveState.initial(self.profile)
         start = getattr(self.backend, "pose", None)
         self.pose: Pose = Pose(*start) if start is not None else ORIGIN
         self.time = 0.0
@@ -92,6 +95,16 @@ class Session:
         return "idle"
 
     @property
+    def params(self) -> Mapping[str, float]:
+        """The parameters now (read-only; a program's SET and RESET change them when it ends)."""
+        return self.dive.params
+
+    @property
+    def macros(self) -> Mapping[int, MacroDef]:
+        """The macros defined so far (read-only; the composer of a live session reads these)."""
+        return self.dive.macros
+
+    @property
     def current(self) -> Execution | None:
         """The execution running now (or last started), if any."""
         return self._current
@@ -107,7 +120,7 @@ class Session:
 
     def reset(self) -> None:
         """Parameters back to the profile's defaults (what the RESET token does)."""
-        self.params = self.profile.defaults()
+        self.dive = self.dive.replace(params=self.profile.defaults())
 
     # -- backend lifetime ------------------------------------------------------------------
     def connect(self) -> None:
@@ -213,9 +226,12 @@ class Session:
         return (time.monotonic() - self._origin) * (scale if isinstance(scale, int | float) and scale > 0 else 1.0)
 
     def _commit(self, ex: Execution, result: RunResult) -> None:
-        # The parameters and macros persist as far as the program actually got.
+        # The parameters and macros persist as far as the program actually got: all of it
+        # when it finished; up to the cut or failed action otherwise. One assignment, so a
+        # reader on another thread sees the state before or after, never half of it.
         read = result.n_done + (1 if result.cut or result.status == "failed" else 0)
-        self.params, self.macros = state_after(ex.plan, read)
+        params, macros = state_after(ex.plan, read)
+        self.dive = DiveState(params, macros)
         self.time = result.t_end
         self.pose = result.pose
         self.actions += result.n_started  # the trace records written
@@ -261,4 +277,3 @@ class Session:
 
     def __repr__(self) -> str:
         return f"<Session {self.state} programs={self.programs} pose={tuple(round(v, 3) for v in self.pose)}>"
-

@@ -1,7 +1,7 @@
 """The RoboChat language: grammar, AST, errors, checks and the live composer."""
 
 from robochat.language.checker import check_program, check_script
-from robochat.language.composer import Composer, Feedback
+from robochat.language.composer import Composer, Feedback, MacroSource
 from robochat.language.format import format_source
 from robochat.language.lexer import Tok, tokenize, tokenize_words
 from robochat.language.nodes import (
@@ -24,6 +24,7 @@ __all__ = [
     "Action",
     "Composer",
     "Feedback",
+    "MacroSource",
     "MacroDef",
     "Pos",
     "Profile",

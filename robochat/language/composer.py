@@ -5,6 +5,11 @@ the checks that need no robot (ranges, REPEAT limit, unknown macros, recursion) 
 same rules as :mod:`robochat.language.checker`. A rejected token changes nothing, and the
 diver is told why and which tokens would fit. DELETE undoes the last token, CLEAR discards
 the unfinished program, EXECUTE hands back the checked program.
+
+The macros defined by earlier programs come from a :class:`MacroSource`. In a live session
+that is the :class:`~robochat.interpreter.Session`, which keeps only what programs that ran
+defined: a program the robot refused leaves no macro behind, here either. A composer on its
+own (no source) keeps its own table and counts every program it hands back as run.
 """
 
 from __future__ import annotations
@@ -12,6 +17,7 @@ from __future__ import annotations
 import copy
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
+from typing import Protocol
 
 from lark.exceptions import UnexpectedToken
 
@@ -33,7 +39,21 @@ from robochat.language.nodes import MacroDef, Pos, Program
 from robochat.language.parser import parse_toks, to_lark
 from robochat.language.profile import EDITING, OUT_OF_BAND, Profile, default_profile
 
-__all__ = ["Composer", "Feedback"]
+__all__ = ["Composer", "Feedback", "MacroSource"]
+
+
+class MacroSource(Protocol):
+    """Read-only: the macros earlier programs defined (a session, or the composer's own table)."""
+
+    @property
+    def macros(self) -> Mapping[int, MacroDef]: ...
+
+
+@dataclass
+class _OwnMacros:
+    """The table of a composer without a session: every program handed back counts as run."""
+
+    macros: Mapping[int, MacroDef]
 
 
 @dataclass(frozen=True)
@@ -67,24 +87,45 @@ class _State:
     toks: tuple[Tok, ...] = ()
     words: tuple[str, ...] = ()
     blocks: tuple[_Block, ...] = ()
-    graph: Mapping[int, frozenset[int]] = field(default_factory=dict)
+    graph: Mapping[int, frozenset[int]] = field(default_factory=dict)  # macros this program defines
 
 
 class Composer:
     """Feed tokens with :meth:`feed`; on EXECUTE the returned :class:`Feedback` holds the program.
 
-    ``macros`` is the session's macro table (macro number -> definition); the composer updates
-    its own copy whenever a program is handed back, so macros persist across programs.
+    ``source`` is where the macros of earlier programs are read, at every token (in a live
+    session: the session, see the module docstring). Without one, ``macros`` (macro number ->
+    definition) starts the composer's own table, which each program handed back updates.
     """
 
-    def __init__(self, profile: Profile | None = None, macros: Mapping[int, MacroDef] | None = None) -> None:
+    def __init__(
+        self,
+        profile: Profile | None = None,
+        macros: Mapping[int, MacroDef] | None = None,
+        *,
+        source: MacroSource | None = None,
+    ) -> None:
+        if source is not None and macros is not None:
+            raise ValueError("give the composer macros or a source of macros, not both")
         self.profile = profile or default_profile()
-        self.macros: dict[int, MacroDef] = dict(macros or {})
+        self._own: _OwnMacros | None = None
+        if source is None:
+            source = self._own = _OwnMacros(dict(macros or {}))
+        self.source: MacroSource = source
         self._accepts: dict[tuple[object, ...], tuple[str, ...]] = {}
         self._stack: list[_State] = [self._fresh()]
 
+    @property
+    def macros(self) -> Mapping[int, MacroDef]:
+        """The macros earlier programs defined, as the source says now."""
+        return self.source.macros
+
+    def _known(self) -> dict[int, frozenset[int]]:
+        """Which macros each macro of earlier programs runs, read from the source now (a diver's
+        table holds a handful of macros: no cache to go stale)."""
+        return {n: macro_calls(m.body) for n, m in self.source.macros.items()}
+
     def _fresh(self) -> _State:
-        graph = {n: macro_calls(m.body) for n, m in self.macros.items()}
         parser = lark_parser().parse_interactive(start="live")
         # The composer only asks Lark whether tokens fit; the program is built on EXECUTE by the
         # batch parser. Without callbacks Lark builds no trees (it reduces into fresh lists),
@@ -92,7 +133,7 @@ class Composer:
         conf = copy.copy(parser.parser_state.parse_conf)
         conf.callbacks = {}
         parser.parser_state.parse_conf = conf
-        return _State(parser, graph=graph)
+        return _State(parser)
 
     @property
     def pending(self) -> tuple[str, ...]:
@@ -209,7 +250,7 @@ class Composer:
             problem = rule_macro_def(int(num), inside)
             blocks = blocks + (_Block("MACRO", int(num)),)
         elif tok.kind == "RUN":
-            problem = rule_run(int(num), graph, defining)
+            problem = rule_run(int(num), {**self._known(), **graph}, defining)
             blocks = tuple(replace(b, runs=b.runs | {int(num)}) if b.kind == "MACRO" else b for b in blocks)
         elif tok.kind == "END" and blocks:
             closed, blocks = blocks[-1], blocks[:-1]
@@ -227,6 +268,7 @@ class Composer:
             macros = check_program(program, profile=self.profile, macros=self.macros, tokens=tokens)
         except RoboChatSemanticError as err:
             return self._reject(word, err.message, err)
-        self.macros = macros
+        if self._own is not None:
+            self._own.macros = macros
         self._stack = [self._fresh()]
         return Feedback(word, True, "program complete", self.expected(), (), program)

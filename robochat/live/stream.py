@@ -81,7 +81,8 @@ class TokenStream:
         self, session: Session, *, composer: Composer | None = None, subscribers: Sequence[Subscriber] = ()
     ) -> None:
         self.session = session
-        self.composer = composer or Composer(session.profile)
+        # The session owns the macros; the composer reads them (a refused program leaves none).
+        self.composer = composer or Composer(session.profile, source=session)
         self._subs: list[Subscriber] = list(subscribers)
         fb = getattr(session.backend, "feedback", None)
         if callable(fb):

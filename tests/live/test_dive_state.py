@@ -1,0 +1,121 @@
+"""One owner of a dive's state: the session keeps the macros, the live composer reads them.
+
+The bug this guards against: a program that defines macro 1 is refused (here by the envelope's
+depth limit); the composer must not believe macro 1 exists afterwards, or it accepts
+``1 RUN EXECUTE`` and the session refuses it.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from hypothesis import given
+from hypothesis import strategies as st
+
+from robochat.interpreter import Session
+from robochat.language import Composer
+from robochat.language.nodes import Action, MacroDef
+from robochat.live import TokenStream, replay
+
+# Defines macro 1, then dives past the envelope's 40 m: refused before anything moves.
+REFUSED = "1 MACRO HOVER END 9 9 DEPTH GOTO_DEPTH EXECUTE"
+RUN_1 = "1 RUN EXECUTE"
+
+
+def feed(stream: TokenStream, text: str, t: float) -> float:
+    for word in text.split():
+        stream.card(t, word)
+        t += 1.0
+    return t
+
+
+def statuses(events: list) -> list[str]:
+    return [e.status for e in events if e.kind == "program"]
+
+
+def rejected(events: list) -> list[str]:
+    return [e.reason for e in events if e.kind == "token" and not e.accepted]
+
+
+def test_a_refused_program_leaves_no_macro_in_the_live_composer() -> None:
+    session = Session()
+    stream = TokenStream(session)
+    t = feed(stream, REFUSED, 0.0)
+    assert statuses(stream.events) == ["refused"]
+    assert dict(session.macros) == {} and dict(stream.composer.macros) == {}
+    feed(stream, RUN_1, t)
+    stream.finish(t + 5)
+    # The composer refuses the RUN at once, as the session would: no second program at all.
+    assert statuses(stream.events) == ["refused"]
+    assert rejected(stream.events)[0] == "macro 1 is not defined (defined macros: none)"
+
+
+def test_a_refused_program_leaves_no_macro_in_a_replay(tmp_path: Path) -> None:
+    journal = tmp_path / "dive.jsonl"
+    records: list[dict] = [{"type": "session", "version": 1, "source": "test"}]
+    for i, word in enumerate(f"{REFUSED} {RUN_1}".split()):
+        records.append({"type": "card", "t": float(i), "token": word, "marker": -1, "since": float(i)})
+    records.append({"type": "end", "t": 20.0, "frames": 0})
+    journal.write_text("".join(json.dumps(r) + "\n" for r in records))
+    res = replay(journal)
+    assert [e.status for e in res.of("program")] == ["refused"]
+    assert [e.reason for e in res.of("token") if not e.accepted][0] == "macro 1 is not defined (defined macros: none)"
+    assert dict(res.session.macros) == {}
+
+
+def test_a_macro_the_robot_kept_is_runnable_in_the_next_program() -> None:
+    session = Session()
+    stream = TokenStream(session)
+    t = feed(stream, "1 MACRO HOVER END EXECUTE", 0.0)
+    t = feed(stream, RUN_1, t)
+    stream.finish(t)
+    assert statuses(stream.events) == ["running", "finished", "running", "finished"]
+    assert dict(session.macros) == {1: MacroDef(1, (Action("HOVER"),))}
+
+
+def test_a_composer_reads_its_source_at_every_token() -> None:
+    class Table:
+        macros: dict[int, MacroDef] = {}
+
+    table = Table()
+    composer = Composer(source=table)
+    assert composer.feed("1").accepted and not composer.feed("RUN").accepted
+    composer.clear()
+    table.macros = {1: MacroDef(1, (Action("HOVER"),))}
+    assert composer.feed("1").accepted and composer.feed("RUN").accepted
+    fb = composer.feed("EXECUTE")
+    assert fb.program is not None
+    assert dict(composer.macros) == {1: MacroDef(1, (Action("HOVER"),))}  # a source is only read
+
+
+# A program: define macro k (kept, or refused by the depth limit), or run macro k.
+programs = st.lists(
+    st.tuples(st.sampled_from(["define", "define_refused", "run"]), st.integers(1, 3)), min_size=1, max_size=8
+)
+
+
+def program_text(kind: str, k: int) -> str:
+    if kind == "define":
+        return f"{k} MACRO HOVER END EXECUTE"
+    if kind == "define_refused":
+        return f"{k} MACRO HOVER END 9 9 DEPTH GOTO_DEPTH EXECUTE"
+    return f"{k} RUN EXECUTE"
+
+
+@given(programs)
+def test_the_composers_macros_are_always_the_sessions(seq: list[tuple[str, int]]) -> None:
+    session = Session()
+    stream = TokenStream(session)
+    t = 0.0
+    for kind, k in seq:
+        t = feed(stream, program_text(kind, k), t)
+        stream.advance(t)
+        assert dict(stream.composer.macros) == dict(session.macros)
+        stream.composer.clear()  # a RUN the composer refused leaves "EXECUTE" unfed: start over
+    stream.finish(t)
+    assert dict(stream.composer.macros) == dict(session.macros)
+    # The composer never hands the robot a RUN of a macro the session does not have.
+    assert not any("is not defined" in e.message for e in stream.events if e.kind == "program")
+    defined = {k for kind, k in seq if kind == "define"}
+    assert set(session.macros) == defined
