@@ -14,9 +14,7 @@ The tree (the CLI maps the branches to exit codes)::
     └── SourceError                 a file, folder or camera cannot be read -> exit 2
 """
 
-from __future__ import annotations
-
-from collections.abc import Iterable, Sequence
+import collections.abc as _abc
 
 __all__ = [
     "DataFileError",
@@ -57,9 +55,9 @@ class PositionalError(InputError):
         index: int = 0,
         line: int | None = None,
         column: int | None = None,
-        expected: Iterable[str] = (),
+        expected: _abc.Iterable[str] = (),
         source: str | None = None,
-        tokens: Sequence[str] | None = None,
+        tokens: _abc.Sequence[str] | None = None,
         filename: str | None = None,
     ) -> None:
         super().__init__(message)
@@ -102,7 +100,7 @@ class PositionalError(InputError):
         ctx = self.context()
         return f"{self}\n{ctx}" if ctx else str(self)
 
-    def with_file(self, filename: str) -> PositionalError:
+    def with_file(self, filename: str) -> "PositionalError":
         self.filename = filename
         return self
 

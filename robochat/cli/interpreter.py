@@ -176,8 +176,7 @@ def _run(args: argparse.Namespace) -> int:
                 ex = session.run_async(session.plan(prog, source=text, filename=name))
                 while ex.wait(0.05) is None:  # short waits: SIGINT is handled on this thread
                     pass
-                result = ex.result
-                assert result is not None
+                result = ex.result()
                 results.append(result)
                 if not result.ok:
                     print(f"error: {result.error}", file=sys.stderr)

@@ -5,10 +5,8 @@ The public API::
     from robochat.gestures import Recognizer, default_database, read_csv, default_vocabulary
     rec = Recognizer(default_database())
     result = rec.recognize(read_csv("drawing.csv"))   # falsy when no gesture
-    tokens = default_vocabulary().tokens_for(result)  # e.g. ("9", "0", "ANGLE", "TURN_LEFT")
+    tokens = result.tokens()  # e.g. ("9", "0", "ANGLE", "TURN_LEFT"); or result.tokens(my_vocabulary)
 """
-
-from __future__ import annotations
 
 from robochat.gestures.database import GestureDatabase, Reference
 from robochat.gestures.features import Features

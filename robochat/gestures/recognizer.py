@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -21,6 +22,9 @@ from robochat.gestures.icp import ConfigError, ICPConfig, match_batch, match_win
 from robochat.gestures.observation import Observation
 from robochat.gestures.preprocess import Prepared, Rejected, prepare, prepare_windows
 from robochat.gestures.variants import stack_variants
+
+if TYPE_CHECKING:  # pragma: no cover - the vocabulary module imports this one
+    from robochat.gestures.vocabulary import Vocabulary
 
 __all__ = ["Recognition", "Recognizer"]
 
@@ -69,6 +73,16 @@ class Recognition:
             "reason": self.reason,
             "gap": num(self.gap),
         }
+
+    def tokens(self, vocabulary: Vocabulary | None = None) -> tuple[str, ...]:
+        """The RoboChat tokens this recognition emits under ``vocabulary`` (default: the shipped
+        ``gestures/vocabulary.toml``), e.g. ``("9", "0", "ANGLE", "TURN_LEFT")``; empty when
+        rejected or when the vocabulary does not map the gesture."""
+        if vocabulary is None:
+            from robochat.gestures.vocabulary import default_vocabulary
+
+            vocabulary = default_vocabulary()
+        return vocabulary.tokens_for(self)
 
 
 class Recognizer:
@@ -154,7 +168,10 @@ class Recognizer:
         cfg = self.config
         obs_of, groups, by_group, starts = self._layout(len(wins))
         fast = (
-            cfg.method == "fast" and not cfg.trim and self._mask is None and cfg.init == "procrustes"
+            cfg.method == "fast"
+            and not cfg.trim
+            and self._mask is None
+            and cfg.init == "procrustes"
             and all(len(w.points) == self._refs.shape[1] for w in wins)
         )
         if fast:

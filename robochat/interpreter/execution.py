@@ -121,7 +121,7 @@ class Execution:
         self._on_done = on_done
         self.stepped = stepped  # externally clocked: advance() drives it, run() is refused
         self.state = PENDING
-        self.result: RunResult | None = None
+        self._result: RunResult | None = None
         self._done = threading.Event()
         self.thread: threading.Thread | None = None
         # externally clocked mode
@@ -153,7 +153,7 @@ class Execution:
         self._emit(ProgramStarted(self.program, self.t0, len(self.plan), self.plan.duration), out)
 
     def _finish(self, result: RunResult, out: list[Event] | None = None) -> RunResult:
-        self.result = result
+        self._result = result
         self.state = result.status
         p, t = self.program, result.t_end
         if result.status == FINISHED:
@@ -289,7 +289,28 @@ class Execution:
     def wait(self, timeout: float | None = None) -> RunResult | None:
         """Block until the program ends (or ``timeout`` s); its result, or None on timeout."""
         self._done.wait(timeout)
-        return self.result
+        return self._result
+
+    @property
+    def outcome(self) -> RunResult | None:
+        """How the program ended, or None while it runs (never blocks)."""
+        return self._result
+
+    def result(self, timeout: float | None = None) -> RunResult:
+        """How the program ended, waiting for it as :meth:`concurrent.futures.Future.result`
+        does: raises :class:`TimeoutError` when it has not ended within ``timeout`` seconds
+        (None: wait as long as it takes). A program that failed or was e-stopped is not an
+        exception here, as with :meth:`Session.run`: its :class:`RunResult` says so, and
+        ``result().raise_for_status()`` raises its error. An externally clocked execution ends
+        only when another thread advances it past its end."""
+        if not self._done.wait(timeout):
+            raise TimeoutError(f"program {self.program} has not ended within {timeout} s")
+        assert self._result is not None
+        return self._result
+
+    def exception(self, timeout: float | None = None) -> ExecutionError | None:
+        """The error the program ended with (None when it finished), waiting as :meth:`result`."""
+        return self.result(timeout).error
 
     @property
     def done(self) -> bool:

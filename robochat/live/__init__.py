@@ -13,9 +13,8 @@
 are imported on first use.
 """
 
-from __future__ import annotations
-
-from typing import TYPE_CHECKING, Any
+import importlib as _importlib
+import typing as _typing
 
 from robochat.live.dive import SessionResult, load_database, make_session
 from robochat.live.feedback import (
@@ -32,7 +31,7 @@ from robochat.live.journal import Journal, read_journal
 from robochat.live.replay import replay
 from robochat.live.stream import TokenStream
 
-if TYPE_CHECKING:
+if _typing.TYPE_CHECKING:
     from robochat.live.camera import watch
     from robochat.live.demo import FIG1, run_demo
 
@@ -60,11 +59,9 @@ __all__ = [
 _CAMERA = {"watch": "robochat.live.camera", "run_demo": "robochat.live.demo", "FIG1": "robochat.live.demo"}
 
 
-def __getattr__(name: str) -> Any:
+def __getattr__(name: str) -> _typing.Any:
     # The camera parts load OpenCV; a replay or a unit test of the stream should not pay for it.
     module = _CAMERA.get(name)
     if module is None:
         raise AttributeError(f"module 'robochat.live' has no attribute {name!r}")
-    import importlib
-
-    return getattr(importlib.import_module(module), name)
+    return getattr(_importlib.import_module(module), name)

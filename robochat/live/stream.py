@@ -166,7 +166,7 @@ class TokenStream:
             if not self._queue:
                 return
             t_exec, program = self._queue.popleft()
-            end = cur.result.t_end if cur is not None and cur.result is not None else t_exec
+            end = cur.outcome.t_end if cur is not None and cur.outcome is not None else t_exec
             self._start(max(t_exec, end), program)
 
     def finish(self, t: float) -> None:
@@ -253,7 +253,7 @@ class TokenStream:
     def _robot_result(self, ex: Execution) -> None:
         """How a real-time program ended, stamped with the source time we learnt it (its own
         times are on the robot's clock, in its trace)."""
-        r = ex.result
+        r = ex.outcome
         if r is None:
             return
         self._emit(ProgramEvent(t=self.t, status=r.status, program=r.program, text=render_text(ex.plan.program),
@@ -273,5 +273,5 @@ class TokenStream:
         """When the robot will be done with what it has (the source time)."""
         cur = self._current
         if cur is None or cur.done:
-            return self.t if cur is None or cur.result is None else max(self.t, cur.result.t_end)
+            return self.t if cur is None or cur.outcome is None else max(self.t, cur.outcome.t_end)
         return cur.t0 + cur.plan.duration if self.stepped else math.inf

@@ -101,3 +101,12 @@ def test_a_custom_vocabulary(tmp_path: Path) -> None:
     voc = load_vocabulary(f)
     assert voc.tokens_for(_rec("circle", duration=0.4)) == ("0", "POINT", "5", "DURATION", "ASCEND")
     assert voc.tokens_for(_rec("circle", duration=1.4)) == ("2", "DURATION", "ASCEND")
+
+
+def test_a_recognition_gives_its_tokens(tmp_path: Path) -> None:
+    turn = _rec("half_arrow", handedness="left", orientation=92.0)
+    assert turn.tokens() == ("9", "0", "ANGLE", "TURN_LEFT") == default_vocabulary().tokens_for(turn)
+    assert _rec(None).tokens() == ()
+    f = tmp_path / "voc.toml"
+    f.write_text("schema = 'robochat.vocabulary/1'\n[gestures.half_arrow]\nemit = ['HOVER']\n", encoding="utf-8")
+    assert turn.tokens(load_vocabulary(f)) == ("HOVER",)

@@ -163,8 +163,8 @@ def test_externally_clocked_run_is_cut_at_the_estop_time(tmp_path) -> None:
         frame += 1
         t = 10.0 + frame / 30.0
     events += ex.emergency_stop(12.0, "ESTOP card")
-    assert ex.result is not None and ex.result.status == "estopped"
-    assert ex.result.t_end == 12.0 and ex.result.cut == 1
+    assert ex.outcome is not None and ex.outcome.status == "estopped"
+    assert ex.outcome.t_end == 12.0 and ex.outcome.cut == 1
     assert sim.pose.x == pytest.approx(2.0, abs=1e-12)  # 2 s of 4 at 1 m/s
     assert isinstance(events[-1], ProgramEmergencyStopped) and events[-1].t == 12.0
     assert s.estop.latched and ex.advance(20.0) == []
@@ -192,10 +192,10 @@ def test_externally_clocked_run_finishes_on_the_source_clock() -> None:
     s = Session(SimRobot())
     ex = s.start(FIG1, t0=100.0)
     assert ex.advance(115.9)[-1].name == "MOVE_FORWARD"  # started, not finished
-    assert ex.result is None
+    assert ex.outcome is None
     ev = ex.advance(116.0)
     assert isinstance(ev[-1], ProgramFinished) and ev[-1].t == 116.0
-    assert s.time == 116.0 and ex.result is not None and ex.result.ok
+    assert s.time == 116.0 and ex.outcome is not None and ex.outcome.ok
 
 
 def test_one_program_at_a_time() -> None:
@@ -261,3 +261,19 @@ def test_bad_backend_specs_are_usage_errors(tmp_path, monkeypatch) -> None:
         with pytest.raises(SourceError):
             load_backend(spec)
     assert isinstance(load_backend("sim"), SimRobot)
+
+
+def test_execution_result_is_future_like() -> None:
+    s = Session(SimRobot(realtime=True, time_scale=10.0))
+    ex = s.run_async("1 DURATION HOVER")  # 1 s at 10x: about 0.1 s
+    with pytest.raises(TimeoutError):
+        ex.result(timeout=0.0)
+    assert ex.outcome is None
+    r = ex.result(timeout=30.0)
+    assert r.ok and r is ex.outcome and ex.exception() is None
+    failing = Session(FailingBackend(fail_at=1))
+    ex = failing.run_async("HOVER")
+    r = ex.result(timeout=30.0)  # a failed program is a result, as Session.run returns it
+    assert r.status == "failed" and ex.exception() is r.error
+    with pytest.raises(ExecutionError):
+        r.raise_for_status()

@@ -70,7 +70,7 @@ def test_trace_matches_plan_and_stepped_run(script: Script) -> None:
         inline.run(plan)
         ex = stepped.start(program, t0=stepped.time)
         ex.advance(stepped.time + plan.duration)
-        assert ex.result is not None and ex.result.ok
+        assert ex.outcome is not None and ex.outcome.ok
     a = [json.loads(x) for x in buf_a.getvalue().splitlines()]
     b = [json.loads(x) for x in buf_b.getvalue().splitlines()]
     assert a == b
