@@ -15,6 +15,7 @@ the end. The shared datasets are found as the benchmarks find them (``$ROBOCHAT_
 from __future__ import annotations
 
 import argparse
+import re
 import subprocess
 import sys
 import time
@@ -23,7 +24,7 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 
-__all__ = ["RUNS", "Run", "main"]
+__all__ = ["RUNS", "Run", "main", "stale_headlines"]
 
 
 @dataclass(frozen=True)
@@ -61,6 +62,20 @@ RUNS: tuple[Run, ...] = (
 )  # fmt: skip
 
 
+def stale_headlines(readme: str, page: str) -> list[str]:
+    """The figures of the README's headline table that the performance page no longer shows."""
+    if "## Headline figures" not in readme:
+        return []
+    section = readme.split("## Headline figures", 1)[1].split("\n## ", 1)[0]
+    rows = [r for r in section.splitlines() if r.startswith("|") and not r.startswith("|---")][1:]
+    stale = []
+    for row in rows:
+        for number in re.findall(r"\d[\d,.]*\d|\d", row.split("|", 2)[2]):
+            if number not in page:
+                stale.append(f"{number} ({row.split('|')[1].strip()})")
+    return stale
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="only the fast benchmarks (no accuracy protocol runs)")
@@ -89,6 +104,13 @@ def main(argv: list[str] | None = None) -> int:
     print("\nrun                        seconds  exit")
     for r, seconds, rc in took:
         print(f"{r.name:26} {seconds:8.0f}  {rc}")
+    page = HERE.parent / "docs" / "performance.md"
+    if page.is_file():
+        stale = stale_headlines((HERE.parent / "README.md").read_text(encoding="utf-8"), page.read_text("utf-8"))
+        if stale:
+            print("\nREADME.md's headline figures not on docs/performance.md any more (update the README):")
+            for s in stale:
+                print(f"  {s}")
     return 1 if any(rc for *_, rc in took) else 0
 
 

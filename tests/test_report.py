@@ -78,3 +78,13 @@ def test_report_lists_its_runs_and_refuses_unknown_names() -> None:
     assert "benchmarks/interpreter_bench.py --write" in out and "gesture_accuracy" not in out
     bad = subprocess.run([sys.executable, str(BENCH / "report.py"), "--only", "nope"], capture_output=True, text=True)
     assert bad.returncode == 2 and "unknown run" in bad.stderr
+
+
+def test_stale_headline_figures_are_named() -> None:
+    readme = (
+        "# R\n\n## Headline figures\n\n| measure | value |\n|---|---|\n| speed | 0.89 ms, 1,160 fps |\n\n"
+        "## Next\n| x | 7 |\n"
+    )
+    assert report.stale_headlines(readme, "| a | 0.89 | 1,160 |") == []
+    assert report.stale_headlines(readme, "| a | 0.92 | 1,160 |") == ["0.89 (speed)"]
+    assert report.stale_headlines("# no table", "") == []
