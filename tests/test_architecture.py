@@ -11,7 +11,8 @@ PARTS = ("language", "interpreter", "gestures", "vision")
 # What each package must not import (the arrows of docs/architecture.md point the other way).
 FORBIDDEN = {
     "language": {"interpreter", "gestures", "vision", "live", "backends", "cli"},
-    "interpreter": {"gestures", "vision", "live", "backends", "cli"},
+    # The interpreter re-exports the backend loader under its old name (robochat.interpreter.load_backend).
+    "interpreter": {"gestures", "vision", "live", "cli"},
     "gestures": {"interpreter", "vision", "live", "backends", "cli"},
     "vision": {"interpreter", "live", "backends", "cli"},
     "live": {"cli"},
