@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import time
 from pathlib import Path
@@ -66,6 +67,17 @@ def _dictionary(name: str) -> str:
     return name
 
 
+def _seconds(text: str) -> float:
+    """``--reconnect``: a finite number of seconds, at least 0 (else a usage error)."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not math.isfinite(value) or value < 0:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected seconds, a finite number >= 0")
+    return value
+
+
 def _label(text: str) -> str:
     if not text or "/" in text or "\\" in text or text.startswith("."):
         raise argparse.ArgumentTypeError(f"{text!r}: expected a gesture name such as 'triangle' (or '_noise')")
@@ -100,6 +112,7 @@ def _cmd_watch(args: argparse.Namespace) -> int:
             args.source, deck=args.deck, database=args.db, backend=backend, profile=profile,
             annotate=args.annotate, trace=args.trace, journal=args.journal, on_event=_printer(args.quiet),
             progress=progress, fps=args.fps, hold=args.hold, timeout=args.timeout, detector_mode=args.detector,
+            reconnect=args.reconnect,
         )  # fmt: skip
     finally:
         close_backend(backend)
@@ -258,8 +271,11 @@ def _cmd_record(args: argparse.Namespace) -> int:
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     """Add this part's subcommands."""
-    p = sub.add_parser("watch", help="watch a video, image folder or camera: cards and gestures -> robot")
-    p.add_argument("source", metavar="SOURCE", help="a video file, a folder of images, or a camera index (0)")
+    p = sub.add_parser("watch", help="watch a video, image folder, camera or stream: cards and gestures -> robot")
+    p.add_argument("source", metavar="SOURCE", help="a video file, a folder of images, a camera index (0), "
+                   "a stream URL (rtsp://, http://, udp://, file://) or a GStreamer pipeline")  # fmt: skip
+    p.add_argument("--reconnect", type=_seconds, default=60.0, metavar="S",
+                   help="retry a dropped live stream for S seconds (default 60; 0: end the session)")  # fmt: skip
     p.add_argument("--deck", metavar="D", help="card deck TOML (default: the shipped deck)")
     p.add_argument("--db", metavar="DB", help="gesture database JSON (default: the shipped one)")
     add_backend_arguments(p)

@@ -67,7 +67,7 @@ def _compile(notify: bool) -> None:
         if notify and not _done.is_set():
             _noticed = True
             _log.warning(
-                "compiling the gesture kernels (numba, first use after install: 10-20 s); "
+                "compiling the gesture kernels (numba: 10-20 s on first use, then cached); "
                 "recognition uses numpy meanwhile. `robochat warmup` does this ahead of a dive"
             )
 

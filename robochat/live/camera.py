@@ -15,7 +15,7 @@ from typing import Any
 import cv2
 
 from robochat.errors import SourceError
-from robochat.gestures import GestureDatabase, Recognizer, Vocabulary, default_vocabulary
+from robochat.gestures import GestureDatabase, Recognizer, Vocabulary, default_vocabulary, jit
 from robochat.language import Profile, default_profile
 from robochat.live.annotate import Annotator
 from robochat.live.dive import SessionResult, load_database, make_session
@@ -26,6 +26,7 @@ from robochat.vision.deck import Deck, default_deck, load_deck
 from robochat.vision.frontend import FrontEnd
 from robochat.vision.markers import MarkerDetector
 from robochat.vision.sources import Source, open_source
+from robochat.vision.streams import Backoff, LiveSource
 
 __all__ = ["Progress", "watch"]
 
@@ -51,10 +52,14 @@ def watch(
     timeout: float = 0.5,
     detector_mode: str = "fast",
     threaded: bool = True,
+    reconnect: float | None = None,
 ) -> SessionResult:
-    """Run a source through the whole pipeline; see the module docstring."""
+    """Run a source through the whole pipeline; see the module docstring. ``reconnect``: how
+    long (s) a dropped live stream is retried (default 60, 0: the session ends with it)."""
     prof = profile or default_profile()
-    src = source if isinstance(source, Source) else open_source(source, fps=fps)
+    backoff = Backoff(give_up=reconnect) if reconnect is not None else None
+    src = source if isinstance(source, Source) else open_source(source, fps=fps, backoff=backoff)
+    jit.kernel()  # start compiling the gesture kernels now: the first gesture is seconds away
     dk = deck if isinstance(deck, Deck) else (load_deck(deck, profile=prof) if deck else default_deck())
     db = load_database(database)
     vocab = vocabulary or default_vocabulary()
@@ -72,6 +77,8 @@ def watch(
             hold=hold, release=release, timeout=timeout,
         )  # fmt: skip
         stream.subscribe(jr.event, first=True)
+        if isinstance(src, LiveSource):
+            src.subscribe(lambda gap: jr.write(gap.to_json()))  # type: ignore[union-attr]
     if annotator is not None:
         stream.subscribe(annotator.on_event)
     recognizer = Recognizer(db)

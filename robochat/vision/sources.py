@@ -1,32 +1,43 @@
-"""Frame sources: a video file, a folder of images, or a camera, each with its own clock.
+"""Frame sources: a video file, a folder of images, a camera or a stream, each with its own clock.
 
 Every frame carries its source time ``t`` (s): for a video or an image folder the frame index
 divided by the frame rate (so a run is the same on any machine, however fast it is
-processed), for a camera the wall time since the camera opened. Everything downstream runs
+processed), for a camera or a network stream (:mod:`robochat.vision.streams`) the wall time
+since it opened. Everything downstream runs
 on this clock. A missing or unreadable source is a :class:`SourceError` (exit code 2).
 """
 
 from __future__ import annotations
 
-import time
-from collections.abc import Iterator
+import logging
+import os
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
+from urllib.parse import unquote, urlparse
 
 import cv2
 import numpy as np
 
 from robochat.errors import SourceError
 
+if TYPE_CHECKING:
+    from robochat.vision.streams import Backoff, StreamGap
+
 __all__ = ["IMAGE_SUFFIXES", "Frame", "Source", "open_source"]
 
 
 def _quiet_opencv() -> None:
-    """Our SourceError says what went wrong; OpenCV's own warnings would only repeat it."""
+    """Our SourceError says what went wrong; OpenCV's own warnings, and FFmpeg's lines about a
+    refused connection, would only repeat it (``robochat -v``, debug logging, keeps FFmpeg's)."""
     try:
         cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_ERROR)
     except AttributeError:  # pragma: no cover - builds without the logging module
         pass
+    if not logging.getLogger("robochat").isEnabledFor(logging.DEBUG):
+        os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")  # AV_LOG_QUIET, read when FFmpeg starts
+
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp")
 
@@ -61,9 +72,12 @@ class Source:
 
 
 class VideoSource(Source):
-    def __init__(self, path: Path, fps: float | None = None) -> None:
+    """A video file, or a ``file://`` URL (given to OpenCV as it is), on its frames' clock."""
+
+    def __init__(self, path: Path | str, fps: float | None = None) -> None:
         self.name = str(path)
-        if not path.is_file():
+        local = Path(unquote(urlparse(path).path)) if isinstance(path, str) else path
+        if not local.is_file():
             raise SourceError(f"{path}: no such video file")
         self._cap = cv2.VideoCapture(str(path))
         if not self._cap.isOpened():
@@ -119,45 +133,35 @@ class FolderSource(Source):
             yield Frame(index, index / self.fps, self._read(p))
 
 
-class CameraSource(Source):
-    live = True
+def open_source(
+    spec: str | Path | int,
+    *,
+    fps: float | None = None,
+    backoff: Backoff | None = None,
+    on_gap: Callable[[StreamGap], None] | None = None,
+) -> Source:
+    """A video file, a folder of images (at ``fps``, default 15), a camera index, a stream URL
+    (``rtsp://``, ``http(s)://``, ``udp://`` ..., given to OpenCV untouched) or a GStreamer
+    pipeline. Live ones (cameras, network streams, pipelines) reconnect with ``backoff`` when
+    they drop and report each gap to ``on_gap`` (:mod:`robochat.vision.streams`); a
+    ``file://`` URL is a video file, on its frames' clock."""
+    from robochat.vision.streams import LiveSource, stream_kind
 
-    def __init__(self, index: int) -> None:
-        self.name = f"camera {index}"
-        self._cap = cv2.VideoCapture(index)
-        if not self._cap.isOpened():
-            raise SourceError(f"camera {index}: cannot open (no such device, or it is busy)")
-        native = float(self._cap.get(cv2.CAP_PROP_FPS) or 0.0)
-        self.fps = native if 0 < native < 1000 else 30.0
-        self.size = (
-            int(self._cap.get(cv2.CAP_PROP_FRAME_WIDTH)),
-            int(self._cap.get(cv2.CAP_PROP_FRAME_HEIGHT)),
-        )
-
-    def __iter__(self) -> Iterator[Frame]:
-        t0 = time.monotonic()
-        index = 0
-        while True:
-            ok, image = self._cap.read()
-            if not ok or image is None:
-                if index == 0:
-                    raise SourceError(f"{self.name}: opened, but delivers no frames")
-                return
-            yield Frame(index, time.monotonic() - t0, image)
-            index += 1
-
-    def close(self) -> None:
-        self._cap.release()
-
-
-def open_source(spec: str | Path | int, *, fps: float | None = None) -> Source:
-    """A video file, a folder of images (at ``fps``, default 15) or a camera index."""
     _quiet_opencv()
     if isinstance(spec, int) or (isinstance(spec, str) and spec.strip().isdigit()):
-        return CameraSource(int(spec))
+        return LiveSource(int(spec), backoff=backoff, on_gap=on_gap)
+    if isinstance(spec, str) and not Path(spec).exists():
+        kind = stream_kind(spec)
+        if kind == "url" and spec.strip().lower().startswith("file://"):
+            return VideoSource(spec.strip(), fps)
+        if kind is not None:
+            return LiveSource(spec.strip(), backoff=backoff, on_gap=on_gap)
     path = Path(spec)
     if path.is_dir():
         return FolderSource(path, fps)
     if not path.exists():
-        raise SourceError(f"{path}: no such file or folder (expected a video, an image folder or a camera index)")
+        raise SourceError(
+            f"{path}: no such file or folder (expected a video, an image folder, a camera index, "
+            "a stream URL such as rtsp://host:8554/cam, or a GStreamer pipeline)"
+        )
     return VideoSource(path, fps)
