@@ -85,9 +85,11 @@ def _label(text: str) -> str:
 
 
 def _printer(quiet: bool) -> Any:
-    def show(ev: Any) -> None:
-        if ev.kind != "card" and not quiet:  # cards are echoed by their token line
-            print(ev.describe(), flush=True)
+    from robochat.live.feedback import FeedbackEvent, describe, topic
+
+    def show(ev: FeedbackEvent) -> None:
+        if topic(ev) != "card" and not quiet:  # cards are echoed by their token line
+            print(describe(ev), flush=True)
 
     return show
 

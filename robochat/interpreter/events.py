@@ -3,7 +3,8 @@
 Every event carries ``program`` (1-based count of programs in the session) and ``t``: the
 session clock in seconds when it happened (simulated, real, or the source's clock; see
 :mod:`robochat.interpreter.execution`). A robot may turn them into lights or sounds for the
-diver; the CLI prints them.
+diver; the CLI prints them. The program-level events also say ``status`` (running, finished,
+failed, estopped) and the program's ``text``; the live layer journals these same objects.
 """
 
 from __future__ import annotations
@@ -56,7 +57,9 @@ class Event:
 class ProgramStarted(Event):
     n_actions: int = 0
     duration: float = 0.0
+    text: str = ""
     kind: ClassVar[str] = "program started"
+    status: ClassVar[str] = "running"
 
     def describe(self) -> str:
         return (
@@ -95,7 +98,9 @@ class ActionFinished(Event):
 class ProgramFinished(Event):
     n_actions: int = 0
     pose: Pose | None = None
+    text: str = ""
     kind: ClassVar[str] = "program finished"
+    status: ClassVar[str] = "finished"
 
     def describe(self) -> str:
         where = f" at {_pose(self.pose)}" if self.pose is not None else ""
@@ -106,7 +111,9 @@ class ProgramFinished(Event):
 class ProgramFailed(Event):
     seq: int = 0
     error: str = ""
+    text: str = ""
     kind: ClassVar[str] = "program failed"
+    status: ClassVar[str] = "failed"
 
     def describe(self) -> str:
         return f"{self.t:9.2f} s  program {self.program} FAILED at action {self.seq}: {self.error}"
@@ -121,13 +128,15 @@ class ProgramEmergencyStopped(Event):
     n_done: int = 0
     reason: str = ""
     pose: Pose | None = None
+    text: str = ""
     kind: ClassVar[str] = "emergency stop"
+    status: ClassVar[str] = "estopped"
 
     def describe(self) -> str:
         where = f" at {_pose(self.pose)}" if self.pose is not None else ""
         what = f"action {self.seq} cut" if self.seq else (
             f"between actions, {self.n_done} done" if self.n_done else "before any action"
-        )
+        )  # fmt: skip
         return f"{self.t:9.2f} s  EMERGENCY STOP ({self.reason}): program {self.program} aborted, {what}{where}"
 
 

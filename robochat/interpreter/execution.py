@@ -14,6 +14,7 @@ Clocks. Every event and trace record is stamped on the session clock:
 
 from __future__ import annotations
 
+import functools
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -34,6 +35,7 @@ from robochat.interpreter.events import (
 from robochat.interpreter.model import Command, Pose, advance
 from robochat.interpreter.plan import Plan
 from robochat.interpreter.trace import TraceWriter
+from robochat.language.render import render_text
 
 if TYPE_CHECKING:  # pragma: no cover
     from robochat.interpreter.backend import Backend
@@ -129,6 +131,11 @@ class Execution:
         self._started_i = False
         self._t_last = t0
 
+    @functools.cached_property
+    def text(self) -> str:
+        """The program as text (its program-level events carry it)."""
+        return render_text(self.plan.program)
+
     # -- shared helpers ------------------------------------------------------------------
     def _emit(self, ev: Event, out: list[Event] | None = None) -> None:
         if out is not None:
@@ -150,19 +157,21 @@ class Execution:
 
     def _begin(self, out: list[Event] | None = None) -> None:
         self.state = RUNNING
-        self._emit(ProgramStarted(self.program, self.t0, len(self.plan), self.plan.duration), out)
+        self._emit(ProgramStarted(self.program, self.t0, len(self.plan), self.plan.duration, self.text), out)
 
     def _finish(self, result: RunResult, out: list[Event] | None = None) -> RunResult:
         self._result = result
         self.state = result.status
         p, t = self.program, result.t_end
         if result.status == FINISHED:
-            self._emit(ProgramFinished(p, t, result.n_done, result.pose), out)
+            self._emit(ProgramFinished(p, t, result.n_done, result.pose, self.text), out)
         elif result.status == FAILED:
-            self._emit(ProgramFailed(p, t, result.n_done + 1, str(result.error)), out)
+            self._emit(ProgramFailed(p, t, result.n_done + 1, str(result.error), self.text), out)
         else:
             seq = self.seq_offset + result.cut if result.cut else 0
-            self._emit(ProgramEmergencyStopped(p, t, seq, result.n_done, self.estop.reason, result.pose), out)
+            self._emit(
+                ProgramEmergencyStopped(p, t, seq, result.n_done, self.estop.reason, result.pose, self.text), out
+            )
         self._on_done(self, result)
         self._done.set()
         return result

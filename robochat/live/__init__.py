@@ -4,7 +4,8 @@
     result = watch("dive.mp4", journal="dive.jsonl", on_event=lambda e: print(e.describe()))
 
 * :class:`TokenStream`: time-ordered cards and gestures -> composer -> robot, and the feedback
-  events (:mod:`.feedback`) that come back.
+  events that come back (:mod:`.feedback`: the interpreter's program and action events, and
+  the live layer's own card, gesture, token, queued, refused, e-stop and resume events).
 * :func:`watch`: a whole session from a video, image folder or camera (needs OpenCV).
 * :func:`replay`: a session again from its :class:`Journal` (no camera, no OpenCV).
 * :func:`run_demo`: ``robochat demo``, the paper's Fig. 1 end to end (needs OpenCV).
@@ -18,14 +19,17 @@ import typing as _typing
 
 from robochat.live.dive import SessionResult, load_database, make_session
 from robochat.live.feedback import (
-    ActionEvent,
     CardEvent,
     EStopEvent,
+    FeedbackEvent,
     GestureEvent,
-    ProgramEvent,
+    LiveEvent,
+    ProgramQueued,
+    ProgramRefused,
     ResumeEvent,
     TokenEvent,
-    VisionEvent,
+    describe,
+    topic,
 )
 from robochat.live.journal import Journal, read_journal
 from robochat.live.replay import replay
@@ -37,22 +41,25 @@ if _typing.TYPE_CHECKING:
 
 __all__ = [
     "FIG1",
-    "ActionEvent",
     "CardEvent",
     "EStopEvent",
+    "FeedbackEvent",
     "GestureEvent",
     "Journal",
-    "ProgramEvent",
+    "LiveEvent",
+    "ProgramQueued",
+    "ProgramRefused",
     "ResumeEvent",
     "SessionResult",
     "TokenEvent",
     "TokenStream",
-    "VisionEvent",
+    "describe",
     "load_database",
     "make_session",
     "read_journal",
     "replay",
     "run_demo",
+    "topic",
     "watch",
 ]
 

@@ -12,7 +12,7 @@ from collections import deque
 import cv2
 import numpy as np
 
-from robochat.live.feedback import EStopEvent, GestureEvent, ProgramEvent, TokenEvent, VisionEvent
+from robochat.live.feedback import PROGRAM_NEWS, EStopEvent, FeedbackEvent, GestureEvent, TokenEvent
 from robochat.vision.deck import Deck
 from robochat.vision.frontend import FrameInfo
 
@@ -31,7 +31,7 @@ class Annotator:
         self._alert = False
         self._held_since = 0.0
 
-    def on_event(self, ev: VisionEvent) -> None:
+    def on_event(self, ev: FeedbackEvent) -> None:
         if isinstance(ev, TokenEvent):
             self._message = f"{ev.token} " + ("ok" if ev.accepted else f"REJECTED: {ev.reason}")
             self._alert = not ev.accepted
@@ -40,7 +40,7 @@ class Annotator:
                 f"gesture {ev.gesture} -> {' '.join(ev.tokens)}" if ev.gesture else f"gesture rejected: {ev.reason}"
             )
             self._alert = not ev.gesture
-        elif isinstance(ev, ProgramEvent):
+        elif isinstance(ev, PROGRAM_NEWS):
             self._message = f"program {ev.status}: {ev.text}"
             self._alert = ev.status in ("refused", "failed", "estopped")
         elif isinstance(ev, EStopEvent):

@@ -19,7 +19,7 @@ from robochat.gestures import GestureDatabase, Recognizer, Vocabulary, default_v
 from robochat.language import Profile, default_profile
 from robochat.live.annotate import Annotator
 from robochat.live.dive import SessionResult, load_database, make_session
-from robochat.live.feedback import VisionEvent
+from robochat.live.feedback import FeedbackEvent
 from robochat.live.journal import Journal
 from robochat.live.stream import TokenStream
 from robochat.vision.deck import Deck, default_deck, load_deck
@@ -44,7 +44,7 @@ def watch(
     annotate: str | Path | None = None,
     trace: str | Path | None = None,
     journal: str | Path | None = None,
-    on_event: Callable[[VisionEvent], None] | None = None,
+    on_event: Callable[[FeedbackEvent], None] | None = None,
     progress: Progress | None = None,
     fps: float | None = None,
     hold: float = 0.3,

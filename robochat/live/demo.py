@@ -26,7 +26,7 @@ from robochat.interpreter.plot import plot_trace
 from robochat.language import Program, parse_program
 from robochat.live.camera import watch
 from robochat.live.dive import SessionResult
-from robochat.live.feedback import VisionEvent
+from robochat.live.feedback import FeedbackEvent
 from robochat.vision.render import RenderResult, Script, render_video
 
 __all__ = ["FIG1", "DemoResult", "fig1_script", "run_demo"]
@@ -67,7 +67,7 @@ def run_demo(
     fps: float = 15.0,
     seed: int = 2,
     database: str | Path | GestureDatabase | None = None,
-    on_event: Callable[[VisionEvent], None] | None = None,
+    on_event: Callable[[FeedbackEvent], None] | None = None,
     progress: Callable[[str, int, int | None], None] | None = None,
     backend: Any = None,
 ) -> DemoResult:

@@ -10,7 +10,7 @@ from typing import Any
 from robochat.gestures import GestureDatabase, default_database
 from robochat.interpreter import Pose, Session, SimRobot, load_backend
 from robochat.language import Profile, Program, default_profile
-from robochat.live.feedback import VisionEvent
+from robochat.live.feedback import FeedbackEvent, topic
 
 __all__ = ["SessionResult", "load_database", "make_session"]
 
@@ -22,13 +22,14 @@ class SessionResult:
     frames: int
     duration: float
     programs: tuple[Program, ...]
-    events: tuple[VisionEvent, ...]
+    events: tuple[FeedbackEvent, ...]
     pose: Pose
     elapsed: float
     session: Session
 
-    def of(self, kind: str) -> list[VisionEvent]:
-        return [e for e in self.events if e.kind == kind]
+    def of(self, kind: str) -> list[FeedbackEvent]:
+        """The events of one journal ``type`` (card, gesture, token, program, action, estop, resume)."""
+        return [e for e in self.events if topic(e) == kind]
 
 
 def load_database(db: str | Path | GestureDatabase | None) -> GestureDatabase:

@@ -1,9 +1,18 @@
-"""Feedback events of the vision front end: what the diver is told, and what the journal keeps.
+"""The feedback of a live session: what the diver is told, and what the journal keeps.
 
-Every event is a frozen dataclass stamped with the source time ``t`` (s). ``describe()`` is
-the line the CLI prints; ``to_json()`` the journal record (``{"type": kind, "t": ..., ...}``).
-The same events are offered to a backend that has a ``feedback(event)`` method, so a robot
-can turn them into lights or sounds.
+One vocabulary. What happens to a program and its actions is told by the interpreter's own
+events (:class:`~robochat.interpreter.ProgramStarted`, :class:`~robochat.interpreter.ActionFinished`,
+:class:`~robochat.interpreter.ProgramFinished`, :class:`~robochat.interpreter.ProgramFailed`,
+:class:`~robochat.interpreter.ProgramEmergencyStopped`), passed on as they are. The live layer
+adds only what the interpreter never sees: a counted card, a gesture, a token offered to the
+composer, a program queued behind another or refused before it moved, the e-stop card and
+RESUME (:class:`LiveEvent` and its subclasses).
+
+Every event has the source time ``t`` (s) and ``kind``. :func:`describe` is the line the CLI
+prints and :func:`to_json` the journal record (``{"type": ..., "t": ..., ...}``, where
+``type`` is :func:`topic`: card, gesture, token, program, action, estop or resume). The same
+events are offered to a backend that has a ``feedback(event)`` method, so a robot can turn
+them into lights or sounds.
 """
 
 from __future__ import annotations
@@ -14,18 +23,33 @@ from typing import Any, ClassVar
 import numpy as np
 
 from robochat.gestures.observation import Observation
+from robochat.interpreter.events import (
+    ActionFinished,
+    Event,
+    ProgramEmergencyStopped,
+    ProgramFailed,
+    ProgramFinished,
+    ProgramStarted,
+)
+from robochat.interpreter.model import Pose
 
 __all__ = [
-    "ActionEvent",
+    "FeedbackEvent",
     "CardEvent",
     "EStopEvent",
     "GestureEvent",
-    "ProgramEvent",
+    "LiveEvent",
+    "PROGRAM_NEWS",
+    "ProgramNews",
+    "ProgramQueued",
+    "ProgramRefused",
     "ResumeEvent",
     "TokenEvent",
-    "VisionEvent",
+    "describe",
     "observation_from_json",
     "observation_to_json",
+    "to_json",
+    "topic",
 ]
 
 
@@ -47,7 +71,9 @@ def observation_from_json(data: dict[str, Any]) -> Observation:
 
 
 @dataclass(frozen=True)
-class VisionEvent:
+class LiveEvent:
+    """An event of the live layer's own (see the module docstring)."""
+
     t: float
     kind: ClassVar[str] = "event"
 
@@ -59,7 +85,7 @@ class VisionEvent:
 
 
 @dataclass(frozen=True)
-class CardEvent(VisionEvent):
+class CardEvent(LiveEvent):
     """A card counted (an input of the session: replay re-runs from these)."""
 
     token: str = ""
@@ -75,7 +101,7 @@ class CardEvent(VisionEvent):
 
 
 @dataclass(frozen=True)
-class TokenEvent(VisionEvent):
+class TokenEvent(LiveEvent):
     """A token offered to the composer: accepted, or rejected with the reason and what fits."""
 
     token: str = ""
@@ -101,7 +127,7 @@ class TokenEvent(VisionEvent):
 
 
 @dataclass(frozen=True, eq=False)
-class GestureEvent(VisionEvent):
+class GestureEvent(LiveEvent):
     """A captured gesture (an input: its observation is kept) and what it was recognised as."""
 
     t_start: float = 0.0
@@ -136,57 +162,50 @@ class GestureEvent(VisionEvent):
         }  # fmt: skip
 
 
-@dataclass(frozen=True)
-class ProgramEvent(VisionEvent):
-    """A program handed to the robot: queued, running, finished, failed, estopped or refused."""
+def _program_line(t: float, status: str, program: int, text: str, message: str) -> str:
+    msg = f": {message}" if message else ""
+    num = f" {program}" if program else ""
+    return f"{t:8.2f} s  program{num} {status.upper()}{msg}  [{text}]"
 
-    status: str = "running"
-    program: int = 0
+
+def _program_record(t: float, status: str, program: int, text: str, message: str) -> dict[str, Any]:
+    return {"type": "program", "t": float(t), "status": status, "program": program, "text": text, "message": message}
+
+
+@dataclass(frozen=True)
+class _ProgramNote(LiveEvent):
+    """What happened to a program before the session started it (so it has no number yet)."""
+
     text: str = ""
     message: str = ""
+    program: int = 0
     kind: ClassVar[str] = "program"
+    status: ClassVar[str] = ""
 
     def describe(self) -> str:
-        msg = f": {self.message}" if self.message else ""
-        num = f" {self.program}" if self.program else ""
-        return f"{self.t:8.2f} s  program{num} {self.status.upper()}{msg}  [{self.text}]"
+        return _program_line(self.t, self.status, self.program, self.text, self.message)
 
     def to_json(self) -> dict[str, Any]:
-        return {
-            **super().to_json(), "status": self.status, "program": self.program, "text": self.text,
-            "message": self.message,
-        }  # fmt: skip
+        return _program_record(self.t, self.status, self.program, self.text, self.message)
 
 
 @dataclass(frozen=True)
-class ActionEvent(VisionEvent):
-    """An action the robot completed (or that the e-stop cut: ``cut``)."""
+class ProgramQueued(_ProgramNote):
+    """A program shown while another runs: it waits its turn (an e-stop drops it)."""
 
-    seq: int = 0
-    action: str = ""
-    params: dict[str, float] = field(default_factory=dict)
-    t_start: float = 0.0
-    pose: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
-    cut: bool = False
-    kind: ClassVar[str] = "action"
-
-    def describe(self) -> str:
-        p = " ".join(f"{k.lower()}={v:g}" for k, v in self.params.items())
-        x, y, d, h = self.pose
-        cut = " (CUT by the e-stop)" if self.cut else ""
-        return f"{self.t:8.2f} s  [{self.seq}] {self.action} {p} -> x={x:.2f} y={y:.2f} heading={h:.0f}{cut}"
-
-    def to_json(self) -> dict[str, Any]:
-        x, y, d, h = self.pose
-        return {
-            **super().to_json(), "seq": self.seq, "action": self.action,
-            "params": {k.lower(): float(v) for k, v in self.params.items()}, "t_start": float(self.t_start),
-            "pose": {"x": _r(x, 6), "y": _r(y, 6), "depth": _r(d, 6), "heading": _r(h, 6)}, "cut": self.cut,
-        }  # fmt: skip
+    message: str = "waits for the running program"
+    status: ClassVar[str] = "queued"
 
 
 @dataclass(frozen=True)
-class EStopEvent(VisionEvent):
+class ProgramRefused(_ProgramNote):
+    """The session refused a program before anything moved (the envelope, the e-stop latch)."""
+
+    status: ClassVar[str] = "refused"
+
+
+@dataclass(frozen=True)
+class EStopEvent(LiveEvent):
     reason: str = "ESTOP card"
     kind: ClassVar[str] = "estop"
 
@@ -198,7 +217,7 @@ class EStopEvent(VisionEvent):
 
 
 @dataclass(frozen=True)
-class ResumeEvent(VisionEvent):
+class ResumeEvent(LiveEvent):
     released: bool = True
     kind: ClassVar[str] = "resume"
 
@@ -208,3 +227,66 @@ class ResumeEvent(VisionEvent):
 
     def to_json(self) -> dict[str, Any]:
         return {**super().to_json(), "released": self.released}
+
+
+#: What a live session emits: its own events and the interpreter's program and action events.
+FeedbackEvent = LiveEvent | Event
+#: What happened to a program; every one has ``status``, ``program`` (0 until started) and ``text``.
+ProgramNews = (
+    ProgramStarted | ProgramFinished | ProgramFailed | ProgramEmergencyStopped | ProgramQueued | ProgramRefused
+)
+PROGRAM_NEWS = (ProgramStarted, ProgramFinished, ProgramFailed, ProgramEmergencyStopped, ProgramQueued, ProgramRefused)
+
+
+def _message(ev: ProgramNews) -> str:
+    if isinstance(ev, ProgramStarted):
+        return f"{ev.n_actions} actions, {ev.duration:g} s"
+    if isinstance(ev, ProgramFinished):
+        return f"{ev.n_actions} actions"
+    if isinstance(ev, ProgramEmergencyStopped):
+        return f"action {ev.seq} cut, {ev.n_done} done" if ev.seq else f"{ev.n_done} actions done"
+    if isinstance(ev, ProgramFailed):
+        return ev.error
+    return ev.message
+
+
+def _pose_json(p: Pose | None) -> dict[str, float]:
+    x, y, d, h = (float(v) for v in p) if p is not None else (0.0, 0.0, 0.0, 0.0)
+    return {"x": _r(x, 6), "y": _r(y, 6), "depth": _r(d, 6), "heading": _r(h, 6)}
+
+
+def topic(ev: FeedbackEvent) -> str:
+    """The journal's ``type`` of an event: card, gesture, token, program, action, estop, resume."""
+    if isinstance(ev, ActionFinished):
+        return "action"
+    if isinstance(ev, PROGRAM_NEWS):
+        return "program"
+    return ev.kind
+
+
+def describe(ev: FeedbackEvent) -> str:
+    """The line the diver's console shows for ``ev``."""
+    if isinstance(ev, LiveEvent):
+        return ev.describe()
+    if isinstance(ev, ActionFinished):
+        p = " ".join(f"{k.lower()}={v:g}" for k, v in (ev.params or {}).items())
+        x, y, _d, h = ev.pose if ev.pose is not None else (0.0, 0.0, 0.0, 0.0)
+        return f"{ev.t:8.2f} s  [{ev.seq}] {ev.name} {p} -> x={x:.2f} y={y:.2f} heading={h:.0f}"
+    if isinstance(ev, PROGRAM_NEWS):
+        return _program_line(ev.t, ev.status, ev.program, ev.text, _message(ev))
+    return ev.describe()
+
+
+def to_json(ev: FeedbackEvent) -> dict[str, Any]:
+    """The journal record of ``ev`` (the keys the journal has always had)."""
+    if isinstance(ev, LiveEvent):
+        return ev.to_json()
+    if isinstance(ev, ActionFinished):
+        return {
+            "type": "action", "t": float(ev.t), "seq": ev.seq, "action": ev.name,
+            "params": {k.lower(): float(v) for k, v in (ev.params or {}).items()}, "t_start": float(ev.t_start),
+            "pose": _pose_json(ev.pose), "cut": False,
+        }  # fmt: skip
+    if isinstance(ev, PROGRAM_NEWS):
+        return _program_record(ev.t, ev.status, ev.program, ev.text, _message(ev))
+    return {"type": ev.kind, "t": float(ev.t), "program": ev.program}

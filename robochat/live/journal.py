@@ -20,7 +20,7 @@ from typing import IO, Any
 from robochat.errors import DataFileError
 from robochat.fileio import read_text
 from robochat.jsonl import JsonLinesWriter
-from robochat.live.feedback import VisionEvent, observation_from_json
+from robochat.live.feedback import FeedbackEvent, observation_from_json, to_json
 
 __all__ = ["JOURNAL_VERSION", "Journal", "JournalInput", "iter_inputs", "read_journal"]
 
@@ -36,8 +36,8 @@ class Journal(JsonLinesWriter):
     def header(self, **info: Any) -> None:
         self.write({"type": "session", "version": JOURNAL_VERSION, **info})
 
-    def event(self, event: VisionEvent) -> None:
-        self.write(event.to_json())
+    def event(self, event: FeedbackEvent) -> None:
+        self.write(to_json(event))
 
     def __enter__(self) -> Journal:
         return self

@@ -16,7 +16,7 @@ from robochat.errors import DataFileError
 from robochat.gestures import GestureDatabase, Recognizer, Vocabulary, default_vocabulary
 from robochat.language import Profile
 from robochat.live.dive import SessionResult, load_database, make_session
-from robochat.live.feedback import VisionEvent
+from robochat.live.feedback import FeedbackEvent
 from robochat.live.journal import Journal, iter_inputs, read_journal
 from robochat.live.stream import TokenStream
 
@@ -32,7 +32,7 @@ def replay(
     profile: Profile | None = None,
     trace: str | Path | None = None,
     journal: str | Path | None = None,
-    on_event: Callable[[VisionEvent], None] | None = None,
+    on_event: Callable[[FeedbackEvent], None] | None = None,
 ) -> SessionResult:
     """Re-run a journal: its cards as counted, its gestures re-recognised (see the module docstring)."""
     records = read_journal(path)

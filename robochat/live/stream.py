@@ -30,7 +30,6 @@ from robochat.interpreter import (
     ActionFinished,
     Event,
     Execution,
-    Pose,
     ProgramEmergencyStopped,
     ProgramFailed,
     ProgramFinished,
@@ -39,39 +38,34 @@ from robochat.interpreter import (
 )
 from robochat.language import Composer, Program, render_text
 from robochat.live.feedback import (
-    ActionEvent,
     CardEvent,
     EStopEvent,
+    FeedbackEvent,
     GestureEvent,
-    ProgramEvent,
+    ProgramQueued,
+    ProgramRefused,
     ResumeEvent,
     TokenEvent,
-    VisionEvent,
+    topic,
 )
 
 __all__ = ["TokenStream"]
 
-Subscriber = Callable[[VisionEvent], None]
+Subscriber = Callable[[FeedbackEvent], None]
 _log = logging.getLogger(__name__)
+_PASSED_ON = (ProgramStarted, ActionFinished, ProgramFinished, ProgramFailed, ProgramEmergencyStopped)
 
 
 def _guarded(fn: Subscriber) -> Subscriber:
     """A robot's lights failing must not end the dive: log the error and carry on."""
 
-    def call(ev: VisionEvent) -> None:
+    def call(ev: FeedbackEvent) -> None:
         try:
             fn(ev)
         except Exception:  # noqa: BLE001
             _log.exception("backend feedback(%s) failed", ev.kind)
 
     return call
-
-
-def _pose(p: Pose | None) -> tuple[float, float, float, float]:
-    if p is None:
-        return (0.0, 0.0, 0.0, 0.0)
-    x, y, d, h = (float(v) for v in p)
-    return (x, y, d, h)
 
 
 class TokenStream:
@@ -90,9 +84,13 @@ class TokenStream:
         self.stepped = getattr(session.backend, "clock", "real") == "simulated"
         self.t = 0.0
         self.programs: list[Program] = []
-        self.events: list[VisionEvent] = []
+        self.events: list[FeedbackEvent] = []
         self._queue: deque[tuple[float, Program]] = deque()
         self._current: Execution | None = None
+
+    def of(self, kind: str) -> list[FeedbackEvent]:
+        """The events so far of one journal ``type`` (card, gesture, token, program, action, ...)."""
+        return [e for e in self.events if topic(e) == kind]
 
     def subscribe(self, fn: Subscriber, *, first: bool = False) -> None:
         """Deliver every event to ``fn``; ``first`` puts it before the others (the journal:
@@ -102,7 +100,7 @@ class TokenStream:
         else:
             self._subs.append(fn)
 
-    def _emit(self, ev: VisionEvent) -> None:
+    def _emit(self, ev: FeedbackEvent) -> None:
         self.events.append(ev)
         for fn in self._subs:
             fn(ev)
@@ -201,16 +199,14 @@ class TokenStream:
 
     def _execute(self, t: float, program: Program) -> None:
         self.programs.append(program)
-        text = render_text(program)
         cur = self._current
         if cur is not None and not cur.done:
             self._queue.append((t, program))
-            self._emit(ProgramEvent(t=t, status="queued", text=text, message="waits for the running program"))
+            self._emit(ProgramQueued(t=t, text=render_text(program)))
             return
         self._start(t, program)
 
     def _start(self, t: float, program: Program) -> None:
-        text = render_text(program)
         try:
             if self.stepped:
                 ex = self.session.start(program, t0=t)
@@ -218,37 +214,23 @@ class TokenStream:
                 ex = self.session.run_async(program)
         except RoboChatError as err:
             msg = err.describe() if hasattr(err, "describe") else str(err)
-            self._emit(ProgramEvent(t=t, status="refused", text=text, message=msg.splitlines()[0]))
+            self._emit(ProgramRefused(t=t, text=render_text(program), message=msg.splitlines()[0]))
             return
         self._current = ex
-        self._emit(ProgramEvent(t=t, status="running", program=ex.program, text=text,
-                                message=f"{len(ex.plan)} actions, {ex.plan.duration:g} s"))  # fmt: skip
         if self.stepped:
-            self._robot(ex.advance(t))
+            self._robot(ex.advance(t))  # its ProgramStarted comes first
+        else:
+            # It runs on the robot's clock; the diver hears of it on the source's.
+            self._emit(ProgramStarted(ex.program, t, len(ex.plan), ex.plan.duration, ex.text))
 
     # -- robot events ------------------------------------------------------------------------
     def _robot(self, events: list[Event]) -> None:
-        cur = self._current
-        text = render_text(cur.plan.program) if cur is not None else ""
+        # The interpreter's own events, as they are; an action is news when it is done.
         for ev in events:
-            if isinstance(ev, ActionFinished):
-                self._emit(
-                    ActionEvent(t=ev.t, seq=ev.seq, action=ev.name, params=dict(ev.params or {}),
-                                t_start=ev.t_start, pose=_pose(ev.pose))
-                )  # fmt: skip
-            elif isinstance(ev, ProgramFinished):
-                self._emit(ProgramEvent(t=ev.t, status="finished", program=ev.program, text=text,
-                                        message=f"{ev.n_actions} actions"))  # fmt: skip
-            elif isinstance(ev, ProgramEmergencyStopped):
-                self._emit(
-                    ProgramEvent(t=ev.t, status="estopped", program=ev.program, text=text,
-                                 message=(f"action {ev.seq} cut, {ev.n_done} done" if ev.seq
-                                          else f"{ev.n_done} actions done"))
-                )  # fmt: skip
-            elif isinstance(ev, ProgramFailed):
-                self._emit(ProgramEvent(t=ev.t, status="failed", program=ev.program, text=text, message=ev.error))
-            elif isinstance(ev, ProgramStarted):
-                pass  # announced as "running" when handed over
+            if isinstance(
+                ev, ActionFinished | ProgramStarted | ProgramFinished | ProgramFailed | ProgramEmergencyStopped
+            ):
+                self._emit(ev)
 
     def _robot_result(self, ex: Execution) -> None:
         """How a real-time program ended, stamped with the source time we learnt it (its own
@@ -256,8 +238,14 @@ class TokenStream:
         r = ex.outcome
         if r is None:
             return
-        self._emit(ProgramEvent(t=self.t, status=r.status, program=r.program, text=render_text(ex.plan.program),
-                                message=f"{r.n_done} actions done"))  # fmt: skip
+        if r.status == "finished":
+            ev: Event = ProgramFinished(r.program, self.t, r.n_done, r.pose, ex.text)
+        elif r.status == "failed":
+            ev = ProgramFailed(r.program, self.t, r.n_done + 1, str(r.error), ex.text)
+        else:
+            cut = ex.seq_offset + r.cut if r.cut else 0
+            ev = ProgramEmergencyStopped(r.program, self.t, cut, r.n_done, self.session.estop.reason, r.pose, ex.text)
+        self._emit(ev)
 
     @property
     def pending(self) -> tuple[str, ...]:

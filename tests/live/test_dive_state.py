@@ -17,6 +17,7 @@ from robochat.interpreter import Session
 from robochat.language import Composer
 from robochat.language.nodes import Action, MacroDef
 from robochat.live import TokenStream, replay
+from robochat.live.feedback import to_json, topic
 
 # Defines macro 1, then dives past the envelope's 40 m: refused before anything moves.
 REFUSED = "1 MACRO HOVER END 9 9 DEPTH GOTO_DEPTH EXECUTE"
@@ -31,7 +32,7 @@ def feed(stream: TokenStream, text: str, t: float) -> float:
 
 
 def statuses(events: list) -> list[str]:
-    return [e.status for e in events if e.kind == "program"]
+    return [e.status for e in events if topic(e) == "program"]
 
 
 def rejected(events: list) -> list[str]:
@@ -116,6 +117,6 @@ def test_the_composers_macros_are_always_the_sessions(seq: list[tuple[str, int]]
     stream.finish(t)
     assert dict(stream.composer.macros) == dict(session.macros)
     # The composer never hands the robot a RUN of a macro the session does not have.
-    assert not any("is not defined" in e.message for e in stream.events if e.kind == "program")
+    assert not any("is not defined" in to_json(e)["message"] for e in stream.of("program"))
     defined = {k for kind, k in seq if kind == "define"}
     assert set(session.macros) == defined

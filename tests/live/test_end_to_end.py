@@ -16,6 +16,7 @@ from robochat.interpreter import read_trace
 from robochat.language import parse_program
 from robochat.live.camera import watch
 from robochat.live.demo import FIG1, fig1_script
+from robochat.live.feedback import to_json
 from robochat.live.replay import replay
 from robochat.vision.render import CardShot, GestureShot, Script
 
@@ -80,7 +81,7 @@ def test_journal_lines_are_on_disk_while_the_session_runs(scenes, database, tmp_
     def check(ev) -> None:
         # When anyone hears of an event, its record is already in the file (flushed, not buffered).
         last = json.loads(journal.read_text().splitlines()[-1])
-        on_disk.append(last == json.loads(json.dumps(ev.to_json())))
+        on_disk.append(last == json.loads(json.dumps(to_json(ev))))
 
     res = watch(scene.path, database=database, journal=journal, on_event=check)
     assert len(on_disk) == len(res.events) > 20 and all(on_disk)

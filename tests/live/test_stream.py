@@ -9,8 +9,9 @@ import pytest
 
 from robochat.gestures.observation import Observation
 from robochat.gestures.recognizer import Recognition
-from robochat.interpreter import RecordingBackend, Session
+from robochat.interpreter import ActionFinished, ProgramFinished, ProgramStarted, RecordingBackend, Session
 from robochat.language import parse_program
+from robochat.live.feedback import topic
 from robochat.live.stream import TokenStream
 from robochat.vision.deck import default_deck
 from robochat.vision.frontend import FrontEnd
@@ -40,10 +41,10 @@ def test_estop_cuts_a_program_that_began_at_10_at_exactly_12() -> None:
     assert result is not None and result.status == "estopped"
     assert result.t_start == 10.0 and result.t_end == 12.0
     assert session.pose.x == pytest.approx(0.5 * 2.0)
-    assert [e.status for e in stream.events if e.kind == "program"] == ["running", "estopped"]
+    assert [e.status for e in stream.of("program")] == ["running", "estopped"]
     # Latched: nothing runs until RESUME.
     feed(stream, "HOVER EXECUTE", t0=13.0)
-    assert [e.status for e in stream.events if e.kind == "program"][-1] == "refused"
+    assert [e.status for e in stream.of("program")][-1] == "refused"
     stream.card(16.0, "RESUME")
     feed(stream, "HOVER EXECUTE", t0=17.0)
     stream.finish(30.0)
@@ -78,7 +79,7 @@ def test_a_program_shown_while_another_runs_waits_its_turn() -> None:
     stream = TokenStream(session)
     feed(stream, "5 DURATION HOVER EXECUTE HOVER EXECUTE", t0=0.0, dt=0.5)
     stream.finish(3.0)
-    runs = [e for e in stream.events if e.kind == "program"]
+    runs = stream.of("program")
     assert [e.status for e in runs] == ["running", "queued", "finished", "running", "finished"]
     assert runs[3].t == pytest.approx(1.5 + 5.0)  # the second starts when the first ended
 
@@ -90,13 +91,16 @@ def test_backend_feedback_method_receives_the_events() -> None:
             self.told: list[str] = []
 
         def feedback(self, event) -> None:
-            self.told.append(event.kind)
+            self.told.append(topic(event))
 
     robot = Robot()
     stream = TokenStream(Session(robot))
     feed(stream, "HOVER EXECUTE FOO")
     stream.finish(10.0)
     assert {"card", "token", "program", "action"} <= set(robot.told)
+    # One vocabulary: what happened to the program is told by the interpreter's own events.
+    assert [type(e) for e in stream.of("program")] == [ProgramStarted, ProgramFinished]
+    assert [type(e) for e in stream.of("action")] == [ActionFinished]
 
 
 def _det(t: float, *ids: int) -> Detections:
@@ -136,7 +140,7 @@ def test_a_real_time_backend_runs_on_its_own_thread_and_the_estop_card_stops_it(
     robot = SimRobot(realtime=True, time_scale=50.0)  # a 10 s action takes 0.2 s of wall time
     stream = TokenStream(Session(robot))
     feed(stream, "1 0 DURATION HOVER EXECUTE")
-    assert [e.status for e in stream.events if e.kind == "program"] == ["running"]
+    assert [e.status for e in stream.of("program")] == ["running"]
     stream.card(5.0, "ESTOP")  # at once, from this thread
     assert robot.halted
     stream.finish(6.0)
