@@ -140,6 +140,56 @@ def _num(table: Mapping[str, Any], key: str, where: str, path: str, default: flo
     return float(value)
 
 
+#: What each [envelope] value must be: (integer?, lowest allowed, lowest excluded?). A NaN or a
+#: zero speed would switch a check off (every comparison with NaN is false) or plan a 10 m
+#: dive in no time; ``max_nesting`` is capped because the checks walk blocks recursively.
+_ENVELOPE_RULES: dict[str, tuple[bool, float, bool, float]] = {
+    "max_depth": (False, 0.0, False, math.inf),
+    "max_speed": (False, 0.0, False, math.inf),
+    "max_mission_time": (False, 0.0, False, math.inf),
+    "max_actions": (True, 1, False, 100_000_000),
+    "max_nesting": (True, 1, False, 100),
+    "vertical_speed": (False, 0.0, True, math.inf),
+    "turn_rate": (False, 0.0, True, math.inf),
+}
+#: Parameters whose meaning in the motions forbids negative values.
+_NON_NEGATIVE = ("DURATION", "SPEED", "DEPTH")
+
+
+def _limit(value: Any, key: str, rule: tuple[bool, float, bool, float], path: str) -> float | int:
+    integer, low, open_low, high = rule
+    kind = "a whole number" if integer else "a finite number"
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise DataFileError(f"{key} must be {kind}, got {value!r}", path=path)
+    if integer and not float(value).is_integer():
+        raise DataFileError(f"{key} must be {kind}, got {value!r}", path=path)
+    if value < low or (open_low and value == low) or value > high:
+        bound = f"above {low:g}" if open_low else f"at least {low:g}"
+        if high != math.inf:
+            bound += f" and at most {high:g}"
+        raise DataFileError(f"{key} must be {bound}, got {value!r}", path=path)
+    return int(value) if integer else float(value)
+
+
+def _table(data: Mapping[str, Any], key: str, path: str) -> dict[str, Any]:
+    value = data.get(key, {})
+    if not isinstance(value, dict):
+        raise DataFileError(f"{key} must be a table ([{key}]), got {value!r}", path=path)
+    return value
+
+
+def _text(table: Mapping[str, Any], key: str, where: str, path: str, default: str = "") -> str:
+    value = table.get(key, default)
+    if not isinstance(value, str):
+        raise DataFileError(f"{where}.{key} must be a string, got {value!r}", path=path)
+    return value
+
+
+def _word(name: Any, where: str, what: str, path: str) -> None:
+    if not isinstance(name, str) or not name.isascii() or not name.isidentifier() or name.upper() != name:
+        raise DataFileError(f"{where}: {what} names are upper-case ASCII words", path=path)
+
+
 def _option_value(value: Any) -> bool:
     """A backend setting: a string, a finite number, a boolean, or an array of them."""
     if isinstance(value, list):
@@ -168,58 +218,72 @@ def _backend_tables(data: Any, path: str) -> dict[str, dict[str, Any]]:
 
 
 def _from_dict(data: Mapping[str, Any], path: str) -> Profile:
-    head = data.get("profile", {})
+    head = _table(data, "profile", path)
     params: dict[str, ParamSpec] = {}
-    for name, spec in dict(data.get("parameters", {})).items():
+    for name, spec in _table(data, "parameters", path).items():
         where = f"parameters.{name}"
-        if not name.isidentifier() or name.upper() != name:
-            raise DataFileError(f"{where}: parameter names are upper-case words", path=path)
+        _word(name, where, "parameter", path)
         if name in _RESERVED:
             raise DataFileError(f"{where}: {name} is a reserved word of the language", path=path)
+        if not isinstance(spec, dict):
+            raise DataFileError(
+                f"{where} must be a table ([{where}]) with default, min and max, got {spec!r}", path=path
+            )
         lo, hi = _num(spec, "min", where, path), _num(spec, "max", where, path)
         default = _num(spec, "default", where, path)
         if not lo <= default <= hi:
             raise DataFileError(f"{where}: default {default:g} is outside [{lo:g}, {hi:g}]", path=path)
-        params[name] = ParamSpec(name, str(spec.get("unit", "")), default, lo, hi)
+        if name in _NON_NEGATIVE and lo < 0:
+            raise DataFileError(
+                f"{where}.min must be at least 0 (a negative {name} means nothing), got {lo:g}", path=path
+            )
+        params[name] = ParamSpec(name, _text(spec, "unit", where, path), default, lo, hi)
     if not params:
         raise DataFileError("no [parameters.*] tables: a profile needs at least one parameter", path=path)
     actions: dict[str, ActionSpec] = {}
-    for name, spec in dict(data.get("actions", {})).items():
+    for name, spec in _table(data, "actions", path).items():
         where = f"actions.{name}"
-        if not name.isidentifier() or name.upper() != name:
-            raise DataFileError(f"{where}: action names are upper-case words", path=path)
+        _word(name, where, "action", path)
         if name in _RESERVED or name in params:
             raise DataFileError(f"{where}: {name} is already a word of the language", path=path)
-        reads = tuple(spec.get("reads", ()))
+        if not isinstance(spec, dict):
+            raise DataFileError(f"{where} must be a table ([{where}]) with reads and motion, got {spec!r}", path=path)
+        reads_value = spec.get("reads", [])
+        if not isinstance(reads_value, list) or not all(isinstance(r, str) for r in reads_value):
+            raise DataFileError(f"{where}.reads must be a list of parameter names, got {reads_value!r}", path=path)
+        reads = tuple(reads_value)
         for r in reads:
             if r not in params:
                 raise DataFileError(f"{where}.reads: unknown parameter {r!r}; known: {', '.join(params)}", path=path)
-        motion = str(spec.get("motion", "none"))
+        motion = _text(spec, "motion", where, path, "none")
         if motion not in ACTION_MOTIONS:
             raise DataFileError(
                 f"{where}.motion: unknown motion {motion!r}; expected one of {', '.join(ACTION_MOTIONS)}", path=path
             )
-        actions[name] = ActionSpec(name, reads, motion, str(spec.get("description", "")))
+        actions[name] = ActionSpec(name, reads, motion, _text(spec, "description", where, path))
     if not actions:
         raise DataFileError("no [actions.*] tables: a profile needs at least one action", path=path)
-    lim = dict(data.get("limits", {}))
-    env = dict(data.get("envelope", {}))
-    base_env = Envelope()
-    try:
-        limits = Limits(max_repeat=int(lim.get("max_repeat", Limits.max_repeat)))
-        envelope = Envelope(**{k: type(getattr(base_env, k))(v) for k, v in env.items() if hasattr(base_env, k)})
-    except (TypeError, ValueError) as exc:
-        raise DataFileError(f"[limits] or [envelope]: {exc}", path=path) from None
+    lim = _table(data, "limits", path)
+    env = _table(data, "envelope", path)
     unknown = set(env) - set(Envelope.__dataclass_fields__)
     if unknown:
         raise DataFileError(f"[envelope]: unknown keys {', '.join(sorted(unknown))}", path=path)
+    unknown = set(lim) - set(Limits.__dataclass_fields__)
+    if unknown:
+        raise DataFileError(f"[limits]: unknown keys {', '.join(sorted(unknown))}", path=path)
+    limits = Limits(
+        max_repeat=int(
+            _limit(lim.get("max_repeat", Limits.max_repeat), "limits.max_repeat", (True, 0, False, 10**9), path)
+        )
+    )
+    envelope = Envelope(**{k: _limit(v, f"envelope.{k}", _ENVELOPE_RULES[k], path) for k, v in env.items()})  # type: ignore[arg-type]
     return Profile(
-        name=str(head.get("name", Path(path).stem)),
+        name=_text(head, "name", "profile", path, Path(path).stem),
         parameters=params,
         actions=actions,
         limits=limits,
         envelope=envelope,
-        description=str(head.get("description", "")),
+        description=_text(head, "description", "profile", path),
         path=path,
         backends=_backend_tables(data.get("backend", {}), path),
     )
