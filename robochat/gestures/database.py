@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from robochat.errors import DataFileError
+from robochat.errors import DataFileError, RoboChatError
 from robochat.fileio import read_text
 from robochat.gestures.icp import ICPConfig
 from robochat.gestures.variants import VARIANTS
@@ -41,6 +41,51 @@ from robochat.gestures.variants import VARIANTS
 __all__ = ["SCHEMA", "Decision", "GestureDatabase", "Reference"]
 
 SCHEMA = "robochat.gestures/1"
+
+#: Pre-processed clouds are centred and scaled to about unit size; far larger coordinates
+#: (a file's points scaled by 1e300, say) would overflow the squared distances of matching.
+_MAX_COORDINATE = 1e6
+#: Counts in the config (points, iterations, cap ...) beyond this would make one
+#: recognition take minutes: a file cannot ask for that.
+_MAX_COUNT = 100_000
+_CONFIG_WORDS = {"time_mode": ("time", "arclength"), "aspect": ("unit", "keep"), "init": ("none", "procrustes")}
+
+
+def _number(value: Any, what: str, *, positive: bool = False, signed: bool = False) -> float:
+    """A finite JSON number (not a boolean): > 0 when ``positive``, any sign when ``signed``,
+    else >= 0."""
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise ValueError(f"{what} must be a finite number, got {str(value)[:40]}")
+    if signed:
+        return float(value)
+    if value < 0 or (positive and value == 0):
+        raise ValueError(f"{what} must be {'> 0' if positive else '>= 0'}, got {value!r}")
+    return float(value)
+
+
+def _measured(value: Any) -> float:
+    """A recorded error of a training decision: a number, infinite when nothing matched."""
+    if isinstance(value, bool) or not isinstance(value, int | float) or math.isnan(value):
+        raise ValueError
+    return float(value)
+
+
+def _check_config(config: ICPConfig) -> None:
+    """Every resolved config field of the type and range its default has."""
+    base = ICPConfig(method=config.method).resolved()
+    for name in ICPConfig.__dataclass_fields__:
+        value, like = getattr(config, name), getattr(base, name)
+        what = f"config.{name}"
+        if isinstance(like, bool):
+            if not isinstance(value, bool):
+                raise ValueError(f"{what} must be true or false, got {value!r}")
+        elif isinstance(like, int):
+            if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= _MAX_COUNT:
+                raise ValueError(f"{what} must be a whole number from 0 to {_MAX_COUNT}, got {value!r}")
+        elif isinstance(like, float):
+            _number(value, what)
+        elif name in _CONFIG_WORDS and value not in _CONFIG_WORDS[name]:
+            raise ValueError(f"{what} must be one of {', '.join(_CONFIG_WORDS[name])}, got {value!r}")
 
 
 @dataclass(frozen=True, eq=False)
@@ -167,7 +212,8 @@ class GestureDatabase:
         cfg_raw = {"aligned_weight": 0.0, "direction_weight": 0.0, **cfg_raw}
         try:
             config = ICPConfig(**cfg_raw).resolved()
-        except (TypeError, ValueError) as exc:
+            _check_config(config)
+        except (TypeError, ValueError, RoboChatError) as exc:
             raise bad(f"bad config: {exc}") from None
         refs_raw = data.get("references")
         if not isinstance(refs_raw, list) or not refs_raw:
@@ -177,51 +223,83 @@ class GestureDatabase:
             where = f"references[{i}]"
             if not isinstance(r, dict) or not isinstance(r.get("gesture"), str):
                 raise bad(f"{where}: expected an object with a 'gesture' name")
+            raw_pts = r.get("points")
+            if not isinstance(raw_pts, list) or not all(
+                isinstance(row, list) and all(isinstance(v, int | float) and not isinstance(v, bool) for v in row)
+                for row in raw_pts
+            ):
+                raise bad(f"{where}: 'points' must be a list of [x, y, t] numbers")
             try:
-                pts = np.asarray(r.get("points"), dtype=float)
-            except (TypeError, ValueError):
+                pts = np.asarray(raw_pts, dtype=float)
+            except (TypeError, ValueError, OverflowError):
                 raise bad(f"{where}: 'points' must be a list of [x, y, t]") from None
             if pts.ndim != 2 or pts.shape[1] != 3 or len(pts) < 3 or not np.all(np.isfinite(pts)):
                 raise bad(f"{where}: 'points' must be at least 3 finite [x, y, t] rows")
-            variants = tuple(r.get("variants", VARIANTS))
+            if float(np.abs(pts).max()) > _MAX_COORDINATE:
+                raise bad(f"{where}: 'points' must be pre-processed (|coordinates| <= {_MAX_COORDINATE:g})")
+            variants_raw = r.get("variants", list(VARIANTS))
+            if not isinstance(variants_raw, list) or not all(isinstance(v, str) for v in variants_raw):
+                raise bad(f"{where}: 'variants' must be a list of names, got {variants_raw!r}")
+            variants = tuple(variants_raw)
             wrong = [v for v in variants if v not in VARIANTS]
             if wrong or not variants:
                 raise bad(f"{where}: unknown variants {wrong}; expected some of {list(VARIANTS)}")
+            source, mirrored = r.get("source", ""), r.get("frame_mirrored", False)
+            if not isinstance(source, str) or not isinstance(mirrored, bool):
+                raise bad(f"{where}: 'source' must be a string and 'frame_mirrored' true or false")
+            try:
+                angle = _number(r.get("frame_angle", 0.0), f"{where}.frame_angle (degrees)", signed=True)
+            except ValueError as exc:
+                raise bad(str(exc)) from None
             refs.append(
                 Reference(
                     gesture=r["gesture"],
                     points=pts,
                     variants=variants,
-                    source=str(r.get("source", "")),
-                    frame_angle=float(r.get("frame_angle", 0.0)),
-                    frame_mirrored=bool(r.get("frame_mirrored", False)),
+                    source=source,
+                    frame_angle=angle,
+                    frame_mirrored=mirrored,
                 )
             )
         try:
-            threshold = float(data.get("threshold", 0.003))
-            max_ratio = float(data.get("max_ratio", 1.0))
-        except (TypeError, ValueError):
-            raise bad("'threshold' and 'max_ratio' must be numbers") from None
-        if not (threshold > 0 and max_ratio > 0):
-            raise bad("'threshold' and 'max_ratio' must be > 0")
-        per_raw = data.get("thresholds", {})
-        try:
-            thresholds = {str(g): float(v) for g, v in dict(per_raw).items()}
-        except (TypeError, ValueError):
-            raise bad("'thresholds' must map gesture names to numbers") from None
+            threshold = _number(data.get("threshold", 0.003), "'threshold'", positive=True)
+            max_ratio = _number(data.get("max_ratio", 1.0), "'max_ratio'", positive=True)
+            per_raw = data.get("thresholds", {})
+            if not isinstance(per_raw, dict):
+                raise ValueError(f"'thresholds' must map gesture names to numbers, got {per_raw!r}")
+            thresholds = {str(g): _number(v, f"thresholds.{g}", positive=True) for g, v in per_raw.items()}
+        except ValueError as exc:
+            raise bad(str(exc)) from None
+        decisions_raw = data.get("decisions", [])
+        if not isinstance(decisions_raw, list):
+            raise bad("'decisions' must be a list")
         decisions = []
-        for d in data.get("decisions", []):
+        for d in decisions_raw:
             try:
+                if not isinstance(d, dict) or not all(
+                    isinstance(d.get(k), str) for k in ("gesture", "variant", "other", "action")
+                ):
+                    raise ValueError
                 own = d.get("own")
                 decisions.append(
                     Decision(
-                        str(d["gesture"]), str(d["variant"]), str(d["other"]), float(d["error"]),
-                        float(own) if own is not None else math.inf, str(d["action"]),
+                        d["gesture"],
+                        d["variant"],
+                        d["other"],
+                        _measured(d.get("error")),
+                        _measured(own) if own is not None else math.inf,
+                        d["action"],
                     )
                 )
-            except (KeyError, TypeError, ValueError):
-                raise bad(f"bad decision entry {d!r}") from None
-        gestures = tuple(data.get("gestures", ()))
+            except ValueError:
+                raise bad(f"bad decision entry {str(d)[:200]}") from None
+        gestures_raw, handed_raw, meta = data.get("gestures", []), data.get("handed", []), data.get("meta", {})
+        for key, value in (("gestures", gestures_raw), ("handed", handed_raw)):
+            if not isinstance(value, list) or not all(isinstance(g, str) for g in value):
+                raise bad(f"'{key}' must be a list of gesture names")
+        if not isinstance(meta, dict):
+            raise bad("'meta' must be an object")
+        gestures = tuple(gestures_raw)
         missing = sorted({r.gesture for r in refs} - set(gestures)) if gestures else []
         if missing:
             raise bad(f"references of gestures {missing} not listed in 'gestures'")
@@ -232,7 +310,7 @@ class GestureDatabase:
             thresholds=thresholds,
             max_ratio=max_ratio,
             gestures=gestures,
-            handed=frozenset(data.get("handed", ())),
+            handed=frozenset(handed_raw),
             decisions=tuple(decisions),
-            meta=dict(data.get("meta", {})),
+            meta=dict(meta),
         )
