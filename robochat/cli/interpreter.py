@@ -11,6 +11,7 @@ from typing import Any
 
 from robochat.backends.loader import BackendSpecError
 from robochat.cli._output import print_json, read_program, shown_name
+from robochat.cli._values import positive
 from robochat.cli.backends import add_backend_arguments, backend_from_args, close_backend
 from robochat.cli.language import add_json_option, add_profile_option, profile_from_args
 from robochat.interpreter.events import ActionFinished, ActionStarted, Event, ProgramEmergencyStopped
@@ -134,8 +135,12 @@ def _run(args: argparse.Namespace) -> int:
     profile = profile_from_args(args)
     name = shown_name(args.file)
     script, text, _ = _plans(args.file, profile)  # refuse the whole file before anything moves
+    if args.time_scale is not None and not (args.backend == "sim" and args.realtime):
+        # Only the real-time simulator has a clock to speed up; anywhere else it would be ignored.
+        raise BackendSpecError("--time-scale applies to the real-time simulator only (--backend sim --realtime)")
     if args.backend == "sim":
-        backend = backend_from_args(args, profile, realtime=args.realtime, time_scale=args.time_scale)
+        scale = 1.0 if args.time_scale is None else args.time_scale
+        backend = backend_from_args(args, profile, realtime=args.realtime, time_scale=scale)
     else:
         if args.realtime:
             raise BackendSpecError("--realtime applies to the simulator (--backend sim) only")
@@ -157,6 +162,8 @@ def _run(args: argparse.Namespace) -> int:
         if session.estop.latched:  # a second Ctrl-C: the backend did not stop; give up waiting
             signal.default_int_handler(signum, frame)
         session.estop.trigger("SIGINT (Ctrl-C)")
+        if session.state == "running":
+            print("emergency stop (Ctrl-C): stopping the robot; Ctrl-C again stops waiting for it", file=sys.stderr)
 
     previous = signal.signal(signal.SIGINT, on_sigint)
     status = 0
@@ -167,7 +174,8 @@ def _run(args: argparse.Namespace) -> int:
         except BaseException:
             close_backend(backend)
             raise
-        with session:
+        gave_up = False
+        try:
             for prog in script.programs:
                 if session.estop.latched:
                     print("emergency stop latched: the remaining programs do not run", file=sys.stderr)
@@ -182,6 +190,19 @@ def _run(args: argparse.Namespace) -> int:
                     print(f"error: {result.error}", file=sys.stderr)
                     status = 1
                     break
+        except KeyboardInterrupt:
+            if not session.estop.latched:
+                raise
+            gave_up = True  # the second Ctrl-C (see on_sigint)
+        if gave_up:
+            session.close(timeout=0)
+            print(
+                "error: second Ctrl-C: the backend has not returned since the emergency stop; "
+                "no longer waiting for it (the robot may still be moving)",
+                file=sys.stderr,
+            )
+            return 130
+        session.close()
     finally:
         signal.signal(signal.SIGINT, previous)
     if args.plot is not None and trace is not None:
@@ -214,7 +235,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--plot", metavar="OUT.png", help="draw the path (top view, depth over time)")
     add_backend_arguments(p)
     p.add_argument("--realtime", action="store_true", help="the simulator takes real time (Ctrl-C stops it)")
-    p.add_argument("--time-scale", type=float, default=1.0, metavar="X",
+    p.add_argument("--time-scale", type=positive("times faster than real time"), default=None, metavar="X",
                    help="with --realtime: run X times faster than real time")  # fmt: skip
     p.add_argument("--quiet", action="store_true", help="print program events only, not every action")
     add_json_option(p)

@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from robochat.cli._values import positive
 from robochat.cli.backends import add_backend_arguments, close_backend, open_backend
 from robochat.cli.language import add_profile_option, profile_from_args
 from robochat.errors import InputError, SourceError
@@ -284,7 +285,9 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--annotate", metavar="OUT.avi", help="write the annotated video (.avi MJPG or .mp4 mp4v)")
     p.add_argument("--trace", metavar="T.jsonl", help="write the robot's trace (JSON lines)")
     p.add_argument("--journal", metavar="J.jsonl", help="write the session journal (JSON lines)")
-    p.add_argument("--fps", type=float, help="frame rate of an image folder (default 15) or to override a video's")
+    p.add_argument(
+        "--fps", type=positive("frames per second"), help="frame rate of an image folder (default 15) or a video's"
+    )
     p.add_argument("--hold", type=float, default=0.3, help="seconds a card must be held to count (default 0.3)")
     p.add_argument("--timeout", type=float, default=0.5, help="seconds without both gesture cards that end a gesture")
     p.add_argument(
@@ -341,7 +344,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
                    help="the gesture drawn (folder name, e.g. triangle)")  # fmt: skip
     p.add_argument("--out", required=True, metavar="DIR", help="writes DIR/NAME/01.csv ... (DIR: a user's folder)")
     p.add_argument("--deck", metavar="D", help="card deck TOML naming the gesture cards")
-    p.add_argument("--fps", type=float, help="frame rate of an image folder (default 15)")
+    p.add_argument("--fps", type=positive("frames per second"), help="frame rate of an image folder (default 15)")
     p.add_argument("--timeout", type=float, default=0.5, help="seconds without both gesture cards that end a gesture")
     p.add_argument("--min-frames", type=int, default=5, help="skip captures shorter than this (default 5)")
     p.set_defaults(func=_cmd_record)

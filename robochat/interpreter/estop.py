@@ -10,6 +10,7 @@ call, or the RESUME card).
 
 from __future__ import annotations
 
+import itertools
 import threading
 import time
 from collections.abc import Callable
@@ -32,6 +33,14 @@ class EStop:
         self.at: float | None = None
         self.triggered_at: float | None = None  # time.monotonic() of the first trigger
         self.count = 0
+        # A trigger is an event, not only a level: a program that was running when it came
+        # ends e-stopped even if release() follows within a microsecond. ``generation``
+        # counts triggers (itertools.count: atomic under the GIL, no lock a signal handler
+        # could deadlock on); ``last_reason`` and ``last_at`` survive a release.
+        self._triggers = itertools.count(1)
+        self.generation = 0
+        self.last_reason = ""
+        self.last_at: float | None = None
 
     def attach(self, backend: Any) -> None:
         """Call ``backend.stop()`` on every trigger."""
@@ -67,6 +76,8 @@ class EStop:
             self.at = at
             self.triggered_at = time.monotonic()
         self._latched.set()
+        self.last_reason, self.last_at = (reason, at) if first else (self.reason, self.at)
+        self.generation = next(self._triggers)
         self.count += 1
         errors: list[BaseException] = []
         for b in self._backends:
@@ -90,6 +101,11 @@ class EStop:
         for fn in self._listeners:
             fn(False, "released")
         return was
+
+    def since(self, generation: int) -> bool:
+        """Whether the stop is latched, or was triggered at all since ``generation`` (a value
+        of :attr:`generation` read earlier), released or not."""
+        return self._latched.is_set() or self.generation != generation
 
     def wait(self, timeout: float | None = None) -> bool:
         """Block until triggered (or ``timeout``); returns whether latched."""

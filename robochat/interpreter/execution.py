@@ -123,6 +123,7 @@ class Execution:
         self._on_done = on_done
         self.stepped = stepped  # externally clocked: advance() drives it, run() is refused
         self.state = PENDING
+        self._generation = estop.generation  # a trigger after this ends the program
         self._result: RunResult | None = None
         self._done = threading.Event()
         self.thread: threading.Thread | None = None
@@ -170,7 +171,7 @@ class Execution:
         else:
             seq = self.seq_offset + result.cut if result.cut else 0
             self._emit(
-                ProgramEmergencyStopped(p, t, seq, result.n_done, self.estop.reason, result.pose, self.text), out
+                ProgramEmergencyStopped(p, t, seq, result.n_done, self._reason(), result.pose, self.text), out
             )
         self._on_done(self, result)
         self._done.set()
@@ -185,9 +186,15 @@ class Execution:
         err.__cause__ = exc
         return RunResult(self.program, FAILED, len(self.plan), i, self.t0, t, pose, 0, err)
 
+    def _reason(self) -> str:
+        return self.estop.reason or self.estop.last_reason  # released since: the trigger's reason
+
+    def _stopped(self) -> bool:
+        return self.estop.since(self._generation)
+
     def _estopped(self, n_done: int, cut: int, t: float, pose: Pose) -> RunResult:
         where = f"action {self.seq_offset + cut} cut short" if cut else f"after {n_done} actions"
-        err = EmergencyStopped(f"emergency stop ({self.estop.reason}): program {self.program} aborted, {where}")
+        err = EmergencyStopped(f"emergency stop ({self._reason()}): program {self.program} aborted, {where}")
         return RunResult(self.program, ESTOPPED, len(self.plan), n_done, self.t0, t, pose, cut, err)
 
     # -- inline / worker thread --------------------------------------------------------------
@@ -226,7 +233,7 @@ class Execution:
         # The dry run: planned times, nobody listening. A tight loop, no per-action objects.
         plan = self.plan
         perform = self.backend.perform
-        latched = self.estop.is_set
+        latched = self._stopped
         i = 0
         cmd: Command | None = None
         try:
@@ -251,7 +258,7 @@ class Execution:
     def _run_general(self) -> RunResult:
         plan = self.plan
         perform = self.backend.perform
-        latched = self.estop.is_set
+        latched = self._stopped
         clock = self._clock
         bus, trace, prog, off, t0 = self.bus, self.trace, self.program, self.seq_offset, self.t0
         ts = t0 if clock is None else clock()
@@ -281,7 +288,7 @@ class Execution:
                     pose = self._backend_pose(plan.poses[i])
             if trace is not None:
                 try:
-                    trace.write(seq, cmd, ts, te, pose)
+                    trace.write(seq, cmd, ts, te, pose, aborted=cut and clock is not None)
                 except (OSError, ValueError) as exc:  # disk full, closed: stop rather than lose it
                     return self._failed(i, cmd, exc, te, pose)
             if cut:
@@ -342,8 +349,8 @@ class Execution:
             self._begin(out)
         t = max(t, self._t_last)
         stop_t: float | None = None
-        if self.estop.is_set():
-            at = self.estop.at
+        if self._stopped():
+            at = self.estop.at if self.estop.is_set() else self.estop.last_at
             stop_t = self._t_last if at is None else min(max(at, self._t_last), t)
         horizon = stop_t if stop_t is not None else t
         t0 = self.t0
@@ -364,7 +371,11 @@ class Execution:
                 return out
             pose = self._backend_pose(plan.poses[i])
             if self.trace is not None:
-                self.trace.write(seq, cmd, ts, te, pose)
+                try:
+                    self.trace.write(seq, cmd, ts, te, pose)
+                except (OSError, ValueError) as exc:  # disk full, closed: stop rather than lose it
+                    self._finish(self._failed(i, cmd, exc, te, pose), out)
+                    return out
             self._emit(ActionFinished(self.program, te, seq, cmd.name, cmd.params, ts, pose), out)
             self._i += 1
             self._started_i = False
@@ -385,7 +396,10 @@ class Execution:
                     partial(cmd, elapsed)
                 pose = self._backend_pose(planned)
                 if self.trace is not None:
-                    self.trace.write(seq, cmd, ts, stop_t, pose)
+                    try:
+                        self.trace.write(seq, cmd, ts, stop_t, pose, aborted=True)
+                    except (OSError, ValueError):  # the e-stop result matters more than its record
+                        pass
                 self._finish(self._estopped(i, i + 1, stop_t, pose), out)
             else:
                 self._finish(self._estopped(i, 0, stop_t, self._backend_pose(self._pose_before(i))), out)

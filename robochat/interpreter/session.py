@@ -134,10 +134,17 @@ class Session:
                 if start is not None:
                     self.pose = Pose(*start)
 
-    def close(self) -> None:
+    def close(self, timeout: float | None = None) -> bool:
+        """Wait for the running program (at most ``timeout`` s), close the backend and the
+        trace. False when the program had not ended by then: the backend, still inside
+        ``perform``, is left open (a backend that ignores ``stop()``)."""
         cur = self._current
         if cur is not None and cur.thread is not None:
-            cur.thread.join()
+            cur.thread.join(timeout)
+            if cur.thread.is_alive():
+                if self.trace is not None:
+                    self.trace.close()
+                return False
         if self._connected:
             fn = getattr(self.backend, "close", None)
             if fn is not None:
@@ -145,6 +152,7 @@ class Session:
             self._connected = False
         if self.trace is not None:
             self.trace.close()
+        return True
 
     def __enter__(self) -> Session:
         self.connect()

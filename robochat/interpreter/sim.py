@@ -23,6 +23,7 @@ source's clock even after ``stop()``.
 
 from __future__ import annotations
 
+import math
 import threading
 import time
 
@@ -35,8 +36,8 @@ class SimRobot:
     """A simulated robot backend. ``pose`` and ``time`` are its state."""
 
     def __init__(self, *, realtime: bool = False, pose: Pose = ORIGIN, time_scale: float = 1.0) -> None:
-        if time_scale <= 0:
-            raise ValueError("time_scale must be positive")
+        if not (isinstance(time_scale, int | float) and math.isfinite(time_scale) and time_scale > 0):
+            raise ValueError(f"time_scale must be a finite number above 0, got {time_scale!r}")
         self.realtime = realtime
         self.time_scale = time_scale
         self.pose = Pose(*pose)

@@ -6,7 +6,8 @@ nothing is lost if the process dies. Exactly these keys::
 
 Metres, degrees, seconds; ``params`` holds exactly the parameters the action reads
 (lower-case); ``pose`` is the pose after the action (for an action cut by the e-stop, where it
-was cut). ``seq`` counts the actions of the session from 1, so a file with several programs
+was cut). The action an e-stop cut short also has ``"aborted": true`` and ``"ran"``, the
+seconds it ran (``t_end - t_start``). ``seq`` counts the actions of the session from 1, so a file with several programs
 stays one sequence.
 """
 
@@ -21,14 +22,18 @@ from robochat.errors import DataFileError, SourceError
 from robochat.interpreter.model import Command, Pose
 from robochat.jsonl import JsonLinesWriter
 
-__all__ = ["TRACE_KEYS", "TraceWriter", "read_trace", "trace_record"]
+__all__ = ["ABORTED_KEYS", "TRACE_KEYS", "TraceWriter", "read_trace", "trace_record"]
 
 TRACE_KEYS = ("seq", "action", "params", "t_start", "t_end", "pose")
+#: Keys only the record of an action cut short by the e-stop has.
+ABORTED_KEYS = ("aborted", "ran")
 
 
-def trace_record(seq: int, command: Command, t_start: float, t_end: float, pose: Pose) -> dict[str, Any]:
-    """The trace object of one executed action."""
-    return {
+def trace_record(
+    seq: int, command: Command, t_start: float, t_end: float, pose: Pose, *, aborted: bool = False
+) -> dict[str, Any]:
+    """The trace object of one executed action (``aborted``: the e-stop cut it short)."""
+    rec: dict[str, Any] = {
         "seq": seq,
         "action": command.name,
         "params": {k: float(v) for k, v in command.params.items()},
@@ -36,6 +41,10 @@ def trace_record(seq: int, command: Command, t_start: float, t_end: float, pose:
         "t_end": float(t_end),
         "pose": {"x": float(pose[0]), "y": float(pose[1]), "depth": float(pose[2]), "heading": float(pose[3])},
     }
+    if aborted:
+        rec["aborted"] = True
+        rec["ran"] = float(t_end) - float(t_start)
+    return rec
 
 
 class TraceWriter:
@@ -48,8 +57,10 @@ class TraceWriter:
         self._out = JsonLinesWriter(target, what="the trace") if target is not None else None
         self.count = 0
 
-    def write(self, seq: int, command: Command, t_start: float, t_end: float, pose: Pose) -> None:
-        rec = trace_record(seq, command, t_start, t_end, pose)
+    def write(
+        self, seq: int, command: Command, t_start: float, t_end: float, pose: Pose, *, aborted: bool = False
+    ) -> None:
+        rec = trace_record(seq, command, t_start, t_end, pose, aborted=aborted)
         if self._out is not None:
             self._out.write(rec)
         if self._keep:
@@ -86,6 +97,6 @@ def iter_trace(path: str | Path) -> Iterator[dict[str, Any]]:
                 rec = json.loads(line)
             except json.JSONDecodeError as exc:
                 raise DataFileError(f"not JSON: {exc.msg}", path=str(p), line=n) from None
-            if not isinstance(rec, dict) or set(rec) != set(TRACE_KEYS):
+            if not isinstance(rec, dict) or not set(TRACE_KEYS) <= set(rec) <= set(TRACE_KEYS + ABORTED_KEYS):
                 raise DataFileError(f"expected an object with keys {', '.join(TRACE_KEYS)}", path=str(p), line=n)
             yield rec

@@ -173,6 +173,7 @@ def test_externally_clocked_run_is_cut_at_the_estop_time(tmp_path) -> None:
     assert trace == [{
         "seq": 1, "action": "MOVE_FORWARD", "params": {"speed": 1.0, "duration": 4.0}, "t_start": 10.0,
         "t_end": 12.0, "pose": {"x": 2.0, "y": 0.0, "depth": 0.0, "heading": 0.0},
+        "aborted": True, "ran": 2.0,
     }]  # fmt: skip
 
 
