@@ -48,7 +48,7 @@ def test_a_trigger_released_at_once_in_the_externally_clocked_mode() -> None:
     s.estop.trigger("blink", at=1.5)
     s.estop.release()
     ex.advance(2.0)
-    assert ex.result is not None and ex.result.status == "estopped" and ex.result.t_end == 1.5
+    assert ex.outcome is not None and ex.outcome.status == "estopped" and ex.outcome.t_end == 1.5
 
 
 def test_the_cut_action_is_marked_aborted_with_the_seconds_it_ran(tmp_path: Path) -> None:
