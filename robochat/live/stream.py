@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import logging
 import math
+import re
 from collections import deque
 from collections.abc import Callable, Sequence
 
@@ -37,6 +38,7 @@ from robochat.interpreter import (
     Session,
 )
 from robochat.language import Composer, Program, render_text
+from robochat.language.nodes import MacroDef
 from robochat.live.feedback import (
     CardEvent,
     EStopEvent,
@@ -53,6 +55,7 @@ __all__ = ["TokenStream"]
 
 Subscriber = Callable[[FeedbackEvent], None]
 _log = logging.getLogger(__name__)
+_UNDEFINED = re.compile(r"macro (\d+) is not defined")
 _PASSED_ON = (ProgramStarted, ActionFinished, ProgramFinished, ProgramFailed, ProgramEmergencyStopped)
 
 
@@ -189,13 +192,28 @@ class TokenStream:
             if not fb.accepted:
                 what = f"{word} (from the gesture {' '.join(words)})" if source == "gesture" else word
                 self._emit(
-                    TokenEvent(t=t, token=what, source=source, accepted=False, reason=fb.reason,
+                    TokenEvent(t=t, token=what, source=source, accepted=False, reason=self._explain(fb.reason),
                                expected=tuple(fb.expected), pending=self.composer.pending)
                 )  # fmt: skip
                 return
             self._emit(TokenEvent(t=t, token=word, source=source, accepted=True, reason=fb.reason, pending=fb.pending))
             if fb.program is not None:
                 self._execute(t, fb.program)
+
+    def _explain(self, reason: str) -> str:
+        """Say so when a macro is unknown only because the program defining it has not run yet:
+        the session keeps a macro once that program ends (a refused one leaves none)."""
+        m = _UNDEFINED.match(reason)
+        if m is None:
+            return reason
+        waiting = [p for _, p in self._queue]
+        cur = self._current
+        if cur is not None and not cur.done:
+            waiting.insert(0, cur.plan.program)
+        number = int(m.group(1))
+        if any(isinstance(st, MacroDef) and st.number == number for p in waiting for st in p.body):
+            return f"{reason}; the program that defines it has not finished yet"
+        return reason
 
     def _execute(self, t: float, program: Program) -> None:
         self.programs.append(program)

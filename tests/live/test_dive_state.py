@@ -75,6 +75,20 @@ def test_a_macro_the_robot_kept_is_runnable_in_the_next_program() -> None:
     assert dict(session.macros) == {1: MacroDef(1, (Action("HOVER"),))}
 
 
+def test_a_macro_of_a_program_still_running_is_not_there_yet_and_the_diver_is_told_why() -> None:
+    session = Session()
+    stream = TokenStream(session)
+    t = feed(stream, "1 MACRO HOVER END 5 DURATION HOVER EXECUTE", 0.0)  # runs for 5 s
+    t = feed(stream, "1 RUN", t)
+    (why,) = rejected(stream.events)
+    assert why.startswith("macro 1 is not defined") and why.endswith("the program that defines it has not finished yet")
+    stream.composer.clear()
+    stream.advance(t + 5.0)  # it finished: the session keeps macro 1, and the composer sees it
+    feed(stream, RUN_1, t + 5.0)
+    stream.finish(t + 20.0)
+    assert statuses(stream.events) == ["running", "finished", "running", "finished"]
+
+
 def test_a_composer_reads_its_source_at_every_token() -> None:
     class Table:
         macros: dict[int, MacroDef] = {}
