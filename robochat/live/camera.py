@@ -90,6 +90,7 @@ def watch(
     total = getattr(src, "frame_count", None)
     started = time.perf_counter()
     frames = 0
+    last = None
     try:
         for frame in src:
             info = front.process(frame.image, frame.t)
@@ -98,12 +99,16 @@ def watch(
                 if writer is None:
                     writer = _video_writer(Path(annotate), src.fps, frame.image.shape[1], frame.image.shape[0])
                 writer.write(annotator.draw(frame.image, info))
+                last = frame.image
             if progress is not None:
                 progress(frames, total, frame.t)
         front.drain()
         if jr is not None:
             jr.write({"type": "end", "t": float(front.t), "frames": frames})
         stream.finish(front.t)
+        if annotator is not None and writer is not None and last is not None:
+            for image in annotator.tail(last, front.t, src.fps):  # until the robot has finished
+                writer.write(image)
     except KeyboardInterrupt:
         # Ctrl-C is an operator's e-stop: stop the robot at once, keep the journal, then quit.
         stream.estop(front.t, "interrupted (Ctrl-C)")
