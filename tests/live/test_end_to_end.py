@@ -153,7 +153,8 @@ def test_watch_cli_writes_annotated_video_trace_and_journal(scenes, database, tm
     import cv2
 
     cap = cv2.VideoCapture(str(tmp_path / "a.avi"))
-    assert int(cap.get(cv2.CAP_PROP_FRAME_COUNT)) == scene.frames
+    # Every frame of the scene, then the robot's tail until its 44 s HOVER is done (sped up).
+    assert int(cap.get(cv2.CAP_PROP_FRAME_COUNT)) > scene.frames
 
 
 def test_image_folder_source(scenes, database, tmp_path: Path) -> None:
