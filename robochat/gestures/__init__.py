@@ -8,9 +8,9 @@ The public API::
     tokens = result.tokens()  # e.g. ("9", "0", "ANGLE", "TURN_LEFT"); or result.tokens(my_vocabulary)
 """
 
+from robochat.gestures.config import ICPConfig
 from robochat.gestures.database import GestureDatabase, Reference
 from robochat.gestures.features import Features
-from robochat.gestures.icp import ICPConfig
 from robochat.gestures.observation import Observation, Sample, iter_dataset, read_csv, write_csv
 from robochat.gestures.preprocess import GestureInputError
 from robochat.gestures.recognizer import Recognition, Recognizer

@@ -1,7 +1,7 @@
 """The fast method compiled (optional: needs numba, ``pip install robochat[fast]``).
 
 At 32 points per cloud and about a dozen surviving candidates, the batched numpy code of
-:func:`robochat.gestures.icp.match_windows` spends its time in numpy's per-call overhead, not
+:func:`robochat.gestures.fast.match_windows_numpy` spends its time in numpy's per-call overhead, not
 in arithmetic. :func:`match` runs the same steps in one compiled call: the initial pose of
 every window x reference (the i <-> i similarity), pruning, and per surviving candidate the
 similarity iterations (IV-B correspondences with the temporal penalty, Procrustes with scale,
@@ -21,6 +21,8 @@ from collections.abc import Callable
 
 import numpy as np
 
+from robochat.gestures.config import MatchParams
+
 __all__ = ["match"]
 
 _compiled: Callable[..., tuple[np.ndarray, ...]] | None = None
@@ -39,7 +41,23 @@ def match() -> Callable[..., tuple[np.ndarray, ...]] | None:
             try:
                 w = np.zeros((1, 5, 3))
                 w[0, :, 0] = np.arange(5.0)
-                fn(w, w.copy(), np.zeros(1, np.int64), True, 8, True, 0.5, 0.15, 1, 1.0, 0.5, 2.0, 1.5, 1, 0.1, 0.1)
+                # The same argument types as every later call, so that this compiles (or
+                # loads) the one specialisation recognition uses.
+                params = MatchParams(
+                    keep=8,
+                    prune=True,
+                    penalty=0.5,
+                    threshold=0.15,
+                    iterations=1,
+                    max_rot=1.0,
+                    lo_s=0.5,
+                    hi_s=2.0,
+                    stretch=1.5,
+                    steps=1,
+                    aligned_w=0.1,
+                    direction_w=0.1,
+                )
+                fn(w, w.copy(), np.zeros(1, np.int64), params)
             except Exception as exc:  # noqa: BLE001 - any JIT failure falls back to numpy
                 warnings.warn(f"compiled gesture matching unavailable ({exc}); using numpy", stacklevel=2)
                 fn = None
@@ -56,9 +74,18 @@ if njit is not None:
 
     @njit(cache=True, nogil=True)
     def _nearest(
-        x: np.ndarray, y: np.ndarray, rx: np.ndarray, ry: np.ndarray, rr: np.ndarray,
-        to: np.ndarray, tr: np.ndarray, penalty: float, threshold: float,
-        qx: np.ndarray, qy: np.ndarray, idx: np.ndarray,
+        x: np.ndarray,
+        y: np.ndarray,
+        rx: np.ndarray,
+        ry: np.ndarray,
+        rr: np.ndarray,
+        to: np.ndarray,
+        tr: np.ndarray,
+        penalty: float,
+        threshold: float,
+        qx: np.ndarray,
+        qy: np.ndarray,
+        idx: np.ndarray,
     ) -> bool:
         """IV-B: each point's reference point minimising |x - r|^2 plus the temporal penalty
         where |dt| exceeds the threshold (|x|^2 dropped: the same for every r). ``idx`` holds
@@ -86,8 +113,15 @@ if njit is not None:
 
     @njit(cache=True, nogil=True)
     def _errors(
-        x: np.ndarray, y: np.ndarray, rx: np.ndarray, ry: np.ndarray, rr: np.ndarray,
-        to: np.ndarray, tr: np.ndarray, penalty: float, threshold: float,
+        x: np.ndarray,
+        y: np.ndarray,
+        rx: np.ndarray,
+        ry: np.ndarray,
+        rr: np.ndarray,
+        to: np.ndarray,
+        tr: np.ndarray,
+        penalty: float,
+        threshold: float,
     ) -> tuple[float, float, float]:
         """IV-E: forward and inverse error of the points (x, y), both with the penalty, and
         the worst-covered reference point (gap)."""
@@ -112,10 +146,23 @@ if njit is not None:
 
     @njit(cache=True, nogil=True)
     def _refine(
-        ox: np.ndarray, oy: np.ndarray, ot: np.ndarray, rx: np.ndarray, ry: np.ndarray, rt: np.ndarray,
-        penalty: float, threshold: float, cs: np.ndarray, sn: np.ndarray, tx: np.ndarray, ty: np.ndarray,
-        iterations: int, max_rot: float, lo_s: float, hi_s: float, stretch: float, steps: int,
+        ox: np.ndarray,
+        oy: np.ndarray,
+        ot: np.ndarray,
+        rx: np.ndarray,
+        ry: np.ndarray,
+        rt: np.ndarray,
+        cs: np.ndarray,
+        sn: np.ndarray,
+        tx: np.ndarray,
+        ty: np.ndarray,
+        params: MatchParams,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The similarity iterations, the bounded affine steps and the IV-E errors of each
+        candidate c (rows of the arrays): as robochat.gestures.fast._refine_numpy and iv_e."""
+        penalty, threshold, iterations = params.penalty, params.threshold, params.iterations
+        max_rot, lo_s, hi_s = params.max_rot, params.lo_s, params.hi_s
+        stretch, steps = params.stretch, params.steps
         n_c, n = ox.shape
         m = rx.shape[1]
         rr = np.empty(m)
@@ -169,7 +216,7 @@ if njit is not None:
             zx = x.copy()
             zy = y.copy()
             if stretch > 1.0 and steps > 0:
-                # The bounded affine fit of icp._stretch, in real arithmetic.
+                # The bounded affine fit of fast._stretch, in real arithmetic.
                 xb0 = x.mean()
                 yb0 = y.mean()
                 s_ = 0.0
@@ -234,7 +281,6 @@ if njit is not None:
         return pose, aff, out_x, out_y, errs
 
 
-
 if njit is not None:
 
     @njit(cache=True, nogil=True)
@@ -260,13 +306,16 @@ if njit is not None:
 
     @njit(cache=True, nogil=True)
     def _match(
-        windows: np.ndarray, refs: np.ndarray, groups: np.ndarray, use_groups: bool, keep: int, prune: bool,
-        penalty: float, threshold: float, iterations: int, max_rot: float, lo_s: float, hi_s: float,
-        stretch: float, steps: int, aligned_w: float, direction_w: float,
+        windows: np.ndarray, refs: np.ndarray, groups: np.ndarray, params: MatchParams
     ) -> tuple[np.ndarray, ...]:
-        """All of icp.match_windows: the initial pose of every window x reference (the i <-> i
-        similarity, as Protractor), pruning to the ``keep`` best plus each group's best, the
-        refinement of the survivors and the IV-E errors with the shape terms."""
+        """All of fast.match_windows_numpy: the initial pose of every window x reference (the
+        i <-> i similarity, as Protractor), pruning to the ``keep`` best plus each group's best
+        (``groups`` (R,), or empty for none), the refinement of the survivors and the IV-E
+        errors with the shape terms."""
+        keep, prune, max_rot = params.keep, params.prune, params.max_rot
+        lo_s, hi_s = params.lo_s, params.hi_s
+        aligned_w, direction_w = params.aligned_w, params.direction_w
+        use_groups = len(groups) > 0
         n_w, n, _ = windows.shape
         n_r = refs.shape[0]
         n_c = n_w * n_r
@@ -302,7 +351,7 @@ if njit is not None:
                 ty[c] = ryb[r] - (sn[c] * oxb[w] + cs[c] * oyb[w])
         coarse = np.zeros(n_c, dtype=np.bool_)
         if prune and n_c > keep:
-            # As icp._survivors: single precision, then index (ties of symmetric variants).
+            # As candidates.survivors: single precision, then index (ties of symmetric variants).
             order = np.argsort(init_err.astype(np.float32), kind="mergesort")
             alive = np.zeros(n_c, dtype=np.bool_)
             for k in range(keep):
@@ -327,10 +376,7 @@ if njit is not None:
             w, r = live[j] // n_r, live[j] % n_r
             lox[j], loy[j], lot[j] = windows[w, :, 0], windows[w, :, 1], windows[w, :, 2]
             lrx[j], lry[j], lrt[j] = refs[r, :, 0], refs[r, :, 1], refs[r, :, 2]
-        pose, aff, xs, ys, errs = _refine(
-            lox, loy, lot, lrx, lry, lrt, penalty, threshold, cs[live], sn[live], tx[live], ty[live],
-            iterations, max_rot, lo_s, hi_s, stretch, steps,
-        )
+        pose, aff, xs, ys, errs = _refine(lox, loy, lot, lrx, lry, lrt, cs[live], sn[live], tx[live], ty[live], params)
         error = init_err.copy()
         forward = init_err.copy()
         inverse = np.full(n_c, math.inf)
@@ -379,4 +425,3 @@ if njit is not None:
         theta = np.arctan2(sn, cs)
         scale = np.hypot(cs, sn)
         return error, forward, inverse, theta, scale, mat, shift, coarse, gap
-

@@ -35,7 +35,7 @@ import numpy as np
 
 from robochat.errors import DataFileError, RoboChatError
 from robochat.fileio import read_text
-from robochat.gestures.icp import ICPConfig
+from robochat.gestures.config import ICPConfig
 from robochat.gestures.variants import VARIANTS
 
 __all__ = ["SCHEMA", "Decision", "GestureDatabase", "Reference"]

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from robochat.gestures.geometry import rotation
 from robochat.gestures.variants import variant
 
 __all__ = ["Features", "frame_matrix", "measure"]
@@ -46,15 +47,10 @@ class Features:
         }
 
 
-def _rot(deg: float) -> np.ndarray:
-    a = math.radians(deg)
-    return np.array([[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]])
-
-
 def frame_matrix(angle: float, mirrored: bool) -> np.ndarray:
     """Shape (2, 2): canonical gesture frame -> a principal-axis frame at ``angle`` degrees."""
     m = np.diag([1.0, -1.0]) if mirrored else np.eye(2)
-    return m @ _rot(-angle)
+    return m @ rotation(-angle)
 
 
 def measure(
@@ -76,7 +72,7 @@ def measure(
     the variant's linear map and F_ref maps the canonical frame onto the reference's
     principal-axis frame; the axis scalings of IV-A do not turn the axes and are left out.
     """
-    chain = _rot(obs_angle) @ _rot(-math.degrees(icp_theta)) @ variant(variant_name).spatial
+    chain = rotation(obs_angle) @ rotation(-math.degrees(icp_theta)) @ variant(variant_name).spatial
     chain = chain @ frame_matrix(ref_angle, ref_mirrored)
     orientation = math.degrees(math.atan2(chain[1, 0], chain[0, 0])) % 360.0
     mirrored = float(np.linalg.det(chain)) < 0

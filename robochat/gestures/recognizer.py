@@ -16,9 +16,11 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from robochat.gestures.candidates import window_cost
+from robochat.gestures.config import ConfigError, ICPConfig
 from robochat.gestures.database import GestureDatabase
 from robochat.gestures.features import Features, measure
-from robochat.gestures.icp import ConfigError, ICPConfig, match_batch, match_windows, window_cost
+from robochat.gestures.icp import match_batch, match_windows
 from robochat.gestures.observation import Observation
 from robochat.gestures.preprocess import Prepared, Rejected, prepare, prepare_windows
 from robochat.gestures.variants import stack_variants
@@ -106,7 +108,8 @@ class Recognizer:
     ) -> None:
         self.database = database
         self.config = (config or database.config).resolved()
-        if self.config.prepare_kwargs() != database.config.resolved().prepare_kwargs():
+        self._options = self.config.prepare_options()
+        if self._options != database.config.prepare_options():
             raise ConfigError(
                 "the config's pre-processing differs from the database's "
                 f"({self.config.prepare_kwargs()} vs {database.config.resolved().prepare_kwargs()}); "
@@ -147,10 +150,9 @@ class Recognizer:
 
     def prepare(self, obs: Observation) -> tuple[Prepared, ...] | Rejected:
         """Pre-process as the database's references were: the windows to try (IV-A, IV-C)."""
-        kw = self.config.prepare_kwargs()
         if self.config.windows:
-            return prepare_windows(obs, **kw)  # type: ignore[arg-type]
-        got = prepare(obs, **kw)  # type: ignore[arg-type]
+            return prepare_windows(obs, self._options)
+        got = prepare(obs, self._options)
         return (got,) if isinstance(got, Prepared) else got
 
     def recognize(self, obs: Observation) -> Recognition:

@@ -26,7 +26,7 @@ import numpy as np
 
 from robochat.errors import InputError
 from robochat.gestures.database import Decision, GestureDatabase, Reference
-from robochat.gestures.features import _rot
+from robochat.gestures.geometry import rotation
 from robochat.gestures.icp import (
     ALIGNED_WEIGHT,
     DIRECTION_WEIGHT,
@@ -37,6 +37,7 @@ from robochat.gestures.icp import (
 )
 from robochat.gestures.observation import Observation, Sample
 from robochat.gestures.preprocess import Prepared, Rejected, prepare, prepare_windows
+from robochat.gestures.shapes import GESTURE_PATHS, canonical_observation
 from robochat.gestures.variants import VARIANTS, apply_variant, compose_variants, stack_variants, variant
 
 __all__ = [
@@ -169,19 +170,6 @@ def k_medoids(dist: np.ndarray, k: int, *, iterations: int = 20) -> list[int]:
     return sorted(medoids)
 
 
-def canonical_observation(vertices: Sequence[tuple[float, float]], *, size: float = 200.0) -> Observation:
-    """A clean observation of a vertex path (x right, y up, unit box): constant speed, 2 s."""
-    v = np.asarray(vertices, dtype=float) * size
-    seg = np.hypot(*np.diff(v, axis=0).T)
-    s = np.concatenate([[0.0], np.cumsum(seg)])
-    u = np.linspace(0.0, s[-1], 90)
-    x, y = np.interp(u, s, v[:, 0]), np.interp(u, s, v[:, 1])
-    t = np.linspace(0.0, 2.0, len(u))
-    free = np.column_stack([t, 320 + x, 240 - y])  # image y points down
-    origin = np.column_stack([t, np.full_like(t, 320.0), np.full_like(t, 240.0)])
-    return Observation.from_tracks({0: origin, 1: free})
-
-
 def _frame(ref: Prepared, template: Prepared | None, cfg: ICPConfig) -> tuple[float, bool]:
     """The reference's principal-axis frame in the gesture's canonical frame (angle, mirrored).
 
@@ -197,32 +185,24 @@ def _frame(ref: Prepared, template: Prepared | None, cfg: ICPConfig) -> tuple[fl
     # a tolerance, so that rounding (compiled or numpy matching) cannot flip the frame.
     e_min = float(got.error.min())
     b = int(np.argmax(got.error <= e_min + 1e-6 * abs(e_min) + 1e-9))
-    f = _rot(-math.degrees(float(got.theta[b]))) @ variant(VARIANTS[b]).spatial @ _rot(-template.angle)
+    f = rotation(-math.degrees(float(got.theta[b]))) @ variant(VARIANTS[b]).spatial @ rotation(-template.angle)
     mirrored = float(np.linalg.det(f)) < 0
     g = (np.diag([1.0, -1.0]) @ f) if mirrored else f
     return -math.degrees(math.atan2(g[1, 0], g[0, 0])), mirrored
 
 
-def _templates() -> Mapping[str, Sequence[tuple[float, float]]]:
-    from robochat.gestures.simulate import GESTURE_PATHS
-
-    return GESTURE_PATHS
-
-
 def _windows(o: Observation, cfg: ICPConfig) -> tuple[Prepared, ...] | Rejected:
-    kw = cfg.prepare_kwargs()
+    opts = cfg.prepare_options()
     if cfg.windows:
-        return prepare_windows(o, **kw)  # type: ignore[arg-type]
-    one = prepare(o, **kw)  # type: ignore[arg-type]
+        return prepare_windows(o, opts)
+    one = prepare(o, opts)
     return (one,) if isinstance(one, Prepared) else one
 
 
-def _template(
-    gesture: str, templates: Mapping[str, Sequence[tuple[float, float]]], cfg: ICPConfig
-) -> Prepared | None:
+def _template(gesture: str, templates: Mapping[str, Sequence[tuple[float, float]]], cfg: ICPConfig) -> Prepared | None:
     if gesture not in templates:
         return None
-    got = prepare(canonical_observation(templates[gesture]), **cfg.prepare_kwargs())  # type: ignore[arg-type]
+    got = prepare(canonical_observation(templates[gesture]), cfg.prepare_options())
     return got if isinstance(got, Prepared) else None
 
 
@@ -283,9 +263,7 @@ def _medoids(
 MERGE_FLOOR = 0.005
 
 
-def _merged_by_rotation(
-    ref_list: Sequence[tuple[str, str, Prepared]], cfg: ICPConfig
-) -> tuple[str, str, float] | None:
+def _merged_by_rotation(ref_list: Sequence[tuple[str, str, Prepared]], cfg: ICPConfig) -> tuple[str, str, float] | None:
     """The closest pair of different gestures whose references the rotation-invariant
     frame makes nearly identical (identity variant, below MERGE_FLOOR), or None."""
     pts = [p.points for _, _, p in ref_list]
@@ -317,10 +295,17 @@ def _train_oriented(
     oriented_meta = dict(meta or {})
     oriented_meta["oriented"] = why
     return train_database(
-        samples, per_gesture=per_gesture, config=ICPConfig.oriented(method=cfg.method),
-        threshold=threshold, max_ratio=max_ratio, variants=ORIENTED_VARIANTS,
-        learn_variants=learn_variants, cross_check=cross_check, templates=templates,
-        meta=oriented_meta, orientation="invariant",
+        samples,
+        per_gesture=per_gesture,
+        config=ICPConfig.oriented(method=cfg.method),
+        threshold=threshold,
+        max_ratio=max_ratio,
+        variants=ORIENTED_VARIANTS,
+        learn_variants=learn_variants,
+        cross_check=cross_check,
+        templates=templates,
+        meta=oriented_meta,
+        orientation="invariant",
     )
 
 
@@ -363,7 +348,7 @@ def train_database(
     auto_direction = config is None or config.direction_weight is None
     cfg = (config or ICPConfig()).resolved()
     if templates is None:
-        templates = _templates()
+        templates = GESTURE_PATHS
     items: list[tuple[str, str, Observation]] = []
     if not isinstance(samples, Mapping):
         samples = list(samples)  # may be needed twice (orientation)
@@ -396,9 +381,18 @@ def train_database(
             # Two line gestures are one shape in the rotation-invariant frame (the 180°
             # rotation is always admissible): only orientation tells them apart, whether or
             # not their references happen to fall within MERGE_FLOOR of each other.
-            return _train_oriented(samples, per_gesture, cfg, threshold, max_ratio,
-                                   learn_variants, cross_check, templates, meta,
-                                   {"lines": line_gestures})
+            return _train_oriented(
+                samples,
+                per_gesture,
+                cfg,
+                threshold,
+                max_ratio,
+                learn_variants,
+                cross_check,
+                templates,
+                meta,
+                {"lines": line_gestures},
+            )
         prepared = [(g, sid, _windows(o, cfg)) for g, sid, o in items]
     for g, sid, wins in prepared:
         if isinstance(wins, Rejected):
@@ -452,9 +446,7 @@ def train_database(
         # outliers (divers bringing the card in); pen or hand data without them keeps the
         # whole drawing, as a stroke's own corners would otherwise be cut.
         trimmed = [
-            p.window != w[0].window
-            for g in gestures
-            for p, (_s, w) in zip(picked[g], by_gesture[g], strict=True)
+            p.window != w[0].window for g in gestures for p, (_s, w) in zip(picked[g], by_gesture[g], strict=True)
         ]
         share = float(np.mean(trimmed)) if trimmed else 0.0
         if share < MIN_TRIMMED_SHARE:
@@ -486,9 +478,18 @@ def train_database(
     if orientation == "auto" and cfg.rotate and len(gestures) > 1:
         merged = _merged_by_rotation(ref_list, train_cfg)
         if merged is not None:
-            return _train_oriented(samples, per_gesture, cfg, threshold, max_ratio,
-                                   learn_variants, cross_check, templates, meta,
-                                   {"merged": list(merged[:2]), "error": round(merged[2], 6)})
+            return _train_oriented(
+                samples,
+                per_gesture,
+                cfg,
+                threshold,
+                max_ratio,
+                learn_variants,
+                cross_check,
+                templates,
+                meta,
+                {"merged": list(merged[:2]), "error": round(merged[2], 6)},
+            )
     allowed: dict[str, set[str]] = {g: set(var_all) for g in gestures}
     decisions: list[Decision] = []
     if learn_variants:
@@ -513,8 +514,7 @@ def train_database(
                 obs_own.append(loo[g][i])
         tensor = error_tensor(obs_pts, ref_pts, var_all, train_cfg)  # (n_obs, n_ref, n_var)
         typical = [
-            float(np.median(loo[g][np.isfinite(loo[g])])) if np.isfinite(loo[g]).any() else math.inf
-            for g in gestures
+            float(np.median(loo[g][np.isfinite(loo[g])])) if np.isfinite(loo[g]).any() else math.inf for g in gestures
         ]
         for vi, v in enumerate(var_all):
             if v == "identity":
@@ -572,7 +572,10 @@ def train_database(
         if noise:
             rec_db = GestureDatabase(
                 references=references,
-                config=cfg, threshold=math.inf, max_ratio=max_ratio, gestures=gestures,
+                config=cfg,
+                threshold=math.inf,
+                max_ratio=max_ratio,
+                gestures=gestures,
                 handed=frozenset(handed),
             )
             from robochat.gestures.recognizer import Recognizer

@@ -13,8 +13,8 @@ import argparse
 import tempfile
 from pathlib import Path
 
+from robochat.gestures.config import ICPConfig
 from robochat.gestures.database import GestureDatabase
-from robochat.gestures.icp import ICPConfig
 from robochat.gestures.observation import iter_dataset
 from robochat.gestures.train import train_database
 
@@ -49,8 +49,7 @@ def main(argv: list[str] | None = None) -> int:
     db = build_default(per_gesture=args.per_gesture)
     db.save(args.out)
     print(
-        f"wrote {args.out}: {len(db.references)} references, threshold {db.threshold:.5f}, "
-        f"handed {sorted(db.handed)}"
+        f"wrote {args.out}: {len(db.references)} references, threshold {db.threshold:.5f}, handed {sorted(db.handed)}"
     )
     return 0
 

@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from robochat.gestures import Observation
-from robochat.gestures.simulate import GESTURE_PATHS
+from robochat.gestures.shapes import GESTURE_PATHS
 
 
 def polyline_observation(
@@ -34,8 +34,9 @@ def gesture_observation(name: str, **kw: float) -> Observation:
     return polyline_observation(GESTURE_PATHS[name], **kw)  # type: ignore[arg-type]
 
 
-def move(obs: Observation, *, angle_deg: float = 0.0, scale: float = 1.0, dx: float = 0.0,
-         dy: float = 0.0, dt: float = 0.0) -> Observation:
+def move(
+    obs: Observation, *, angle_deg: float = 0.0, scale: float = 1.0, dx: float = 0.0, dy: float = 0.0, dt: float = 0.0
+) -> Observation:
     """The same observation seen by a camera that moved: rotation, scale, shift, time shift."""
     p = obs.points.copy()
     a = math.radians(angle_deg)

@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from robochat.gestures import ICPConfig
 from robochat.gestures.icp import MatchBatch, match_batch
 from robochat.gestures.preprocess import prepare
-from robochat.gestures.simulate import GESTURE_PATHS
+from robochat.gestures.shapes import GESTURE_PATHS
 from robochat.gestures.variants import VARIANTS, apply_variant, compose_variants, variant
 
 from ._helpers import gesture_observation
@@ -22,7 +22,7 @@ PAPER = ICPConfig(method="paper")
 
 
 def _cloud(name: str, cfg: ICPConfig = FAST) -> np.ndarray:
-    p = prepare(gesture_observation(name), **cfg.prepare_kwargs())  # type: ignore[arg-type]
+    p = prepare(gesture_observation(name), cfg.prepare_options())
     assert p
     return p.points
 
@@ -193,7 +193,7 @@ def test_compiled_match_gives_the_numpy_results(monkeypatch: pytest.MonkeyPatch)
     groups = np.repeat(np.arange(len(GESTURE_PATHS)), len(VARIANTS))
     for _ in range(12):
         g = str(rng.choice(sorted(GESTURE_PATHS)))
-        p = prepare(simulate.draw(g, rng), **FAST.prepare_kwargs())  # type: ignore[arg-type]
+        p = prepare(simulate.draw(g, rng), FAST.prepare_options())
         assert p
         got = {}
         for flag in (True, False):

@@ -55,8 +55,10 @@ def _with(points: np.ndarray) -> Observation:
 
 def _line() -> Observation:
     return gesture_observation("square", size=100.0).__class__.from_tracks(
-        {0: np.column_stack([np.linspace(0, 1, 30), np.zeros(30), np.zeros(30)]),
-         1: np.column_stack([np.linspace(0, 1, 30), np.linspace(0, 300, 30), np.linspace(0, 300, 30)])}
+        {
+            0: np.column_stack([np.linspace(0, 1, 30), np.zeros(30), np.zeros(30)]),
+            1: np.column_stack([np.linspace(0, 1, 30), np.linspace(0, 300, 30), np.linspace(0, 300, 30)]),
+        }
     )
 
 
@@ -123,9 +125,9 @@ def test_normalised_cloud_ignores_camera_motion_and_time_shift(
     angle: float, scale: float, dx: float, dt: float
 ) -> None:
     obs = gesture_observation("half_arrow")
-    kw = ICPConfig().prepare_kwargs()
-    a = prepare(obs, **kw)  # type: ignore[arg-type]
-    b = prepare(move(obs, angle_deg=angle, scale=scale, dx=dx, dy=-dx / 2, dt=dt), **kw)  # type: ignore[arg-type]
+    opts = ICPConfig().prepare_options()
+    a = prepare(obs, opts)
+    b = prepare(move(obs, angle_deg=angle, scale=scale, dx=dx, dy=-dx / 2, dt=dt), opts)
     assert a and b
     np.testing.assert_allclose(a.points, b.points, atol=1e-5)
     assert b.duration == pytest.approx(a.duration, abs=1e-6)
@@ -165,13 +167,14 @@ def test_a_track_that_ends_moving_pays_for_keeping_that_end() -> None:
     assert cut and min(w.trim_cost for w in cut) == 0.0
 
 
-def _timed(pieces: list[tuple[str, list[tuple[float, float]], float]], fps: float = 30.0,
-           keep: np.ndarray | None = None) -> Observation:
+def _timed(
+    pieces: list[tuple[str, list[tuple[float, float]], float]], fps: float = 30.0, keep: np.ndarray | None = None
+) -> Observation:
     """An observation from moves (min-jerk, through the given points) and holds, in pixels
     (y up); ``keep`` drops the free card's frames where False (lost by the detector)."""
-    from robochat.gestures.simulate import _Timeline
+    from robochat.gestures.motion import Timeline
 
-    tl = _Timeline()
+    tl = Timeline()
     for kind, pts, seconds in pieces:
         p = np.asarray(pts, dtype=float)
         if kind == "move":
@@ -191,9 +194,12 @@ def test_pauses_are_found_alike_at_any_frame_rate_and_across_lost_frames() -> No
     # windows start and end at the same instants whether the camera runs at 30 or 60 fps, and
     # frames lost in the middle of the fast shaft (motion blur) are not a pause.
     pieces = [
-        ("move", [(-150, -150), (0, 0)], 0.4), ("hold", [(0, 0)], 0.12),
-        ("move", [(0, 0), (200, 0)], 0.5), ("hold", [(200, 0)], 0.12),
-        ("move", [(200, 0), (144, 56)], 0.3), ("hold", [(144, 56)], 0.12),
+        ("move", [(-150, -150), (0, 0)], 0.4),
+        ("hold", [(0, 0)], 0.12),
+        ("move", [(0, 0), (200, 0)], 0.5),
+        ("hold", [(200, 0)], 0.12),
+        ("move", [(200, 0), (144, 56)], 0.3),
+        ("hold", [(144, 56)], 0.12),
         ("move", [(144, 56), (300, 200)], 0.4),
     ]
 
@@ -218,8 +224,10 @@ def test_a_long_approach_from_outside_is_cut_when_it_is_one_movement() -> None:
     # A half arrow (arc 280 px) after a 310 px approach from outside: the approach is 53 %
     # of the arc, more than MAX_CUT, but it is one movement into the first vertex's pause.
     half = [
-        ("move", [(0, 0), (200, 0)], 0.5), ("hold", [(200, 0)], 0.3),
-        ("move", [(200, 0), (144, 56)], 0.3), ("hold", [(144, 56)], 0.4),
+        ("move", [(0, 0), (200, 0)], 0.5),
+        ("hold", [(200, 0)], 0.3),
+        ("move", [(200, 0), (144, 56)], 0.3),
+        ("hold", [(144, 56)], 0.4),
     ]
     one = [("move", [(-220, -220), (0, 0)], 0.5), ("hold", [(0, 0)], 0.3)] + half
     wins = prepare_windows(_timed(one))
@@ -229,8 +237,12 @@ def test_a_long_approach_from_outside_is_cut_when_it_is_one_movement() -> None:
     got = Recognizer(default_database()).recognize(_timed(one))
     assert got.gesture == "half_arrow", got.reason
     # The same approach in two movements (a stop on the way) is not one; past MAX_CUT it stays.
-    two = [("move", [(-220, -220), (-110, -110)], 0.3), ("hold", [(-110, -110)], 0.3),
-           ("move", [(-110, -110), (0, 0)], 0.3), ("hold", [(0, 0)], 0.3)] + half
+    two = [
+        ("move", [(-220, -220), (-110, -110)], 0.3),
+        ("hold", [(-110, -110)], 0.3),
+        ("move", [(-110, -110), (0, 0)], 0.3),
+        ("hold", [(0, 0)], 0.3),
+    ] + half
     wins2 = prepare_windows(_timed(two))
     assert wins2
     assert all(w.window[0] < int(0.9 * 30) for w in wins2)
@@ -239,7 +251,8 @@ def test_a_long_approach_from_outside_is_cut_when_it_is_one_movement() -> None:
 @given(
     st.lists(
         st.tuples(st.floats(0.0, 360.0), st.floats(80.0, 200.0), st.floats(0.7, 1.3), st.floats(0.0, 0.3)),
-        min_size=1, max_size=5,
+        min_size=1,
+        max_size=5,
     )
 )
 def test_each_stop_and_go_segment_is_one_movement(segments: list[tuple[float, float, float, float]]) -> None:
@@ -247,7 +260,7 @@ def test_each_stop_and_go_segment_is_one_movement(segments: list[tuple[float, fl
     # at speeds within 30 % of each other, with or without a pause between: one movement per
     # segment, whatever the directions, lengths and pauses. (At 30 fps a stop between two
     # reaches of under about 0.2 s each falls between frames: hypothesis found 2 x 0.16 s.)
-    from robochat.gestures.preprocess import STROKE_SPAN, _moving_speed, _speed, count_strokes
+    from robochat.gestures.cuts import STROKE_SPAN, card_speed, count_strokes, moving_speed
 
     pieces: list[tuple[str, list[tuple[float, float]], float]] = [("hold", [(0.0, 0.0)], 0.2)]
     p = np.zeros(2)
@@ -260,5 +273,5 @@ def test_each_stop_and_go_segment_is_one_movement(segments: list[tuple[float, fl
     obs = _timed(pieces)
     pts = obs.points[obs.points[:, 1] == 1]
     rel = np.column_stack([pts[:, 0], pts[:, 2], -pts[:, 3]])
-    v = _speed(rel, STROKE_SPAN)
-    assert count_strokes(v, _moving_speed(v)) == len(segments)
+    v = card_speed(rel, STROKE_SPAN)
+    assert count_strokes(v, moving_speed(v)) == len(segments)

@@ -216,9 +216,9 @@ def test_a_rival_that_drops_more_of_the_drawing_does_not_veto_the_match() -> Non
     from dataclasses import replace
 
     rec = Recognizer(default_database())
-    kw = rec.config.prepare_kwargs()
-    hg = prepare(gesture_observation("hourglass"), **kw)  # type: ignore[arg-type]
-    ha = prepare(gesture_observation("half_arrow"), **kw)  # type: ignore[arg-type]
+    opts = rec.config.prepare_options()
+    hg = prepare(gesture_observation("hourglass"), opts)
+    ha = prepare(gesture_observation("half_arrow"), opts)
     assert hg and ha
     e_h, e_a = rec.recognize_prepared(hg).error, rec.recognize_prepared(ha).error
     c = (1.4 * e_h / e_a - 1.0) / rec.config.trim_weight
@@ -307,8 +307,12 @@ def test_training_turns_orientation_sensitive_when_rotation_merges_two_gestures(
     assert [rec.recognize(drawn(p)).gesture for p in paths.values()] == list(paths)
     # The diver vocabulary has no such pair: rotation invariance stays.
     assert default_database().config.rotate is True
-    assert train_database({g: [drawn(p) for _ in range(2)] for g, p in paths.items()},
-                          orientation="invariant").config.rotate is True
+    assert (
+        train_database(
+            {g: [drawn(p) for _ in range(2)] for g, p in paths.items()}, orientation="invariant"
+        ).config.rotate
+        is True
+    )
 
 
 def test_two_line_gestures_train_orientation_sensitive_however_their_references_fall() -> None:

@@ -27,7 +27,7 @@ def test_terms_are_on_only_for_the_fast_method_without_windows() -> None:
 
 
 def _points(obs: object, cfg: ICPConfig) -> np.ndarray:
-    p = prepare(obs, **cfg.prepare_kwargs())  # type: ignore[arg-type]
+    p = prepare(obs, cfg.prepare_options())
     assert p
     return p.points
 

@@ -10,9 +10,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from robochat.gestures.observation import iter_dataset
+from robochat.gestures.shapes import GESTURE_PATHS
 from robochat.gestures.simulate import (
     FRAME,
-    GESTURE_PATHS,
     NOISE_KINDS,
     SimulatedDiver,
     draw,
@@ -88,9 +88,7 @@ def test_clean_path_passes_through_the_vertices_in_order(gesture: str) -> None:
     # their start, so compare the first visit of each vertex with the last of the previous).
     for before, after in zip(times, times[1:], strict=False):
         assert after.max() > before.min()
-    assert np.allclose(
-        [(d.vertices_px.min(axis=0) + d.vertices_px.max(axis=0)) / 2], [(320.0, 240.0)]
-    )
+    assert np.allclose([(d.vertices_px.min(axis=0) + d.vertices_px.max(axis=0)) / 2], [(320.0, 240.0)])
     # The drawn vertices are the path under a similarity (mirror only if recorded).
     drawn = _up(d.vertices_px)
     ref = _canonical(gesture)

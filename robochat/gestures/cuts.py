@@ -1,0 +1,199 @@
+"""Candidate trims of terminal outliers (past paper IV-C): where the gesture proper may start and end.
+
+A diver brings the card into view (often from the frame edge) before the first vertex and
+takes it away after the last; the paper asks divers to pause at vertices. The first and last
+pauses are therefore candidate start and end points, found from the card's speed over time
+(:func:`terminal_cuts`); :func:`robochat.gestures.preprocess.prepare_windows` turns them into
+windows, and matching decides which window is the gesture.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from robochat.gestures.prepared import MIN_POINTS
+
+__all__ = [
+    "CUTS_PER_END",
+    "MAX_APPROACH",
+    "MAX_CUT",
+    "PAUSE_SPAN",
+    "REST_RATIO",
+    "REST_SPAN",
+    "STROKE_HIGH",
+    "STROKE_LOW",
+    "STROKE_SPAN",
+    "UNREST_COST",
+    "card_speed",
+    "count_strokes",
+    "moving_speed",
+    "reaches_outside",
+    "pause_runs",
+    "terminal_cuts",
+    "unrest",
+]
+
+# A terminal cut may drop at most this share of the arc length at each end: longer cuts make
+# near-lines into half arrows ...
+MAX_CUT = 0.4
+# ... except the approach itself: one movement from outside the drawing to its first pause (or
+# from its last pause out) may be up to MAX_APPROACH of the arc: a half arrow is short beside
+# the diver's reach.
+MAX_APPROACH = 0.6
+# Candidate cuts per end besides the track's own end: windows = (1 + CUTS_PER_END) ** 2.
+CUTS_PER_END = 2
+# A window's end is at rest when the card moves at most REST_RATIO x its moving speed over
+# REST_SPAN seconds there; a window that keeps a moving track end pays up to UNREST_COST.
+REST_SPAN = 0.1
+REST_RATIO = 0.5
+UNREST_COST = 1.5
+# Speeds are displacements over a span of time either side of each sample (interpolated: the
+# same at any frame rate and across frames the detector lost): PAUSE_SPAN for pauses (two
+# frames at 30 fps), STROKE_SPAN for counting movements.
+PAUSE_SPAN = 0.067
+STROKE_SPAN = 0.035
+# A movement (count_strokes) starts where the speed rises above STROKE_HIGH x the moving speed
+# and ends where it falls below STROKE_LOW x it.
+STROKE_LOW = 0.45
+STROKE_HIGH = 0.7
+
+
+def reaches_outside(dropped: np.ndarray, kept: np.ndarray) -> bool:
+    """True when the dropped points reach clearly outside the kept drawing's bounding box
+    (more than 15 % of its diagonal): an approach from elsewhere, not a stroke of the shape."""
+    lo, hi = kept.min(axis=0), kept.max(axis=0)
+    diag = float(np.hypot(*(hi - lo)))
+    if diag <= 0 or len(dropped) == 0:
+        return False
+    out = np.maximum(lo - dropped, 0.0) + np.maximum(dropped - hi, 0.0)
+    return float(np.hypot(out[:, 0], out[:, 1]).max()) > 0.15 * diag
+
+
+def card_speed(rel: np.ndarray, span: float) -> np.ndarray:
+    """Shape (M,): the speed of a cloud (M, 3) t, x, y at each sample, from its positions
+    ``span`` seconds before and after (linear interpolation, clamped to the track)."""
+    t = rel[:, 0]
+    t0 = np.maximum(t - span, t[0])
+    t1 = np.minimum(t + span, t[-1])
+    dx = np.interp(t1, t, rel[:, 1]) - np.interp(t0, t, rel[:, 1])
+    dy = np.interp(t1, t, rel[:, 2]) - np.interp(t0, t, rel[:, 2])
+    return np.hypot(dx, dy) / np.maximum(t1 - t0, 1e-9)
+
+
+def moving_speed(speed: np.ndarray) -> float:
+    """The 75th percentile of the speeds: how fast the card goes when it moves."""
+    q = int(0.75 * (len(speed) - 1))
+    return float(np.partition(speed, q)[q])
+
+
+def count_strokes(speed: np.ndarray, moving: float) -> int:
+    """How many movements ``speed`` (shape (S,), the card's speed at each sample) makes: runs
+    above STROKE_HIGH x ``moving`` separated by a fall below STROKE_LOW x it (hysteresis, so
+    that jitter about one level is not a new movement). The paper asks divers to pause at the
+    vertices, and a hand slows at a corner even when it does not stop."""
+    lab = np.where(speed > STROKE_HIGH * moving, 1, np.where(speed < STROKE_LOW * moving, -1, 0))
+    lab = lab[lab != 0]
+    if len(lab) == 0 or moving <= 0:
+        return 0
+    return int(np.count_nonzero((lab[1:] == 1) & (lab[:-1] == -1)) + int(lab[0] == 1))
+
+
+def pause_runs(rel: np.ndarray) -> list[tuple[int, int]]:
+    """Index runs (first, last) where the speed (over PAUSE_SPAN either side) is below 15 %
+    of the moving speed. Measured in time, not samples, so that pauses are found alike at any
+    frame rate and across lost frames."""
+    m = len(rel)
+    speed = card_speed(rel, PAUSE_SPAN)[1:]
+    moving = moving_speed(speed)
+    if moving <= 0:
+        return []
+    slow = np.zeros(m + 2, dtype=np.int8)  # padded with a moving sample at each side
+    slow[1] = 1
+    slow[2:-1] = speed < 0.15 * moving
+    edges = np.flatnonzero(slow[1:] != slow[:-1])
+    return [(int(a), int(b) - 1) for a, b in zip(edges[::2], edges[1::2], strict=True)]
+
+
+def unrest(rel: np.ndarray, seg: np.ndarray) -> tuple[float, float]:
+    """How far from rest the track is at its first and last instant: the cost of a window
+    that starts (ends) there.
+
+    The paper asks divers to pause at the vertices, the first and last included: a track that
+    starts or ends while the card moves is entering or leaving the view (a lead-in or
+    lead-out), not drawing. Speed over the first (last) REST_SPAN seconds against the moving
+    speed (75th percentile of the step speeds); at or below REST_RATIO it is rest (cost 0),
+    then the cost grows linearly to UNREST_COST at REST_RATIO + 1. ``seg``: the (M - 1,) step
+    lengths of the track.
+    """
+    t, xy = rel[:, 0], rel[:, 1:3]
+    moving = moving_speed(seg / np.maximum(np.diff(t), 1e-9))
+    if moving <= 0:
+        return 0.0, 0.0
+    k0 = min(int(np.searchsorted(t, t[0] + REST_SPAN)), len(t) - 1)
+    k1 = max(int(np.searchsorted(t, t[-1] - REST_SPAN)), 0)
+    v0 = float(np.hypot(*(xy[k0] - xy[0]))) / max(float(t[k0] - t[0]), 1e-9)
+    v1 = float(np.hypot(*(xy[-1] - xy[k1]))) / max(float(t[-1] - t[k1]), 1e-9)
+
+    def cost(v: float) -> float:
+        return UNREST_COST * min(max(v / moving - REST_RATIO, 0.0), 1.0)
+
+    return cost(v0), cost(v1)
+
+
+def terminal_cuts(
+    rel: np.ndarray, per_end: int | None = None
+) -> tuple[list[tuple[int, float, float]], list[tuple[int, float, float]]]:
+    """Candidate first and last indices of the gesture proper: (index, share, cost), where
+    share is the arc fraction a cut drops inside the drawing and cost what the window pays.
+
+    The track's own ends come first; they drop nothing but cost how far the track is from rest
+    there (:func:`unrest`). Then the end of each of the first ``per_end`` pauses after some
+    movement (the start of the last pauses before the final movement) that cut off less than
+    MAX_CUT of the arc length. A cut whose dropped part reaches outside the rest of the
+    drawing (an approach from elsewhere) drops and costs nothing; one that does not drops and
+    costs the arc fraction, since it may be a stroke of the gesture itself. The approach
+    proper (the first pause after a single movement from outside, or the last pause before a
+    single movement out) may be longer, up to MAX_APPROACH: bringing the card in is one
+    movement, a gesture's strokes are several.
+    """
+    per_end = CUTS_PER_END if per_end is None else per_end
+    m = len(rel)
+    if m < 3 * MIN_POINTS:
+        return [(0, 0.0, 0.0)], [(m - 1, 0.0, 0.0)]
+    xy = rel[:, 1:3]
+    seg = np.hypot(*np.diff(xy, axis=0).T)
+    first_still, last_still = unrest(rel, seg)
+    starts: list[tuple[int, float, float]] = [(0, 0.0, first_still)]
+    ends: list[tuple[int, float, float]] = [(m - 1, 0.0, last_still)]
+    runs = pause_runs(rel)
+    arc = np.zeros(m)
+    np.cumsum(seg, out=arc[1:])
+    total = arc[-1] if arc[-1] > 0 else 1.0
+    inner = [r for r in runs if r[0] > 0 and r[1] < m - 1]
+    speed: list[np.ndarray] = []  # computed only when a cut past MAX_CUT asks (rarely)
+
+    def one_movement(part: slice) -> bool:
+        if not speed:
+            speed.append(card_speed(rel, STROKE_SPAN))
+        return count_strokes(speed[0][part], moving_speed(speed[0])) <= 1
+
+    for k, (_a, b) in enumerate(inner):
+        f = float(arc[b] / total)
+        if f >= MAX_APPROACH or len(starts) > per_end:
+            break
+        outside = reaches_outside(xy[:b], xy[b:])
+        # Past MAX_CUT only the approach: the first pause, after one movement from outside.
+        if f >= MAX_CUT and not (k == 0 and outside and one_movement(slice(0, b + 1))):
+            break
+        inside = 0.0 if outside else f
+        starts.append((b, inside, inside))
+    for k, (a, _b) in enumerate(inner[::-1]):
+        f = float((total - arc[a]) / total)
+        if f >= MAX_APPROACH or len(ends) > per_end:
+            break
+        outside = reaches_outside(xy[a + 1 :], xy[: a + 1])
+        if f >= MAX_CUT and not (k == 0 and outside and one_movement(slice(a, None))):
+            break
+        inside = 0.0 if outside else f
+        ends.append((a, inside, inside))
+    return starts, ends
