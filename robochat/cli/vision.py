@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import time
 from pathlib import Path
 from typing import Any
 
+from robochat.cli._values import positive
 from robochat.cli.backends import add_backend_arguments, close_backend, open_backend
 from robochat.cli.language import add_profile_option, profile_from_args
 from robochat.errors import InputError, SourceError
@@ -66,6 +68,17 @@ def _dictionary(name: str) -> str:
     return name
 
 
+def _seconds(text: str) -> float:
+    """``--reconnect``: a finite number of seconds, at least 0 (else a usage error)."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not math.isfinite(value) or value < 0:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected seconds, a finite number >= 0")
+    return value
+
+
 def _label(text: str) -> str:
     if not text or "/" in text or "\\" in text or text.startswith("."):
         raise argparse.ArgumentTypeError(f"{text!r}: expected a gesture name such as 'triangle' (or '_noise')")
@@ -73,9 +86,11 @@ def _label(text: str) -> str:
 
 
 def _printer(quiet: bool) -> Any:
-    def show(ev: Any) -> None:
-        if ev.kind != "card" and not quiet:  # cards are echoed by their token line
-            print(ev.describe(), flush=True)
+    from robochat.live.feedback import FeedbackEvent, describe, topic
+
+    def show(ev: FeedbackEvent) -> None:
+        if topic(ev) != "card" and not quiet:  # cards are echoed by their token line
+            print(describe(ev), flush=True)
 
     return show
 
@@ -100,6 +115,7 @@ def _cmd_watch(args: argparse.Namespace) -> int:
             args.source, deck=args.deck, database=args.db, backend=backend, profile=profile,
             annotate=args.annotate, trace=args.trace, journal=args.journal, on_event=_printer(args.quiet),
             progress=progress, fps=args.fps, hold=args.hold, timeout=args.timeout, detector_mode=args.detector,
+            reconnect=args.reconnect,
         )  # fmt: skip
     finally:
         close_backend(backend)
@@ -258,15 +274,20 @@ def _cmd_record(args: argparse.Namespace) -> int:
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     """Add this part's subcommands."""
-    p = sub.add_parser("watch", help="watch a video, image folder or camera: cards and gestures -> robot")
-    p.add_argument("source", metavar="SOURCE", help="a video file, a folder of images, or a camera index (0)")
+    p = sub.add_parser("watch", help="watch a video, image folder, camera or stream: cards and gestures -> robot")
+    p.add_argument("source", metavar="SOURCE", help="a video file, a folder of images, a camera index (0), "
+                   "a stream URL (rtsp://, http://, udp://, file://) or a GStreamer pipeline")  # fmt: skip
+    p.add_argument("--reconnect", type=_seconds, default=60.0, metavar="S",
+                   help="retry a dropped live stream for S seconds (default 60; 0: end the session)")  # fmt: skip
     p.add_argument("--deck", metavar="D", help="card deck TOML (default: the shipped deck)")
     p.add_argument("--db", metavar="DB", help="gesture database JSON (default: the shipped one)")
     add_backend_arguments(p)
     p.add_argument("--annotate", metavar="OUT.avi", help="write the annotated video (.avi MJPG or .mp4 mp4v)")
     p.add_argument("--trace", metavar="T.jsonl", help="write the robot's trace (JSON lines)")
     p.add_argument("--journal", metavar="J.jsonl", help="write the session journal (JSON lines)")
-    p.add_argument("--fps", type=float, help="frame rate of an image folder (default 15) or to override a video's")
+    p.add_argument(
+        "--fps", type=positive("frames per second"), help="frame rate of an image folder (default 15) or a video's"
+    )
     p.add_argument("--hold", type=float, default=0.3, help="seconds a card must be held to count (default 0.3)")
     p.add_argument("--timeout", type=float, default=0.5, help="seconds without both gesture cards that end a gesture")
     p.add_argument(
@@ -323,7 +344,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
                    help="the gesture drawn (folder name, e.g. triangle)")  # fmt: skip
     p.add_argument("--out", required=True, metavar="DIR", help="writes DIR/NAME/01.csv ... (DIR: a user's folder)")
     p.add_argument("--deck", metavar="D", help="card deck TOML naming the gesture cards")
-    p.add_argument("--fps", type=float, help="frame rate of an image folder (default 15)")
+    p.add_argument("--fps", type=positive("frames per second"), help="frame rate of an image folder (default 15)")
     p.add_argument("--timeout", type=float, default=0.5, help="seconds without both gesture cards that end a gesture")
     p.add_argument("--min-frames", type=int, default=5, help="skip captures shorter than this (default 5)")
     p.set_defaults(func=_cmd_record)

@@ -15,17 +15,18 @@ from typing import Any
 import cv2
 
 from robochat.errors import SourceError
-from robochat.gestures import GestureDatabase, Recognizer, Vocabulary, default_vocabulary
+from robochat.gestures import GestureDatabase, Recognizer, Vocabulary, default_vocabulary, jit
 from robochat.language import Profile, default_profile
 from robochat.live.annotate import Annotator
 from robochat.live.dive import SessionResult, load_database, make_session
-from robochat.live.feedback import VisionEvent
+from robochat.live.feedback import FeedbackEvent
 from robochat.live.journal import Journal
 from robochat.live.stream import TokenStream
 from robochat.vision.deck import Deck, default_deck, load_deck
 from robochat.vision.frontend import FrontEnd
 from robochat.vision.markers import MarkerDetector
 from robochat.vision.sources import Source, open_source
+from robochat.vision.streams import Backoff, LiveSource
 
 __all__ = ["Progress", "watch"]
 
@@ -43,7 +44,7 @@ def watch(
     annotate: str | Path | None = None,
     trace: str | Path | None = None,
     journal: str | Path | None = None,
-    on_event: Callable[[VisionEvent], None] | None = None,
+    on_event: Callable[[FeedbackEvent], None] | None = None,
     progress: Progress | None = None,
     fps: float | None = None,
     hold: float = 0.3,
@@ -51,10 +52,14 @@ def watch(
     timeout: float = 0.5,
     detector_mode: str = "fast",
     threaded: bool = True,
+    reconnect: float | None = None,
 ) -> SessionResult:
-    """Run a source through the whole pipeline; see the module docstring."""
+    """Run a source through the whole pipeline; see the module docstring. ``reconnect``: how
+    long (s) a dropped live stream is retried (default 60, 0: the session ends with it)."""
     prof = profile or default_profile()
-    src = source if isinstance(source, Source) else open_source(source, fps=fps)
+    backoff = Backoff(give_up=reconnect) if reconnect is not None else None
+    src = source if isinstance(source, Source) else open_source(source, fps=fps, backoff=backoff)
+    jit.kernel()  # start compiling the gesture kernels now: the first gesture is seconds away
     dk = deck if isinstance(deck, Deck) else (load_deck(deck, profile=prof) if deck else default_deck())
     db = load_database(database)
     vocab = vocabulary or default_vocabulary()
@@ -72,6 +77,8 @@ def watch(
             hold=hold, release=release, timeout=timeout,
         )  # fmt: skip
         stream.subscribe(jr.event, first=True)
+        if isinstance(src, LiveSource):
+            src.subscribe(lambda gap: jr.write(gap.to_json()))  # type: ignore[union-attr]
     if annotator is not None:
         stream.subscribe(annotator.on_event)
     recognizer = Recognizer(db)
@@ -83,6 +90,7 @@ def watch(
     total = getattr(src, "frame_count", None)
     started = time.perf_counter()
     frames = 0
+    last = None
     try:
         for frame in src:
             info = front.process(frame.image, frame.t)
@@ -91,12 +99,16 @@ def watch(
                 if writer is None:
                     writer = _video_writer(Path(annotate), src.fps, frame.image.shape[1], frame.image.shape[0])
                 writer.write(annotator.draw(frame.image, info))
+                last = frame.image
             if progress is not None:
                 progress(frames, total, frame.t)
         front.drain()
         if jr is not None:
             jr.write({"type": "end", "t": float(front.t), "frames": frames})
         stream.finish(front.t)
+        if annotator is not None and writer is not None and last is not None:
+            for image in annotator.tail(last, front.t, src.fps):  # until the robot has finished
+                writer.write(image)
     except KeyboardInterrupt:
         # Ctrl-C is an operator's e-stop: stop the robot at once, keep the journal, then quit.
         stream.estop(front.t, "interrupted (Ctrl-C)")

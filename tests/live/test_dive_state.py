@@ -17,6 +17,7 @@ from robochat.interpreter import Session
 from robochat.language import Composer
 from robochat.language.nodes import Action, MacroDef
 from robochat.live import TokenStream, replay
+from robochat.live.feedback import to_json, topic
 
 # Defines macro 1, then dives past the envelope's 40 m: refused before anything moves.
 REFUSED = "1 MACRO HOVER END 9 9 DEPTH GOTO_DEPTH EXECUTE"
@@ -31,7 +32,7 @@ def feed(stream: TokenStream, text: str, t: float) -> float:
 
 
 def statuses(events: list) -> list[str]:
-    return [e.status for e in events if e.kind == "program"]
+    return [e.status for e in events if topic(e) == "program"]
 
 
 def rejected(events: list) -> list[str]:
@@ -72,6 +73,20 @@ def test_a_macro_the_robot_kept_is_runnable_in_the_next_program() -> None:
     stream.finish(t)
     assert statuses(stream.events) == ["running", "finished", "running", "finished"]
     assert dict(session.macros) == {1: MacroDef(1, (Action("HOVER"),))}
+
+
+def test_a_macro_of_a_program_still_running_is_not_there_yet_and_the_diver_is_told_why() -> None:
+    session = Session()
+    stream = TokenStream(session)
+    t = feed(stream, "1 MACRO HOVER END 5 DURATION HOVER EXECUTE", 0.0)  # runs for 5 s
+    t = feed(stream, "1 RUN", t)
+    (why,) = rejected(stream.events)
+    assert why.startswith("macro 1 is not defined") and why.endswith("the program that defines it has not finished yet")
+    stream.composer.clear()
+    stream.advance(t + 5.0)  # it finished: the session keeps macro 1, and the composer sees it
+    feed(stream, RUN_1, t + 5.0)
+    stream.finish(t + 20.0)
+    assert statuses(stream.events) == ["running", "finished", "running", "finished"]
 
 
 def test_a_composer_reads_its_source_at_every_token() -> None:
@@ -116,6 +131,6 @@ def test_the_composers_macros_are_always_the_sessions(seq: list[tuple[str, int]]
     stream.finish(t)
     assert dict(stream.composer.macros) == dict(session.macros)
     # The composer never hands the robot a RUN of a macro the session does not have.
-    assert not any("is not defined" in e.message for e in stream.events if e.kind == "program")
+    assert not any("is not defined" in to_json(e)["message"] for e in stream.of("program"))
     defined = {k for kind, k in seq if kind == "define"}
     assert set(session.macros) == defined
