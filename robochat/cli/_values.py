@@ -5,9 +5,12 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 from collections.abc import Callable
 
-__all__ = ["positive"]
+from robochat.errors import SourceError
+
+__all__ = ["distinct_outputs", "positive"]
 
 
 def positive(what: str) -> Callable[[str], float]:
@@ -24,3 +27,34 @@ def positive(what: str) -> Callable[[str], float]:
 
     parse.__name__ = "positive number"
     return parse
+
+
+def _key(path: str) -> tuple[int, int] | str:
+    """What identifies a file: its device and inode when it exists (hard links, ``./x``),
+    else its resolved path."""
+    try:
+        st = os.stat(path)
+        return (st.st_dev, st.st_ino)
+    except OSError:
+        return os.path.realpath(path)
+
+
+def _is_file_name(value: object) -> bool:
+    # "-" is standard input; a camera index or a stream URL is not a file to protect
+    return isinstance(value, str) and value not in ("", "-") and not value.isdigit() and "://" not in value
+
+
+def distinct_outputs(inputs: dict[str, object], outputs: dict[str, object]) -> None:
+    """Refuse (a usage error, before anything runs) an output option that names an input or
+    another output: ``watch v.avi --journal v.avi`` would truncate the video."""
+    seen: dict[tuple[int, int] | str, str] = {}
+    for what, value in inputs.items():
+        if _is_file_name(value) and not os.path.isdir(str(value)):
+            seen.setdefault(_key(str(value)), what)
+    for what, value in outputs.items():
+        if not _is_file_name(value):
+            continue
+        key = _key(str(value))
+        if key in seen:
+            raise SourceError(f"{what} {value} is also {seen[key]}: it would be overwritten; name another file")
+        seen[key] = what

@@ -11,7 +11,7 @@ from typing import Any
 
 from robochat.backends.loader import BackendSpecError
 from robochat.cli._output import print_json, read_program, shown_name
-from robochat.cli._values import positive
+from robochat.cli._values import distinct_outputs, positive
 from robochat.cli.backends import add_backend_arguments, backend_from_args, close_backend
 from robochat.cli.language import add_json_option, add_profile_option, profile_from_args
 from robochat.interpreter.events import ActionFinished, ActionStarted, Event, ProgramEmergencyStopped
@@ -131,7 +131,17 @@ def _printer(quiet: bool, starts: bool):  # type: ignore[no-untyped-def]
     return show
 
 
+def _backend_file(spec: str) -> str | None:
+    """The file of a ``path/to/file.py:Class`` backend spec."""
+    where, _, _ = spec.rpartition(":")
+    return where if where.endswith(".py") else None
+
+
 def _run(args: argparse.Namespace) -> int:
+    distinct_outputs(
+        {"the program": args.file, "--profile": args.profile, "--backend": _backend_file(args.backend)},
+        {"--trace": args.trace, "--plot": args.plot},
+    )
     profile = profile_from_args(args)
     name = shown_name(args.file)
     script, text, _ = _plans(args.file, profile)  # refuse the whole file before anything moves

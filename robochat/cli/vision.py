@@ -10,7 +10,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from robochat.cli._values import positive
+from robochat.cli._values import distinct_outputs, positive
 from robochat.cli.backends import add_backend_arguments, close_backend, open_backend
 from robochat.cli.language import add_profile_option, profile_from_args
 from robochat.errors import InputError, SourceError
@@ -107,6 +107,10 @@ def _summary(res: Any) -> str:
 def _cmd_watch(args: argparse.Namespace) -> int:
     from robochat.live.camera import watch
 
+    distinct_outputs(
+        {"the source": args.source, "--deck": args.deck, "--db": args.db, "--profile": args.profile},
+        {"--annotate": args.annotate, "--trace": args.trace, "--journal": args.journal},
+    )
     progress = _Progress("watch", enabled=args.progress if args.progress is not None else sys.stderr.isatty())
     profile = profile_from_args(args)
     backend = open_backend(args, profile)
@@ -124,12 +128,33 @@ def _cmd_watch(args: argparse.Namespace) -> int:
     for what, path in (("annotated video", args.annotate), ("trace", args.trace), ("journal", args.journal)):
         if path:
             print(f"{what}: {path}")
-    return 0
+    status = _session_status(res)
+    if res.truncated:
+        print(
+            f"warning: {args.source}: the video's header promises {res.expected_frames} frames, but only "
+            f"{res.frames} could be decoded (a truncated or damaged file)",
+            file=sys.stderr,
+        )
+        status = 1
+    return status
+
+
+def _session_status(res: Any) -> int:
+    """1 when a program of the session failed or was e-stopped (each said on stderr), else 0."""
+    bad = res.failures()
+    for ev in bad:
+        what = "failed" if ev.status == "failed" else "was e-stopped"
+        print(f"error: program {ev.program} {what} at {ev.t:.2f} s", file=sys.stderr)
+    return 1 if bad else 0
 
 
 def _cmd_replay(args: argparse.Namespace) -> int:
     from robochat.live.replay import replay
 
+    distinct_outputs(
+        {"the journal replayed": args.journal_file, "--db": args.db, "--profile": args.profile},
+        {"--trace": args.trace, "--journal": args.journal},
+    )
     profile = profile_from_args(args)
     backend = open_backend(args, profile)
     try:
@@ -140,22 +165,20 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     finally:
         close_backend(backend)
     print(_summary(res))
-    return 0
+    return _session_status(res)
 
 
 def _cmd_markers(args: argparse.Namespace) -> int:
-    import cv2
 
     from robochat.vision.markers import MarkerDetector
+    from robochat.vision.sources import read_image
 
     detector = MarkerDetector(args.dict, mode=args.detector)
     report: list[dict[str, Any]] = []
     for name in args.images:
         if not Path(name).is_file():
             raise SourceError(f"{name}: no such image")
-        image = cv2.imread(name, cv2.IMREAD_COLOR)
-        if image is None:
-            raise SourceError(f"{name}: cannot read as an image (corrupt or unsupported)")
+        image = read_image(name)
         det = detector.detect(image)
         markers = [{k: v for k, v in m.to_dict().items() if k != "t"} for m in det.markers]  # a still has no time
         report.append({"file": name, "dictionary": args.dict, "markers": markers})

@@ -101,10 +101,14 @@ def _parse_rows(text: str, name: str) -> np.ndarray:
             raise DataFileError(f"{len(row)} fields; expected 4 (t,marker,x,y)", path=name, line=lineno)
         try:
             t, x, y = float(row[0]), float(row[2]), float(row[3])
-            marker = int(row[1])
+            cell = row[1].strip()
+            # ASCII digits, and few of them: int() refuses 4301 digits, float() overflows at 309
+            if not (cell.isascii() and 0 < len(cell.lstrip("+-")) <= 9):
+                raise ValueError
+            marker = int(cell)
         except ValueError:
             raise DataFileError(
-                f"cannot read {','.join(row)!r}; expected numbers t,x,y and an integer marker",
+                f"cannot read {','.join(row)[:80]!r}; expected numbers t,x,y and an integer marker (at most 9 digits)",
                 path=name,
                 line=lineno,
             ) from None

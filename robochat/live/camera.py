@@ -123,6 +123,7 @@ def watch(
     return SessionResult(
         frames=frames, duration=front.t, programs=tuple(stream.programs), events=tuple(stream.events),
         pose=session.pose, elapsed=time.perf_counter() - started, session=session,
+        expected_frames=None if src.live else total,
     )  # fmt: skip
 
 

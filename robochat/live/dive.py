@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from robochat.gestures import GestureDatabase, default_database
-from robochat.interpreter import Pose, Session, SimRobot, load_backend
+from robochat.interpreter import Pose, ProgramEmergencyStopped, ProgramFailed, Session, SimRobot, load_backend
 from robochat.language import Profile, Program, default_profile
 from robochat.live.feedback import FeedbackEvent, topic
 
@@ -26,6 +26,18 @@ class SessionResult:
     pose: Pose
     elapsed: float
     session: Session
+    #: The frames a video's header promised (None: unknown, a live stream); fewer ``frames``
+    #: means the file is truncated or damaged.
+    expected_frames: int | None = None
+
+    @property
+    def truncated(self) -> bool:
+        return self.expected_frames is not None and self.frames < self.expected_frames
+
+    def failures(self) -> list[FeedbackEvent]:
+        """The programs that failed or were e-stopped (their ProgramFailed and
+        ProgramEmergencyStopped events)."""
+        return [e for e in self.events if isinstance(e, ProgramFailed | ProgramEmergencyStopped)]
 
     def of(self, kind: str) -> list[FeedbackEvent]:
         """The events of one journal ``type`` (card, gesture, token, program, action, estop, resume)."""

@@ -13,6 +13,7 @@ re-recognised from their stored observations (with another gesture database, say
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import IO, Any
@@ -25,6 +26,103 @@ from robochat.live.feedback import FeedbackEvent, observation_from_json, to_json
 __all__ = ["JOURNAL_VERSION", "Journal", "JournalInput", "iter_inputs", "read_journal"]
 
 JOURNAL_VERSION = 1
+
+Check = Callable[[Any], bool]
+
+
+def _num(v: Any) -> bool:
+    return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _time(v: Any) -> bool:
+    return _num(v) and v >= 0
+
+
+def _count(v: Any) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool) and 0 <= v < 2**53
+
+
+def _marker(v: Any) -> bool:  # -1: no marker
+    return isinstance(v, int) and not isinstance(v, bool) and -1 <= v < 2**31
+
+
+def _text(v: Any) -> bool:
+    return isinstance(v, str)
+
+
+def _words(v: Any) -> bool:
+    return isinstance(v, list) and all(isinstance(w, str) for w in v)
+
+
+def _maybe(check: Check) -> Check:
+    return lambda v: v is None or check(v)
+
+
+def _numbers(v: Any) -> bool:
+    return isinstance(v, dict) and all(isinstance(k, str) and _num(x) for k, x in v.items())
+
+
+def _observation(v: Any) -> bool:
+    """``{"points": [[t, marker, x, y], ...], "side": {"<marker>": px}}``, all finite."""
+    if not isinstance(v, dict):
+        return False
+    points, side = v.get("points", []), v.get("side", {})
+    if not isinstance(points, list) or not isinstance(side, dict):
+        return False
+    for row in points:
+        if not (isinstance(row, list) and len(row) == 4 and all(_num(x) for x in row)):
+            return False
+        if not (float(row[1]).is_integer() and _marker(int(row[1]))):
+            return False
+    return all(
+        isinstance(k, str) and k.isascii() and k.lstrip("-").isdigit() and len(k) <= 10 and _num(x) and x > 0
+        for k, x in side.items()
+    )
+
+
+#: The fields each record type may have, and what each must be (unknown fields are kept: a
+#: newer RoboChat may add some). Every field is checked when read, so a replay never meets a
+#: wrong type halfway through a dive.
+_FIELDS: dict[str, dict[str, Check]] = {
+    "session": {
+        "version": _count, "source": _maybe(_text), "fps": _maybe(lambda v: _num(v) and v > 0),
+        "deck": _maybe(_text), "dictionary": _maybe(_text), "database": _maybe(_text), "hold": _maybe(_time),
+        "release": _maybe(_time), "timeout": _maybe(_time), "replay_of": _maybe(_text),
+    },
+    "card": {"token": _text, "marker": _marker, "since": _time},
+    "gesture": {
+        "t_start": _time, "gesture": _maybe(_text), "tokens": _words, "reason": _text,
+        "recognition": lambda v: isinstance(v, dict), "observation": _maybe(_observation),
+    },
+    "end": {"frames": _count},
+    "token": {
+        "token": _text, "source": _text, "accepted": lambda v: isinstance(v, bool), "reason": _text,
+        "expected": _words, "pending": _words,
+    },
+    "program": {"status": _text, "program": _count, "text": _text, "message": _text},
+    "action": {
+        "seq": _count, "action": _text, "params": _numbers, "t_start": _time, "pose": _numbers,
+        "cut": lambda v: isinstance(v, bool),
+    },
+    "estop": {"reason": _text},
+    "resume": {"released": lambda v: isinstance(v, bool)},
+    "gap": {"t_start": _time, "seconds": _time, "attempts": _count, "resumed": lambda v: isinstance(v, bool)},
+}  # fmt: skip
+#: Fields an input record cannot do without (replay re-runs from them).
+_REQUIRED = {"card": ("token",), "gesture": ("observation",)}
+
+
+def _problem(rec: dict[str, Any]) -> str | None:
+    kind = rec["type"]
+    if kind != "session" and not _time(rec.get("t")):
+        return f'a {kind[:20]!r} record needs a finite, non-negative number "t", got {str(rec.get("t"))[:40]}'
+    for name in _REQUIRED.get(kind, ()):
+        if rec.get(name) is None:
+            return f'a {kind!r} record needs "{name}"'
+    for name, check in _FIELDS.get(kind, {}).items():
+        if name in rec and not check(rec[name]):
+            return f'field "{name}" of a {kind!r} record is wrong: {str(rec[name])[:60]}'
+    return None
 
 
 class Journal(JsonLinesWriter):
@@ -59,8 +157,9 @@ def read_journal(path: str | Path) -> list[dict[str, Any]]:
             raise DataFileError(f"not JSON ({exc.msg})", path=str(p), line=number) from None
         if not isinstance(rec, dict) or not isinstance(rec.get("type"), str):
             raise DataFileError('expected an object with a "type"', path=str(p), line=number)
-        if rec["type"] != "session" and not isinstance(rec.get("t"), int | float):
-            raise DataFileError(f'a {rec["type"]!r} record needs a numeric "t"', path=str(p), line=number)
+        problem = _problem(rec)
+        if problem:
+            raise DataFileError(problem, path=str(p), line=number)
         out.append(rec)
     if not out or out[0].get("type") != "session":
         raise DataFileError(

@@ -65,6 +65,15 @@ class Deck:
         return (self.origin, self.free)
 
 
+_MAX_ID_DIGITS = 9  # every marker dictionary has fewer than 10**9 ids
+
+
+def _is_id(text: str) -> bool:
+    """ASCII digits only (``str.isdigit`` takes ``²``), and few enough for ``int()``."""
+    t = text.strip()
+    return 0 < len(t) <= _MAX_ID_DIGITS and t.isascii() and t.isdigit()
+
+
 def _line_of(text: str, section: str | None, key: str) -> int | None:
     """1-based line where ``key`` is assigned (inside ``[section]`` when given)."""
     current: str | None = None
@@ -138,7 +147,7 @@ def parse_deck(text: str, *, path: str = "<deck>", profile: Profile | None = Non
 
     def marker_id(value: Any, section: str, key: str, what: str) -> int:
         line = _line_of(text, section, key)
-        if isinstance(value, str) and value.strip().isdigit():
+        if isinstance(value, str) and _is_id(value):
             value = int(value)
         if isinstance(value, bool) or not isinstance(value, int):
             raise DataFileError(f"{what}: expected a marker id (an integer), got {value!r}", path=path, line=line)
@@ -176,8 +185,12 @@ def parse_deck(text: str, *, path: str = "<deck>", profile: Profile | None = Non
     cards: dict[int, str] = {}
     for key, token in table.items():
         line = _line_of(text, "cards", key)
-        if not key.strip().isdigit():
-            raise DataFileError(f"[cards] key {key!r} is not a marker id (an integer)", path=path, line=line)
+        if not _is_id(key):
+            raise DataFileError(
+                f"[cards] key {key[:20]!r} is not a marker id (an integer of at most {_MAX_ID_DIGITS} digits)",
+                path=path,
+                line=line,
+            )
         mid = marker_id(int(key), "cards", key, f"[cards] {key}")
         if mid in cards:
             raise DataFileError(f"marker id {mid} is given twice in [cards]", path=path, line=line)
@@ -188,7 +201,7 @@ def parse_deck(text: str, *, path: str = "<deck>", profile: Profile | None = Non
                 path=path,
                 line=line,
             )
-        if not isinstance(token, str) or token.upper() not in vocabulary:
+        if not isinstance(token, str) or not token.isascii() or token.upper() not in vocabulary:
             raise DataFileError(
                 f"unknown token {token!r} for marker {mid}; expected a word of the profile "
                 f"{prof.name!r} (see `robochat tokens`)",

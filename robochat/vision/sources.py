@@ -25,7 +25,7 @@ from robochat.errors import SourceError
 if TYPE_CHECKING:
     from robochat.vision.streams import Backoff, StreamGap
 
-__all__ = ["IMAGE_SUFFIXES", "Frame", "Source", "open_source"]
+__all__ = ["IMAGE_SUFFIXES", "Frame", "Source", "open_source", "read_image"]
 
 
 def _quiet_opencv() -> None:
@@ -110,6 +110,19 @@ class VideoSource(Source):
         self._cap.release()
 
 
+def read_image(path: str | Path) -> np.ndarray:
+    """An image file as BGR uint8; a :class:`SourceError` when it cannot be decoded, including
+    a header that claims more pixels than OpenCV will allocate (it raises ``cv2.error``)."""
+    try:
+        image = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    except cv2.error as exc:
+        why = "its header claims too many pixels" if "PIXELS" in str(exc) else "the decoder failed"
+        raise SourceError(f"{path}: cannot read as an image ({why})") from None
+    if image is None:
+        raise SourceError(f"{path}: cannot read as an image (corrupt or unsupported)")
+    return image
+
+
 class FolderSource(Source):
     def __init__(self, path: Path, fps: float | None = None) -> None:
         self.name = str(path)
@@ -123,10 +136,7 @@ class FolderSource(Source):
 
     @staticmethod
     def _read(p: Path) -> np.ndarray:
-        image = cv2.imread(str(p), cv2.IMREAD_COLOR)
-        if image is None:
-            raise SourceError(f"{p}: cannot read as an image (corrupt or unsupported)")
-        return image
+        return read_image(p)
 
     def __iter__(self) -> Iterator[Frame]:
         for index, p in enumerate(self._files):

@@ -20,7 +20,8 @@ def test_replay_cli_with_another_database(scenes, shipped_database, tmp_path: Pa
     assert main(["replay", str(tmp_path / "j.jsonl"), "--db", str(db), "--trace", str(tmp_path / "t.jsonl")]) == 0
     assert "gesture two" in capsys.readouterr().out
     assert len((tmp_path / "t.jsonl").read_text().splitlines()) == 8
-    (tmp_path / "bad.jsonl").write_text('{"type": "session", "version": 1}\n{"type": "card", "t": 1}\nnot json\n{}\n')
+    bad = '{"type": "session", "version": 1}\n{"type": "card", "t": 1, "token": "STOP"}\nnot json\n{}\n'
+    (tmp_path / "bad.jsonl").write_text(bad)
     assert main(["replay", str(tmp_path / "bad.jsonl"), "--db", str(db)]) == 1
     assert "bad.jsonl:3" in capsys.readouterr().err
 
