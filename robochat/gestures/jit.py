@@ -17,7 +17,10 @@ already served by the compiled kernel.
 
 from __future__ import annotations
 
+import contextlib
 import logging
+import os
+import sys
 import threading
 import time
 from collections.abc import Callable
@@ -61,14 +64,18 @@ _noticed = False
 def _compile(notify: bool) -> None:
     global _kernel, _seconds, _noticed
     t0 = time.perf_counter()
+    if notify and sys.platform.startswith("linux"):
+        # In the background, yield the CPU to the frame loop (Linux nices one thread by its id).
+        with contextlib.suppress(AttributeError, OSError):
+            os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), 10)
 
     def notice() -> None:
         global _noticed
         if notify and not _done.is_set():
             _noticed = True
             _log.warning(
-                "compiling the gesture kernels (numba: 10-20 s on first use, then cached); "
-                "recognition uses numpy meanwhile. `robochat warmup` does this ahead of a dive"
+                "preparing the gesture kernels (numba compiles them on first use, 10-20 s, later loads "
+                "its cache); recognition uses numpy meanwhile. `robochat warmup` does this ahead of a dive"
             )
 
     timer = threading.Timer(NOTICE_AFTER, notice)

@@ -221,7 +221,9 @@ class Annotator:
                    capturing: bool = False) -> None:  # fmt: skip
         h, w = out.shape[:2]
         band = self._band(scale)
-        lines = _wrap("> " + " ".join(pending), w - 8, scale, 2, keep_tail=True)
+        prompt = _width("> ", scale)
+        lines = _wrap(" ".join(pending), w - 8 - prompt, scale, 2, keep_tail=True)
+        lines = [("> " if i == 0 else "  ") + line for i, line in enumerate(lines)]
         top = h - band * len(lines)
         cv2.rectangle(out, (0, top), (w, h), (0, 0, 0), -1)
         for i, line in enumerate(lines):

@@ -68,10 +68,10 @@ def test_a_recognition_returns_on_the_numpy_path_while_the_kernel_compiles(
         assert jit.state() == "compiling"
         # One line says what is going on (after a moment: a cache load says nothing).
         for _ in range(200):
-            if any("compiling the gesture kernels" in r.getMessage() for r in caplog.records):
+            if any("preparing the gesture kernels" in r.getMessage() for r in caplog.records):
                 break
             threading.Event().wait(0.05)
-        notices = [r for r in caplog.records if "compiling the gesture kernels" in r.getMessage()]
+        notices = [r for r in caplog.records if "preparing the gesture kernels" in r.getMessage()]
         assert len(notices) == 1 and notices[0].name.startswith("robochat")
         # The same answer as the numpy code alone.
         icp.USE_COMPILED = False
