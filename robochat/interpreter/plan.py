@@ -190,13 +190,18 @@ def _refuse_huge(ex: Expander, program: Program) -> None:
     )  # fmt: skip
 
 
-def state_after(plan: Plan, n_started: int) -> tuple[dict[str, float], dict[int, MacroDef]]:
+def state_after(
+    plan: Plan, n_started: int, *, completed: bool | None = None
+) -> tuple[dict[str, float], dict[int, MacroDef]]:
     """Parameters and macro table once ``n_started`` actions of ``plan`` have begun: what a
     session keeps when a program stops early (the statements after that point never ran).
+    ``completed`` (default: all actions began) says the program ran to its end; when its last
+    action began but was cut or failed, the statements after that action never ran.
     Whole statements and loop iterations before that point are skipped, not replayed, so this
     takes time in the program's size however far it expanded."""
-    if n_started >= len(plan):
+    if n_started >= len(plan) if completed is None else completed:
         return dict(plan.params_after), dict(plan.macros_after)
+    n_started = min(n_started, len(plan))
     if n_started <= 0:
         return dict(plan.params_before), dict(plan.macros_before)
     macros = dict(plan.macros_before)

@@ -238,7 +238,7 @@ class Session:
         # when it finished; up to the cut or failed action otherwise. One assignment, so a
         # reader on another thread sees the state before or after, never half of it.
         read = result.n_done + (1 if result.cut or result.status == "failed" else 0)
-        params, macros = state_after(ex.plan, read)
+        params, macros = state_after(ex.plan, read, completed=result.ok)
         self.dive = DiveState(params, macros)
         self.time = result.t_end
         self.pose = result.pose

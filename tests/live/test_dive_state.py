@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -104,18 +105,20 @@ def test_a_composer_reads_its_source_at_every_token() -> None:
     assert dict(composer.macros) == {1: MacroDef(1, (Action("HOVER"),))}  # a source is only read
 
 
-# A program: define macro k (kept, or refused by the depth limit), or run macro k.
-programs = st.lists(
-    st.tuples(st.sampled_from(["define", "define_refused", "run"]), st.integers(1, 3)), min_size=1, max_size=8
-)
+# A program: define macro k (kept; refused by the depth limit; e-stopped after the definition;
+# e-stopped before it), or run macro k.
+KINDS = ["define", "define_refused", "define_estopped", "estopped_before_define", "run"]
+programs = st.lists(st.tuples(st.sampled_from(KINDS), st.integers(1, 3)), min_size=1, max_size=8)
 
 
 def program_text(kind: str, k: int) -> str:
-    if kind == "define":
-        return f"{k} MACRO HOVER END EXECUTE"
-    if kind == "define_refused":
-        return f"{k} MACRO HOVER END 9 9 DEPTH GOTO_DEPTH EXECUTE"
-    return f"{k} RUN EXECUTE"
+    return {
+        "define": f"{k} MACRO HOVER END EXECUTE",
+        "define_refused": f"{k} MACRO HOVER END 9 9 DEPTH GOTO_DEPTH EXECUTE",
+        "define_estopped": f"{k} MACRO HOVER END 5 DURATION HOVER EXECUTE",
+        "estopped_before_define": f"5 DURATION HOVER {k} MACRO HOVER END EXECUTE",
+        "run": f"{k} RUN EXECUTE",
+    }[kind]
 
 
 @given(programs)
@@ -123,14 +126,30 @@ def test_the_composers_macros_are_always_the_sessions(seq: list[tuple[str, int]]
     session = Session()
     stream = TokenStream(session)
     t = 0.0
+    kept: set[int] = set()  # what the documented semantics keep: as far as each program got
     for kind, k in seq:
+        known = set(session.macros)
+        n_tokens = len(stream.of("token"))
         t = feed(stream, program_text(kind, k), t)
-        stream.advance(t)
+        if kind == "run":
+            run = [e for e in stream.of("token")[n_tokens:] if e.token == "RUN"]
+            assert run[0].accepted == (k in known)  # the composer accepts a RUN iff the session has it
+        if "estopped" in kind:
+            stream.card(t + 1.0, "ESTOP")  # during the 5 s HOVER
+            stream.card(t + 2.0, "RESUME")
+        stream.advance(t + 100.0)  # whatever ran is over
+        t += 100.0
+        if kind in ("define", "define_estopped"):
+            kept.add(k)
         assert dict(stream.composer.macros) == dict(session.macros)
         stream.composer.clear()  # a RUN the composer refused leaves "EXECUTE" unfed: start over
     stream.finish(t)
     assert dict(stream.composer.macros) == dict(session.macros)
     # The composer never hands the robot a RUN of a macro the session does not have.
     assert not any("is not defined" in to_json(e)["message"] for e in stream.of("program"))
-    defined = {k for kind, k in seq if kind == "define"}
-    assert set(session.macros) == defined
+    assert set(session.macros) == kept
+
+
+def test_a_composer_takes_macros_or_a_source_not_both() -> None:
+    with pytest.raises(ValueError, match="not both"):
+        Composer(macros={}, source=Session())
