@@ -21,7 +21,7 @@ ALLOWED: dict[str, set[str]] = {
     "testing": {"language"},
     "__main__": {"cli"},
 }
-SHARED = {"__init__", "errors", "fileio", "jsonl", "_resources"}
+SHARED = {"__init__", "errors", "fileio", "jsonl", "_resources", "_progress"}
 
 
 def imports_of(source: str) -> set[str]:

@@ -12,6 +12,7 @@ import sys
 from collections.abc import Sequence
 
 from robochat import __version__
+from robochat.cli._logging import add_global_options_everywhere, logging_for
 from robochat.errors import ExecutionError, InputError, PositionalError, RoboChatError, SourceError
 
 __all__ = ["main"]
@@ -31,6 +32,7 @@ def _build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for module in (language, interpreter, gestures, vision, warmup):
         module.register(sub)
+    add_global_options_everywhere(parser)
     return parser
 
 
@@ -50,7 +52,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help()
         return EXIT_USAGE
     try:
-        return int(args.func(args))
+        with logging_for(args):
+            return int(args.func(args))
     except SourceError as err:
         report(err)
         return EXIT_USAGE

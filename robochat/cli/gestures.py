@@ -17,6 +17,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from robochat._progress import elapsed
+from robochat.cli._logging import show_progress
 from robochat.errors import SourceError
 
 __all__ = ["add_gesture_command", "gesture_subparsers", "register"]
@@ -43,10 +45,6 @@ def _progress_flag(p: argparse.ArgumentParser) -> None:
         default=None,
         help="progress bar on stderr (default: when stderr is a terminal)",
     )
-
-
-def _show_progress(args: argparse.Namespace) -> bool:
-    return sys.stderr.isatty() if args.progress is None else bool(args.progress)
 
 
 def _database(path: str | None) -> Any:
@@ -83,7 +81,8 @@ def _cmd_train(args: argparse.Namespace) -> int:
 
     samples = _samples(args.dir)
     config, variants = _settings(args)
-    db = train_database(samples, per_gesture=args.per_gesture, config=config, variants=variants)
+    with elapsed(f"training on {len(samples)} samples", enabled=show_progress(args)):
+        db = train_database(samples, per_gesture=args.per_gesture, config=config, variants=variants)
     db.save(args.out)
     print(
         f"trained {len(db.references)} references of {len(db.gestures)} gestures "
@@ -155,7 +154,7 @@ def _cmd_eval(args: argparse.Namespace) -> int:
 
     db = _database(args.db)
     _samples(args.dir)  # a clear error for a missing or empty folder
-    summary = evaluate_dataset(db, args.dir, progress=_show_progress(args))
+    summary = evaluate_dataset(db, args.dir, progress=show_progress(args))
     if args.report:
         files = write_report(summary, args.report, threshold=db.threshold)
         print(f"wrote {len(files)} figures to {args.report}", file=sys.stderr)
@@ -198,7 +197,7 @@ def _cmd_protocol(args: argparse.Namespace) -> int:
         seed=args.seed,
         pool=args.pool,
         max_tests=args.max_tests,
-        progress=_show_progress(args),
+        progress=show_progress(args),
     )
     if args.json:
         print(json.dumps({k: v.to_json() for k, v in result.items()}, indent=1))
@@ -247,6 +246,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--method", choices=("fast", "paper"), default="fast", help="ICP settings (default fast)")
     p.add_argument("--oriented", action="store_true",
                    help="gestures differ by direction (swipes): no rotation invariance, identity variant only")
+    _progress_flag(p)
     p.set_defaults(func=_cmd_train)
 
     p = add_gesture_command("recognize", "recognise one observation CSV (t,marker,x,y)")

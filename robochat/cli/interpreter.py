@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import logging
 import os
 import signal
 import sys
@@ -10,6 +11,7 @@ from types import FrameType
 from typing import Any
 
 from robochat.backends.loader import BackendSpecError
+from robochat.cli._logging import add_quiet_option
 from robochat.cli._output import print_json, read_program, shown_name
 from robochat.cli._values import distinct_outputs, positive
 from robochat.cli.backends import add_backend_arguments, backend_from_args, close_backend
@@ -26,6 +28,8 @@ from robochat.language.nodes import Script
 from robochat.language.profile import Profile
 
 __all__ = ["register"]
+
+_log = logging.getLogger(__name__)
 
 
 def _totals(plans: list[Plan]) -> str:
@@ -164,7 +168,9 @@ def _run(args: argparse.Namespace) -> int:
         if isinstance(ev, ProgramEmergencyStopped):
             stopped.append(ev.t)
 
-    if not args.json:  # stdout holds the JSON summary alone
+    if args.json:  # stdout holds the JSON summary alone; the events go to the log (-v shows them)
+        session.subscribe(lambda ev: _log.info("%s", ev.describe().strip()))
+    else:
         session.subscribe(_printer(args.quiet, starts=getattr(backend, "clock", "real") != "simulated"))
     session.subscribe(note_stop)
 
@@ -247,7 +253,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--realtime", action="store_true", help="the simulator takes real time (Ctrl-C stops it)")
     p.add_argument("--time-scale", type=positive("times faster than real time"), default=None, metavar="X",
                    help="with --realtime: run X times faster than real time")  # fmt: skip
-    p.add_argument("--quiet", action="store_true", help="print program events only, not every action")
+    add_quiet_option(p, "print program events only, not every action")
     add_json_option(p)
     add_profile_option(p)
     p.set_defaults(func=_run)

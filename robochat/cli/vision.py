@@ -10,51 +10,14 @@ import time
 from pathlib import Path
 from typing import Any
 
+from robochat._progress import FrameProgress
+from robochat.cli._logging import add_quiet_option, show_progress
 from robochat.cli._values import distinct_outputs, positive
 from robochat.cli.backends import add_backend_arguments, close_backend, open_backend
 from robochat.cli.language import add_profile_option, profile_from_args
 from robochat.errors import InputError, SourceError
 
 __all__ = ["register"]
-
-
-class _Progress:
-    """A progress line on stderr: a live bar on a terminal, a line per quarter otherwise."""
-
-    def __init__(self, label: str, enabled: bool = True) -> None:
-        self.label = label
-        self.enabled = enabled
-        self.tty = sys.stderr.isatty()
-        self._last = -1
-        self._t0 = time.perf_counter()
-
-    def __call__(self, i: int, n: int | None, t: float | None = None) -> None:
-        if not self.enabled:
-            return
-        when = f" {t:6.1f} s" if t is not None else ""
-        if n:
-            frac = min(1.0, i / n)
-            step = int(frac * (40 if self.tty else 4))
-            if step == self._last:
-                return
-            self._last = step
-            bar = "#" * int(frac * 30)
-            line = f"{self.label} [{bar:<30}] {i}/{n} frames{when}"
-        else:
-            if i % 30:
-                return
-            line = f"{self.label} {i} frames{when}"
-        if self.tty:
-            print("\r" + line, end="", file=sys.stderr, flush=True)
-        else:
-            print(line, file=sys.stderr, flush=True)
-
-    def done(self, note: str = "") -> None:
-        if not self.enabled:
-            return
-        dt = time.perf_counter() - self._t0
-        end = f"{self.label}: done in {dt:.1f} s{(' ' + note) if note else ''}"
-        print(("\r" + end + " " * 20) if self.tty else end, file=sys.stderr, flush=True)
 
 
 def _dictionary(name: str) -> str:
@@ -111,7 +74,7 @@ def _cmd_watch(args: argparse.Namespace) -> int:
         {"the source": args.source, "--deck": args.deck, "--db": args.db, "--profile": args.profile},
         {"--annotate": args.annotate, "--trace": args.trace, "--journal": args.journal},
     )
-    progress = _Progress("watch", enabled=args.progress if args.progress is not None else sys.stderr.isatty())
+    progress = FrameProgress("watch", enabled=show_progress(args))
     profile = profile_from_args(args)
     backend = open_backend(args, profile)
     try:
@@ -122,8 +85,8 @@ def _cmd_watch(args: argparse.Namespace) -> int:
             reconnect=args.reconnect,
         )  # fmt: skip
     finally:
+        progress.close()
         close_backend(backend)
-    progress.done()
     print(_summary(res))
     for what, path in (("annotated video", args.annotate), ("trace", args.trace), ("journal", args.journal)):
         if path:
@@ -218,11 +181,13 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
     print(f"robochat demo: a diver programs the square patrol of the paper's Fig. 1:\n  {FIG1}")
     print("cards for 4 REPEAT 9 0 ANGLE, the gesture 'two' for the 2, cards for the rest", flush=True)
-    bars: dict[str, _Progress] = {}
+    bars: dict[str, FrameProgress] = {}
 
     def progress(stage: str, i: int, n: int | None) -> None:
         if stage not in bars:
-            bars[stage] = _Progress(f"{stage:9s}")
+            for bar in bars.values():  # one stage at a time: the previous one is over
+                bar.close()
+            bars[stage] = FrameProgress(f"{stage:9s}", enabled=show_progress(args))
         bars[stage](i, n)
 
     t0 = time.perf_counter()
@@ -232,8 +197,8 @@ def _cmd_demo(args: argparse.Namespace) -> int:
                        backend=backend)  # fmt: skip
     finally:
         close_backend(backend)
-    for b in bars.values():
-        b._last = -1
+    for bar in bars.values():
+        bar.close()
     print(_summary(res.session))
     folder = res.folder.resolve()
     print(f"demo folder: {folder}")
@@ -267,7 +232,7 @@ def _cmd_record(args: argparse.Namespace) -> int:
     folder.mkdir(parents=True, exist_ok=True)
     n = max((int(p.stem) for p in folder.glob("*.csv") if p.stem.isdigit()), default=0)
     written = 0
-    progress = _Progress("record", enabled=sys.stderr.isatty())
+    progress = FrameProgress("record", enabled=show_progress(args))
 
     def keep(g: Any) -> None:
         nonlocal n, written
@@ -290,6 +255,7 @@ def _cmd_record(args: argparse.Namespace) -> int:
         if last is not None:
             keep(last)
     finally:
+        progress.close()
         src.close()
     print(f"{written} gesture(s) written to {folder}")
     return 0
@@ -316,7 +282,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument(
         "--detector", choices=("fast", "classic", "aruco3"), default="fast", help="marker detector mode (default fast)"
     )
-    p.add_argument("--quiet", action="store_true", help="print only the summary")
+    add_quiet_option(p, "print only the summary")
     p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None, help="progress on stderr")
     add_profile_option(p)
     p.set_defaults(func=_cmd_watch)
@@ -345,7 +311,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     add_backend_arguments(p)
     p.add_argument("--trace", metavar="T.jsonl", help="write the robot's trace")
     p.add_argument("--journal", metavar="J.jsonl", help="write the replayed session's journal")
-    p.add_argument("--quiet", action="store_true", help="print only the summary")
+    add_quiet_option(p, "print only the summary")
     add_profile_option(p)
     p.set_defaults(func=_cmd_replay)
 
@@ -353,7 +319,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--out", default="robochat-demo", metavar="DIR", help="output folder (default: robochat-demo)")
     p.add_argument("--seed", type=int, default=2, help="seed of the rendered scene")
     p.add_argument("--db", metavar="DB", help="gesture database JSON (default: the shipped one)")
-    p.add_argument("--quiet", action="store_true", help="do not print the feedback events")
+    add_quiet_option(p, "do not print the feedback events")
     add_backend_arguments(p)
     p.set_defaults(func=_cmd_demo)
 

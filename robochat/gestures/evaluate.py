@@ -33,7 +33,6 @@ that hold one sample per gesture per user).
 from __future__ import annotations
 
 import math
-import sys
 import time
 from collections import Counter, defaultdict
 from collections.abc import Callable, Iterable, Iterator, Sequence
@@ -152,39 +151,25 @@ class Summary:
 
 
 class Progress:
-    """A tiny progress bar on stderr, redrawn at most ten times a second."""
+    """Progress over ``total`` items: the project's one progress display (a tqdm bar on
+    ``stream``, default stderr). ``enabled``: True draws, False never, None only on a terminal."""
 
-    def __init__(self, total: int, label: str = "", *, stream: TextIO | None = None, enabled: bool = True) -> None:
+    def __init__(
+        self, total: int, label: str = "", *, stream: TextIO | None = None, enabled: bool | None = True
+    ) -> None:
+        from robochat._progress import progress_bar
+
         self.total = max(int(total), 0)
         self.label = label
-        self.stream = stream if stream is not None else sys.stderr
-        self.enabled = enabled and self.total > 0
         self.done = 0
-        self._last = 0.0
-        self._start = time.perf_counter()
+        self._bar = progress_bar(self.total, label, enabled=enabled if self.total > 0 else False, file=stream)
 
     def step(self, k: int = 1) -> None:
         self.done += k
-        now = time.perf_counter()
-        if self.enabled and (now - self._last >= 0.1 or self.done >= self.total):
-            self._last = now
-            self._draw(now)
-
-    def _draw(self, now: float) -> None:
-        frac = min(self.done / self.total, 1.0)
-        width = 30
-        bar = "#" * int(frac * width)
-        elapsed = now - self._start
-        eta = elapsed / frac - elapsed if frac > 0 else 0.0
-        self.stream.write(
-            f"\r{self.label} [{bar:<{width}}] {self.done}/{self.total} {elapsed:5.1f}s eta {eta:5.1f}s"
-        )
-        self.stream.flush()
+        self._bar.update(k)
 
     def close(self) -> None:
-        if self.enabled:
-            self.stream.write("\n")
-            self.stream.flush()
+        self._bar.close()
 
 
 # --- classifiers ------------------------------------------------------------------------------
@@ -322,7 +307,7 @@ def _runner_up(r: Record) -> str:
 
 
 def evaluate_dataset(
-    database: Any, root: str | Path, *, config: Any = None, progress: bool = False
+    database: Any, root: str | Path, *, config: Any = None, progress: bool | None = False
 ) -> Summary:
     """Evaluate a :class:`robochat.gestures.GestureDatabase` on every sample of a dataset."""
     from robochat.gestures import Recognizer
@@ -418,7 +403,7 @@ def run_protocol(
     seed: int = 0,
     pool: bool = False,
     max_tests: int | None = None,
-    progress: bool = False,
+    progress: bool | None = False,
     label: str = "protocol",
 ) -> dict[str, Summary]:
     """Run the protocol for each E in ``templates``: ``{str(E): Summary}`` over all trials."""

@@ -8,6 +8,8 @@ envelope from the parameters and pose the previous program leaves behind. ``robo
 
 from __future__ import annotations
 
+import logging
+
 from robochat.interpreter.model import ORIGIN, Pose
 from robochat.interpreter.plan import Plan, plan_program
 from robochat.language.checker import check_program
@@ -15,6 +17,8 @@ from robochat.language.nodes import MacroDef, Script
 from robochat.language.profile import Profile, default_profile
 
 __all__ = ["plan_script"]
+
+_log = logging.getLogger(__name__)
 
 
 def plan_script(
@@ -40,5 +44,7 @@ def plan_script(
             prog, profile=prof, macros=macros, params=params, pose=pose, source=source, filename=filename
         )
         plans.append(plan)
+        _log.info("%sprogram %d planned: %d actions, %.2f s", f"{filename}: " if filename else "", len(plans),
+                  len(plan), plan.duration)  # fmt: skip
         macros, params, pose = dict(plan.macros_after), dict(plan.params_after), plan.end_pose
     return plans

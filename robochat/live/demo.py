@@ -75,9 +75,8 @@ def run_demo(
     folder = Path(out)
     folder.mkdir(parents=True, exist_ok=True)
     scene = folder / "scene.avi"
-    render = render_video(fig1_script(), scene, size=size, fps=fps, seed=seed)
-    if progress is not None:
-        progress("rendered", render.frames, render.frames)
+    on_frame = (lambda i, n: progress("rendering", i, n)) if progress is not None else None
+    render = render_video(fig1_script(), scene, size=size, fps=fps, seed=seed, progress=on_frame)
     session = watch(
         scene,
         database=database,

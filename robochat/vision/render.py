@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -431,8 +431,17 @@ def render_video(
     seed: int = 0,
     water: Water | None = None,
     diver: SimulatedDiver | None = None,
+    progress: Callable[[int, int], None] | None = None,
 ) -> RenderResult:
-    """Render ``script`` into ``path`` (see :func:`write_video`); returns what was drawn."""
+    """Render ``script`` into ``path`` (see :func:`write_video`); returns what was drawn.
+    ``progress(i, n)`` is called after each of the ``n`` frames."""
     r = SceneRenderer(script, deck=deck, size=size, fps=fps, seed=seed, water=water, diver=diver)
-    n = write_video(iter(r), path, fps)
+
+    def frames() -> Iterator[np.ndarray]:
+        for i, frame in enumerate(r, 1):
+            yield frame
+            if progress is not None:
+                progress(i, r.frames)
+
+    n = write_video(frames(), path, fps)
     return RenderResult(path=Path(path), frames=n, fps=fps, size=r.size, shots=tuple(r.shots))

@@ -153,7 +153,7 @@ def test_progress_bar_writes_to_its_stream() -> None:
     for _ in range(3):
         bar.step()
     bar.close()
-    assert "3/3" in buf.getvalue() and "work [" in buf.getvalue()
+    assert "3/3" in buf.getvalue() and "work:" in buf.getvalue()
     quiet = io.StringIO()
     Progress(3, stream=quiet, enabled=False).step()
     assert quiet.getvalue() == ""
