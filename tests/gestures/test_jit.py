@@ -33,6 +33,8 @@ class SlowCompile:
 @pytest.fixture
 def slow_compile(monkeypatch: pytest.MonkeyPatch) -> Iterator[SlowCompile]:
     """A fresh, never-started jit state whose compile is :class:`SlowCompile`."""
+    if jit._thread is not None:
+        jit._done.wait(BOUND)  # a real compile an earlier test started must not finish into ours
     fake = SlowCompile()
     monkeypatch.setattr(_kernels, "match", fake)
     for name, value in (("_done", threading.Event()), ("_thread", None), ("_kernel", None), ("_noticed", False)):
@@ -117,6 +119,8 @@ def test_a_failing_compile_leaves_numpy_serving(monkeypatch: pytest.MonkeyPatch,
     def broken():  # type: ignore[no-untyped-def]
         raise RuntimeError("no LLVM here")
 
+    if jit._thread is not None:
+        jit._done.wait(BOUND)
     monkeypatch.setattr(_kernels, "match", broken)
     for name, value in (("_done", threading.Event()), ("_thread", None), ("_kernel", None), ("_noticed", False)):
         monkeypatch.setattr(jit, name, value)
