@@ -223,7 +223,8 @@ def write_families(rows: Sequence[dict[str, Any]], args: argparse.Namespace, arg
         slow = ", ".join(sorted(SLOW & {r["recognizer"] for r in mine}))
         setting = f"trials: {args.trials}, tests per gesture and trial: {args.max_tests or 'all remaining'}"
         if slow:
-            setting += f" ({slow}: {args.slow_trials} trials, {args.slow_max_tests} tests per gesture and trial)"
+            trials = f"{args.slow_trials} trial{'s' if args.slow_trials != 1 else ''}"
+            setting += f" ({slow}: {trials}, {args.slow_max_tests} tests per gesture and trial)"
         es = " and ".join(args.templates.split(","))
         intro = (
             f"The $1 paper's user-dependent protocol at E = {es} training samples per gesture, {setting}"
