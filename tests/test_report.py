@@ -69,7 +69,11 @@ def test_every_run_of_the_report_is_a_benchmark_that_writes_its_section() -> Non
     scripts = {r.script for r in report.RUNS}
     benchmarks = {p.name for p in BENCH.glob("*.py") if not p.name.startswith("_")}
     # dollar1.py is the peer implementation and report.py the runner, not benchmarks themselves.
-    assert benchmarks - scripts == {"dollar1.py", "report.py"}
+    missing = benchmarks - scripts - {"dollar1.py", "report.py"}
+    assert not missing, (
+        f"{sorted(missing)} not run by benchmarks/report.py: give each a --write that calls "
+        "_report.write_section and add a Run for it to report.RUNS"
+    )
 
 
 def test_report_lists_its_runs_and_refuses_unknown_names() -> None:
