@@ -301,19 +301,27 @@ class Annotator:
         cv2.putText(out, f"robot, seen from above: depth {pose[2]:.1f} m", (x0 + 4, y0 + label), _FONT, scale,
                     _WHITE, 1, cv2.LINE_AA)  # fmt: skip
 
+    def _tail_plan(self, t: float, fps: float) -> tuple[float, float, int]:
+        """The robot's end time, the speed-up and the number of frames of :meth:`tail`."""
+        end = max((a.t for a in self._actions), default=t)
+        if end <= t or fps <= 0:
+            return end, 1.0, 0
+        speed = max(1.0, (end - t) / TAIL_MAX)  # a long program is shown sped up
+        return end, speed, int(math.ceil((end - t) / speed * fps)) + int(TAIL_HOLD * fps)
+
+    def tail_length(self, t: float, fps: float) -> int:
+        """How many frames :meth:`tail` gives after a source that ended at ``t``."""
+        return self._tail_plan(t, fps)[2]
+
     def tail(self, last: np.ndarray, t: float, fps: float) -> Iterator[np.ndarray]:
         """Frames after the source's last one (at ``t``) until the robot's last action is done:
         the last frame dimmed, the map large, the banner following the robot's events."""
-        end = max((a.t for a in self._actions), default=t)
-        if end <= t or fps <= 0:
-            return
-        speed = max(1.0, (end - t) / TAIL_MAX)  # a long program is shown sped up
+        end, speed, n = self._tail_plan(t, fps)
         h, w = last.shape[:2]
         scale = max(0.35, w / 1100.0)
         band = self._band(scale)
         base = (last * 0.3).astype(np.uint8)
         side = min(w, h - 5 * band) - 20
-        n = int(math.ceil((end - t) / speed * fps)) + int(TAIL_HOLD * fps)
         for i in range(1, n + 1):
             now = min(end, t + i * speed / fps)
             out = base.copy()

@@ -53,9 +53,11 @@ def watch(
     detector_mode: str = "fast",
     threaded: bool = True,
     reconnect: float | None = None,
+    on_tail: Callable[[int, int], None] | None = None,
 ) -> SessionResult:
     """Run a source through the whole pipeline; see the module docstring. ``reconnect``: how
-    long (s) a dropped live stream is retried (default 60, 0: the session ends with it)."""
+    long (s) a dropped live stream is retried (default 60, 0: the session ends with it).
+    ``on_tail(i, n)``: progress of the annotated video's frames after the source ended."""
     prof = profile or default_profile()
     backoff = Backoff(give_up=reconnect) if reconnect is not None else None
     src = source if isinstance(source, Source) else open_source(source, fps=fps, backoff=backoff)
@@ -107,8 +109,11 @@ def watch(
             jr.write({"type": "end", "t": float(front.t), "frames": frames})
         stream.finish(front.t)
         if annotator is not None and writer is not None and last is not None:
-            for image in annotator.tail(last, front.t, src.fps):  # until the robot has finished
+            n = annotator.tail_length(front.t, src.fps)
+            for i, image in enumerate(annotator.tail(last, front.t, src.fps), start=1):  # until the robot is done
                 writer.write(image)
+                if on_tail is not None:
+                    on_tail(i, n)
     except KeyboardInterrupt:
         # Ctrl-C is an operator's e-stop: stop the robot at once, keep the journal, then quit.
         stream.estop(front.t, "interrupted (Ctrl-C)")

@@ -86,9 +86,14 @@ def run_demo(
         trace=folder / "trace.jsonl",
         on_event=on_event,
         progress=(lambda i, n, t: progress("watching", i, n)) if progress is not None else None,
+        on_tail=(lambda i, n: progress("robot", i, n)) if progress is not None else None,
     )
+    if progress is not None:
+        progress("plotting", 0, 1)
     records = read_trace(folder / "trace.jsonl")
     plot_trace(records, folder / "path.png", title="robochat demo: Fig. 1 square patrol, programmed by a diver")
+    if progress is not None:
+        progress("plotting", 1, 1)
     measured = backend is not None and getattr(backend, "clock", "real") != "simulated"
     return DemoResult(folder=folder, render=render, session=session, expected=parse_program(FIG1),
                       closure=(0.5, 10.0) if measured else (1e-6, 1e-6))  # fmt: skip

@@ -27,8 +27,14 @@ def test_replay_cli_with_another_database(scenes, shipped_database, tmp_path: Pa
 
 
 def test_demo_yields_fig1_and_writes_its_folder(shipped_database, tmp_path: Path) -> None:
-    res = run_demo(tmp_path / "demo", size=(320, 240), database=shipped_database)
+    seen: dict[str, tuple[int, int | None]] = {}
+    res = run_demo(tmp_path / "demo", size=(320, 240), database=shipped_database,
+                   progress=lambda stage, i, n: seen.__setitem__(stage, (i, n)))  # fmt: skip
     assert res.ok
+    # Every slow stage shows, the robot's tail of the annotated video and the plot included:
+    # no silent minute after the last frame.
+    assert list(seen) == ["rendering", "watching", "robot", "plotting"]
+    assert all(i == n for i, n in seen.values())
     for name in ("scene.avi", "annotated.avi", "journal.jsonl", "trace.jsonl", "path.png"):
         assert (tmp_path / "demo" / name).stat().st_size > 0
     assert np.asarray(cv2.imread(str(tmp_path / "demo" / "path.png"))).size > 0
