@@ -125,3 +125,26 @@ def test_markers_json_has_no_frame_time_and_bad_options_exit_2(tmp_path: Path, c
     assert main(["markers", str(img), "--detector", "bogus"]) == 2
     assert main(["gestures", "record", str(img), "--label", "../x", "--out", str(tmp_path)]) == 2
     capsys.readouterr()
+
+
+@pytest.mark.parametrize(
+    "option",
+    [
+        ["watch", "{src}", "--hold", "-1"],
+        ["watch", "{src}", "--hold", "nan"],
+        ["watch", "{src}", "--timeout", "0"],
+        ["gestures", "record", "{src}", "--label", "two", "--out", "{out}", "--timeout", "-2"],
+        ["gestures", "record", "{src}", "--label", "two", "--out", "{out}", "--min-frames", "-1"],
+        ["gestures", "import", "midair-json", "{src}", "{out}", "--scale", "-1"],
+    ],
+)
+def test_bad_numeric_option_values_exit_2(option: list[str], tmp_path: Path, capsys) -> None:
+    import cv2
+    import numpy as np
+
+    src = tmp_path / "frames"
+    src.mkdir()
+    cv2.imwrite(str(src / "0001.png"), np.full((48, 64, 3), 255, np.uint8))
+    argv = [a.format(src=src, out=tmp_path / "out") for a in option]
+    assert main(argv) == 2
+    assert "expected a" in capsys.readouterr().err

@@ -10,7 +10,7 @@ from collections.abc import Callable
 
 from robochat.errors import SourceError
 
-__all__ = ["distinct_outputs", "positive"]
+__all__ = ["distinct_outputs", "non_negative", "positive"]
 
 
 def positive(what: str) -> Callable[[str], float]:
@@ -26,6 +26,22 @@ def positive(what: str) -> Callable[[str], float]:
         return value
 
     parse.__name__ = "positive number"
+    return parse
+
+
+def non_negative(what: str) -> Callable[[str], float]:
+    """An argparse ``type``: a finite number of at least 0; ``what`` says what it counts."""
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a number ({what}), got {text!r}") from None
+        if not math.isfinite(value) or value < 0:
+            raise argparse.ArgumentTypeError(f"expected a finite number of at least 0 ({what}), got {text!r}")
+        return value
+
+    parse.__name__ = "number"
     return parse
 
 

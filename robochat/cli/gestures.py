@@ -19,6 +19,7 @@ from typing import Any
 
 from robochat._progress import elapsed
 from robochat.cli._logging import show_progress
+from robochat.cli._values import positive
 from robochat.errors import SourceError
 
 __all__ = ["add_gesture_command", "gesture_subparsers", "register"]
@@ -289,6 +290,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = isub.add_parser("midair-json", help="mid-air JSON trajectories (strokes of {x, y, z, t})")
     p.add_argument("src", metavar="SRC", help="a JSON file, a folder or a .tar.xz archive")
     p.add_argument("out", metavar="OUT", help="dataset folder to write")
-    p.add_argument("--scale", type=float, default=None, help="multiply x and y (default: metres to mm)")
+    p.add_argument("--scale", type=positive("scale factor"), default=None,
+                   help="multiply x and y (default: metres to mm)")  # fmt: skip
     p.add_argument("--joint", default="Palm", help="joint of SHREC-style files (paths.<joint>)")
     p.set_defaults(func=_cmd_import_midair)

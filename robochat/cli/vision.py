@@ -12,7 +12,7 @@ from typing import Any
 
 from robochat._progress import FrameProgress
 from robochat.cli._logging import add_quiet_option, show_progress
-from robochat.cli._values import distinct_outputs, positive
+from robochat.cli._values import distinct_outputs, non_negative, positive
 from robochat.cli.backends import add_backend_arguments, close_backend, open_backend
 from robochat.cli.language import add_profile_option, profile_from_args
 from robochat.errors import InputError, SourceError
@@ -277,8 +277,10 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument(
         "--fps", type=positive("frames per second"), help="frame rate of an image folder (default 15) or a video's"
     )
-    p.add_argument("--hold", type=float, default=0.3, help="seconds a card must be held to count (default 0.3)")
-    p.add_argument("--timeout", type=float, default=0.5, help="seconds without both gesture cards that end a gesture")
+    p.add_argument("--hold", type=non_negative("seconds"), default=0.3,
+                   help="seconds a card must be held to count (default 0.3)")  # fmt: skip
+    p.add_argument("--timeout", type=positive("seconds"), default=0.5,
+                   help="seconds without both gesture cards that end a gesture")  # fmt: skip
     p.add_argument(
         "--detector", choices=("fast", "classic", "aruco3"), default="fast", help="marker detector mode (default fast)"
     )
@@ -324,6 +326,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.set_defaults(func=_cmd_demo)
 
     try:
+        from robochat.cli.gestures import _positive as positive_int
         from robochat.cli.gestures import add_gesture_command
     except ImportError:  # pragma: no cover - the gestures CLI predates the hook
         return
@@ -334,6 +337,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--out", required=True, metavar="DIR", help="writes DIR/NAME/01.csv ... (DIR: a user's folder)")
     p.add_argument("--deck", metavar="D", help="card deck TOML naming the gesture cards")
     p.add_argument("--fps", type=positive("frames per second"), help="frame rate of an image folder (default 15)")
-    p.add_argument("--timeout", type=float, default=0.5, help="seconds without both gesture cards that end a gesture")
-    p.add_argument("--min-frames", type=int, default=5, help="skip captures shorter than this (default 5)")
+    p.add_argument("--timeout", type=positive("seconds"), default=0.5,
+                   help="seconds without both gesture cards that end a gesture")  # fmt: skip
+    p.add_argument("--min-frames", type=positive_int, default=5, help="skip captures shorter than this (default 5)")
     p.set_defaults(func=_cmd_record)
