@@ -41,6 +41,7 @@ def test_import_robochat_is_cheap_and_loads_parts_on_first_use() -> None:
         "assert not heavy, heavy\n"
         "r = robochat.Session(robochat.SimRobot()).run(robochat.parse_program('2 DURATION HOVER'))\n"
         "assert r.ok and r.t_end == 2.0\n"
+        "assert 'numpy' not in sys.modules and 'cv2' not in sys.modules, 'planning loaded numpy or OpenCV'\n"
         "robochat.Recognizer, robochat.replay, robochat.plan_script\n"
         "assert 'cv2' not in sys.modules, 'planning, recognising or replaying loaded OpenCV'\n"
         "robochat.MarkerDetector\n"
