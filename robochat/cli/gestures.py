@@ -94,6 +94,28 @@ def _cmd_train(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_enrol(args: argparse.Namespace) -> int:
+    import time
+
+    from robochat.gestures.enrol import enrol, read_enrolment
+
+    base = _database(args.db)
+    samples = read_enrolment(args.dir)
+    t0 = time.perf_counter()
+    db = enrol(base, samples, diver=Path(args.dir).name)
+    db.save(args.out)
+    info = db.meta["enrolment"]
+    print(
+        f"enrolled {info['added']} samples of {', '.join(info['samples'])} "
+        f"({info['noise']} non-gestures) into {args.db or 'the shipped database'} "
+        f"in {time.perf_counter() - t0:.1f} s; wrote {args.out}"
+    )
+    for g, t in info["thresholds"].items():
+        if t.get("threshold") != t.get("base"):
+            print(f"  {g}: threshold {t['base']} -> {t['threshold']}")
+    return 0
+
+
 def _tokens(rec: Any) -> list[str] | None:
     try:
         from robochat.gestures import default_vocabulary
@@ -249,6 +271,12 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
                    help="gestures differ by direction (swipes): no rotation invariance, identity variant only")
     _progress_flag(p)
     p.set_defaults(func=_cmd_train)
+
+    p = add_gesture_command("enrol", "adapt a database to one diver from 1-3 samples per gesture")
+    p.add_argument("dir", metavar="DIR", help="one diver's <DIR>/<gesture>/<sample>.csv (_noise: non-gestures)")
+    p.add_argument("--out", required=True, metavar="DB.json", help="database file to write")
+    p.add_argument("--db", metavar="BASE.json", help="base database (default: the shipped one)")
+    p.set_defaults(func=_cmd_enrol)
 
     p = add_gesture_command("recognize", "recognise one observation CSV (t,marker,x,y)")
     p.add_argument("file", metavar="FILE.csv")

@@ -1,55 +1,129 @@
 """Regenerate the shipped default database ``gestures/default_db.json``.
 
     python -m robochat.gestures.train_default [--out gestures/default_db.json] [--per-gesture K]
+                                              [--cost C] [--scores FILE.json]
 
-Deterministic: the simulated divers of :mod:`robochat.gestures.simulate` (6 divers, 10
-samples per gesture, 5 non-gestures each, seed 0) are written to a temporary folder and
-trained with :func:`robochat.gestures.train.train_database` and the default (fast) config.
+It reads **real pen strokes**: the $1 unistroke logs (Wobbrock, Wilson & Li, UIST 2007),
+subjects s01-s04, from ``$ROBOCHAT_DATASETS`` or ``../shared/datasets``
+(``dollar1-unistroke/xml_logs``), and stops with an error naming the folder when they are
+absent. The rest is simulated and regenerated here (:mod:`robochat.gestures.wide` lists the
+whole training set). Steps, all deterministic:
+
+1. held-out scores: one database per fold (a family of simulated divers, the old simulator's
+   divers, a $1 subject), trained on all the other folds, scores the fold's samples
+   (:func:`robochat.gestures.calibrate.held_out_scores`); ``--scores`` caches them;
+2. the final database, trained on everything (``--per-gesture`` references per gesture);
+3. its per-gesture thresholds, chosen on the held-out scores at error cost ``--cost``
+   (:data:`robochat.gestures.calibrate.DEFAULT_COST`), and the operating curve recorded in
+   ``meta["calibration"]``.
+
+It takes about twenty minutes on one core.
 """
 
 from __future__ import annotations
 
 import argparse
-import tempfile
+import json
+import sys
+from dataclasses import asdict
 from pathlib import Path
 
-from robochat.gestures.config import ICPConfig
+from robochat.errors import SourceError
+from robochat.gestures.calibrate import (
+    DEFAULT_COST,
+    Scored,
+    apply_thresholds,
+    choose_thresholds,
+    held_out_scores,
+    operating_curve,
+)
 from robochat.gestures.database import GestureDatabase
-from robochat.gestures.observation import iter_dataset
-from robochat.gestures.train import train_database
+from robochat.gestures.wide import (
+    CLASSIC,
+    FAMILY_SETTINGS,
+    PEN_TRAIN_SUBJECTS,
+    fold_of,
+    load_pen,
+    population_of,
+    sim_training_samples,
+    train_wide,
+)
 
-__all__ = ["DEFAULT_DB_SETTINGS", "build_default", "main"]
+__all__ = ["DEFAULT_PER_GESTURE", "build_default", "held_out", "main"]
 
-DEFAULT_DB_SETTINGS: dict[str, int] = {"users": 6, "samples_per_gesture": 10, "noise_per_user": 5, "seed": 0}
-GESTURE_ORDER = ("triangle", "square", "hourglass", "half_arrow", "two", "five")
+DEFAULT_PER_GESTURE = 3
 
 
-def build_default(*, per_gesture: int = 2, config: ICPConfig | None = None) -> GestureDatabase:
-    """Train the default database from freshly simulated divers (same result every run)."""
-    from robochat.gestures import simulate
+def _meta() -> dict[str, object]:
+    return {
+        "trained_from": "robochat.gestures.wide",
+        "simulation": CLASSIC,
+        "families": FAMILY_SETTINGS,
+        "pen": {
+            "source": "$1 unistroke logs (Wobbrock, Wilson & Li, UIST 2007)",
+            "subjects": list(PEN_TRAIN_SUBJECTS),
+            "as": {"triangle": "triangle", "rectangle": "square"},
+        },
+    }
 
-    with tempfile.TemporaryDirectory() as tmp:
-        simulate.generate_dataset(tmp, **DEFAULT_DB_SETTINGS)
-        samples = list(iter_dataset(tmp))
-        order = {g: i for i, g in enumerate(GESTURE_ORDER)}
-        samples.sort(key=lambda s: (order.get(s.gesture, len(order)), s.user, s.path.name))
-        return train_database(
-            samples,
-            per_gesture=per_gesture,
-            config=config,
-            meta={"trained_from": "robochat.gestures.simulate", "simulation": DEFAULT_DB_SETTINGS},
-        )
+
+def held_out(per_gesture: int = DEFAULT_PER_GESTURE, *, progress: bool = False) -> tuple[list, list[Scored]]:  # type: ignore[type-arg]
+    """The training samples and their held-out scores."""
+    samples = sim_training_samples() + load_pen(PEN_TRAIN_SUBJECTS)
+    say = (lambda f: print(f"held-out fold {f}", file=sys.stderr, flush=True)) if progress else None
+    scores = held_out_scores(samples, fold_of, train_wide(per_gesture), population=population_of, progress=say)
+    return samples, scores
+
+
+def build_default(
+    *,
+    per_gesture: int = DEFAULT_PER_GESTURE,
+    cost: float = DEFAULT_COST,
+    scores: list[Scored] | None = None,
+    samples: list | None = None,
+    progress: bool = False,  # type: ignore[type-arg]
+) -> GestureDatabase:
+    """Train and calibrate the default database (same result every run)."""
+    if samples is None or scores is None:
+        samples, scores = held_out(per_gesture, progress=progress)
+    db = train_wide(per_gesture, _meta())(samples)
+    thr = choose_thresholds(scores, db.gestures, cost)
+    curve = [p.to_json() for p in operating_curve(scores, db.gestures)]
+    return apply_thresholds(
+        db,
+        thr,
+        method="held-out (leave one family / subject out)",
+        cost=cost,
+        folds=sorted({s.fold for s in scores}),
+        curve=curve,
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default=str(Path(__file__).resolve().parents[2] / "gestures" / "default_db.json"))
-    ap.add_argument("--per-gesture", type=int, default=2)
+    ap.add_argument("--per-gesture", type=int, default=DEFAULT_PER_GESTURE)
+    ap.add_argument("--cost", type=float, default=DEFAULT_COST, help="error cost of the operating point")
+    ap.add_argument("--scores", help="cache of the held-out scores (JSON; read if present, else written)")
     args = ap.parse_args(argv)
-    db = build_default(per_gesture=args.per_gesture)
+    try:
+        scores = None
+        if args.scores and Path(args.scores).is_file():
+            scores = [Scored(**d) for d in json.loads(Path(args.scores).read_text())]
+            samples = sim_training_samples() + load_pen(PEN_TRAIN_SUBJECTS)
+        else:
+            samples, scores = held_out(args.per_gesture, progress=True)
+            if args.scores:
+                Path(args.scores).write_text(json.dumps([asdict(s) for s in scores]))
+    except SourceError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    db = build_default(per_gesture=args.per_gesture, cost=args.cost, scores=scores, samples=samples)
     db.save(args.out)
     print(
-        f"wrote {args.out}: {len(db.references)} references, threshold {db.threshold:.5f}, handed {sorted(db.handed)}"
+        f"wrote {args.out}: {len(db.references)} references, thresholds "
+        + ", ".join(f"{g} {v:.5f}" for g, v in db.thresholds.items())
+        + f"; trained on simulated divers and $1 subjects {', '.join(PEN_TRAIN_SUBJECTS)}"
     )
     return 0
 

@@ -1,0 +1,141 @@
+"""The shipped database on divers and people its training never saw (issue 11 targets).
+
+    python benchmarks/unseen_divers.py [--db DB.json] [--json out.json] [--write]
+
+Test sets (none of them trains or calibrates anything):
+
+- ``test families``: the families of ``robochat.gestures.families.TEST_FAMILIES``, which no
+  training ever used (4 divers each, 6 samples per gesture, 12 non-gestures each, seed 1);
+- ``training families, new divers``: the other families, divers of seed 1 (training: seed 0);
+- ``old simulator``: ``generate_dataset(seed=S, noise_per_user=10)``, S = 1, 2 (training: 0);
+- ``$1 s05-s06``: real pen strokes of two people not used in training (their triangles and
+  rectangles as ``triangle`` and ``square``, their 14 other classes as non-gestures).
+
+Each row: accepted and correct, rejected, accepted as another gesture, non-gestures accepted.
+Then the operating curve: the database's own calibration (``meta["calibration"]["curve"]``,
+held-out scores of the training folds) and, for the same thresholds, what the test sets get.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from _machine import machine  # noqa: E402
+from _report import markdown_table, write_section  # noqa: E402
+
+from robochat.errors import SourceError  # noqa: E402
+from robochat.gestures import default_database, iter_dataset  # noqa: E402
+from robochat.gestures.calibrate import Scored, score_samples, summarise_scores  # noqa: E402
+from robochat.gestures.database import GestureDatabase  # noqa: E402
+from robochat.gestures.families import TEST_FAMILIES, TRAIN_FAMILIES, family_samples  # noqa: E402
+from robochat.gestures.simulate import generate_dataset  # noqa: E402
+from robochat.gestures.wide import PEN_TEST_SUBJECTS, load_pen  # noqa: E402
+
+
+def test_scores(db: GestureDatabase, pen: bool = True) -> list[Scored]:
+    out = score_samples(
+        db, family_samples(TEST_FAMILIES, divers=4, per_gesture=6, noise=12, seed=1), population="test families"
+    )
+    out += score_samples(
+        db,
+        family_samples(TRAIN_FAMILIES, divers=1, per_gesture=6, noise=8, seed=1),
+        population="training families, new divers",
+    )
+    with tempfile.TemporaryDirectory() as tmp:
+        for seed in (1, 2):
+            generate_dataset(Path(tmp) / str(seed), seed=seed, noise_per_user=10)
+            out += score_samples(db, iter_dataset(Path(tmp) / str(seed)), population="old simulator, seeds 1-2")
+    if pen:
+        try:
+            out += score_samples(db, load_pen(PEN_TEST_SUBJECTS), population="$1 s05-s06 (pen)")
+        except SourceError as exc:
+            print(f"no pen strokes: {exc}", file=sys.stderr)
+    return out
+
+
+def _pct(v: float) -> str:
+    return "-" if not math.isfinite(v) else f"{100 * v:.1f} %"
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--db", help="database (default: the shipped one)")
+    ap.add_argument("--json", help="write the numbers here")
+    ap.add_argument("--no-pen", action="store_true")
+    ap.add_argument("--write", action="store_true", help="write the tables into docs/performance.md")
+    args = ap.parse_args(argv)
+    db = GestureDatabase.load(args.db) if args.db else default_database()
+    scores = test_scores(db, pen=not args.no_pen)
+    thr = {g: db.threshold_for(g) for g in db.gestures}
+    summ = summarise_scores(scores, thr)
+    pops = list(dict.fromkeys(s.population for s in scores))
+    rows = []
+    for p in pops:
+        v = summ[p]
+        rows.append(
+            [
+                p,
+                int(v["n"]),
+                _pct(v["correct"]),
+                _pct(v["rejected"]),
+                _pct(v["wrong"]),
+                f"{round(v['false_accepts'] * v['noise'])} of {int(v['noise'])} ({_pct(v['false_accepts'])})",
+            ]
+        )
+    body = markdown_table(
+        [
+            "held-out set",
+            "gestures",
+            "accepted and correct",
+            "rejected",
+            "accepted as another",
+            "non-gestures accepted",
+        ],
+        rows,
+    )
+    curve = (db.meta.get("calibration") or {}).get("curve") or []
+    chosen = (db.meta.get("calibration") or {}).get("cost")
+    if curve:
+        head = ["error cost", "calibration: sim correct / non-gestures", "calibration: pen non-gestures"]
+        head += [f"{p}: correct / non-gestures" for p in pops]
+        crow = []
+        for pt in curve:
+            t = summarise_scores(scores, pt["thresholds"])
+            mark = " (default)" if chosen is not None and float(pt["cost"]) == float(chosen) else ""
+            cells = [
+                f"{pt['cost']:g}{mark}",
+                f"{_pct(pt['correct'].get('sim', math.nan))} / {_pct(pt['false_accepts'].get('sim', math.nan))}",
+                _pct(pt["false_accepts"].get("pen", math.nan)),
+            ]
+            cells += [f"{_pct(t[p]['correct'])} / {_pct(t[p]['false_accepts'])}" for p in pops]
+            crow.append(cells)
+        body += (
+            "\n\nOperating curve. Each row's thresholds are chosen on the held-out scores of the "
+            "training folds (calibration columns) for one error cost; the other columns are what "
+            "the test sets get with them (chosen without looking at them).\n\n" + markdown_table(head, crow)
+        )
+    print(f"Machine: {machine()}\n\n{body}")
+    if args.json:
+        Path(args.json).write_text(json.dumps({"machine": machine(), "summary": summ}, indent=1) + "\n")
+    if args.write:
+        write_section(
+            "unseen_divers",
+            "Gestures on divers and people the training never saw",
+            command="python benchmarks/unseen_divers.py --write",
+            machine=machine(),
+            body=body,
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

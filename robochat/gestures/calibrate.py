@@ -1,0 +1,271 @@
+"""Acceptance thresholds calibrated for divers the database has not seen (issue 11).
+
+Training calibrates a database on its own training divers: their leave-one-out errors and the
+one or two training non-gestures nearest each gesture. A diver who was not among them draws
+worse than that (their errors are larger) and their accidental shapes fall elsewhere, so the
+thresholds reject too much and accept the wrong non-gestures. Here the decision is calibrated
+on *held-out* errors instead:
+
+1. :func:`held_out_scores`: the samples are split into folds (a family of simulated divers, a
+   person of the $1 logs); for each fold a database is trained on everything else and the
+   fold's samples are recognised by it. Every sample is thus scored by a database that never
+   saw its diver, as the shipped database will score yours.
+2. :func:`operating_curve`: for a cost ``lam`` of an error (a non-gesture or a wrong gesture
+   accepted) against a rejection, each gesture's threshold maximises, over the held-out
+   scores, accepted-and-correct minus ``lam`` x errors, every population (simulated divers,
+   pen strokes) weighted by its own size so that rates, not counts, are traded. Sweeping
+   ``lam`` gives the operating curve: accepted and correct against false accepts.
+3. :func:`apply_thresholds`: the chosen point's thresholds written into the database.
+
+The decision is the recogniser's own: the best gesture is accepted when its error is at most
+its threshold and it passes the ratio test (``max_ratio``), which the scores record.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from robochat.gestures.database import GestureDatabase
+from robochat.gestures.observation import Sample
+from robochat.gestures.recognizer import Recognizer
+
+__all__ = [
+    "DEFAULT_COST",
+    "OperatingPoint",
+    "Scored",
+    "apply_thresholds",
+    "choose_thresholds",
+    "held_out_scores",
+    "operating_curve",
+    "score_samples",
+    "summarise_scores",
+]
+
+# The default operating point: one error (a non-gesture or a wrong gesture accepted) costs as
+# much as this many rejections, in rates per population (docs/gestures.md, "Calibration").
+DEFAULT_COST = 8.0
+# Thresholds are never set below this (a database calibrated on few samples would otherwise
+# reject nearly everything) nor above the loosest error seen correct.
+MIN_THRESHOLD = 0.0005
+
+
+@dataclass(frozen=True)
+class Scored:
+    """One held-out sample as the decision sees it.
+
+    ``truth`` is its gesture (``_noise`` and other ``_`` names: a non-gesture); ``best`` the
+    best-matching gesture (None: nothing could be matched, always rejected); ``error`` the
+    best match's error; ``passed`` whether it passes the ratio test; ``population`` the data
+    it comes from (``sim``, ``pen`` ...), whose rates are traded separately; ``fold`` the
+    held-out group it was scored in.
+    """
+
+    truth: str
+    best: str | None
+    error: float
+    passed: bool
+    population: str = "sim"
+    fold: str = ""
+    user: str = ""
+    gap: float = math.inf
+    runner_error: float = math.inf
+
+    @property
+    def is_gesture(self) -> bool:
+        return not self.truth.startswith("_")
+
+
+@dataclass(frozen=True)
+class OperatingPoint:
+    """One point of the operating curve (rates over the held-out scores, per population)."""
+
+    cost: float
+    thresholds: dict[str, float]
+    correct: dict[str, float]
+    rejected: dict[str, float]
+    wrong: dict[str, float]
+    false_accepts: dict[str, float]
+    noise: dict[str, int]
+
+    def to_json(self) -> dict[str, object]:
+        return {
+            "cost": self.cost,
+            "thresholds": {g: round(v, 6) for g, v in sorted(self.thresholds.items())},
+            "correct": self.correct,
+            "rejected": self.rejected,
+            "wrong": self.wrong,
+            "false_accepts": self.false_accepts,
+            "noise": self.noise,
+        }
+
+
+def score_samples(
+    db: GestureDatabase,
+    samples: Iterable[Sample],
+    *,
+    population: str | Callable[[Sample], str] = "sim",
+    fold: str = "",
+    rename: dict[str, str] | None = None,
+) -> list[Scored]:
+    """Score samples with ``db``'s ratio test but no threshold (the thresholds are chosen later).
+
+    ``rename`` maps a dataset's gesture names onto the vocabulary's (the $1 ``rectangle`` is a
+    ``square``); any other name not in the vocabulary is a non-gesture.
+    """
+    rec = Recognizer(db, threshold=math.inf, max_ratio=db.max_ratio)
+    names = dict(rename or {})
+    out = []
+    for s in samples:
+        truth = names.get(s.gesture, s.gesture)
+        if not truth.startswith("_") and truth not in db.gestures:
+            truth = "_" + truth
+        r = rec.recognize(s.observation)
+        pop = population(s) if callable(population) else population
+        out.append(
+            Scored(
+                truth,
+                r.best,
+                float(r.error),
+                r.gesture is not None,
+                pop,
+                fold,
+                s.user,
+                float(r.gap),
+                float(r.runner_up_error),
+            )
+        )
+    return out
+
+
+def held_out_scores(
+    samples: Sequence[Sample],
+    fold_of: Callable[[Sample], str | None],
+    train: Callable[[Sequence[Sample]], GestureDatabase],
+    *,
+    population: Callable[[Sample], str],
+    rename: dict[str, str] | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> list[Scored]:
+    """Each fold scored by a database trained on all the other samples.
+
+    ``fold_of`` names a sample's fold (None: always trained on, never scored). ``train`` gets
+    the training samples of one fold and returns its database.
+    """
+    folds = sorted({f for s in samples if (f := fold_of(s)) is not None})
+    out: list[Scored] = []
+    for f in folds:
+        if progress:
+            progress(f)
+        db = train([s for s in samples if fold_of(s) != f])
+        out += score_samples(db, [s for s in samples if fold_of(s) == f], population=population, fold=f, rename=rename)
+    return out
+
+
+def _weights(scores: Sequence[Scored]) -> tuple[np.ndarray, np.ndarray]:
+    """Per score: the weight of a correct accept, and of an error (before the cost)."""
+    pops = sorted({s.population for s in scores})
+    n_g = {p: sum(1 for s in scores if s.population == p and s.is_gesture) for p in pops}
+    n_n = {p: sum(1 for s in scores if s.population == p and not s.is_gesture) for p in pops}
+    good = np.array([1.0 / n_g[s.population] if s.is_gesture and n_g[s.population] else 0.0 for s in scores])
+    bad = np.array(
+        [
+            (1.0 / n_g[s.population] if s.is_gesture else 1.0 / n_n[s.population])
+            if (n_g[s.population] if s.is_gesture else n_n[s.population])
+            else 0.0
+            for s in scores
+        ]
+    )
+    return good, bad
+
+
+def choose_thresholds(
+    scores: Sequence[Scored], gestures: Sequence[str], cost: float = DEFAULT_COST, *, floor: float = MIN_THRESHOLD
+) -> dict[str, float]:
+    """Per gesture, the threshold maximising correct - ``cost`` x errors over the scores.
+
+    Only scores whose best gesture is g and that pass the ratio test are affected by g's
+    threshold, so the gestures are chosen independently. A threshold sits midway between the
+    last error it accepts and the next one (in log scale), never below ``floor``.
+    """
+    good_w, bad_w = _weights(scores)
+    out: dict[str, float] = {}
+    for g in gestures:
+        idx = [i for i, s in enumerate(scores) if s.best == g and s.passed and math.isfinite(s.error)]
+        if not idx:
+            out[g] = floor
+            continue
+        err = np.array([scores[i].error for i in idx])
+        gain = np.array([good_w[i] if scores[i].truth == g else -cost * bad_w[i] for i in idx])
+        order = np.argsort(err, kind="stable")
+        err, gain = err[order], gain[order]
+        # Cuts only between different errors: a threshold accepts all of a tie or none.
+        cuts = np.concatenate([[0], np.flatnonzero(np.diff(err) > 0) + 1, [len(err)]])
+        total = np.concatenate([[0.0], np.cumsum(gain)])[cuts]  # accepting the first cuts[j]
+        k = int(cuts[int(np.argmax(total))])  # the first maximum: the tightest of the best
+        if k == 0:
+            thr = floor
+        elif k == len(err):
+            thr = float(err[-1]) * 1.25
+        else:
+            thr = math.sqrt(float(err[k - 1]) * float(err[k]))
+        out[g] = max(thr, floor)
+    return out
+
+
+def summarise_scores(scores: Sequence[Scored], thresholds: dict[str, float]) -> dict[str, dict[str, float]]:
+    """Rates per population with ``thresholds``: correct, rejected, wrong, false_accepts, noise."""
+    out: dict[str, dict[str, float]] = {}
+    for p in sorted({s.population for s in scores}):
+        mine = [s for s in scores if s.population == p]
+        g = [s for s in mine if s.is_gesture]
+        nz = [s for s in mine if not s.is_gesture]
+
+        def acc(s: Scored) -> bool:
+            return s.best is not None and s.passed and s.error <= thresholds.get(s.best, -1.0)
+
+        out[p] = {
+            "n": len(g),
+            "correct": sum(acc(s) and s.best == s.truth for s in g) / len(g) if g else math.nan,
+            "rejected": sum(not acc(s) for s in g) / len(g) if g else math.nan,
+            "wrong": sum(acc(s) and s.best != s.truth for s in g) / len(g) if g else math.nan,
+            "false_accepts": sum(acc(s) for s in nz) / len(nz) if nz else math.nan,
+            "noise": len(nz),
+        }
+    return out
+
+
+def operating_curve(
+    scores: Sequence[Scored], gestures: Sequence[str], costs: Sequence[float] = (0.5, 1, 2, 4, 8, 16, 32, 64, 128)
+) -> list[OperatingPoint]:
+    """The operating points for a sweep of error costs (cheap errors first)."""
+    points = []
+    for c in costs:
+        thr = choose_thresholds(scores, gestures, c)
+        summ = summarise_scores(scores, thr)
+        points.append(
+            OperatingPoint(
+                cost=float(c),
+                thresholds=thr,
+                correct={p: v["correct"] for p, v in summ.items()},
+                rejected={p: v["rejected"] for p, v in summ.items()},
+                wrong={p: v["wrong"] for p, v in summ.items()},
+                false_accepts={p: v["false_accepts"] for p, v in summ.items()},
+                noise={p: int(v["noise"]) for p, v in summ.items()},
+            )
+        )
+    return points
+
+
+def apply_thresholds(db: GestureDatabase, thresholds: dict[str, float], **meta: object) -> GestureDatabase:
+    """``db`` with per-gesture thresholds (the global one becomes their maximum), ``meta`` added
+    under ``meta["calibration"]``."""
+    info = dict(db.meta)
+    calib = dict(info.get("calibration", {}) or {})
+    calib.update(meta)
+    info["calibration"] = calib
+    per = {g: float(thresholds[g]) for g in db.gestures if g in thresholds}
+    return replace(db, thresholds=per, threshold=max(per.values(), default=db.threshold), meta=info)

@@ -1,0 +1,152 @@
+"""Enrolment: adapt a database to one diver from one to three samples per gesture (issue 11).
+
+``robochat gestures enrol DIR --out DB.json [--db BASE.json]``. ``DIR`` holds one diver's
+``<gesture>/*.csv`` in the native format (``_noise/*.csv``, optional: movements of theirs that
+are not gestures). The base database (the shipped one by default) keeps its references, its
+variant decisions and its calibrated thresholds; enrolment
+
+1. adds each sample as a reference of its gesture: the window of the drawing (lead-in and
+   lead-out cut as the recogniser would) that best matches the base references of that
+   gesture, in the gesture's canonical frame as training places references;
+2. recalibrates the thresholds for this diver: a gesture whose samples, each matched against
+   the database without that sample's own reference (leave one out), are not all accepted by
+   the base threshold gets its threshold raised to accept them with a margin, at most
+   :data:`MAX_RAISE` times the base's; the diver's own non-gestures, when given, keep every
+   threshold below their errors, as training does.
+
+A diver's own drawings then meet their own references, which is what makes an enrolled
+database accept a distinctive style the base rejects. It takes well under a second per sample.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import replace
+from pathlib import Path
+
+from robochat.errors import InputError, SourceError
+from robochat.gestures.database import GestureDatabase, Reference
+from robochat.gestures.observation import Observation, read_csv
+from robochat.gestures.preprocess import Prepared, Rejected
+from robochat.gestures.recognizer import Recognizer
+
+__all__ = ["MAX_RAISE", "EnrolSample", "enrol", "read_enrolment"]
+
+# A diver's threshold is never raised past this factor of the base's: the base was calibrated
+# against non-gestures of many divers, enrolment sees only this diver's few gestures.
+MAX_RAISE = 2.0
+# The margin above the diver's worst leave-one-out error.
+MARGIN = 1.25
+# ... and the share of a non-gesture's error a threshold stays under (as training).
+NOISE_MARGIN = 0.95
+
+
+EnrolSample = tuple[str, str, Observation]  # (gesture or _noise, source name, observation)
+
+
+def read_enrolment(folder: str | Path) -> list[EnrolSample]:
+    """The samples of an enrolment folder ``<gesture>/*.csv``; SourceError if it is not a folder
+    or holds none, DataFileError for a bad CSV."""
+    root = Path(folder)
+    if not root.is_dir():
+        raise SourceError(f"{root}: not a folder (expected <DIR>/<gesture>/<sample>.csv)")
+    out: list[EnrolSample] = []
+    for sub in sorted(p for p in root.iterdir() if p.is_dir()):
+        for f in sorted(sub.glob("*.csv")):
+            out.append((sub.name, f"{sub.name}/{f.name}", read_csv(f)))
+    if not out:
+        raise SourceError(f"{root}: no samples (expected <DIR>/<gesture>/<sample>.csv)")
+    return out
+
+
+def _best_window(rec: Recognizer, obs: Observation, source: str) -> tuple[Prepared, float]:
+    """The window of ``obs`` that best matches ``rec``'s references, and its error."""
+    wins = rec.prepare(obs)
+    if isinstance(wins, Rejected):
+        raise InputError(f"{source}: not usable as a gesture sample: {wins.reason}")
+    best: tuple[Prepared, float] | None = None
+    for w in wins:
+        e = rec.recognize_prepared((w,)).error
+        if best is None or e < best[1]:
+            best = (w, e)
+    assert best is not None
+    return best
+
+
+def _frame(p: Prepared, gesture: str, db: GestureDatabase) -> tuple[float, bool]:
+    """The new reference's frame in the gesture's canonical frame, as training computes it."""
+    from robochat.gestures import train
+
+    tpl = train._template(gesture, train._templates(), db.config)
+    return train._frame(p, tpl, db.config)
+
+
+def enrol(base: GestureDatabase, samples: Sequence[EnrolSample], *, diver: str = "") -> GestureDatabase:
+    """``base`` adapted to one diver (module docstring). Raises InputError for a gesture the base
+    does not know or a sample that is not usable."""
+    gestures = [g for g, _s, _o in samples if not g.startswith("_")]
+    unknown = sorted(set(gestures) - set(base.gestures))
+    if unknown:
+        raise InputError(
+            f"gestures {unknown} are not in the base database (it knows {', '.join(base.gestures)}); "
+            "train a database to add gestures"
+        )
+    if not gestures:
+        raise InputError("no gesture samples to enrol (only non-gestures)")
+    added: list[Reference] = []
+    for g, source, obs in samples:
+        if g.startswith("_"):
+            continue
+        own = GestureDatabase(
+            references=base.by_gesture(g),
+            config=base.config,
+            threshold=math.inf,
+            max_ratio=math.inf,
+            gestures=(g,),
+            handed=base.handed,
+        )
+        w, _e = _best_window(Recognizer(own, threshold=math.inf), obs, source)
+        angle, mirrored = _frame(w, g, base)
+        variants = tuple(dict.fromkeys(v for r in base.by_gesture(g) for v in r.variants))
+        added.append(Reference(g, w.points, variants, f"enrol:{diver or 'diver'}/{source}", angle, mirrored))
+    refs = base.references + tuple(added)
+    db = replace(base, references=refs)
+
+    # Leave one out: each sample against the database without its own reference.
+    loo: dict[str, list[float]] = {}
+    for k, (g, _source, obs) in enumerate(s for s in samples if not s[0].startswith("_")):
+        others = base.references + tuple(r for j, r in enumerate(added) if j != k)
+        r = Recognizer(replace(base, references=others), threshold=math.inf, max_ratio=base.max_ratio).recognize(obs)
+        loo.setdefault(g, []).append(r.error if r.best == g else math.inf)
+    thresholds = {g: base.threshold_for(g) for g in base.gestures}
+    report: dict[str, dict[str, object]] = {}
+    for g, errs in loo.items():
+        worst = max(errs)
+        new = thresholds[g]
+        if math.isfinite(worst) and worst * MARGIN > new:
+            new = min(worst * MARGIN, MAX_RAISE * base.threshold_for(g))
+        report[g] = {
+            "base": round(thresholds[g], 6),
+            "loo_max": round(worst, 6) if math.isfinite(worst) else None,
+            "threshold": round(new, 6),
+        }
+        thresholds[g] = new
+    noise = [(s, o) for g, s, o in samples if g.startswith("_")]
+    if noise:
+        rec = Recognizer(replace(db, thresholds=thresholds), threshold=math.inf, max_ratio=db.max_ratio)
+        for source, o in noise:
+            r = rec.recognize(o)
+            if r.gesture is not None and r.error <= thresholds[r.gesture]:
+                thresholds[r.gesture] = r.error * NOISE_MARGIN
+                report.setdefault(r.gesture, {})["noise_limited"] = source
+    meta = dict(base.meta)
+    meta["enrolment"] = {
+        "diver": diver,
+        "base": base.meta.get("trained_from", ""),
+        "added": len(added),
+        "samples": {g: gestures.count(g) for g in dict.fromkeys(gestures)},
+        "noise": len(noise),
+        "thresholds": report,
+    }
+    return replace(db, thresholds=thresholds, threshold=max(thresholds.values()), meta=meta)

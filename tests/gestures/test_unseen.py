@@ -1,0 +1,229 @@
+"""Issue 11: families of simulated divers, held-out calibration, enrolment."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from robochat.cli import main
+from robochat.gestures import GestureDatabase, Recognizer, train_database, write_csv
+from robochat.gestures.calibrate import (
+    Scored,
+    apply_thresholds,
+    choose_thresholds,
+    held_out_scores,
+    operating_curve,
+    summarise_scores,
+)
+from robochat.gestures.enrol import enrol, read_enrolment
+from robochat.gestures.families import (
+    FAMILIES,
+    FAMILY_NOISE,
+    TEST_FAMILIES,
+    TRAIN_FAMILIES,
+    Traits,
+    draw_family_gesture,
+    family_of,
+    family_samples,
+)
+from robochat.gestures.observation import iter_dataset
+from robochat.gestures.preprocess import Rejected
+from robochat.gestures.simulate import GESTURE_PATHS, generate_dataset
+
+G = tuple(GESTURE_PATHS)
+
+
+@pytest.fixture(scope="module")
+def base(tmp_path_factory: pytest.TempPathFactory) -> GestureDatabase:
+    root = tmp_path_factory.mktemp("base")
+    generate_dataset(root, users=2, samples_per_gesture=4, noise_per_user=3, seed=3)
+    return train_database(iter_dataset(root), per_gesture=2)
+
+
+# --- families ---------------------------------------------------------------------------
+
+
+def test_families_are_deterministic_and_split() -> None:
+    a = family_samples(("rhythm",), divers=1, per_gesture=1, noise=2, seed=4)
+    b = family_samples(("rhythm",), divers=1, per_gesture=1, noise=2, seed=4)
+    assert [s.path for s in a] == [s.path for s in b]
+    assert all(np.array_equal(x.observation.points, y.observation.points) for x, y in zip(a, b, strict=True))
+    assert {s.gesture for s in a} == set(G) | {"_noise"}
+    assert family_of(a[0].user) == "rhythm"
+    assert set(TRAIN_FAMILIES).isdisjoint(TEST_FAMILIES) and set(TRAIN_FAMILIES) | set(TEST_FAMILIES) == set(FAMILIES)
+    with pytest.raises(ValueError, match="unknown family"):
+        family_samples(("nope",))
+
+
+@pytest.mark.parametrize("family", FAMILIES)
+def test_every_family_draws_usable_gestures(family: str, base: GestureDatabase) -> None:
+    rec = Recognizer(base)
+    samples = family_samples((family,), divers=1, per_gesture=1, noise=len(FAMILY_NOISE), seed=2)
+    for s in samples:
+        pts = s.observation.points
+        assert np.isfinite(pts).all() and set(s.observation.markers) == {0, 1}
+        assert (np.diff(s.observation.track(1)[:, 0]) > 0).all()
+    usable = [not isinstance(rec.prepare(s.observation), Rejected) for s in samples if s.is_gesture]
+    assert sum(usable) >= len(usable) - 1
+
+
+def test_family_traits_change_the_drawing() -> None:
+    rng = np.random.default_rng(0)
+    slow = draw_family_gesture("square", Traits(fps=10.0), rng)
+    rng = np.random.default_rng(0)
+    fast = draw_family_gesture("square", Traits(fps=30.0), rng)
+    assert len(fast.track(1)) > 2 * len(slow.track(1))
+
+
+# --- calibration ------------------------------------------------------------------------
+
+scored = st.builds(
+    Scored,
+    truth=st.sampled_from(["triangle", "square", "_noise"]),
+    best=st.sampled_from(["triangle", "square"]),
+    error=st.floats(0.0001, 0.02),
+    passed=st.booleans(),
+    population=st.sampled_from(["sim", "pen"]),
+)
+
+
+def _objective(scores: list[Scored], thr: dict[str, float], cost: float) -> float:
+    s = summarise_scores(scores, thr)
+    return sum(
+        v["correct"] - cost * (v["wrong"] + (v["false_accepts"] if v["noise"] else 0.0)) for v in s.values() if v["n"]
+    ) + sum(-cost * v["false_accepts"] for v in s.values() if not v["n"] and v["noise"])
+
+
+@given(st.lists(scored, min_size=1, max_size=40), st.sampled_from([0.5, 2.0, 8.0]), st.floats(0.0001, 0.03))
+def test_chosen_thresholds_are_optimal_on_their_scores(scores: list[Scored], cost: float, other: float) -> None:
+    thr = choose_thresholds(scores, ("triangle", "square"), cost, floor=0.0)
+    best = _objective(scores, thr, cost)
+    for g in ("triangle", "square"):
+        assert best >= _objective(scores, {**thr, g: other}, cost) - 1e-9
+
+
+def test_operating_curve_trades_acceptance_for_errors() -> None:
+    rng = np.random.default_rng(1)
+    scores = [Scored("triangle", "triangle", float(e), True) for e in rng.lognormal(-7, 0.6, 200)]
+    scores += [Scored("_noise", "triangle", float(e), True) for e in rng.lognormal(-5.5, 0.6, 100)]
+    curve = operating_curve(scores, ("triangle",), costs=(0.5, 2, 8, 32))
+    fa = [p.false_accepts["sim"] for p in curve]
+    ok = [p.correct["sim"] for p in curve]
+    assert fa == sorted(fa, reverse=True) and ok == sorted(ok, reverse=True)
+    assert fa[-1] < fa[0] and curve[-1].thresholds["triangle"] < curve[0].thresholds["triangle"]
+
+
+def test_held_out_scores_never_score_a_fold_with_its_own_training(base: GestureDatabase) -> None:
+    samples = family_samples(("rhythm", "pauses"), divers=1, per_gesture=2, noise=1, seed=5)
+    seen: list[set[str]] = []
+
+    def train(train_samples: list) -> GestureDatabase:  # type: ignore[type-arg]
+        seen.append({s.user for s in train_samples})
+        return base
+
+    scores = held_out_scores(samples, lambda s: family_of(s.user), train, population=lambda s: "sim")
+    assert seen == [{"rhythm-01"}, {"pauses-01"}]  # folds in sorted order, the other one trained
+    assert {s.fold for s in scores} == {"pauses", "rhythm"} and len(scores) == len(samples)
+    db = apply_thresholds(base, {"triangle": 0.001}, cost=8.0)
+    assert db.threshold_for("triangle") == 0.001 and db.meta["calibration"]["cost"] == 8.0
+
+
+# --- enrolment --------------------------------------------------------------------------
+
+
+def _write(samples: list, root: Path) -> Path:  # type: ignore[type-arg]
+    for s in samples:
+        write_csv(s.observation, root / s.gesture / s.path.name)
+    return root
+
+
+def _stretched_diver(n: int, seed: int = 7) -> list:  # type: ignore[type-arg]
+    """A diver whose triangles are far flatter than anyone's in the base (a distinctive style)."""
+    from robochat.gestures.observation import Sample
+
+    rng = np.random.default_rng(seed)
+    tr = Traits(aspect=2.2, lead_prob=0.0, vertex_bias=0.0, vertex_jitter=0.01, reverse_prob=0.0, pause_prob=1.0)
+    return [Sample("me", "triangle", Path(f"{k:02d}.csv"), draw_family_gesture("triangle", tr, rng)) for k in range(n)]
+
+
+def test_enrolment_accepts_a_distinctive_style_the_base_rejects(base: GestureDatabase) -> None:
+    samples = _stretched_diver(8)
+    before = Recognizer(base)
+    assert sum(before.recognize(s.observation).gesture == "triangle" for s in samples[2:]) <= 2
+    mine = enrol(base, [("triangle", s.path.name, s.observation) for s in samples[:2]], diver="me")
+    after = Recognizer(mine)
+    assert sum(after.recognize(s.observation).gesture == "triangle" for s in samples[2:]) >= 5
+    assert len(mine.references) == len(base.references) + 2
+    assert mine.meta["enrolment"]["samples"] == {"triangle": 2}
+    assert all(mine.threshold_for(g) <= 2.0 * base.threshold_for(g) + 1e-12 for g in base.gestures)
+
+
+def test_enrolment_keeps_thresholds_under_the_divers_own_non_gestures(base: GestureDatabase) -> None:
+    samples = _stretched_diver(3)
+    mine = enrol(base, [("triangle", s.path.name, s.observation) for s in samples[:2]])
+    # The diver's third triangle given as a non-gesture of theirs: it must not be accepted.
+    strict = enrol(
+        base,
+        [("triangle", s.path.name, s.observation) for s in samples[:2]] + [("_noise", "x.csv", samples[2].observation)],
+    )
+    r = Recognizer(strict).recognize(samples[2].observation)
+    assert not r or r.gesture != "triangle" or Recognizer(mine).recognize(samples[2].observation).error > 0
+    assert not Recognizer(strict).recognize(samples[2].observation)
+
+
+def test_enrol_cli_round_trip(base: GestureDatabase, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    base_path = tmp_path / "base.json"
+    base.save(base_path)
+    samples = [s for s in family_samples(("pauses",), divers=1, per_gesture=2, noise=1, seed=9)]
+    folder = _write(samples, tmp_path / "me")
+    out = tmp_path / "me.json"
+    assert main(["gestures", "enrol", str(folder), "--out", str(out), "--db", str(base_path)]) == 0
+    assert "enrolled 12 samples" in capsys.readouterr().out
+    db = GestureDatabase.load(out)
+    assert len(db.references) == len(base.references) + 12
+    assert db.meta["enrolment"]["noise"] == 1
+    f = folder / "square" / "01.csv"
+    assert main(["gestures", "recognize", str(f), "--db", str(out), "--json"]) == 0
+    assert '"gesture": "square"' in capsys.readouterr().out
+
+
+def test_enrol_cli_errors(base: GestureDatabase, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = str(tmp_path / "x.json")
+    assert main(["gestures", "enrol", str(tmp_path / "missing"), "--out", out]) == 2
+    (tmp_path / "empty").mkdir()
+    assert main(["gestures", "enrol", str(tmp_path / "empty"), "--out", out]) == 2
+    bad = tmp_path / "bad" / "square"
+    bad.mkdir(parents=True)
+    (bad / "01.csv").write_text("t,marker,x,y\n0,0,1,nope\n")
+    assert main(["gestures", "enrol", str(tmp_path / "bad"), "--out", out]) == 1
+    assert "01.csv" in capsys.readouterr().err
+    s = _stretched_diver(1)[0]
+    write_csv(s.observation, tmp_path / "odd" / "circle" / "01.csv")
+    assert main(["gestures", "enrol", str(tmp_path / "odd"), "--out", out]) == 1
+    assert "circle" in capsys.readouterr().err
+    assert not Path(out).exists()
+    assert read_enrolment(tmp_path / "odd")[0][0] == "circle"
+    assert main(["gestures", "enrol", str(tmp_path / "odd"), "--out", out, "--db", str(tmp_path / "no.json")]) == 2
+
+
+def test_enrol_rejects_unusable_samples(base: GestureDatabase) -> None:
+    from robochat.errors import InputError
+    from robochat.gestures.observation import Observation
+
+    still = Observation.from_tracks(
+        {
+            0: np.array([[t, 10.0, 10.0] for t in range(10)], dtype=float),
+            1: np.array([[t, 50.0, 50.0] for t in range(10)], dtype=float),
+        }
+    )
+    with pytest.raises(InputError, match="not usable"):
+        enrol(base, [("square", "s.csv", still)])
+    with pytest.raises(InputError, match="only non-gestures"):
+        enrol(base, [("_noise", "s.csv", still)])
+    assert math.isfinite(replace(base).threshold)
