@@ -83,6 +83,7 @@ def _cmd_watch(args: argparse.Namespace) -> int:
             annotate=args.annotate, trace=args.trace, journal=args.journal, on_event=_printer(args.quiet),
             progress=progress, fps=args.fps, hold=args.hold, timeout=args.timeout, detector_mode=args.detector,
             reconnect=args.reconnect,
+            grammar=args.grammar,
         )  # fmt: skip
     finally:
         progress.close()
@@ -123,7 +124,7 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     try:
         res = replay(
             args.journal_file, database=args.db, backend=backend, profile=profile,
-            trace=args.trace, journal=args.journal, on_event=_printer(args.quiet),
+            trace=args.trace, journal=args.journal, on_event=_printer(args.quiet), grammar=args.grammar,
         )  # fmt: skip
     finally:
         close_backend(backend)
@@ -286,6 +287,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     )
     add_quiet_option(p, "print only the summary")
     p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None, help="progress on stderr")
+    p.add_argument("--grammar", action=argparse.BooleanOptionalAction, default=True,
+                   help="grammar-aware choice between close gesture candidates (default on)")  # fmt: skip
     add_profile_option(p)
     p.set_defaults(func=_cmd_watch)
 
@@ -314,6 +317,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--trace", metavar="T.jsonl", help="write the robot's trace")
     p.add_argument("--journal", metavar="J.jsonl", help="write the replayed session's journal")
     add_quiet_option(p, "print only the summary")
+    p.add_argument("--grammar", action=argparse.BooleanOptionalAction, default=None,
+                   help="grammar-aware choice (default: as the journaled session did)")  # fmt: skip
     add_profile_option(p)
     p.set_defaults(func=_cmd_replay)
 

@@ -18,6 +18,7 @@ from robochat.errors import SourceError
 from robochat.gestures import GestureDatabase, Recognizer, Vocabulary, default_vocabulary, jit
 from robochat.language import Profile, default_profile
 from robochat.live.annotate import Annotator
+from robochat.live.choice import GrammarChoice
 from robochat.live.dive import SessionResult, load_database, make_session
 from robochat.live.feedback import FeedbackEvent
 from robochat.live.journal import Journal
@@ -54,6 +55,7 @@ def watch(
     threaded: bool = True,
     reconnect: float | None = None,
     on_tail: Callable[[int, int], None] | None = None,
+    grammar: bool = True,
 ) -> SessionResult:
     """Run a source through the whole pipeline; see the module docstring. ``reconnect``: how
     long (s) a dropped live stream is retried (default 60, 0: the session ends with it).
@@ -66,7 +68,9 @@ def watch(
     db = load_database(database)
     vocab = vocabulary or default_vocabulary()
     session = make_session(backend, profile=prof, trace=trace)
-    stream = TokenStream(session)
+    # Grammar-aware choice (.choice): the composer's state decides between close candidates.
+    chooser = GrammarChoice(db, vocab) if grammar else None
+    stream = TokenStream(session, chooser=chooser)
     jr = Journal(journal) if journal else None
     annotator = Annotator(dk) if annotate else None
     writer: cv2.VideoWriter | None = None
@@ -76,16 +80,16 @@ def watch(
         jr.header(
             source=src.name, fps=src.fps, deck=dk.path, dictionary=dk.dictionary,
             database=str(database) if database is not None and not isinstance(database, GestureDatabase) else None,
-            hold=hold, release=release, timeout=timeout,
+            hold=hold, release=release, timeout=timeout, grammar=grammar,
         )  # fmt: skip
         stream.subscribe(jr.event, first=True)
         if isinstance(src, LiveSource):
             src.subscribe(lambda gap: jr.write(gap.to_json()))  # type: ignore[union-attr]
     if annotator is not None:
         stream.subscribe(annotator.on_event)
-    recognizer = Recognizer(db)
+    recognize = chooser.recognize if chooser is not None else Recognizer(db).recognize
     front = FrontEnd(
-        dk, stream, recognizer.recognize, vocab.tokens_for,
+        dk, stream, recognize, vocab.tokens_for,
         detector=MarkerDetector(dk.dictionary, mode=detector_mode),  # type: ignore[arg-type]
         frame_interval=src.frame_interval, hold=hold, release=release, timeout=timeout, threaded=threaded,
     )  # fmt: skip

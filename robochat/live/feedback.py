@@ -46,6 +46,7 @@ __all__ = [
     "ResumeEvent",
     "TokenEvent",
     "describe",
+    "WhichEvent",
     "observation_from_json",
     "observation_to_json",
     "to_json",
@@ -290,3 +291,22 @@ def to_json(ev: FeedbackEvent) -> dict[str, Any]:
     if isinstance(ev, PROGRAM_NEWS):
         return _program_record(ev.t, ev.status, ev.program, ev.text, _message(ev))
     return {"type": ev.kind, "t": float(ev.t), "program": ev.program}
+
+
+@dataclass(frozen=True)
+class WhichEvent(LiveEvent):
+    """A gesture too close between two candidates that both fit the program: the diver is asked
+    which one (nothing was fed; draw it again)."""
+
+    candidates: tuple[str, ...] = ()
+    tokens: tuple[tuple[str, ...], ...] = ()
+    reason: str = ""
+    kind: ClassVar[str] = "which"
+
+    def describe(self) -> str:
+        opts = " or ".join(f"{g} ({' '.join(t)})" for g, t in zip(self.candidates, self.tokens, strict=False))
+        return f"{self.t:8.2f} s  WHICH ONE? {opts}: draw it again"
+
+    def to_json(self) -> dict[str, Any]:
+        return {**super().to_json(), "candidates": list(self.candidates), "tokens": [list(t) for t in self.tokens],
+                "reason": self.reason}  # fmt: skip

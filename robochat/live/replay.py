@@ -15,6 +15,7 @@ from typing import Any
 from robochat.errors import DataFileError
 from robochat.gestures import GestureDatabase, Recognizer, Vocabulary, default_vocabulary
 from robochat.language import Profile
+from robochat.live.choice import GrammarChoice
 from robochat.live.dive import SessionResult, load_database, make_session
 from robochat.live.feedback import FeedbackEvent
 from robochat.live.journal import Journal, iter_inputs, read_journal
@@ -33,20 +34,27 @@ def replay(
     trace: str | Path | None = None,
     journal: str | Path | None = None,
     on_event: Callable[[FeedbackEvent], None] | None = None,
+    grammar: bool | None = None,
 ) -> SessionResult:
-    """Re-run a journal: its cards as counted, its gestures re-recognised (see the module docstring)."""
+    """Re-run a journal: its cards as counted, its gestures re-recognised (see the module docstring).
+
+    ``grammar``: grammar-aware choice (:mod:`.choice`); None does as the session did (its
+    journal header's ``grammar``; journals written before it did not use it)."""
     records = read_journal(path)
     head = records[0]
     db = load_database(database)
     vocab = vocabulary or default_vocabulary()
-    recognizer = Recognizer(db)
+    use_grammar = bool(head.get("grammar", False)) if grammar is None else bool(grammar)
+    chooser = GrammarChoice(db, vocab) if use_grammar else None
+    recognize = chooser.recognize if chooser is not None else Recognizer(db).recognize
     session = make_session(backend, profile=profile, trace=trace)
-    stream = TokenStream(session)
+    stream = TokenStream(session, chooser=chooser)
     jr = Journal(journal) if journal else None
     if on_event is not None:
         stream.subscribe(on_event)
     if jr is not None:
-        jr.header(**{k: v for k, v in head.items() if k not in ("type", "version")}, replay_of=str(path))
+        info = {k: v for k, v in head.items() if k not in ("type", "version", "grammar")}
+        jr.header(**info, grammar=use_grammar, replay_of=str(path))
         stream.subscribe(jr.event, first=True)
     started = time.perf_counter()
     t_end = 0.0
@@ -63,7 +71,7 @@ def replay(
             elif item.type == "gesture":
                 if item.observation is None:
                     raise DataFileError(f"the gesture at t={item.t} has no observation", path=str(path))
-                result = recognizer.recognize(item.observation)
+                result = recognize(item.observation)
                 tokens = tuple(vocab.tokens_for(result)) if result else ()
                 stream.gesture(item.t, float(rec.get("t_start", item.t)), item.observation, result, tokens)
             else:  # end

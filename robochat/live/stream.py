@@ -39,6 +39,7 @@ from robochat.interpreter import (
 )
 from robochat.language import Composer, Program, render_text
 from robochat.language.nodes import MacroDef
+from robochat.live.choice import GrammarChoice
 from robochat.live.feedback import (
     CardEvent,
     EStopEvent,
@@ -48,6 +49,7 @@ from robochat.live.feedback import (
     ProgramRefused,
     ResumeEvent,
     TokenEvent,
+    WhichEvent,
     topic,
 )
 
@@ -75,9 +77,16 @@ class TokenStream:
     """Feeds the composer and the robot from time-ordered inputs (see the module docstring)."""
 
     def __init__(
-        self, session: Session, *, composer: Composer | None = None, subscribers: Sequence[Subscriber] = ()
+        self,
+        session: Session,
+        *,
+        composer: Composer | None = None,
+        subscribers: Sequence[Subscriber] = (),
+        chooser: GrammarChoice | None = None,
     ) -> None:
         self.session = session
+        # A :class:`~.choice.GrammarChoice`: gestures are decided against the composer's state.
+        self.chooser = chooser
         # The session owns the macros; the composer reads them (a refused program leaves none).
         self.composer = composer or Composer(session.profile, source=session)
         self._subs: list[Subscriber] = list(subscribers)
@@ -122,19 +131,39 @@ class TokenStream:
             self._feed(t, [word], "card")
 
     def gesture(
-        self, t: float, t_start: float, observation: Observation, recognition: Recognition, tokens: Sequence[str]
+        self,
+        t: float,
+        t_start: float,
+        observation: Observation,
+        recognition: Recognition,
+        tokens: Sequence[str],
     ) -> None:
-        """A recognised (or rejected: falsy ``recognition``) gesture that ended at ``t``."""
+        """A recognised (or rejected: falsy ``recognition``) gesture that ended at ``t``.
+
+        With a ``chooser`` the recognition (a :class:`~.choice.Candidates`) is decided against
+        the composer's state first (grammar-aware choice); the choice goes into the event."""
         self.advance(t)
+        choice = None
+        if self.chooser is not None:
+            choice = self.chooser.choose(recognition, self.composer)
+            recognition = choice.recognition if choice.recognition is not None else recognition
+            tokens = choice.tokens
         rec = recognition.to_json()
-        ok = bool(recognition)
+        ok = bool(recognition) if choice is None else choice.recognition is not None
         reason = "" if ok else (recognition.reason or "no gesture")
+        if choice is not None:
+            rec["choice"] = choice.to_json()
+            if not ok and choice.action == "ask":
+                reason = choice.reason
         self._emit(
             GestureEvent(
                 t=t, t_start=t_start, gesture=recognition.gesture if ok else None, tokens=tuple(tokens) if ok else (),
                 reason=str(reason), recognition=rec, observation=observation,
             )
         )  # fmt: skip
+        if choice is not None and choice.action == "ask":
+            self._emit(WhichEvent(t=t, candidates=tuple(c[0] for c in choice.candidates),
+                                  tokens=tuple(c[1] for c in choice.candidates), reason=choice.reason))  # fmt: skip
         if ok and tokens:
             self._feed(t, [w.upper() for w in tokens], "gesture")
 
