@@ -39,7 +39,9 @@ __all__ = [
     "Traits",
     "draw_family_gesture",
     "draw_family_noise",
+    "family_biases",
     "family_of",
+    "family_traits",
     "family_samples",
     "generate_families",
 ]
@@ -103,6 +105,13 @@ def _base(rng: np.random.Generator) -> Traits:
         card_px=_u(rng, 40, 75),
         drift_px=_u(rng, 1, 12),
     )
+
+
+def family_traits(name: str, rng: np.random.Generator) -> Traits:
+    """A random diver of family ``name`` (one of :data:`FAMILIES`)."""
+    if name not in FAMILIES:
+        raise ValueError(f"unknown family {name!r}; expected one of {', '.join(FAMILIES)}")
+    return _family(name, rng)
 
 
 def _family(name: str, rng: np.random.Generator) -> Traits:
@@ -280,14 +289,24 @@ def _render(strokes: list[np.ndarray], tr: Traits, rng: np.random.Generator, *, 
     )
 
 
-def _biases(tr: Traits, rng: np.random.Generator) -> dict[str, np.ndarray]:
+def family_biases(tr: Traits, rng: np.random.Generator) -> dict[str, np.ndarray]:
     return {g: rng.normal(0, tr.vertex_bias, (len(p), 2)) for g, p in GESTURE_PATHS.items()}
 
 
 def draw_family_gesture(
-    gesture: str, tr: Traits, rng: np.random.Generator, bias: np.ndarray | None = None, *, handedness: str | None = None
+    gesture: str,
+    tr: Traits,
+    rng: np.random.Generator,
+    bias: np.ndarray | None = None,
+    *,
+    handedness: str | None = None,
+    rotation_deg: float | None = None,
 ) -> Observation:
-    """One gesture by a diver with traits ``tr`` (``bias``: the diver's vertex bias for it)."""
+    """One gesture by a diver with traits ``tr`` (``bias``: the diver's vertex bias for it).
+
+    ``rotation_deg`` (counter-clockwise as displayed) fixes the orientation instead of a random
+    one: the issue's path turned by it, after the mirror image of a right-handed half arrow
+    (which then points the other way, as in :mod:`robochat.gestures.simulate`)."""
     v = np.asarray(GESTURE_PATHS[gesture], dtype=float).copy()
     if bias is not None:
         v = v + bias
@@ -301,7 +320,8 @@ def draw_family_gesture(
         v = v[::-1]
     v = v @ np.array([[tr.aspect, tr.slant], [0.0, 1.0 / tr.aspect]]).T
     v = v + rng.normal(0, tr.vertex_jitter, v.shape)
-    v = v @ _rot(rng.uniform(0, 2 * math.pi)).T
+    turn = rng.uniform(0, 2 * math.pi)
+    v = v @ _rot(turn if rotation_deg is None else math.radians(rotation_deg)).T
     return _render(_corners(v, tr, rng), tr, rng, pauses=True)
 
 
@@ -361,7 +381,7 @@ def family_samples(
         for d in range(divers):
             rng = np.random.default_rng([seed, FAMILIES.index(fam), d])
             tr = _family(fam, rng)
-            bias = _biases(tr, rng)
+            bias = family_biases(tr, rng)
             user = f"{fam}-{d + 1:02d}"
             for g in GESTURE_PATHS:
                 for n in range(per_gesture):

@@ -1,0 +1,211 @@
+"""Whole programs dictated with cards and gestures by divers the database never saw (issue 11 item 4).
+
+    python benchmarks/programs.py [--db DB.json] [--divers 4] [--write]
+
+For each held-out diver and each script below, a session journal is written: the cards as
+counted, the gestures as observations drawn by that diver (families of
+``robochat.gestures.families.TEST_FAMILIES``, which no training used, seed 2; and the old
+simulator's divers of seed 3). Each journal is replayed (``robochat.live.replay``, as
+``robochat replay J --trace T``) with and without grammar-aware choice. A program counts when
+its trace holds exactly the intended actions and parameters: those of the same program shown
+on cards alone.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from _machine import machine  # noqa: E402
+from _report import markdown_table, write_section  # noqa: E402
+
+from robochat.gestures import default_database  # noqa: E402
+from robochat.gestures.database import GestureDatabase  # noqa: E402
+from robochat.gestures.families import (  # noqa: E402
+    FAMILY_NOISE,
+    TEST_FAMILIES,
+    draw_family_gesture,
+    draw_family_noise,
+    family_biases,
+    family_traits,
+)
+from robochat.gestures.observation import Observation  # noqa: E402
+from robochat.gestures.simulate import SimulatedDiver, simulate, simulate_noise  # noqa: E402
+from robochat.interpreter.trace import read_trace  # noqa: E402
+from robochat.live.feedback import CardEvent, GestureEvent  # noqa: E402
+from robochat.live.journal import Journal  # noqa: E402
+from robochat.live.replay import replay  # noqa: E402
+
+# (name, steps, intended program). A step is a card word, or ("gesture", name, options), or
+# ("noise",). Half arrows: (handedness, orientation of the shaft in degrees).
+SCRIPTS: tuple[tuple[str, tuple[object, ...], str], ...] = (
+    ("Fig. 1, the 2 drawn", ("4", "REPEAT", "9", "0", "ANGLE", ("gesture", "two"), "DURATION", "TURN_LEFT",
+                             "MOVE_FORWARD", "END", "EXECUTE"),
+     "4 REPEAT 9 0 ANGLE 2 DURATION TURN_LEFT MOVE_FORWARD END EXECUTE"),
+    ("5 REPEAT, the 5 drawn", (("gesture", "five"), "REPEAT", "HOVER", "MOVE_FORWARD", "END", "EXECUTE"),
+     "5 REPEAT HOVER MOVE_FORWARD END EXECUTE"),
+    ("DELETE hourglass corrects a card", ("3", "REPEAT", "MOVE_FORWARD", "TURN_RIGHT", ("gesture", "hourglass"),
+                                          "HOVER", "END", "EXECUTE"),
+     "3 REPEAT MOVE_FORWARD HOVER END EXECUTE"),
+    ("a stray non-gesture between cards", ("2", "DURATION", "HOVER", ("noise",), "MOVE_FORWARD", "EXECUTE"),
+     "2 DURATION HOVER MOVE_FORWARD EXECUTE"),
+    ("a left turn from a half arrow", (("gesture", "half_arrow", ("left", 90.0)), "MOVE_FORWARD", "EXECUTE"),
+     "9 0 ANGLE TURN_LEFT MOVE_FORWARD EXECUTE"),
+    ("a right turn from a half arrow", ("MOVE_FORWARD", ("gesture", "half_arrow", ("right", 45.0)), "EXECUTE"),
+     "MOVE_FORWARD 4 5 ANGLE TURN_RIGHT EXECUTE"),
+    ("2 5 drawn as a duration", (("gesture", "two"), ("gesture", "five"), "DURATION", "HOVER", "EXECUTE"),
+     "2 5 DURATION HOVER EXECUTE"),
+)  # fmt: skip
+
+Drawer = Callable[[str, object, float], Observation]  # (gesture or "_noise", options, t0) -> observation
+
+
+def family_drawer(family: str, seed: int) -> Drawer:
+    rng = np.random.default_rng([seed, sum(map(ord, family))])
+    tr = family_traits(family, rng)
+    bias = family_biases(tr, rng)
+    count = [0]
+
+    def draw(what: str, opts: object, t0: float) -> Observation:
+        if what == "_noise":
+            count[0] += 1
+            obs = draw_family_noise(FAMILY_NOISE[count[0] % len(FAMILY_NOISE)], tr, rng)
+        elif what == "half_arrow":
+            hand, orient = opts  # type: ignore[misc]
+            rot = float(orient) - (180.0 if hand == "right" else 0.0)
+            obs = draw_family_gesture(what, tr, rng, bias[what], handedness=hand, rotation_deg=rot)
+        else:
+            obs = draw_family_gesture(what, tr, rng, bias[what])
+        return Observation(points=obs.points + np.array([t0, 0, 0, 0]), side=obs.side)
+
+    return draw
+
+
+def classic_drawer(index: int, seed: int) -> Drawer:
+    rng = np.random.default_rng([seed, index])
+    diver = SimulatedDiver.random(rng, f"diver{index}")
+
+    def draw(what: str, opts: object, t0: float) -> Observation:
+        if what == "_noise":
+            return simulate_noise(rng, diver, t0=t0).observation
+        if what == "half_arrow":
+            hand, orient = opts  # type: ignore[misc]
+            rot = float(orient) - (180.0 if hand == "right" else 0.0)
+            return simulate(what, rng, diver, handedness=hand, rotation_deg=rot, t0=t0).observation
+        return simulate(what, rng, diver, t0=t0).observation
+
+    return draw
+
+
+def write_journal(path: Path, steps: tuple[object, ...], draw: Drawer | None) -> None:
+    """A journal of ``steps``; with ``draw`` None, gestures are shown as the cards they mean."""
+    t = 0.0
+    with Journal(path) as jr:
+        jr.header(source="benchmarks/programs.py")
+        for step in steps:
+            if isinstance(step, str):
+                t += 1.0
+                jr.event(CardEvent(t=t, token=step, since=t - 0.3))
+                continue
+            kind, *rest = step  # type: ignore[misc]
+            if draw is None:
+                if kind == "noise":
+                    continue
+                name = rest[0]
+                words = {"two": ["2"], "five": ["5"], "hourglass": ["DELETE"]}.get(name)
+                if words is None:
+                    hand, orient = rest[1]
+                    words = [*str(int(orient)), "ANGLE", "TURN_LEFT" if hand == "left" else "TURN_RIGHT"]
+                for w in words:
+                    t += 1.0
+                    jr.event(CardEvent(t=t, token=w, since=t - 0.3))
+                continue
+            obs = draw("_noise" if kind == "noise" else rest[0], rest[1] if len(rest) > 1 else None, t + 1.0)
+            t_end = float(obs.points[:, 0].max())
+            jr.event(GestureEvent(t=t_end, t_start=t + 1.0, observation=obs))
+            t = t_end
+        jr.write({"type": "end", "t": t + 1.0, "frames": 0})
+
+
+def _actions(trace: Path) -> list[tuple[str, tuple[tuple[str, float], ...]]]:
+    out = []
+    for rec in read_trace(trace):
+        if "action" in rec:
+            params = rec.get("params") or {}
+            out.append((str(rec["action"]), tuple(sorted((k, round(float(v), 6)) for k, v in params.items()))))
+    return out
+
+
+def run(db: GestureDatabase, divers: int) -> dict[str, dict[str, int]]:
+    drawers: list[tuple[str, Drawer]] = []
+    for fam in TEST_FAMILIES:
+        for k in range(divers):
+            drawers.append(("test families", family_drawer(fam, 100 + k)))
+    for k in range(divers):
+        drawers.append(("old simulator", classic_drawer(k, 3)))
+    tally: dict[str, dict[str, int]] = {}
+    with tempfile.TemporaryDirectory(prefix="robochat-programs-") as tmp:
+        root = Path(tmp)
+        wanted: dict[str, list[tuple[str, tuple[tuple[str, float], ...]]]] = {}
+        for name, steps, _text in SCRIPTS:
+            write_journal(root / "cards.jsonl", steps, None)
+            replay(root / "cards.jsonl", database=db, trace=root / "cards.trace", grammar=False)
+            wanted[name] = _actions(root / "cards.trace")
+        for pop, draw in drawers:
+            for name, steps, _text in SCRIPTS:
+                write_journal(root / "j.jsonl", steps, draw)
+                for mode in (False, True):
+                    replay(root / "j.jsonl", database=db, trace=root / "t.jsonl", grammar=mode)
+                    got = _actions(root / "t.jsonl")
+                    key = f"{pop}|{'grammar' if mode else 'plain'}"
+                    row = tally.setdefault(key, {"n": 0, "ok": 0})
+                    row["n"] += 1
+                    row["ok"] += got == wanted[name]
+                    per = tally.setdefault(f"{name}|{'grammar' if mode else 'plain'}", {"n": 0, "ok": 0})
+                    per["n"] += 1
+                    per["ok"] += got == wanted[name]
+    return tally
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--db", help="database (default: the shipped one)")
+    ap.add_argument("--divers", type=int, default=4, help="divers per test family (and of the old simulator)")
+    ap.add_argument("--write", action="store_true", help="write the table into docs/performance.md")
+    args = ap.parse_args(argv)
+    db = GestureDatabase.load(args.db) if args.db else default_database()
+    tally = run(db, args.divers)
+    rows = []
+    for label in ["test families", "old simulator"] + [name for name, _s, _t in SCRIPTS]:
+        a, b = tally.get(f"{label}|plain"), tally.get(f"{label}|grammar")
+        if a and b:
+            rows.append([label, a["n"], f"{100 * a['ok'] / a['n']:.1f} %", f"{100 * b['ok'] / b['n']:.1f} %"])
+    n = sum(tally[f"{p}|plain"]["n"] for p in ("test families", "old simulator"))
+    ok = [sum(tally[f"{p}|{m}"]["ok"] for p in ("test families", "old simulator")) for m in ("plain", "grammar")]
+    rows.insert(2, ["all", n, f"{100 * ok[0] / n:.1f} %", f"{100 * ok[1] / n:.1f} %"])
+    body = markdown_table(["programs dictated by", "programs", "run exactly as meant", "with grammar-aware choice"],
+                          rows)  # fmt: skip
+    body += "\n\nScripts: " + "; ".join(f"{name} (`{text}`)" for name, _s, text in SCRIPTS) + "."
+    print(f"Machine: {machine()}\n\n{body}")
+    if args.write:
+        write_section(
+            "programs",
+            "Whole programs dictated by divers the database never saw",
+            command="python benchmarks/programs.py --write",
+            machine=machine(),
+            body=body,
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
