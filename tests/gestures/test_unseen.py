@@ -227,3 +227,29 @@ def test_enrol_rejects_unusable_samples(base: GestureDatabase) -> None:
     with pytest.raises(InputError, match="only non-gestures"):
         enrol(base, [("_noise", "s.csv", still)])
     assert math.isfinite(replace(base).threshold)
+
+
+def test_training_the_default_says_when_the_pen_strokes_are_missing(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from robochat.errors import SourceError
+    from robochat.gestures import train_default
+    from robochat.gestures.wide import load_pen
+
+    monkeypatch.setenv("ROBOCHAT_DATASETS", str(tmp_path))
+    with pytest.raises(SourceError, match="dollar1-unistroke"):
+        load_pen(("s01",))
+    monkeypatch.setattr(train_default, "sim_training_samples", lambda: [])
+    assert train_default.main(["--out", str(tmp_path / "db.json")]) == 2
+    assert not (tmp_path / "db.json").exists()
+
+
+def test_the_shipped_database_says_what_it_was_trained_on() -> None:
+    from robochat.gestures import default_database
+
+    meta = default_database().meta
+    assert meta["trained_from"] == "robochat.gestures.wide"
+    assert meta["pen"]["subjects"] == ["s01", "s02", "s03", "s04"] and "Wobbrock" in meta["pen"]["source"]
+    calib = meta["calibration"]
+    assert calib["cost"] in [p["cost"] for p in calib["curve"]]
+    assert set(calib["folds"]) >= {"classic", "s01", "rhythm"} and not set(calib["folds"]) & set(TEST_FAMILIES)
