@@ -77,9 +77,10 @@ def _best_window(rec: Recognizer, obs: Observation, source: str) -> tuple[Prepar
 def _frame(p: Prepared, gesture: str, db: GestureDatabase) -> tuple[float, bool]:
     """The new reference's frame in the gesture's canonical frame, as training computes it."""
     from robochat.gestures import train
+    from robochat.gestures.shapes import GESTURE_PATHS
 
-    tpl = train._template(gesture, train._templates(), db.config)
-    return train._frame(p, tpl, db.config)
+    tpl = train._template(gesture, GESTURE_PATHS, db.config)  # noqa: SLF001 - training's own frame
+    return train._frame(p, tpl, db.config)  # noqa: SLF001
 
 
 def enrol(base: GestureDatabase, samples: Sequence[EnrolSample], *, diver: str = "") -> GestureDatabase:

@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from robochat.gestures.observation import Observation, Sample, write_csv
-from robochat.gestures.simulate import GESTURE_PATHS
+from robochat.gestures.shapes import GESTURE_PATHS
 
 __all__ = [
     "FAMILIES",
