@@ -25,7 +25,7 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from _machine import machine  # noqa: E402
-from _report import markdown_table, write_section  # noqa: E402
+from _report import add_write_option, invocation, markdown_table, write_section  # noqa: E402
 
 from robochat.errors import SourceError  # noqa: E402
 from robochat.gestures import Recognizer, default_database  # noqa: E402
@@ -104,7 +104,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--per-gesture", type=int, default=2)
     ap.add_argument("--trials", type=int, default=3)
     ap.add_argument("--no-pen", action="store_true", help="leave out the $1 subjects")
-    ap.add_argument("--write", action="store_true", help="write the table into docs/performance.md")
+    add_write_option(ap)
     args = ap.parse_args(argv)
     db = GestureDatabase.load(args.db) if args.db else default_database()
     res = run(db, args.per_gesture, args.trials, pen=not args.no_pen)
@@ -146,7 +146,7 @@ def main(argv: list[str] | None = None) -> int:
         write_section(
             "enrolment",
             "Enrolment: one diver, two samples per gesture",
-            command="python benchmarks/enrolment.py --write",
+            command=invocation(argv),
             machine=machine(),
             body=body,
         )

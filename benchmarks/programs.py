@@ -26,7 +26,7 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from _machine import machine  # noqa: E402
-from _report import markdown_table, write_section  # noqa: E402
+from _report import add_write_option, invocation, markdown_table, write_section  # noqa: E402
 
 from robochat.gestures import default_database  # noqa: E402
 from robochat.gestures.database import GestureDatabase  # noqa: E402
@@ -180,7 +180,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--db", help="database (default: the shipped one)")
     ap.add_argument("--divers", type=int, default=4, help="divers per test family (and of the old simulator)")
-    ap.add_argument("--write", action="store_true", help="write the table into docs/performance.md")
+    add_write_option(ap)
     args = ap.parse_args(argv)
     db = GestureDatabase.load(args.db) if args.db else default_database()
     tally = run(db, args.divers)
@@ -200,7 +200,7 @@ def main(argv: list[str] | None = None) -> int:
         write_section(
             "programs",
             "Whole programs dictated by divers the database never saw",
-            command="python benchmarks/programs.py --write",
+            command=invocation(argv),
             machine=machine(),
             body=body,
         )

@@ -30,7 +30,7 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from _machine import machine  # noqa: E402
-from _report import markdown_table, write_section  # noqa: E402
+from _report import add_write_option, invocation, markdown_table, write_section  # noqa: E402
 
 from robochat.errors import SourceError  # noqa: E402
 from robochat.gestures import default_database, iter_dataset  # noqa: E402
@@ -71,7 +71,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--db", help="database (default: the shipped one)")
     ap.add_argument("--json", help="write the numbers here")
     ap.add_argument("--no-pen", action="store_true")
-    ap.add_argument("--write", action="store_true", help="write the tables into docs/performance.md")
+    add_write_option(ap)
     args = ap.parse_args(argv)
     db = GestureDatabase.load(args.db) if args.db else default_database()
     scores = test_scores(db, pen=not args.no_pen)
@@ -130,7 +130,7 @@ def main(argv: list[str] | None = None) -> int:
         write_section(
             "unseen_divers",
             "Gestures on divers and people the training never saw",
-            command="python benchmarks/unseen_divers.py --write",
+            command=invocation(argv),
             machine=machine(),
             body=body,
         )
