@@ -18,7 +18,7 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import IO, Any
 
-from robochat.errors import DataFileError
+from robochat.errors import DataFileError, SourceError
 from robochat.fileio import read_text
 from robochat.jsonl import JsonLinesWriter
 from robochat.live.feedback import FeedbackEvent, observation_from_json, to_json
@@ -130,6 +130,15 @@ class Journal(JsonLinesWriter):
 
     def __init__(self, target: str | Path | IO[str]) -> None:
         super().__init__(target, what="the journal", compact=True)
+
+    def write(self, record: dict[str, Any]) -> None:
+        """Write one record; a failed write (a full disk) is the project's I/O error naming the
+        journal, so ``watch`` and ``replay`` report it (exit 2) instead of a traceback."""
+        try:
+            super().write(record)
+        except OSError as exc:
+            where = self.path or "the journal"
+            raise SourceError(f"{where}: cannot write the journal ({exc.strerror or exc})") from exc
 
     def header(self, **info: Any) -> None:
         self.write({"type": "session", "version": JOURNAL_VERSION, **info})

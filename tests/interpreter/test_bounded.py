@@ -5,7 +5,10 @@ from __future__ import annotations
 
 import subprocess
 import sys
-import time
+import threading
+import tracemalloc
+from collections.abc import Callable
+from typing import Any
 
 import pytest
 from hypothesis import given, settings
@@ -17,6 +20,28 @@ from robochat.interpreter.plan import state_after
 from robochat.language import default_profile, parse, parse_program
 from robochat.language.nodes import Action, MacroDef, Program, Repeat, Reset, RunMacro, SetParam
 from robochat.testing import programs
+
+
+def _finishes(fn: Callable[[], Any], within: float = 60.0) -> Any:
+    """``fn()``, asserting it returns at all: a hang guard, not a speed test (the machine is
+    shared and noisy; what these tests guard against took minutes to forever before the fix)."""
+    out: list[Any] = []
+    err: list[BaseException] = []
+
+    def target() -> None:
+        try:
+            out.append(fn())
+        except BaseException as exc:  # re-raised on the test's thread
+            err.append(exc)
+
+    worker = threading.Thread(target=target, daemon=True)
+    worker.start()
+    worker.join(within)
+    assert not worker.is_alive(), f"still running after {within} s: it hangs"
+    if err:
+        raise err[0]
+    return out[0]
+
 
 CHAIN = ["1 MACRO {bottom} END"] + [f"{k} MACRO " + f"{k - 1} RUN " * 30 + "END" for k in range(2, 8)]
 
@@ -31,27 +56,35 @@ def test_seven_macros_running_each_other_30_times_plan_at_once(bottom: str) -> N
     *defs, last = _chain(bottom)
     for d in defs:
         s.run(d)
-    t0 = time.perf_counter()
     if bottom == "TAKE_PICTURE":  # 30**6 actions: refused at the action past the limit
         with pytest.raises(EnvelopeError) as info:
-            s.plan(last)
+            _finishes(lambda: s.plan(last))
         assert info.value.limit == "max_actions" and info.value.value == 1_000_001
         assert info.value.token == "7 RUN" and "729,000,000 actions" in str(info.value)
-    else:  # no action at all: it plans to nothing, and the parameters it sets persist
-        r = s.run(last)
+    else:  # no action at all: it plans to nothing (minutes before the fix), and the parameters persist
+        r = _finishes(lambda: s.run(last))
         assert r.ok and r.n_done == 0
         assert s.params["SPEED"] == 1.0 or s.params["DURATION"] == 2.0
-    assert time.perf_counter() - t0 < 5.0  # minutes before the fix; a generous bound
 
 
 def test_the_action_limit_is_found_without_expanding_up_to_it() -> None:
     prof = default_profile()
     text = "1 0 0 REPEAT 1 0 0 REPEAT 1 0 0 REPEAT 1 0 0 REPEAT 1 0 0 REPEAT 2 DURATION HOVER END END END END END"
     program = parse_program(text)
-    t0 = time.perf_counter()
-    with pytest.raises(EnvelopeError) as info:
-        plan_program(program, profile=prof)
-    assert time.perf_counter() - t0 < 1.0  # the million actions before it are not planned
+    reference = parse_program("1 0 0 REPEAT 1 0 0 REPEAT 0 POINT 1 DURATION HOVER END END")  # 10,000 actions
+    tracemalloc.start()
+    try:
+        plan_program(reference, profile=prof)
+        _, planned_10k = tracemalloc.get_traced_memory()
+        tracemalloc.reset_peak()
+        with pytest.raises(EnvelopeError) as info:
+            plan_program(program, profile=prof)
+        _, refused = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    # the million actions before it are not planned: less memory than a plan of 10,000 (memory,
+    # not time, so the check holds on a loaded machine)
+    assert refused < planned_10k / 10
     assert info.value.limit == "max_actions" and info.value.column == text.index("HOVER") + 1
 
 
@@ -65,16 +98,21 @@ def test_inside_an_earlier_macro_the_limit_points_at_the_run() -> None:
 
 ISSUE_2 = "100 REPEAT " * 5 + "RESET " + "END " * 5 + "5 DURATION MOVE_FORWARD MOVE_FORWARD"
 
+# The e-stop is pulled once the first MOVE_FORWARD has started (10 s of wall time for both): it
+# always lands mid-run, however loaded the machine, unlike a timer racing the program.
 _STOPPED_RUN = f"""
 import sys, threading
 from robochat.interpreter import FailingBackend, Session, SimRobot
+from robochat.interpreter.events import ActionStarted
 kind = sys.argv[1]
 if kind == "failed":
     s = Session(FailingBackend(fail_at=2))
     r = s.run({ISSUE_2!r})
 else:
-    s = Session(SimRobot(realtime=True, time_scale=50.0))
-    threading.Timer(0.15, s.estop.trigger, ("test",)).start()
+    def pull(ev):
+        if isinstance(ev, ActionStarted):
+            threading.Timer(0.05, s.estop.trigger, ("test",)).start()
+    s = Session(SimRobot(realtime=True), subscribers=(pull,))
     r = s.run({ISSUE_2!r})
 print(r.status, s.params["DURATION"])
 """
@@ -91,9 +129,7 @@ def test_a_stop_or_failure_ends_the_process_at_once_whatever_the_program(kind: s
 
 def test_state_after_a_huge_program_takes_no_time() -> None:
     plan = plan_program(parse_program(ISSUE_2))
-    t0 = time.perf_counter()
-    params, _ = state_after(plan, 1)
-    assert time.perf_counter() - t0 < 0.5
+    params, _ = _finishes(lambda: state_after(plan, 1))  # 10**10 RESETs replayed before the fix
     assert params["DURATION"] == 5.0
 
 
@@ -180,6 +216,4 @@ def test_script_of_the_chain_is_checked_ok_and_planned_quickly(tmp_path) -> None
     f = tmp_path / "chain.rc"
     f.write_text(" EXECUTE\n".join(_chain("TAKE_PICTURE")) + "\n")
     assert len(parse(f.read_text()).programs) == 8
-    t0 = time.perf_counter()
-    assert main(["plan", "--totals", str(f)]) == 1
-    assert time.perf_counter() - t0 < 5.0
+    assert _finishes(lambda: main(["plan", "--totals", str(f)])) == 1

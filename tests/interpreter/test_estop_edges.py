@@ -125,11 +125,13 @@ def test_a_time_scale_that_means_nothing_is_a_usage_error(tmp_path: Path, argv: 
 
 
 def test_a_time_scale_is_honoured_with_the_realtime_simulator(tmp_path: Path) -> None:
+    # 20 minutes of robot time at 1000 x: about a second; ignored, it would run for 20 minutes,
+    # far past the generous hang guard (no speed asserted: the machine is noisy)
     f = tmp_path / "p.rc"
-    f.write_text("2 DURATION HOVER\n")
-    t0 = time.perf_counter()
-    assert main(["run", str(f), "--realtime", "--time-scale", "20", "--quiet"]) == 0
-    assert time.perf_counter() - t0 < 1.9  # 0.1 s, not 2 s
+    f.write_text("6 0 0 DURATION HOVER HOVER\n")
+    cmd = [sys.executable, "-m", "robochat", "run", str(f), "--realtime", "--time-scale", "1000", "--quiet"]
+    out = subprocess.run(cmd, capture_output=True, text=True, timeout=120, cwd=ROOT)
+    assert out.returncode == 0, out.stderr
 
 
 @pytest.mark.parametrize("fps", ["nan", "-5", "0", "inf", "fast"])

@@ -106,11 +106,12 @@ def test_estop_during_repeat_in_realtime_aborts_it(tmp_path) -> None:
     events = []
     s = Session(sim, trace=tmp_path / "t.jsonl", subscribers=(events.append,))
     ex = s.run_async("1 0 0 REPEAT 0 POINT 2 DURATION HOVER END")  # 20 s if not stopped
-    time.sleep(0.3)
-    t = time.monotonic()
+    deadline = time.monotonic() + 30  # the first HOVER is done (a sleep raced a loaded machine)
+    while not any(isinstance(e, ActionFinished) for e in events) and time.monotonic() < deadline:
+        time.sleep(0.005)
     s.estop.trigger("test")
-    result = ex.wait(5)
-    assert result is not None and time.monotonic() - t < 2.0  # loose: the benchmark has the figure
+    result = ex.wait(30)  # a hang guard: the latency is the benchmark's (never a speed in a test)
+    assert result is not None
     assert result.status == "estopped" and 0 < result.n_done < 100 and result.cut
     assert isinstance(result.error, EmergencyStopped)
     assert isinstance(events[-1], ProgramEmergencyStopped) and events[-1].reason == "test"

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import time
+import threading
 
 import numpy as np
 import pytest
@@ -113,8 +113,12 @@ def test_cards_and_a_slow_gesture_are_merged_in_source_time_order() -> None:
     o, f = deck.origin, deck.free
     four, repeat = deck.marker_for("4"), deck.marker_for("REPEAT")
 
+    release = threading.Event()
+    recognised: list[str] = []
+
     def slow(obs: Observation) -> Recognition:
-        time.sleep(0.3)  # far slower than the frames arrive
+        release.wait(30)  # busy until the frame loop is over: far slower than the frames arrive
+        recognised.append("two")
         return Recognition("two")
 
     stream = TokenStream(Session())
@@ -123,10 +127,10 @@ def test_cards_and_a_slow_gesture_are_merged_in_source_time_order() -> None:
     frames += [_det((14 + i) / 15, o, f) for i in range(15)]  # a gesture, 1 s
     # REPEAT is raised 0.2 s after the gesture cards go down: counted before the capture closes.
     frames += [_det((29 + i) / 15) for i in range(3)] + [_det((32 + i) / 15, repeat) for i in range(12)]
-    t0 = time.perf_counter()
     for d in frames:
         front.process_detections(d)
-    assert time.perf_counter() - t0 < 0.3  # the frame loop did not wait for the recognizer
+    assert recognised == []  # the frame loop went on while the recognizer was busy: it never waited
+    release.set()
     front.close()
     tokens = [e.token for e in stream.events if e.kind == "token"]
     assert tokens == ["4", "2", "REPEAT"]

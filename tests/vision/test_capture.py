@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import threading
-import time
 
 import numpy as np
 
@@ -63,18 +62,18 @@ def test_source_end_closes_an_open_capture_and_abort_drops_it() -> None:
 
 def test_recognition_runs_off_the_calling_thread_in_submission_order() -> None:
     threads = []
+    release = threading.Event()
 
     def slow(obs):
         threads.append(threading.current_thread().name)
-        time.sleep(0.02)
+        release.wait(30)
         return float(obs.points[0, 0])
 
     from robochat.gestures.observation import Observation
 
     with RecognitionWorker(slow) as w:
-        t0 = time.perf_counter()
         futs = [w.submit(Observation(points=np.array([[k, 0, 0, 0]], float))) for k in range(3)]
-        submitted = time.perf_counter() - t0
+        assert not any(f.done() for f in futs)  # submit returned while the recognizer is busy: no wait
+        release.set()
         assert [f.result() for f in futs] == [0.0, 1.0, 2.0]
-    assert submitted < 0.02 * 3  # submit returns at once: the frame loop never waits
     assert all(n.startswith("robochat-recognize") for n in threads)
