@@ -233,7 +233,7 @@ def write_families(rows: Sequence[dict[str, Any]], args: argparse.Namespace, arg
         )
         if family == "sim":
             intro += (" Simulated divers: 6 divers x 6 gestures x 10 samples and 5 non-gestures each; the shipped "
-                      "database is evaluated on a seed it was not trained on.")  # fmt: skip
+                      "database is evaluated on the divers of seed 1000.")  # fmt: skip
         body = f"{intro}\n\n{pivot(mine, labels)}\n\nEvery row of the run:\n\n{table(mine)}"
         path = write_section(f"gesture_accuracy-{family}", f"Gesture accuracy: {title}", command=invocation(argv),
                              machine=machine(), body=body)  # fmt: skip

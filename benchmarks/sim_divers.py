@@ -121,7 +121,8 @@ def main(argv: list[str] | None = None) -> int:
         Path(args.json).write_text(json.dumps({"machine": machine(), "rows": rows}, indent=1) + "\n")
     if args.write:
         body = "\n".join([
-            "The shipped default database (trained on seed 0) on unseen simulated divers: each seed is "
+            f"{'The shipped default database' if not args.db else f'The database `{args.db}`'} on simulated "
+            "divers of the seeds below: each seed is "
             "`generate_dataset(DIR, seed=S, noise_per_user=10)`, 6 divers, 360 gestures and 60 non-gestures. "
             "One seed by hand: `robochat gestures eval DIR --json`.\n",
             table, "\nPooled by threes:\n", pooled_table, "\n" + ceiling + " (Each gesture's threshold set in "

@@ -19,6 +19,7 @@ from typing import Any
 
 from robochat._progress import elapsed
 from robochat.cli._logging import show_progress
+from robochat.cli._values import positive
 from robochat.errors import SourceError
 
 __all__ = ["add_gesture_command", "gesture_subparsers", "register"]
@@ -90,6 +91,28 @@ def _cmd_train(args: argparse.Namespace) -> int:
     )
     for d in db.decisions:
         print(f"  {d.gesture}: variant {d.variant} {d.action} (vs {d.other})")
+    return 0
+
+
+def _cmd_enrol(args: argparse.Namespace) -> int:
+    import time
+
+    from robochat.gestures.enrol import enrol, read_enrolment
+
+    base = _database(args.db)
+    samples = read_enrolment(args.dir)
+    t0 = time.perf_counter()
+    db = enrol(base, samples, diver=Path(args.dir).name)
+    db.save(args.out)
+    info = db.meta["enrolment"]
+    print(
+        f"enrolled {info['added']} samples of {', '.join(info['samples'])} "
+        f"({info['noise']} non-gestures) into {args.db or 'the shipped database'} "
+        f"in {time.perf_counter() - t0:.1f} s; wrote {args.out}"
+    )
+    for g, t in info["thresholds"].items():
+        if t.get("threshold") != t.get("base"):
+            print(f"  {g}: threshold {t['base']} -> {t['threshold']}")
     return 0
 
 
@@ -249,6 +272,12 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     _progress_flag(p)
     p.set_defaults(func=_cmd_train)
 
+    p = add_gesture_command("enrol", "adapt a database to one diver from 1-3 samples per gesture")
+    p.add_argument("dir", metavar="DIR", help="one diver's <DIR>/<gesture>/<sample>.csv (_noise: non-gestures)")
+    p.add_argument("--out", required=True, metavar="DB.json", help="database file to write")
+    p.add_argument("--db", metavar="BASE.json", help="base database (default: the shipped one)")
+    p.set_defaults(func=_cmd_enrol)
+
     p = add_gesture_command("recognize", "recognise one observation CSV (t,marker,x,y)")
     p.add_argument("file", metavar="FILE.csv")
     p.add_argument("--db", metavar="DB.json", help="database (default: the shipped one)")
@@ -289,6 +318,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = isub.add_parser("midair-json", help="mid-air JSON trajectories (strokes of {x, y, z, t})")
     p.add_argument("src", metavar="SRC", help="a JSON file, a folder or a .tar.xz archive")
     p.add_argument("out", metavar="OUT", help="dataset folder to write")
-    p.add_argument("--scale", type=float, default=None, help="multiply x and y (default: metres to mm)")
+    p.add_argument("--scale", type=positive("scale factor"), default=None,
+                   help="multiply x and y (default: metres to mm)")  # fmt: skip
     p.add_argument("--joint", default="Palm", help="joint of SHREC-style files (paths.<joint>)")
     p.set_defaults(func=_cmd_import_midair)
