@@ -10,6 +10,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+from tqdm import tqdm
+
 from robochat._progress import FrameProgress
 from robochat.cli._logging import add_quiet_option, show_progress
 from robochat.cli._values import distinct_outputs, non_negative, positive
@@ -53,7 +55,8 @@ def _printer(quiet: bool) -> Any:
 
     def show(ev: FeedbackEvent) -> None:
         if topic(ev) != "card" and not quiet:  # cards are echoed by their token line
-            print(describe(ev), flush=True)
+            tqdm.write(describe(ev))  # above the progress bar, which is redrawn below it
+            sys.stdout.flush()
 
     return show
 
