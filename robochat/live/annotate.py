@@ -76,18 +76,22 @@ def _wrap(text: str, width: int, scale: float, lines: int, *, keep_tail: bool = 
     words = text.split()
     if keep_tail:
         words.reverse()
+
+    def shown(row: list[str]) -> str:  # widths are measured in reading order (glyph pairs differ)
+        return " ".join(row[::-1] if keep_tail else row)
+
     rows: list[list[str]] = [[]]
     for word in words:
-        if rows[-1] and _width(" ".join([*rows[-1], word]), scale) > width:
+        if rows[-1] and _width(shown([*rows[-1], word]), scale) > width:
             rows.append([])
         rows[-1].append(word)
     if len(rows) > lines:
         rows = rows[:lines]
         last = [*rows[-1], "..."]
-        while len(last) > 2 and _width(" ".join(last), scale) > width:
+        while len(last) > 2 and _width(shown(last), scale) > width:
             del last[-2]
         rows[-1] = last
-    out = [" ".join(row[::-1] if keep_tail else row) for row in rows]
+    out = [shown(row) for row in rows]
     return out[::-1] if keep_tail else out
 
 

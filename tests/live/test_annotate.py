@@ -7,7 +7,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-from hypothesis import given
+from hypothesis import example, given
 from hypothesis import strategies as st
 
 from robochat.interpreter import read_trace
@@ -40,6 +40,7 @@ words = st.lists(st.sampled_from(["4", "REPEAT", "MOVE_FORWARD", "TURN_LEFT", "9
 
 
 @given(words, st.integers(120, 640), st.booleans())
+@example(["4", "4", "4", "4", "4", "REPEAT", "ANGLE"], 148, True)  # "4 4" and "4 4" reversed differ by 1 px
 def test_wrapped_lines_fit_and_lose_nothing_that_fits(ws: list[str], width: int, tail: bool) -> None:
     text = " ".join(["program", "running:", *ws])
     lines = _wrap(text, width, SCALE, 2, keep_tail=tail)
