@@ -55,7 +55,8 @@ def _number(value: Any, what: str, *, positive: bool = False, signed: bool = Fal
     """A finite JSON number (not a boolean): > 0 when ``positive``, any sign when ``signed``,
     else >= 0."""
     if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise ValueError(f"{what} must be a finite number, got {str(value)[:40]}")
+        shown = repr(value) if isinstance(value, str) else str(value)  # "0.5" the text, not 0.5 the number
+        raise ValueError(f"{what} must be a finite number, got {shown[:40]}")
     if signed:
         return float(value)
     if value < 0 or (positive and value == 0):

@@ -89,3 +89,11 @@ def test_a_bad_field_is_a_data_file_error_naming_the_file(tmp_path: Path, name: 
 def test_the_shipped_database_still_loads() -> None:
     db = GestureDatabase.from_json(copy.deepcopy(VALID))
     assert db.references and db.threshold > 0
+
+
+def test_a_number_written_as_text_is_shown_quoted(tmp_path: Path) -> None:
+    # 'got 0.5' would read as a valid number: the user must see that the file holds the text "0.5"
+    f = tmp_path / "db.json"
+    f.write_text(json.dumps(_mutated(_set("max_ratio", "0.5"))))
+    with pytest.raises(DataFileError, match="got '0.5'"):
+        GestureDatabase.load(f)
