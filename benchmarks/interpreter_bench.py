@@ -9,7 +9,7 @@ on a noisy machine.
 1. Dry-run throughput: a program that expands to 100,000 actions, planned, then run on the
    simulated-clock simulator (target >= 200,000 actions/s end to end).
 2. Plan time of a 10,000-token program.
-3. E-stop latency with the real-time simulator mid-action, >= 1000 triggers: trigger ->
+3. E-stop latency with the real-time simulator mid-action and a trace attached, >= 1000 triggers: trigger ->
    backend.stop() entered, and trigger -> perform() returned (targets: 1 ms and 20 ms p99).
 """
 
@@ -20,6 +20,7 @@ import dataclasses
 import random
 import statistics
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -145,9 +146,11 @@ class _TimedSim(SimRobot):
 
 def bench_estop(triggers: int) -> list[list[object]]:
     sim = _TimedSim()
-    session = Session(sim)
+    # with a trace attached, as on a dive: run() returns once the cut action is on disk
+    tmp = tempfile.TemporaryDirectory()
+    session = Session(sim, trace=Path(tmp.name) / "trace.jsonl")
     plan = session.plan("6 0 DURATION HOVER")  # a minute-long action: always mid-action
-    to_stop, to_return, peer = [], [], []
+    to_stop, to_return, to_result, peer = [], [], [], []
     rng = random.Random(1)
     for _ in range(triggers):
         sim.began.clear()
@@ -157,6 +160,7 @@ def bench_estop(triggers: int) -> list[list[object]]:
         t = time.perf_counter()
         session.estop.trigger("bench")
         res = ex.wait(5)
+        to_result.append(time.perf_counter() - t)
         assert res is not None and res.status == "estopped", res
         to_stop.append(sim.t_stop - t)
         to_return.append(sim.t_return - t)
@@ -178,16 +182,21 @@ def bench_estop(triggers: int) -> list[list[object]]:
         ev.set()
         th.join()
         peer.append(woke[0] - t)
-    print(f"e-stop latency, real-time simulator mid-action, {triggers} triggers:")
+    session.close()
+    tmp.cleanup()
+    print(f"e-stop latency, real-time simulator mid-action, trace attached, {triggers} triggers:")
     _row("trigger -> stop() entered", to_stop, "   (target p99 <= 1000 us)")
     _row("trigger -> perform() returned", to_return, "   (target p99 <= 20000 us)")
+    _row("trigger -> run() result in hand", to_result, "   (the cut action traced)")
     _row("peer: Event.set -> thread awake", peer, "")
     floor = f"`Event.set()` → waiting thread awake: p50 {pct(peer, 50) * 1e6:.0f} µs, p99 {pct(peer, 99) * 1e6:.0f} µs"
     return [
-        [f"e-stop trigger → `stop()` entered, real-time simulator mid-action, {triggers} triggers", _us(to_stop),
-         floor, f"{pct(to_stop, 99) / pct(peer, 99):.2f}", "p99 ≤ 1 ms"],
+        [f"e-stop trigger → `stop()` entered, real-time simulator mid-action, trace attached, {triggers} triggers",
+         _us(to_stop), floor, f"{pct(to_stop, 99) / pct(peer, 99):.2f}", "p99 ≤ 1 ms"],
         ["e-stop trigger → `perform()` returned", _us(to_return), floor, f"{pct(to_return, 99) / pct(peer, 99):.2f}",
          "p99 ≤ 20 ms"],
+        ["e-stop trigger → `run()` returned (the cut action in the trace)", _us(to_result), floor,
+         f"{pct(to_result, 99) / pct(peer, 99):.2f}", ""],
     ]  # fmt: skip
 
 
