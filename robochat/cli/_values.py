@@ -65,7 +65,14 @@ def distinct_outputs(inputs: dict[str, object], outputs: dict[str, object]) -> N
     another output: ``watch v.avi --journal v.avi`` would truncate the video."""
     seen: dict[tuple[int, int] | str, str] = {}
     for what, value in inputs.items():
-        if _is_file_name(value) and not os.path.isdir(str(value)):
+        if not _is_file_name(value):
+            continue
+        if os.path.isdir(str(value)):  # a folder of images: each of its files is an input
+            with os.scandir(str(value)) as entries:
+                for entry in entries:
+                    if entry.is_file():
+                        seen.setdefault(_key(entry.path), f"an image of {what} ({value})")
+        else:
             seen.setdefault(_key(str(value)), what)
     for what, value in outputs.items():
         if not _is_file_name(value):

@@ -1,4 +1,5 @@
-"""A journal on a full disk (issue 13 item 5): the project's I/O error, exit 2, no traceback."""
+"""Output files (issue 13 items 5, 8): a journal on a full disk is the project's I/O error (exit 2,
+no traceback); an output may not name an image of a folder source."""
 
 from __future__ import annotations
 
@@ -29,3 +30,15 @@ def test_replay_with_its_journal_on_a_full_disk_is_an_io_error(tmp_path: Path, c
     j.write_text("".join(json.dumps(r) + "\n" for r in recs))
     assert main(["replay", str(j), "--journal", "/dev/full", "--quiet"]) == 2
     assert "/dev/full: cannot write the journal" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("option", ["--journal", "--trace"])
+def test_an_output_may_not_name_an_image_of_the_source_folder(tmp_path: Path, option: str, capsys) -> None:  # type: ignore[no-untyped-def]
+    # issue 13 item 8 for a folder source: its images are inputs, like a video file
+    frames = tmp_path / "frames"
+    frames.mkdir()
+    cv2.imwrite(str(frames / "0001.png"), np.full((120, 160), 255, np.uint8))
+    before = (frames / "0001.png").read_bytes()
+    assert main(["watch", str(frames), option, str(frames / "0001.png"), "--quiet"]) == 2
+    assert "is also an image of the source" in capsys.readouterr().err
+    assert (frames / "0001.png").read_bytes() == before
