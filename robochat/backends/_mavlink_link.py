@@ -1,0 +1,320 @@
+"""The MAVLink link of :mod:`robochat.backends.mavlink`: the connection, its two threads, the
+vehicle's telemetry and clock, commands with their ACKs.
+
+* The receiver thread reads every message, keeps the latest telemetry and wakes waiters.
+* The sender thread streams MANUAL_CONTROL (the current sticks) at ``pilot_rate`` Hz and our
+  GCS HEARTBEAT at 1 Hz, both on the *vehicle's* clock: ArduSub times its failsafes on its own
+  clock (ref "Link basics": at 10x speed-up a 1 Hz wall-clock heartbeat tripped the GCS
+  failsafe), so a vehicle running faster than real time gets them faster too.
+* The vehicle clock is ``time_boot_ms`` of ATTITUDE, GLOBAL_POSITION_INT, LOCAL_POSITION_NED
+  and SYSTEM_TIME, extrapolated between messages at the measured rate (vehicle s per wall s).
+"""
+
+from __future__ import annotations
+
+import collections
+import logging
+import math
+import os
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from robochat.backends.frame import depth_from_relative_alt, wrap360
+
+os.environ.setdefault("MAVLINK20", "1")  # pymavlink speaks MAVLink 1 unless told (ref "Link basics")
+
+from pymavlink import mavutil  # noqa: E402
+
+__all__ = ["Link", "Telemetry", "VehicleClock", "command_name", "result_name"]
+
+_log = logging.getLogger("robochat.backends.mavlink")
+mavlink = mavutil.mavlink
+NEUTRAL = (0, 0, 500, 0)  # x, y, z, r: z is 0..1000 with 500 neutral (ref "Moving")
+_CLOCKED = {"ATTITUDE", "GLOBAL_POSITION_INT", "LOCAL_POSITION_NED", "SYSTEM_TIME"}
+
+
+def command_name(cmd: int) -> str:
+    entry = mavlink.enums["MAV_CMD"].get(cmd)
+    return entry.name if entry is not None else f"command {cmd}"
+
+
+def result_name(result: int) -> str:
+    entry = mavlink.enums["MAV_RESULT"].get(result)
+    return f"{entry.name} ({result})" if entry is not None else f"result {result}"
+
+
+class VehicleClock:
+    """The vehicle's clock seen from here: ``now()`` in vehicle seconds, ``rate`` in vehicle
+    seconds per wall second (1 for a real vehicle; SITL's speed-up otherwise)."""
+
+    def __init__(self) -> None:
+        self._samples: collections.deque[tuple[float, float]] = collections.deque(maxlen=20_000)
+        self.rate = 1.0
+        self._lock = threading.Lock()
+
+    def update(self, boot_s: float, wall: float) -> None:
+        with self._lock:
+            if self._samples and boot_s < self._samples[-1][0] - 1.0:  # the vehicle rebooted
+                self._samples.clear()
+            self._samples.append((boot_s, wall))
+            b0, w0 = self._samples[0]
+            if wall - w0 >= 0.5 and boot_s > b0:
+                self.rate = (boot_s - b0) / (wall - w0)
+            while len(self._samples) > 2 and wall - self._samples[0][1] > 3.0:
+                self._samples.popleft()
+
+    @property
+    def known(self) -> bool:
+        return bool(self._samples)
+
+    def span(self) -> float:
+        """Wall seconds of samples behind the rate estimate."""
+        with self._lock:
+            return self._samples[-1][1] - self._samples[0][1] if self._samples else 0.0
+
+    def now(self) -> float:
+        with self._lock:
+            if not self._samples:
+                return time.monotonic()
+            b, w = self._samples[-1]
+            return b + (time.monotonic() - w) * self.rate
+
+
+@dataclass
+class Telemetry:
+    """The latest of what the vehicle said (wall times from ``time.monotonic``)."""
+
+    heartbeat_at: float = -math.inf
+    vehicle_type: int = -1
+    autopilot: int = -1
+    base_mode: int = 0
+    mode: int = -1
+    yaw: float = math.nan  # compass deg
+    yaw_rate: float = 0.0  # deg/s, clockwise
+    attitude_at: float = -math.inf
+    depth_alt: float = math.nan  # -relative_alt, m
+    local: tuple[float, float, float, float, float] | None = None  # n, e, d, vn, ve
+    local_at: float = -math.inf
+    health: int = 0
+    sys_status_at: float = -math.inf
+    photos: int = 0
+
+    @property
+    def armed(self) -> bool:
+        return bool(self.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
+
+
+class Link:
+    """One MAVLink connection to one vehicle (``system``/``component``), from GCS ``gcs_system``."""
+
+    def __init__(self, url: str, *, system: int, component: int, gcs_system: int, pilot_rate: float) -> None:
+        self.url, self.system, self.component = url, system, component
+        self.gcs_system, self.pilot_rate = gcs_system, pilot_rate
+        self.tel = Telemetry()
+        self.clock = VehicleClock()
+        self.cond = threading.Condition()
+        self.texts: collections.deque[tuple[float, str]] = collections.deque(maxlen=50)
+        self._waiting: dict[int, collections.deque[list[int | None]]] = collections.defaultdict(collections.deque)
+        self._send_lock = threading.Lock()
+        self._sticks = NEUTRAL
+        self._depth_target: float | None = None
+        self.streaming = False
+        self.held = False  # neutral latched by stop() until resume()
+        self._closed = threading.Event()
+        self._conn: Any = None
+        self._threads: list[threading.Thread] = []
+        self.on_attitude: Callable[[float, float], None] | None = None  # (vehicle s, yaw deg)
+
+    # -- lifetime ------------------------------------------------------------------------------
+    def open(self) -> None:
+        kw: dict[str, Any] = {"source_system": self.gcs_system, "source_component": mavlink.MAV_COMP_ID_MISSIONPLANNER,
+                              "dialect": "ardupilotmega", "autoreconnect": True}  # fmt: skip
+        if self.url.startswith("tcp:"):
+            kw["retries"] = 0
+        self._conn = mavutil.mavlink_connection(self.url, **kw)
+        for name, fn in (("recv", self._receive), ("send", self._stream)):
+            t = threading.Thread(target=fn, name=f"robochat-mavlink-{name}", daemon=True)
+            t.start()
+            self._threads.append(t)
+
+    def close(self) -> None:
+        self._closed.set()
+        for t in self._threads:
+            t.join(2.0)
+        self._threads = []
+        if self._conn is not None:
+            try:
+                self._conn.close()
+            except OSError:
+                pass
+            self._conn = None
+
+    # -- receiving ----------------------------------------------------------------------------
+    def _receive(self) -> None:
+        conn = self._conn
+        while not self._closed.is_set():
+            try:
+                m = conn.recv_match(blocking=True, timeout=0.05)
+            except (OSError, ValueError) as exc:  # a serial device unplugged, a socket reset
+                _log.debug("receive: %s", exc)
+                time.sleep(0.05)
+                continue
+            if m is None or m.get_srcSystem() != self.system:
+                continue
+            self._take(m, time.monotonic())
+
+    def _take(self, m: Any, wall: float) -> None:
+        kind = m.get_type()
+        tel = self.tel
+        if kind in _CLOCKED:
+            self.clock.update(m.time_boot_ms / 1000.0, wall)
+        with self.cond:
+            if kind == "HEARTBEAT":
+                if m.get_srcComponent() != self.component:
+                    return  # a camera or gimbal of the vehicle
+                tel.heartbeat_at, tel.vehicle_type, tel.autopilot = wall, m.type, m.autopilot
+                tel.base_mode, tel.mode = m.base_mode, m.custom_mode
+            elif kind == "ATTITUDE":
+                tel.yaw = wrap360(math.degrees(m.yaw))
+                tel.yaw_rate = math.degrees(m.yawspeed)
+                tel.attitude_at = wall
+                if self.on_attitude is not None:
+                    self.on_attitude(m.time_boot_ms / 1000.0, tel.yaw)
+            elif kind == "GLOBAL_POSITION_INT":
+                tel.depth_alt = depth_from_relative_alt(m.relative_alt)
+            elif kind == "LOCAL_POSITION_NED":
+                tel.local, tel.local_at = (m.x, m.y, m.z, m.vx, m.vy), wall
+            elif kind == "SYS_STATUS":
+                tel.health, tel.sys_status_at = m.onboard_control_sensors_health, wall
+            elif kind == "STATUSTEXT":
+                text = m.text if isinstance(m.text, str) else bytes(m.text).decode(errors="replace")
+                self.texts.append((wall, text.rstrip("\x00")))
+                _log.info("vehicle: %s", text)
+            elif kind == "COMMAND_ACK":
+                # The vehicle answers commands in order: the oldest waiting one gets this ACK (a
+                # disarm sent by stop() while an arm waits must not take the arm's ACK).
+                waiting = self._waiting.get(m.command)
+                if waiting:
+                    waiting.popleft()[0] = m.result
+            elif kind == "CAMERA_FEEDBACK":
+                tel.photos += 1
+            else:
+                return
+            self.cond.notify_all()
+
+    def wait(self, predicate: Callable[[], bool], timeout: float) -> bool:
+        """Wait (wall seconds) until ``predicate()`` holds; checked on every message."""
+        end = time.monotonic() + timeout
+        with self.cond:
+            while not predicate():
+                left = end - time.monotonic()
+                if left <= 0:
+                    return False
+                self.cond.wait(min(left, 0.05))
+        return True
+
+    def texts_since(self, wall: float) -> list[str]:
+        with self.cond:
+            return [t for w, t in self.texts if w >= wall]
+
+    def depth(self) -> float:
+        """Depth (m, down): LOCAL_POSITION_NED.z with a position estimate (ALT_HOLD's own
+        reference, ref "Depth"), else -GLOBAL_POSITION_INT.relative_alt."""
+        with self.cond:
+            if self.tel.local is not None and time.monotonic() - self.tel.local_at < 1.0:
+                return self.tel.local[2]
+            return self.tel.depth_alt
+
+    def local(self) -> tuple[float, float, float, float, float] | None:
+        """North, east, down, v_north, v_east when the vehicle has a fresh position estimate."""
+        with self.cond:
+            fresh = self.tel.local is not None and time.monotonic() - self.tel.local_at < 1.0
+            return self.tel.local if fresh else None
+
+    # -- sending ------------------------------------------------------------------------------
+    def send(self, fn: Callable[[Any], None]) -> None:
+        """Send one message (``fn(conn.mav)``), serialised with every other sender."""
+        with self._send_lock:
+            conn = self._conn
+            if conn is None:
+                return
+            try:
+                fn(conn.mav)
+            except OSError as exc:  # the link is down; the heartbeat watch reports it
+                _log.debug("send: %s", exc)
+
+    def command(self, cmd: int, *params: float, timeout: float = 1.5, tries: int = 2) -> tuple[int | None, float]:
+        """COMMAND_LONG to the vehicle, re-sent when unanswered; (ACK result or None, sent at)."""
+        p = (list(params) + [0.0] * 7)[:7]
+        sent = time.monotonic()
+        ticket: list[int | None] = [None]
+        with self.cond:
+            self._waiting[cmd].append(ticket)
+        for attempt in range(tries):
+            self.send(lambda m, a=attempt: m.command_long_send(self.system, self.component, cmd, a, *p))
+            if self.wait(lambda: ticket[0] is not None, timeout):
+                return ticket[0], sent
+        with self.cond:  # unanswered: it must not take a later command's ACK
+            queue = self._waiting[cmd]
+            for i, other in enumerate(queue):
+                if other is ticket:
+                    del queue[i]
+                    break
+        return ticket[0], sent
+
+    def set_sticks(self, x: float = 0, y: float = 0, z: float = 500, r: float = 0) -> None:
+        """The pilot input streamed from now on (sent at once when it changes)."""
+        if self.held:  # stop() latched neutral: a racing action thread cannot undo it
+            x, y, z, r = NEUTRAL
+        sticks = (int(max(-1000, min(1000, x))), int(max(-1000, min(1000, y))), int(max(0, min(1000, z))),
+                  int(max(-1000, min(1000, r))))  # fmt: skip
+        changed = sticks != self._sticks
+        self._sticks = sticks
+        if changed and self.streaming:
+            self._send_sticks(sticks)
+
+    def neutral(self, *, hold: bool = False) -> None:
+        """Neutral pilot input at once; ``hold`` latches it until ``held`` is cleared."""
+        self.held = self.held or hold
+        self._depth_target = None
+        self.set_sticks()
+        self._send_sticks(NEUTRAL)
+
+    def hold_depth(self, depth: float | None) -> None:
+        """Stream an ALT_HOLD depth target at 5 Hz (None: stop); sent at once."""
+        self._depth_target = None if self.held else depth
+        if self._depth_target is not None:
+            self._send_depth(depth)
+
+    def _send_sticks(self, s: tuple[int, int, int, int]) -> None:
+        self.send(lambda m: m.manual_control_send(self.system, s[0], s[1], s[2], s[3], 0))
+
+    def _send_depth(self, depth: float) -> None:
+        # Only z used (type_mask 0x0DFB), alt = -depth; ALT_HOLD takes it as its target (ref "Depth").
+        ms = int(self.clock.now() * 1000) & 0xFFFFFFFF
+        self.send(lambda m: m.set_position_target_global_int_send(
+            ms, self.system, self.component, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, 0x0DFB,
+            0, 0, -depth, 0, 0, 0, 0, 0, 0, 0, 0))  # fmt: skip
+
+    def _stream(self) -> None:
+        next_mc = next_hb = next_depth = 0.0
+        while not self._closed.is_set():
+            now = self.clock.now()
+            if next_hb > now + 2.0:  # the clock jumped back (first vehicle time, a reboot)
+                next_mc = next_hb = next_depth = now
+            if now >= next_hb:
+                self.send(lambda m: m.heartbeat_send(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0,
+                                                     mavlink.MAV_STATE_ACTIVE))  # fmt: skip
+                next_hb = now + 1.0
+            if self.streaming and now >= next_mc:
+                self._send_sticks(self._sticks)
+                next_mc = now + 1.0 / self.pilot_rate
+            target = self._depth_target
+            if target is not None and now >= next_depth:
+                self._send_depth(target)
+                next_depth = now + 0.2  # re-sent at 5 Hz: one message moves at most 1.1 m (ref "Depth")
+            rate = self.clock.rate if self.clock.rate > 0 else 1.0
+            self._closed.wait(max(0.001, min(next_mc - now, next_hb - now, 0.2) / rate))
