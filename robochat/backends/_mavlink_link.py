@@ -61,7 +61,7 @@ class VehicleClock:
                 self._samples.clear()
             self._samples.append((boot_s, wall))
             b0, w0 = self._samples[0]
-            if wall - w0 >= 0.5 and boot_s > b0:
+            if wall - w0 >= 0.25 and boot_s > b0:
                 self.rate = (boot_s - b0) / (wall - w0)
             while len(self._samples) > 2 and wall - self._samples[0][1] > 3.0:
                 self._samples.popleft()

@@ -152,7 +152,7 @@ class MavlinkBackend:
                 _log.warning("MAV_CMD_SET_MESSAGE_INTERVAL %s at %g Hz: %s", name, hz,
                              "no ACK" if result is None else _ml.result_name(result))  # fmt: skip
         # The vehicle clock's rate (SITL may run faster than real time) from a second of telemetry.
-        link.wait(lambda: link.clock.span() >= 0.5 or self._halt.is_set(), 3.0)
+        link.wait(lambda: link.clock.span() >= 0.3 or self._halt.is_set(), 3.0)
         rate = link.clock.rate
         self._time_scale = 1.0 if abs(rate - 1.0) < 0.05 else rate
         self._check_halt("connecting")
