@@ -172,7 +172,7 @@ class MavlinkBackend:
         self._halt.set()
         try:
             link.neutral(hold=True)
-            if self._we_armed and link.tel.armed:
+            if self._we_armed or self._arming:
                 self._disarm(StopReport())
         finally:
             self._link = None
@@ -215,10 +215,10 @@ class MavlinkBackend:
             result, sent = link.command(CMD_ARM, 1)
             if result != 0:
                 raise self._refused(CMD_ARM, "arming", result, sent)
+            self._we_armed = True  # accepted: ours to disarm, even before a HEARTBEAT shows it
             if not link.wait(lambda: link.tel.armed or self._halt.is_set(), 3.0):
                 raise VehicleError("arming: ACKed, but the HEARTBEAT does not show the vehicle armed within 3 s")
             self._check_halt("arming")
-            self._we_armed = True
         finally:
             self._arming = False
 
@@ -251,7 +251,7 @@ class MavlinkBackend:
         self._resync = True
         with self._stop_lock:
             self._arm_pending = True
-            if self._arming or (link.tel.armed and (self._we_armed or self.settings.take_over)):
+            if self._arming or self._we_armed or (link.tel.armed and self.settings.take_over):
                 report = StopReport()
                 self._disarm(report)
                 self.last_stop = report

@@ -223,7 +223,7 @@ def test_the_vehicle_disarming_itself_fails_the_program(vehicle, backend) -> Non
     b = backend(sim.tcp_url)
     with Session(b) as s:
         ex = s.run_async("3 0 DURATION HOVER EXECUTE")
-        assert sim.wait_for(lambda v: b._we_armed, 5.0)  # armed, and the backend knows it
+        assert sim.wait_for(lambda v: b._we_armed and b._link.tel.armed, 5.0)  # armed, and the backend sees it
         with sim.lock:
             sim._disarm("Lost manual control")
         r = ex.wait(5.0)
