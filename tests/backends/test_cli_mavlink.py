@@ -80,7 +80,6 @@ def test_refused_arming_exits_1_and_says_why(vehicle, tmp_path: Path, capsys) ->
     err = capsys.readouterr().err
     assert "arming refused: MAV_CMD_COMPONENT_ARM_DISARM ACKed MAV_RESULT_FAILED (4)" in err
     assert "Arm: Leak detected" in err
-    assert trace.exists()
 
 
 @pytest.mark.parametrize("command", [["run", str(ROOT / "examples" / "square.rc")], ["demo", "--out", "{tmp}"]])

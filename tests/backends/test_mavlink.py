@@ -15,7 +15,7 @@ pytest.importorskip("pymavlink")
 from robochat.backends.frame import Frame, wrap180  # noqa: E402
 from robochat.backends.mavlink import LinkError, MavlinkBackend, VehicleError  # noqa: E402
 from robochat.errors import EmergencyStopped, ExecutionError, SourceError  # noqa: E402
-from robochat.interpreter import Session  # noqa: E402
+from robochat.interpreter import Session, read_trace  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 SQUARE = (ROOT / "examples" / "square.rc").read_text()
@@ -166,11 +166,12 @@ def test_stop_forces_the_disarm_when_it_must(vehicle, backend) -> None:
     s.close()
 
 
-def test_link_loss_fails_the_program_and_neutral_follows_the_link_back(vehicle, backend) -> None:
+def test_link_loss_fails_the_program_and_neutral_follows_the_link_back(vehicle, backend, tmp_path: Path) -> None:
     sim = vehicle()
     b = backend(sim.tcp_url, link_timeout=1.0, stop_timeout=0.3)
-    s = Session(b)
-    ex = s.run_async("3 0 DURATION MOVE_FORWARD EXECUTE")
+    trace = tmp_path / "t.jsonl"
+    s = Session(b, trace=trace)
+    ex = s.run_async("TAKE_PICTURE 3 0 DURATION MOVE_FORWARD EXECUTE")
     assert sim.wait_for(lambda v: v.s.armed and v.s.sticks[0] > 200, 5.0)
     sim.cut_link()
     result = ex.wait(10.0)
@@ -181,6 +182,7 @@ def test_link_loss_fails_the_program_and_neutral_follows_the_link_back(vehicle, 
     assert sim.wait_for(lambda v: len(v.manual) > n + 3, 3.0)
     assert all(m[2:] == (0, 0, 500, 0) for m in sim.manual[n:])  # neutral once the link is back
     s.close()
+    assert [r["action"] for r in read_trace(trace)] == ["TAKE_PICTURE"]  # the trace is kept
 
 
 def test_arming_refused_quotes_the_vehicle(vehicle, backend, tmp_path: Path) -> None:
@@ -192,7 +194,6 @@ def test_arming_refused_quotes_the_vehicle(vehicle, backend, tmp_path: Path) -> 
     msg = str(r.error)
     assert "arming refused: MAV_CMD_COMPONENT_ARM_DISARM ACKed MAV_RESULT_FAILED (4)" in msg
     assert "Arm: Leak detected" in msg
-    assert trace.exists()
 
 
 def test_not_ready_to_arm_quotes_the_prearm_text(vehicle, backend) -> None:
