@@ -78,7 +78,7 @@ def test_a_vehicle_that_is_not_a_submarine_is_refused(vehicle, backend) -> None:
 
 
 def test_a_vehicle_someone_else_armed_is_refused_unless_taken_over(vehicle, backend) -> None:
-    sim = vehicle(armed=True)
+    sim = vehicle(armed=True, fs_pilot_input=0)  # the other pilot's input keeps it armed
     with pytest.raises(VehicleError, match="already armed by someone else.*take_over=1"):
         backend(sim.tcp_url).connect()
     assert sim.snapshot().armed  # we did not touch it
