@@ -1,7 +1,7 @@
 """Regenerate docs/performance.md: run every benchmark with ``--write``, one after another.
 
     python benchmarks/report.py            # everything (the accuracy runs take the longest)
-    python benchmarks/report.py --quick    # the fast ones only: interpreter, vision, speed, simulated divers
+    python benchmarks/report.py --quick    # the fast ones: interpreter, vision, speed, simulated divers, e-stop disarm
     python benchmarks/report.py --only gesture_speed,sim_divers
     python benchmarks/report.py --list     # the commands, without running them
 
@@ -51,6 +51,7 @@ RUNS: tuple[Run, ...] = (
     Run("vision", "vision_bench.py"),
     Run("gesture_speed", "gesture_speed.py"),
     Run("sim_divers", "sim_divers.py"),
+    Run("estop_disarm", "estop_disarm.py"),
     Run("unseen_divers", "unseen_divers.py", quick=False),
     Run("programs", "programs.py", ("--divers", "3"), quick=False),
     Run("enrolment", "enrolment.py", ("--trials", "2"), quick=False),

@@ -232,7 +232,8 @@ class MavlinkBackend:
             result, _ = link.command(CMD_ARM, 0, FORCE_DISARM, timeout=max(0.05, end - time.monotonic()), tries=1)
         if result == 0:
             report.ack = time.monotonic() - t0
-        if link.wait(lambda: not link.tel.armed, max(0.0, end - time.monotonic())):
+        # Confirmed only by a HEARTBEAT sent after the command (an older one may predate the arming).
+        if link.wait(lambda: link.tel.heartbeat_at > t0 and not link.tel.armed, max(0.0, end - time.monotonic())):
             report.disarm_seen = time.monotonic() - t0
             self._we_armed = False
         else:
