@@ -59,14 +59,15 @@ class MavlinkSettings:
         values: dict[str, Any] = {}
         for key, raw in options.items():
             f = known.get(key)
-            if f is None or key == "connect":
-                raise BackendOptionError(key, f"unknown option {key!r} of the mavlink backend; known: "
-                                              f"{', '.join(k for k in known if k != 'connect')}")  # fmt: skip
+            if f is None:
+                raise BackendOptionError(
+                    key, f"unknown option {key!r} of the mavlink backend; known: {', '.join(known)}"
+                )
             values[key] = _value(key, raw, getattr(cls, key))
-        if connect is not None:
-            if not connect.strip():
-                raise BackendOptionError("connect", "--connect: empty URL")
-            values["connect"] = connect.strip()
+        if connect is not None:  # --connect wins over the profile's connect
+            values["connect"] = connect
+        if not str(values.get("connect", cls.connect)).strip():
+            raise BackendOptionError("connect", "connect: expected a pymavlink connection string, got ''")
         settings = cls(**values)
         settings.check()
         return settings

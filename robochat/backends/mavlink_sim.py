@@ -46,84 +46,33 @@ import socket
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 from typing import Any
 
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
-__all__ = ["SimConfig", "VehicleSimulator", "MODES", "FORCE_DISARM"]
+from robochat.backends._sim_model import (
+    ALT_HOLD,
+    ARMED_FLAG,
+    CLIMB,
+    DEFAULT_RATES,
+    DEPTH_ONLY,
+    DIVE,
+    FORCE_DISARM,
+    MANUAL,
+    MODES,
+    PREARM,
+    SURFACE,
+    SURGE,
+    SURGE_REVERSE,
+    SWAY,
+    YAW,
+    SimConfig,
+    State,
+    interp,
+)  # fmt: skip
 
-MODES = {0: "STABILIZE", 1: "ACRO", 2: "ALT_HOLD", 3: "AUTO", 4: "GUIDED", 7: "CIRCLE", 9: "SURFACE",
-         16: "POSHOLD", 19: "MANUAL", 21: "SURFTRAK"}  # fmt: skip
-ALT_HOLD, SURFACE, MANUAL = 2, 9, 19
-FORCE_DISARM = 21196
-ARMED_FLAG = mav.MAV_MODE_FLAG_SAFETY_ARMED
-PREARM = mav.MAV_SYS_STATUS_PREARM_CHECK
-DEPTH_ONLY = 0x0DFB  # SET_POSITION_TARGET type_mask: only z used
-# (stick, steady value) pairs measured on the firmware (ref "Moving", "Heading and turning", "Depth").
-SURGE = ((0, 0.0), (125, 0.0), (200, 0.186), (400, 0.392), (600, 0.599), (800, 0.803), (1000, 1.008))
-SURGE_REVERSE = 0.642 / 0.599  # x = -600 gives -0.642 m/s
-SWAY = 0.566 / 0.599  # y = 600 gives 0.566 m/s
-YAW = ((0, 0.0), (100, 0.0), (200, 8.2), (400, 24.9), (600, 41.4), (800, 57.4), (1000, 71.9))
-CLIMB = ((0, 0.0), (100, 0.0), (250, 0.34), (500, 0.90))  # |z - 500| above the dead band
-DIVE = ((0, 0.0), (100, 0.0), (250, 0.37), (500, 0.98))
-DEFAULT_RATES = {"ATTITUDE": 10.0, "VFR_HUD": 10.0, "GLOBAL_POSITION_INT": 3.0, "SYSTEM_TIME": 3.0,
-                 "SYS_STATUS": 2.0, "HEARTBEAT": 1.0, "LOCAL_POSITION_NED": 3.0}  # fmt: skip
-
-
-def _interp(table: tuple[tuple[float, float], ...], value: float) -> float:
-    a = abs(value)
-    for (x0, y0), (x1, y1) in zip(table, table[1:], strict=False):
-        if a <= x1:
-            return math.copysign(y0 + (y1 - y0) * (a - x0) / (x1 - x0), value)
-    return math.copysign(table[-1][1], value)
-
-
-@dataclass(frozen=True)
-class SimConfig:
-    """What the simulated vehicle is like. Times are vehicle seconds."""
-
-    speedup: float = 1.0
-    ready_after: float = 3.0  # pre-arm checks pass (math.inf: never)
-    position_after: float = 0.0  # position estimate (LOCAL_POSITION_NED, GUIDED); math.inf: never
-    vehicle_type: int = mav.MAV_TYPE_SUBMARINE
-    armed: bool = False  # armed at boot: someone else armed it
-    arm_refusal: str | None = None  # arming ACKed 4 with this STATUSTEXT even when ready
-    refuse_modes: tuple[int, ...] = ()  # extra modes ACKed 4
-    camera: bool = True  # CAM1_TYPE set
-    disarm_needs_force: bool = False  # a plain disarm is ACKed 4 (exercise the force path)
-    prearm_report: float = 30.0  # seconds between "PreArm: ..." reports
-    fs_pilot_input: int = 2  # 2 disarm, 1 neutral, 0 off
-    fs_pilot_timeout: float = 3.0
-    fs_gcs_enable: int = 2  # 2 disarm, 3 ALT_HOLD, 0 off
-    fs_gcs_timeout: float = 5.0
-    stuck: bool = False  # thrusters do nothing (an action that can never converge)
-    yaw: float = 30.0  # compass heading at boot, deg
-    depth: float = 0.0
-    dt: float = 0.01
-
-
-@dataclass
-class _State:
-    t: float = 0.0
-    n: float = 0.0
-    e: float = 0.0
-    d: float = 0.0
-    yaw: float = 0.0
-    u: float = 0.0  # surge, m/s
-    v: float = 0.0  # sway, m/s
-    w: float = 0.0  # down, m/s
-    rate: float = 0.0  # yaw rate, deg/s clockwise
-    armed: bool = False
-    mode: int = MANUAL
-    target: float = 0.0  # ALT_HOLD depth target
-    sticks: tuple[int, int, int, int] = (0, 0, 500, 0)
-    last_mc: float = -math.inf
-    last_gcs: float = -math.inf
-    armed_at: float = 0.0
-    next_prearm: float = 0.0
-    images: int = 0
-    log: list[tuple[float, str]] = field(default_factory=list)
+__all__ = ["ALT_HOLD", "FORCE_DISARM", "MANUAL", "MODES", "SURFACE", "SimConfig", "VehicleSimulator"]
 
 
 class VehicleSimulator:
@@ -134,7 +83,7 @@ class VehicleSimulator:
                  udp_port: int | None = 0) -> None:  # fmt: skip
         self.config = config or SimConfig()
         self.host, self._tcp_port, self._udp_port = host, tcp_port, udp_port
-        self.s = _State(yaw=self.config.yaw % 360.0, d=self.config.depth, target=self.config.depth)
+        self.s = State(yaw=self.config.yaw % 360.0, d=self.config.depth, target=self.config.depth)
         self.s.armed = self.config.armed
         self.lock = threading.RLock()
         self.link_up = True
@@ -213,7 +162,7 @@ class VehicleSimulator:
             time.sleep(0.005)
         return False
 
-    def snapshot(self) -> _State:
+    def snapshot(self) -> State:
         with self.lock:
             return replace(self.s, log=list(self.s.log))
 
@@ -398,9 +347,9 @@ class VehicleSimulator:
         if s.armed:
             self._failsafes()
         x, y, z, r = s.sticks if s.armed and not cfg.stuck else (0, 0, 500, 0)
-        surge = _interp(SURGE, x) * (SURGE_REVERSE if x < 0 else 1.0)
-        sway = _interp(SURGE, y) * SWAY
-        yaw_rate = _interp(YAW, r)
+        surge = interp(SURGE, x) * (SURGE_REVERSE if x < 0 else 1.0)
+        sway = interp(SURGE, y) * SWAY
+        yaw_rate = interp(YAW, r)
         # Faster to speed up than to coast down: 90 % of speed in 1.84 s at x = 200, 0.39 s at
         # x = 1000; 0.4-0.8 m of coasting after x returns to 0 (ref "Moving").
         tau_u = 1.1 if abs(surge) < abs(s.u) else 0.8 - 0.63 * min(1.0, max(0.0, (abs(x) - 200) / 800))
@@ -428,7 +377,7 @@ class VehicleSimulator:
             return -1.0
         stick = z - 500
         if abs(stick) > 100:  # outside the dead band 400..600
-            w = -_interp(CLIMB, stick) if stick > 0 else _interp(DIVE, -stick)
+            w = -interp(CLIMB, stick) if stick > 0 else interp(DIVE, -stick)
             s.target = s.d
             return w
         if s.mode in (ALT_HOLD, 4, 16, 21):

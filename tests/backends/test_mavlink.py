@@ -255,3 +255,23 @@ def test_options_are_validated_and_pymavlink_is_named_when_missing(monkeypatch) 
     monkeypatch.setattr(mod, "_ml", None)
     with pytest.raises(SourceError, match=r"robochat\[mavlink\]"):
         MavlinkBackend("tcp:127.0.0.1:1")
+
+
+def test_the_profile_table_configures_the_backend(tmp_path: Path) -> None:
+    from robochat.backends import load_backend
+    from robochat.errors import DataFileError
+    from robochat.language import load_profile
+
+    text = (ROOT / "robochat" / "data" / "profile.toml").read_text()
+    prof = tmp_path / "bluerov2.toml"
+    prof.write_text(
+        text + '\n[backend.mavlink]\nconnect = "udpin:0.0.0.0:14551"\nthrust_table = [[300, 0.3], [900, 0.9]]\n'
+    )
+    b = load_backend("mavlink", profile=load_profile(prof))
+    assert b.settings.connect == "udpin:0.0.0.0:14551" and b.settings.thrust_table == ((300, 0.3), (900, 0.9))
+    assert load_backend("mavlink", profile=load_profile(prof), connect="tcp:127.0.0.1:5760").settings.connect == (
+        "tcp:127.0.0.1:5760"
+    )
+    prof.write_text(text + "\n[backend.mavlink]\ndepth_tolerance = -1\n")
+    with pytest.raises(DataFileError, match=r"bluerov2\.toml.*depth_tolerance"):
+        load_backend("mavlink", profile=load_profile(prof))

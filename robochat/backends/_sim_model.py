@@ -1,0 +1,84 @@
+"""The simulated vehicle's model: ArduSub's numbers (modes, flags, measured speeds and rates)
+and the state the simulator integrates. Sources: ``../shared/reference/ardusub-mavlink.md``
+("ref"), sections named at each number."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from pymavlink.dialects.v20 import ardupilotmega as mav
+
+__all__ = ["MODES", "SimConfig", "State", "interp"]
+
+MODES = {0: "STABILIZE", 1: "ACRO", 2: "ALT_HOLD", 3: "AUTO", 4: "GUIDED", 7: "CIRCLE", 9: "SURFACE",
+         16: "POSHOLD", 19: "MANUAL", 21: "SURFTRAK"}  # fmt: skip
+ALT_HOLD, SURFACE, MANUAL = 2, 9, 19
+FORCE_DISARM = 21196
+ARMED_FLAG = mav.MAV_MODE_FLAG_SAFETY_ARMED
+PREARM = mav.MAV_SYS_STATUS_PREARM_CHECK
+DEPTH_ONLY = 0x0DFB  # SET_POSITION_TARGET type_mask: only z used
+# (stick, steady value) pairs measured on the firmware (ref "Moving", "Heading and turning", "Depth").
+SURGE = ((0, 0.0), (125, 0.0), (200, 0.186), (400, 0.392), (600, 0.599), (800, 0.803), (1000, 1.008))
+SURGE_REVERSE = 0.642 / 0.599  # x = -600 gives -0.642 m/s
+SWAY = 0.566 / 0.599  # y = 600 gives 0.566 m/s
+YAW = ((0, 0.0), (100, 0.0), (200, 8.2), (400, 24.9), (600, 41.4), (800, 57.4), (1000, 71.9))
+CLIMB = ((0, 0.0), (100, 0.0), (250, 0.34), (500, 0.90))  # |z - 500| above the dead band
+DIVE = ((0, 0.0), (100, 0.0), (250, 0.37), (500, 0.98))
+DEFAULT_RATES = {"ATTITUDE": 10.0, "VFR_HUD": 10.0, "GLOBAL_POSITION_INT": 3.0, "SYSTEM_TIME": 3.0,
+                 "SYS_STATUS": 2.0, "HEARTBEAT": 1.0, "LOCAL_POSITION_NED": 3.0}  # fmt: skip
+
+
+def interp(table: tuple[tuple[float, float], ...], value: float) -> float:
+    a = abs(value)
+    for (x0, y0), (x1, y1) in zip(table, table[1:], strict=False):
+        if a <= x1:
+            return math.copysign(y0 + (y1 - y0) * (a - x0) / (x1 - x0), value)
+    return math.copysign(table[-1][1], value)
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """What the simulated vehicle is like. Times are vehicle seconds."""
+
+    speedup: float = 1.0
+    ready_after: float = 3.0  # pre-arm checks pass (math.inf: never)
+    position_after: float = 0.0  # position estimate (LOCAL_POSITION_NED, GUIDED); math.inf: never
+    vehicle_type: int = mav.MAV_TYPE_SUBMARINE
+    armed: bool = False  # armed at boot: someone else armed it
+    arm_refusal: str | None = None  # arming ACKed 4 with this STATUSTEXT even when ready
+    refuse_modes: tuple[int, ...] = ()  # extra modes ACKed 4
+    camera: bool = True  # CAM1_TYPE set
+    disarm_needs_force: bool = False  # a plain disarm is ACKed 4 (exercise the force path)
+    prearm_report: float = 30.0  # seconds between "PreArm: ..." reports
+    fs_pilot_input: int = 2  # 2 disarm, 1 neutral, 0 off
+    fs_pilot_timeout: float = 3.0
+    fs_gcs_enable: int = 2  # 2 disarm, 3 ALT_HOLD, 0 off
+    fs_gcs_timeout: float = 5.0
+    stuck: bool = False  # thrusters do nothing (an action that can never converge)
+    yaw: float = 30.0  # compass heading at boot, deg
+    depth: float = 0.0
+    dt: float = 0.01
+
+
+@dataclass
+class State:
+    t: float = 0.0
+    n: float = 0.0
+    e: float = 0.0
+    d: float = 0.0
+    yaw: float = 0.0
+    u: float = 0.0  # surge, m/s
+    v: float = 0.0  # sway, m/s
+    w: float = 0.0  # down, m/s
+    rate: float = 0.0  # yaw rate, deg/s clockwise
+    armed: bool = False
+    mode: int = MANUAL
+    target: float = 0.0  # ALT_HOLD depth target
+    sticks: tuple[int, int, int, int] = (0, 0, 500, 0)
+    last_mc: float = -math.inf
+    last_gcs: float = -math.inf
+    armed_at: float = 0.0
+    next_prearm: float = 0.0
+    images: int = 0
+    log: list[tuple[float, str]] = field(default_factory=list)
