@@ -76,11 +76,11 @@ def _best_window(rec: Recognizer, obs: Observation, source: str) -> tuple[Prepar
 
 def _frame(p: Prepared, gesture: str, db: GestureDatabase) -> tuple[float, bool]:
     """The new reference's frame in the gesture's canonical frame, as training computes it."""
-    from robochat.gestures import train
     from robochat.gestures.shapes import GESTURE_PATHS
+    from robochat.gestures.train_select import template
+    from robochat.gestures.train_variants import reference_frame
 
-    tpl = train._template(gesture, GESTURE_PATHS, db.config)  # noqa: SLF001 - training's own frame
-    return train._frame(p, tpl, db.config)  # noqa: SLF001
+    return reference_frame(p, template(gesture, GESTURE_PATHS, db.config), db.config)
 
 
 def enrol(base: GestureDatabase, samples: Sequence[EnrolSample], *, diver: str = "") -> GestureDatabase:

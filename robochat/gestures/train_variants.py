@@ -40,6 +40,7 @@ __all__ = [
     "handedness",
     "make_references",
     "merged_by_rotation",
+    "reference_frame",
     "reference_list",
     "seen_variants",
 ]
@@ -175,7 +176,7 @@ def handedness(
     return handed, decisions
 
 
-def _frame(ref: Prepared, tpl: Prepared | None, cfg: ICPConfig) -> tuple[float, bool]:
+def reference_frame(ref: Prepared, tpl: Prepared | None, cfg: ICPConfig) -> tuple[float, bool]:
     """The reference's principal-axis frame in the gesture's canonical frame (angle, mirrored).
 
     With a canonical template, match the reference onto it over all variants: the chain
@@ -206,7 +207,7 @@ def make_references(
     for g, sid, p in ref_list:
         if g not in tpl_cache:
             tpl_cache[g] = template(g, templates, cfg)
-        angle, mirrored = _frame(p, tpl_cache[g], cfg)
+        angle, mirrored = reference_frame(p, tpl_cache[g], cfg)
         vs = tuple(v for v in VARIANTS if v in allowed[g]) or ("identity",)
         out.append(Reference(g, p.points, vs, sid, angle, mirrored))
     return tuple(out)
