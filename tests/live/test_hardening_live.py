@@ -53,6 +53,15 @@ def test_replay_of_a_huge_program_stopped_ends_at_once(tmp_path: Path) -> None:
     assert time.perf_counter() - t0 < 20  # it never ended before
 
 
+@pytest.mark.skipif(not Path("/dev/full").exists(), reason="needs /dev/full")
+def test_a_journal_or_trace_on_a_full_disk_is_an_error_not_a_traceback(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    j = _journal(tmp_path / "j.jsonl", "HOVER EXECUTE".split())
+    assert main(["replay", str(j), "--journal", "/dev/full", "--quiet"]) == 2
+    assert main(["replay", str(j), "--trace", "/dev/full", "--quiet"]) == 1  # the program failed
+    err = capsys.readouterr().err
+    assert "No space left" in err and "Traceback" not in err
+
+
 # -- journal fields -------------------------------------------------------------------------
 BAD_RECORDS = [
     {"type": "card", "t": "1", "token": "STOP"},
