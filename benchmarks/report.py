@@ -1,7 +1,7 @@
 """Regenerate docs/performance.md: run every benchmark with ``--write``, one after another.
 
     python benchmarks/report.py            # everything (the accuracy runs take the longest)
-    python benchmarks/report.py --quick    # the fast ones: interpreter, vision, speed, simulated divers, e-stop disarm
+    python benchmarks/report.py --quick    # the fast ones: interpreter, e-stop soak, vision, speed, divers, e-stop disarm
     python benchmarks/report.py --only gesture_speed,sim_divers
     python benchmarks/report.py --list     # the commands, without running them
 
@@ -48,6 +48,7 @@ _PEERS = ("--recognizers", "ours-fast,ours-oriented,dollar1,dollarpy")
 # tests per gesture; the mid-air set is small enough for 3 trials of 12.
 RUNS: tuple[Run, ...] = (
     Run("interpreter", "interpreter_bench.py"),
+    Run("estop_soak", "estop_soak.py"),
     Run("vision", "vision_bench.py"),
     Run("gesture_speed", "gesture_speed.py"),
     Run("sim_divers", "sim_divers.py"),
