@@ -5,7 +5,8 @@ from __future__ import annotations
 import json
 import os
 import struct
-import time
+import subprocess
+import sys
 import zlib
 from pathlib import Path
 
@@ -48,9 +49,11 @@ def test_replay_of_a_finished_program_exits_0(tmp_path: Path) -> None:
 def test_replay_of_a_huge_program_stopped_ends_at_once(tmp_path: Path) -> None:
     words = ("1 0 0 REPEAT " * 5 + "RESET " + "END " * 5 + "5 DURATION MOVE_FORWARD MOVE_FORWARD EXECUTE").split()
     j = _journal(tmp_path / "j.jsonl", words, estop_at=1.0)
-    t0 = time.perf_counter()
-    assert main(["replay", str(j), "--quiet"]) == 1
-    assert time.perf_counter() - t0 < 20  # it never ended before
+    # a hang guard, not a speed: before the fix the replay never ended (10**10 RESETs replayed)
+    cmd = [sys.executable, "-m", "robochat", "replay", str(j), "--quiet"]
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[2])}
+    out = subprocess.run(cmd, capture_output=True, text=True, timeout=120, env=env)
+    assert out.returncode == 1 and "e-stopped" in out.stderr
 
 
 @pytest.mark.skipif(not Path("/dev/full").exists(), reason="needs /dev/full")
