@@ -1,7 +1,7 @@
 """Regenerate docs/performance.md: run every benchmark with ``--write``, one after another.
 
     python benchmarks/report.py            # everything (the accuracy runs take the longest)
-    python benchmarks/report.py --quick    # the fast ones: interpreter, e-stop soak, vision, speed, divers, e-stop disarm
+    python benchmarks/report.py --quick    # the fast ones: interpreter, e-stop soak and disarm, vision, speed, divers
     python benchmarks/report.py --only gesture_speed,sim_divers
     python benchmarks/report.py --list     # the commands, without running them
 
