@@ -144,9 +144,9 @@ def _num(table: Mapping[str, Any], key: str, where: str, path: str, default: flo
 #: zero speed would switch a check off (every comparison with NaN is false) or plan a 10 m
 #: dive in no time; ``max_nesting`` is capped because the checks walk blocks recursively.
 _ENVELOPE_RULES: dict[str, tuple[bool, float, bool, float]] = {
-    "max_depth": (False, 0.0, False, math.inf),
-    "max_speed": (False, 0.0, False, math.inf),
-    "max_mission_time": (False, 0.0, False, math.inf),
+    "max_depth": (False, 0.0, True, math.inf),
+    "max_speed": (False, 0.0, True, math.inf),
+    "max_mission_time": (False, 0.0, True, math.inf),
     "max_actions": (True, 1, False, 100_000_000),
     "max_nesting": (True, 1, False, 100),
     "vertical_speed": (False, 0.0, True, math.inf),
