@@ -254,7 +254,11 @@ class Link:
         with self.cond:
             self._waiting[cmd].append(ticket)
         for attempt in range(tries):
-            self.send(lambda m, a=attempt: m.command_long_send(self.system, self.component, cmd, a, *p))
+
+            def long(m: Any, a: int = attempt) -> None:
+                m.command_long_send(self.system, self.component, cmd, a, *p)
+
+            self.send(long)
             if self.wait(lambda: ticket[0] is not None, timeout):
                 return ticket[0], sent
         with self.cond:  # unanswered: it must not take a later command's ACK
@@ -285,9 +289,10 @@ class Link:
 
     def hold_depth(self, depth: float | None) -> None:
         """Stream an ALT_HOLD depth target at 5 Hz (None: stop); sent at once."""
-        self._depth_target = None if self.held else depth
-        if self._depth_target is not None:
-            self._send_depth(depth)
+        target = None if self.held else depth
+        self._depth_target = target
+        if target is not None:
+            self._send_depth(target)
 
     def _send_sticks(self, s: tuple[int, int, int, int]) -> None:
         self.send(lambda m: m.manual_control_send(self.system, s[0], s[1], s[2], s[3], 0))

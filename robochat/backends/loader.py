@@ -156,7 +156,7 @@ def _sim_factory(options: Mapping[str, Any], *, connect: str | None = None, **kw
 
     if connect is not None:
         raise BackendSpecError("--connect: the simulator (--backend sim) connects to nothing")
-    known = {"realtime": _truth, "time_scale": float}
+    known: dict[str, Callable[[Any], Any]] = {"realtime": _truth, "time_scale": float}
     for key, value in options.items():
         if key not in known:
             raise BackendOptionError(key, f"unknown option {key!r} of the simulator; known: {', '.join(known)}")

@@ -73,10 +73,9 @@ class MavlinkBackend:
     def __init__(self, connect: str | None = None, **settings: Any) -> None:
         if _ml is None:
             raise SourceError("the mavlink backend needs pymavlink: pip install 'robochat[mavlink]'")
-        if isinstance(connect, MavlinkSettings):
-            self.settings = connect
-        else:
-            self.settings = MavlinkSettings.from_options(settings, connect)
+        self.settings: MavlinkSettings = (
+            connect if isinstance(connect, MavlinkSettings) else MavlinkSettings.from_options(settings, connect)
+        )
         self._link: Any = None
         self._halt = threading.Event()
         self._stop_lock = threading.Lock()

@@ -118,8 +118,8 @@ class VehicleSimulator:
         self._running = False
         if self._thread is not None:
             self._thread.join(5.0)
-        for sock, _ in self._clients:
-            sock.close()
+        for client, _ in self._clients:
+            client.close()
         for sock in (self._tcp, self._udp):
             if sock is not None:
                 sock.close()
