@@ -27,6 +27,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from _machine import machine  # noqa: E402
+from _peers import event_wakeups  # noqa: E402
 from _report import add_write_option, invocation, markdown_table, write_section  # noqa: E402
 
 from robochat.interpreter import Session, SimRobot  # noqa: E402
@@ -90,30 +91,11 @@ def soak(trials: int, seed: int, folder: Path) -> dict[str, object]:
     session.close()
     records = read_trace(trace)  # valid to the last record, or it raises
     aborted = sum(1 for r in records if r.get("aborted"))
-    peer = _peer(trials, rng)
+    peer = event_wakeups(trials, rng)
     return {
         "trials": trials, "ok": ok, "aborted": aborted, "records": len(records),
         "to_stop": to_stop, "to_return": to_return, "peer": peer,
     }  # fmt: skip
-
-
-def _peer(trials: int, rng: random.Random) -> list[float]:
-    out = []
-    for _ in range(trials):
-        ev, woke = threading.Event(), [0.0]
-
-        def waiter(ev: threading.Event = ev, woke: list[float] = woke) -> None:
-            ev.wait(60)
-            woke[0] = time.perf_counter()
-
-        th = threading.Thread(target=waiter)
-        th.start()
-        time.sleep(rng.uniform(0.0005, 0.003))
-        t = time.perf_counter()
-        ev.set()
-        th.join()
-        out.append(woke[0] - t)
-    return out
 
 
 def _us(xs: list[float]) -> str:

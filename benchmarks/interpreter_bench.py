@@ -27,6 +27,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from _machine import machine  # noqa: E402
+from _peers import event_wakeups  # noqa: E402
 from _report import add_write_option, invocation, markdown_table, sig, write_section  # noqa: E402
 
 from robochat.interpreter import Session, SimRobot, plan_program  # noqa: E402
@@ -165,23 +166,7 @@ def bench_estop(triggers: int) -> list[list[object]]:
         to_stop.append(sim.t_stop - t)
         to_return.append(sim.t_return - t)
         session.estop.release()
-        # peer: a bare Event set -> waiting thread wakes, the floor for any thread hand-off
-    import threading
-
-    for _ in range(triggers):
-        ev, woke = threading.Event(), [0.0]
-
-        def waiter(ev: threading.Event = ev, woke: list[float] = woke) -> None:
-            ev.wait(60)
-            woke[0] = time.perf_counter()
-
-        th = threading.Thread(target=waiter)
-        th.start()
-        time.sleep(rng.uniform(0.0005, 0.003))
-        t = time.perf_counter()
-        ev.set()
-        th.join()
-        peer.append(woke[0] - t)
+    peer = event_wakeups(triggers, rng)  # the floor for any thread hand-off
     session.close()
     tmp.cleanup()
     print(f"e-stop latency, real-time simulator mid-action, trace attached, {triggers} triggers:")
