@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 import time
 from pathlib import Path
@@ -31,17 +30,6 @@ def _dictionary(name: str) -> str:
     except InputError as err:
         raise argparse.ArgumentTypeError(str(err)) from None
     return name
-
-
-def _seconds(text: str) -> float:
-    """``--reconnect``: a finite number of seconds, at least 0 (else a usage error)."""
-    try:
-        value = float(text)
-    except ValueError:
-        value = math.nan
-    if not math.isfinite(value) or value < 0:
-        raise argparse.ArgumentTypeError(f"{text!r}: expected seconds, a finite number >= 0")
-    return value
 
 
 def _label(text: str) -> str:
@@ -270,7 +258,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = sub.add_parser("watch", help="watch a video, image folder, camera or stream: cards and gestures -> robot")
     p.add_argument("source", metavar="SOURCE", help="a video file, a folder of images, a camera index (0), "
                    "a stream URL (rtsp://, http://, udp://, file://) or a GStreamer pipeline")  # fmt: skip
-    p.add_argument("--reconnect", type=_seconds, default=60.0, metavar="S",
+    p.add_argument("--reconnect", type=non_negative("seconds"), default=60.0, metavar="S",
                    help="retry a dropped live stream for S seconds (default 60; 0: end the session)")  # fmt: skip
     p.add_argument("--deck", metavar="D", help="card deck TOML (default: the shipped deck)")
     p.add_argument("--db", metavar="DB", help="gesture database JSON (default: the shipped one)")
