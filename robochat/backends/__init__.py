@@ -11,22 +11,7 @@ This package imports nothing of the interpreter at import time, so the interpret
 the loader without a cycle.
 """
 
-from robochat.backends.loader import (
-    BUILTIN,
-    ENTRY_POINT_GROUP,
-    BackendOptionError,
-    BackendSpecError,
-    available_backends,
-    load_backend,
-    parse_option,
-)
+from robochat.backends import loader as _loader
+from robochat.backends.loader import *  # noqa: F403 - the loader's public names are the package's
 
-__all__ = [
-    "BUILTIN",
-    "ENTRY_POINT_GROUP",
-    "BackendOptionError",
-    "BackendSpecError",
-    "available_backends",
-    "load_backend",
-    "parse_option",
-]
+__all__ = list(_loader.__all__)
