@@ -15,7 +15,7 @@ from robochat._progress import FrameProgress
 from robochat.cli._logging import add_quiet_option, show_progress
 from robochat.cli._values import distinct_outputs, non_negative, positive
 from robochat.cli.backends import add_backend_arguments, close_backend, open_backend
-from robochat.cli.language import add_profile_option, profile_from_args
+from robochat.cli.language import add_json_option, add_profile_option, profile_from_args
 from robochat.errors import InputError, SourceError
 
 __all__ = ["register"]
@@ -290,7 +290,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument(
         "--detector", choices=("fast", "classic", "aruco3"), default="fast", help="marker detector mode (default fast)"
     )
-    p.add_argument("--json", action="store_true", help="JSON output")
+    add_json_option(p)
     p.set_defaults(func=_cmd_markers)
 
     p = sub.add_parser("cards", help="print the card deck (PDF, or PNG pages)")
