@@ -21,7 +21,7 @@ from collections.abc import Sequence
 from datetime import date
 from pathlib import Path
 
-__all__ = ["PERFORMANCE_MD", "add_write_option", "invocation", "markdown_table", "sig", "write_section"]
+__all__ = ["PERFORMANCE_MD", "add_write_option", "invocation", "markdown_table", "pct", "sig", "write_section"]
 
 PERFORMANCE_MD = Path(__file__).resolve().parents[1] / "docs" / "performance.md"
 
@@ -48,6 +48,12 @@ def invocation(argv: Sequence[str] | None = None) -> str:
         shown = script.name
     args = list(sys.argv[1:] if argv is None else argv)
     return shlex.join(["python", shown, *args])
+
+
+def pct(xs: Sequence[float], q: float) -> float:
+    """The ``q``-th percentile (0-100) of ``xs``: the nearest sample, no interpolation."""
+    s = sorted(xs)
+    return s[min(len(s) - 1, int(round(q / 100 * (len(s) - 1))))]
 
 
 def sig(x: float, digits: int = 3) -> str:

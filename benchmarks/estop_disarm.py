@@ -25,15 +25,10 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from _machine import machine  # noqa: E402
-from _report import add_write_option, invocation, markdown_table, sig, write_section  # noqa: E402
+from _report import add_write_option, invocation, markdown_table, pct, sig, write_section  # noqa: E402
 
 from robochat.backends.mavlink import MavlinkBackend  # noqa: E402
 from robochat.interpreter import Session  # noqa: E402
-
-
-def _percentile(xs: list[float], q: float) -> float:
-    s = sorted(xs)
-    return s[min(len(s) - 1, max(0, round(q * (len(s) - 1))))]
 
 
 def _vehicle() -> tuple[subprocess.Popen, str]:
@@ -92,7 +87,7 @@ def main() -> None:
     for label, res in results.items():
         for what, xs in res.items():
             ms = [x * 1000 for x in xs]
-            rows.append([label, what, len(ms), sig(statistics.median(ms)), sig(_percentile(ms, 0.99)), sig(max(ms))])
+            rows.append([label, what, len(ms), sig(statistics.median(ms)), sig(pct(ms, 99)), sig(max(ms))])
     table = markdown_table(["vehicle HEARTBEAT", "interval", "trials", "p50 ms", "p99 ms", "max ms"], rows)
     print(table)
     fast = statistics.median(results["10 Hz (asked for)"]["trigger->disarm seen"])

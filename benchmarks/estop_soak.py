@@ -28,7 +28,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from _machine import machine  # noqa: E402
 from _peers import event_wakeups  # noqa: E402
-from _report import add_write_option, invocation, markdown_table, write_section  # noqa: E402
+from _report import add_write_option, invocation, markdown_table, pct, write_section  # noqa: E402
 
 from robochat.interpreter import Session, SimRobot  # noqa: E402
 from robochat.interpreter.trace import read_trace  # noqa: E402
@@ -48,11 +48,6 @@ class _TimedSim(SimRobot):
         if not self.t_stop:
             self.t_stop = time.perf_counter()
         super().stop()
-
-
-def pct(xs: list[float], q: float) -> float:
-    xs = sorted(xs)
-    return xs[min(len(xs) - 1, int(round(q / 100 * (len(xs) - 1))))]
 
 
 def soak(trials: int, seed: int, folder: Path) -> dict[str, object]:

@@ -28,7 +28,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from _machine import machine  # noqa: E402
 from _peers import event_wakeups  # noqa: E402
-from _report import add_write_option, invocation, markdown_table, sig, write_section  # noqa: E402
+from _report import add_write_option, invocation, markdown_table, pct, sig, write_section  # noqa: E402
 
 from robochat.interpreter import Session, SimRobot, plan_program  # noqa: E402
 from robochat.interpreter.model import ORIGIN, advance  # noqa: E402
@@ -43,11 +43,6 @@ BIG_NO_REPLAY = "1 0 0 REPEAT 1 0 0 REPEAT 5 REPEAT 9 0 ANGLE TURN_LEFT 1 DEPTH 
 def wide_profile():  # 100,000 one-second actions break the shipped 3600 s mission limit
     prof = default_profile()
     return dataclasses.replace(prof, envelope=dataclasses.replace(prof.envelope, max_mission_time=1e9))
-
-
-def pct(xs: list[float], q: float) -> float:
-    xs = sorted(xs)
-    return xs[min(len(xs) - 1, int(round(q / 100 * (len(xs) - 1))))]
 
 
 def bench_throughput(repeats: int) -> list[list[object]]:
