@@ -16,6 +16,7 @@ this module (or in numba's user cache); later processes load it in a fraction of
 from __future__ import annotations
 
 import math
+import threading
 import warnings
 from collections.abc import Callable
 
@@ -27,6 +28,9 @@ __all__ = ["match"]
 
 _compiled: Callable[..., tuple[np.ndarray, ...]] | None = None
 _checked = False
+# Held while the first call compiles: a second caller meanwhile waits for the result instead
+# of taking the not-yet-set ``_compiled`` (None) for "numba cannot compile here".
+_lock = threading.Lock()
 
 
 def match() -> Callable[..., tuple[np.ndarray, ...]] | None:
@@ -34,8 +38,11 @@ def match() -> Callable[..., tuple[np.ndarray, ...]] | None:
     None without numba, or when it fails to compile here: the numpy code is the fallback, so
     a broken JIT never breaks recognition. The first call compiles (or loads the cache)."""
     global _compiled, _checked
-    if not _checked:
-        _checked = True
+    if _checked:
+        return _compiled
+    with _lock:
+        if _checked:
+            return _compiled
         fn: Callable[..., tuple[np.ndarray, ...]] | None = _match if njit is not None else None
         if fn is not None:
             try:
@@ -62,6 +69,7 @@ def match() -> Callable[..., tuple[np.ndarray, ...]] | None:
                 warnings.warn(f"compiled gesture matching unavailable ({exc}); using numpy", stacklevel=2)
                 fn = None
         _compiled = fn
+        _checked = True
     return _compiled
 
 

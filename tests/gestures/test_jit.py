@@ -140,3 +140,29 @@ def test_the_warmup_command_reports_in_text_and_json(capsys: pytest.CaptureFixtu
     assert main(["warmup", "--json"]) == 0
     got = json.loads(capsys.readouterr().out)
     assert got["state"] in ("ready", "unavailable") and set(got) == {"state", "seconds", "numba"}
+
+
+def test_a_second_first_call_of_kernels_match_waits_for_the_first(monkeypatch: pytest.MonkeyPatch) -> None:
+    # Two threads asking _kernels.match() for the first time at once: the second must get the
+    # kernel the first is compiling, not None ("numba cannot compile here").
+    started, release = threading.Event(), threading.Event()
+
+    def slow_kernel(*args):  # type: ignore[no-untyped-def]
+        started.set()
+        release.wait(BOUND)
+
+    monkeypatch.setattr(_kernels, "njit", object())
+    monkeypatch.setattr(_kernels, "_match", slow_kernel)
+    monkeypatch.setattr(_kernels, "_checked", False)
+    monkeypatch.setattr(_kernels, "_compiled", None)
+    out: dict[str, object] = {}
+    first = threading.Thread(target=lambda: out.setdefault("first", _kernels.match()), daemon=True)
+    first.start()
+    assert started.wait(BOUND)
+    second = threading.Thread(target=lambda: out.setdefault("second", _kernels.match()), daemon=True)
+    second.start()
+    second.join(0.2)
+    release.set()
+    first.join(BOUND)
+    second.join(BOUND)
+    assert out == {"first": slow_kernel, "second": slow_kernel}
