@@ -141,13 +141,14 @@ def main(argv: list[str] | None = None) -> int:
         f"enrolment took {1000 * res['_seconds']['median']:.0f} ms (median; max "
         f"{1000 * res['_seconds']['max']:.0f} ms)."
     )
-    print(f"Machine: {machine()}\n\n{body}")
+    where = machine()  # one reading of the load for the printed and the written copy
+    print(f"Machine: {where}\n\n{body}")
     if args.write:
         write_section(
             "enrolment",
             "Enrolment: one diver, two samples per gesture",
             command=invocation(argv),
-            machine=machine(),
+            machine=where,
             body=body,
         )
     return 0

@@ -195,13 +195,14 @@ def main(argv: list[str] | None = None) -> int:
     body = markdown_table(["programs dictated by", "programs", "run exactly as meant", "with grammar-aware choice"],
                           rows)  # fmt: skip
     body += "\n\nScripts: " + "; ".join(f"{name} (`{text}`)" for name, _s, text in SCRIPTS) + "."
-    print(f"Machine: {machine()}\n\n{body}")
+    where = machine()  # one reading of the load for the printed and the written copy
+    print(f"Machine: {where}\n\n{body}")
     if args.write:
         write_section(
             "programs",
             "Whole programs dictated by divers the database never saw",
             command=invocation(argv),
-            machine=machine(),
+            machine=where,
             body=body,
         )
     return 0

@@ -123,15 +123,16 @@ def main(argv: list[str] | None = None) -> int:
             "training folds (calibration columns) for one error cost; the other columns are what "
             "the test sets get with them (chosen without looking at them).\n\n" + markdown_table(head, crow)
         )
-    print(f"Machine: {machine()}\n\n{body}")
+    where = machine()  # one reading of the load for the printed, written and JSON copies
+    print(f"Machine: {where}\n\n{body}")
     if args.json:
-        Path(args.json).write_text(json.dumps({"machine": machine(), "summary": summ}, indent=1) + "\n")
+        Path(args.json).write_text(json.dumps({"machine": where, "summary": summ}, indent=1) + "\n")
     if args.write:
         write_section(
             "unseen_divers",
             "Gestures on divers and people the training never saw",
             command=invocation(argv),
-            machine=machine(),
+            machine=where,
             body=body,
         )
     return 0
