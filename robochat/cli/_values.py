@@ -10,7 +10,7 @@ from collections.abc import Callable
 
 from robochat.errors import SourceError
 
-__all__ = ["distinct_outputs", "non_negative", "positive"]
+__all__ = ["distinct_outputs", "non_negative", "positive", "positive_int"]
 
 
 def positive(what: str) -> Callable[[str], float]:
@@ -43,6 +43,17 @@ def non_negative(what: str) -> Callable[[str], float]:
 
     parse.__name__ = "number"
     return parse
+
+
+def positive_int(text: str) -> int:
+    """An argparse ``type``: a whole number of at least 1 (a count)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected an integer >= 1") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected an integer >= 1")
+    return value
 
 
 def _key(path: str) -> tuple[int, int] | str:

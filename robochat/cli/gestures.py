@@ -19,7 +19,7 @@ from typing import Any
 
 from robochat._progress import elapsed
 from robochat.cli._logging import show_progress
-from robochat.cli._values import positive
+from robochat.cli._values import positive, positive_int
 from robochat.errors import SourceError
 
 __all__ = ["add_gesture_command", "gesture_subparsers", "register"]
@@ -188,16 +188,6 @@ def _cmd_eval(args: argparse.Namespace) -> int:
     return 0
 
 
-def _positive(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r}: expected an integer >= 1") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{text!r}: expected an integer >= 1")
-    return value
-
-
 def _templates(text: str) -> list[int]:
     try:
         values = [int(v) for v in text.split(",") if v.strip()]
@@ -265,7 +255,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = add_gesture_command("train", "train a gesture database from a dataset folder")
     p.add_argument("dir", metavar="DIR", help="dataset <DIR>/<user>/<gesture>/<sample>.csv (_noise: non-gestures)")
     p.add_argument("--out", required=True, metavar="DB.json", help="database file to write")
-    p.add_argument("--per-gesture", type=_positive, default=1, metavar="K", help="references per gesture (default 1)")
+    p.add_argument("--per-gesture", type=positive_int, default=1, metavar="K",
+                   help="references per gesture (default 1)")
     p.add_argument("--method", choices=("fast", "paper"), default="fast", help="ICP settings (default fast)")
     p.add_argument("--oriented", action="store_true",
                    help="gestures differ by direction (swipes): no rotation invariance, identity variant only")
@@ -295,9 +286,9 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = add_gesture_command("protocol", "the $1 paper's user-dependent protocol on a dataset folder")
     p.add_argument("dir", metavar="DIR")
     p.add_argument("--templates", type=_templates, default=[1, 3], metavar="E,E", help="templates per gesture (1,3)")
-    p.add_argument("--trials", type=_positive, default=10, metavar="N", help="random trials per user (default 10)")
+    p.add_argument("--trials", type=positive_int, default=10, metavar="N", help="random trials per user (default 10)")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--max-tests", type=_positive, default=None, metavar="K",
+    p.add_argument("--max-tests", type=positive_int, default=None, metavar="K",
                    help="test at most K samples per gesture and trial (1: exactly the $1 paper)")
     p.add_argument("--pool", action="store_true", help="treat all users as one (one sample per user and gesture)")
     p.add_argument("--method", choices=("fast", "paper"), default="fast", help="ICP settings (default fast)")

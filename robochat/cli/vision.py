@@ -13,7 +13,7 @@ from tqdm import tqdm
 
 from robochat._progress import FrameProgress
 from robochat.cli._logging import add_quiet_option, show_progress
-from robochat.cli._values import distinct_outputs, non_negative, positive
+from robochat.cli._values import distinct_outputs, non_negative, positive, positive_int
 from robochat.cli.backends import add_backend_arguments, close_backend, open_backend
 from robochat.cli.language import add_json_option, add_profile_option, profile_from_args
 from robochat.errors import InputError, SourceError
@@ -321,11 +321,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     add_backend_arguments(p)
     p.set_defaults(func=_cmd_demo)
 
-    try:
-        from robochat.cli.gestures import _positive as positive_int
-        from robochat.cli.gestures import add_gesture_command
-    except ImportError:  # pragma: no cover - the gestures CLI predates the hook
-        return
+    from robochat.cli.gestures import add_gesture_command
+
     p = add_gesture_command("record", "record gestures from a video, image folder or camera: one CSV each")
     p.add_argument("source", metavar="SOURCE", help="a video file, a folder of images, or a camera index")
     p.add_argument("--label", required=True, type=_label, metavar="NAME",
