@@ -13,36 +13,30 @@ from robochat.errors import SourceError
 __all__ = ["distinct_outputs", "non_negative", "positive", "positive_int"]
 
 
-def positive(what: str) -> Callable[[str], float]:
-    """An argparse ``type``: a finite number above 0; ``what`` says what it counts."""
+def _number(what: str, ok: Callable[[float], bool], bound: str, name: str) -> Callable[[str], float]:
+    """An argparse ``type``: a finite number for which ``ok`` holds; ``bound`` says which."""
 
     def parse(text: str) -> float:
         try:
             value = float(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"expected a number ({what}), got {text!r}") from None
-        if not math.isfinite(value) or value <= 0:
-            raise argparse.ArgumentTypeError(f"expected a finite number above 0 ({what}), got {text!r}")
+        if not math.isfinite(value) or not ok(value):
+            raise argparse.ArgumentTypeError(f"expected a finite number {bound} ({what}), got {text!r}")
         return value
 
-    parse.__name__ = "positive number"
+    parse.__name__ = name  # argparse names the type by it in its own messages
     return parse
+
+
+def positive(what: str) -> Callable[[str], float]:
+    """An argparse ``type``: a finite number above 0; ``what`` says what it counts."""
+    return _number(what, lambda v: v > 0, "above 0", "positive number")
 
 
 def non_negative(what: str) -> Callable[[str], float]:
     """An argparse ``type``: a finite number of at least 0; ``what`` says what it counts."""
-
-    def parse(text: str) -> float:
-        try:
-            value = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected a number ({what}), got {text!r}") from None
-        if not math.isfinite(value) or value < 0:
-            raise argparse.ArgumentTypeError(f"expected a finite number of at least 0 ({what}), got {text!r}")
-        return value
-
-    parse.__name__ = "number"
-    return parse
+    return _number(what, lambda v: v >= 0, "of at least 0", "number")
 
 
 def positive_int(text: str) -> int:
