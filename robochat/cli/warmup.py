@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import json
 
+from robochat.cli._values import positive
+
 __all__ = ["register"]
 
 
@@ -25,6 +27,8 @@ def _cmd_warmup(args: argparse.Namespace) -> int:
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     """Add ``robochat warmup``."""
     p = sub.add_parser("warmup", help="compile the gesture kernels now (numba), and say how long it took")
-    p.add_argument("--timeout", type=float, default=None, metavar="S", help="give up waiting after S seconds")
+    p.add_argument(
+        "--timeout", type=positive("seconds"), default=None, metavar="S", help="give up waiting after S seconds"
+    )
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.set_defaults(func=_cmd_warmup)

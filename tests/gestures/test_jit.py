@@ -166,3 +166,11 @@ def test_a_second_first_call_of_kernels_match_waits_for_the_first(monkeypatch: p
     first.join(BOUND)
     second.join(BOUND)
     assert out == {"first": slow_kernel, "second": slow_kernel}
+
+
+@pytest.mark.parametrize("value", ["nan", "-1", "0"])
+def test_a_bad_warmup_timeout_is_a_usage_error(value: str, capsys: pytest.CaptureFixture[str]) -> None:
+    from robochat.cli import main
+
+    assert main(["warmup", "--timeout", value]) == 2
+    assert "--timeout" in capsys.readouterr().err
