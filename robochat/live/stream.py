@@ -274,9 +274,7 @@ class TokenStream:
     def _robot(self, events: list[Event]) -> None:
         # The interpreter's own events, as they are; an action is news when it is done.
         for ev in events:
-            if isinstance(
-                ev, ActionFinished | ProgramStarted | ProgramFinished | ProgramFailed | ProgramEmergencyStopped
-            ):
+            if isinstance(ev, _PASSED_ON):
                 self._emit(ev)
 
     def _robot_result(self, ex: Execution) -> None:
