@@ -6,13 +6,15 @@ A file that cannot be opened is a :class:`SourceError` (exit 2); a file that is 
 
 from __future__ import annotations
 
+import math
 import os
 import tempfile
 from pathlib import Path
+from typing import Any, TypeGuard
 
 from robochat.errors import DataFileError, SourceError
 
-__all__ = ["read_text", "write_text_atomic"]
+__all__ = ["finite_number", "read_text", "write_text_atomic"]
 
 
 def read_text(path: str | Path, what: str = "the file") -> str:
@@ -50,3 +52,10 @@ def write_text_atomic(path: str | Path, text: str) -> None:
     except OSError as exc:
         Path(tmp).unlink(missing_ok=True)
         raise SourceError(f"{p}: cannot write ({exc.strerror or exc})") from exc
+
+
+def finite_number(value: Any) -> TypeGuard[int | float]:
+    """Whether a value read from a file is a finite JSON/TOML number: a NaN or infinity would
+    switch a later comparison off, and a boolean is an ``int`` to Python but not a number to
+    the person who wrote the file."""
+    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)

@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 
 from robochat.errors import DataFileError, RoboChatError
-from robochat.fileio import read_text
+from robochat.fileio import finite_number, read_text
 from robochat.gestures.config import ICPConfig
 from robochat.gestures.variants import VARIANTS
 
@@ -54,7 +54,7 @@ _CONFIG_WORDS = {"time_mode": ("time", "arclength"), "aspect": ("unit", "keep"),
 def _number(value: Any, what: str, *, positive: bool = False, signed: bool = False) -> float:
     """A finite JSON number (not a boolean): > 0 when ``positive``, any sign when ``signed``,
     else >= 0."""
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+    if not finite_number(value):
         shown = repr(value) if isinstance(value, str) else str(value)  # "0.5" the text, not 0.5 the number
         raise ValueError(f"{what} must be a finite number, got {shown[:40]}")
     if signed:

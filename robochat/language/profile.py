@@ -17,7 +17,7 @@ from typing import Any
 
 from robochat._resources import data_file
 from robochat.errors import DataFileError
-from robochat.fileio import read_text
+from robochat.fileio import finite_number, read_text
 
 __all__ = [
     "ACTION_MOTIONS",
@@ -135,7 +135,7 @@ class Profile:
 
 def _num(table: Mapping[str, Any], key: str, where: str, path: str, default: float | None = None) -> float:
     value = table.get(key, default)
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+    if not finite_number(value):
         raise DataFileError(f"{where}.{key} must be a finite number, got {value!r}", path=path)
     return float(value)
 
@@ -159,7 +159,7 @@ _NON_NEGATIVE = ("DURATION", "SPEED", "DEPTH")
 def _limit(value: Any, key: str, rule: tuple[bool, float, bool, float], path: str) -> float | int:
     integer, low, open_low, high = rule
     kind = "a whole number" if integer else "a finite number"
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+    if not finite_number(value):
         raise DataFileError(f"{key} must be {kind}, got {value!r}", path=path)
     if integer and not float(value).is_integer():
         raise DataFileError(f"{key} must be {kind}, got {value!r}", path=path)

@@ -13,13 +13,12 @@ re-recognised from their stored observations (with another gesture database, say
 from __future__ import annotations
 
 import json
-import math
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import IO, Any
 
 from robochat.errors import DataFileError, SourceError
-from robochat.fileio import read_text
+from robochat.fileio import finite_number, read_text
 from robochat.jsonl import JsonLinesWriter
 from robochat.live.feedback import FeedbackEvent, observation_from_json, to_json
 
@@ -30,12 +29,8 @@ JOURNAL_VERSION = 1
 Check = Callable[[Any], bool]
 
 
-def _num(v: Any) -> bool:
-    return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
-
-
 def _time(v: Any) -> bool:
-    return _num(v) and v >= 0
+    return finite_number(v) and v >= 0
 
 
 def _count(v: Any) -> bool:
@@ -59,7 +54,7 @@ def _maybe(check: Check) -> Check:
 
 
 def _numbers(v: Any) -> bool:
-    return isinstance(v, dict) and all(isinstance(k, str) and _num(x) for k, x in v.items())
+    return isinstance(v, dict) and all(isinstance(k, str) and finite_number(x) for k, x in v.items())
 
 
 def _observation(v: Any) -> bool:
@@ -70,12 +65,12 @@ def _observation(v: Any) -> bool:
     if not isinstance(points, list) or not isinstance(side, dict):
         return False
     for row in points:
-        if not (isinstance(row, list) and len(row) == 4 and all(_num(x) for x in row)):
+        if not (isinstance(row, list) and len(row) == 4 and all(finite_number(x) for x in row)):
             return False
         if not (float(row[1]).is_integer() and _marker(int(row[1]))):
             return False
     return all(
-        isinstance(k, str) and k.isascii() and k.lstrip("-").isdigit() and len(k) <= 10 and _num(x) and x > 0
+        isinstance(k, str) and k.isascii() and k.lstrip("-").isdigit() and len(k) <= 10 and finite_number(x) and x > 0
         for k, x in side.items()
     )
 
@@ -85,7 +80,7 @@ def _observation(v: Any) -> bool:
 #: wrong type halfway through a dive.
 _FIELDS: dict[str, dict[str, Check]] = {
     "session": {
-        "version": _count, "source": _maybe(_text), "fps": _maybe(lambda v: _num(v) and v > 0),
+        "version": _count, "source": _maybe(_text), "fps": _maybe(lambda v: finite_number(v) and v > 0),
         "deck": _maybe(_text), "dictionary": _maybe(_text), "database": _maybe(_text), "hold": _maybe(_time),
         "release": _maybe(_time), "timeout": _maybe(_time), "replay_of": _maybe(_text),
     },
