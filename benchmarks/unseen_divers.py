@@ -34,7 +34,8 @@ from _report import add_write_option, invocation, markdown_table, write_section 
 
 from robochat.errors import SourceError  # noqa: E402
 from robochat.gestures import default_database, iter_dataset  # noqa: E402
-from robochat.gestures.calibrate import Scored, score_samples, summarise_scores  # noqa: E402
+from robochat.gestures.acceptance import AcceptanceModel  # noqa: E402
+from robochat.gestures.calibrate import Scored, decide, score_samples, summarise_decisions, summarise_scores  # noqa: E402
 from robochat.gestures.database import GestureDatabase  # noqa: E402
 from robochat.gestures.families import TEST_FAMILIES, TRAIN_FAMILIES, family_samples  # noqa: E402
 from robochat.gestures.simulate import generate_dataset  # noqa: E402
@@ -62,6 +63,27 @@ def test_scores(db: GestureDatabase, pen: bool = True) -> list[Scored]:
     return out
 
 
+def _curve_table(curve: list[dict], scores: list[Scored], pops: list[str], chosen: object, thr: dict) -> str:  # type: ignore[type-arg]
+    """The acceptance model's operating curve: calibration and test sets, one row per error cost."""
+    head = ["error cost", "calibration: sim correct / non-gestures", "calibration: pen correct / non-gestures"]
+    head += [f"{p}: correct / non-gestures" for p in pops]
+    rows = []
+    for pt in curve:
+        m = AcceptanceModel.from_json(pt["acceptance"])
+        t = summarise_decisions(scores, lambda s, m=m: decide(s, m, thr))
+        mark = " (default)" if chosen is not None and float(pt["cost"]) == float(chosen) else ""
+        cells = [f"{pt['cost']:g}{mark}"]
+        for pop in ("sim", "pen"):
+            cells.append(f"{_pct(pt['correct'].get(pop, math.nan))} / {_pct(pt['false_accepts'].get(pop, math.nan))}")
+        cells += [f"{_pct(t[p]['correct'])} / {_pct(t[p]['false_accepts'])}" for p in pops]
+        rows.append(cells)
+    return (
+        "Operating curve. Each row's acceptance models are fitted on the held-out scores of the "
+        "training folds (calibration columns) for one error cost; the other columns are what "
+        "the test sets get with them (chosen without looking at them).\n\n" + markdown_table(head, rows)
+    )
+
+
 def _pct(v: float) -> str:
     return "-" if not math.isfinite(v) else f"{100 * v:.1f} %"
 
@@ -76,7 +98,9 @@ def main(argv: list[str] | None = None) -> int:
     db = GestureDatabase.load(args.db) if args.db else default_database()
     scores = test_scores(db, pen=not args.no_pen)
     thr = {g: db.threshold_for(g) for g in db.gestures}
-    summ = summarise_scores(scores, thr)
+    alone = summarise_scores(scores, thr)
+    model = db.acceptance
+    summ = alone if model is None else summarise_decisions(scores, lambda s: decide(s, model, thr))
     pops = list(dict.fromkeys(s.population for s in scores))
     rows = []
     for p in pops:
@@ -89,6 +113,7 @@ def main(argv: list[str] | None = None) -> int:
                 _pct(v["rejected"]),
                 _pct(v["wrong"]),
                 f"{round(v['false_accepts'] * v['noise'])} of {int(v['noise'])} ({_pct(v['false_accepts'])})",
+                f"{_pct(alone[p]['correct'])} / {round(alone[p]['false_accepts'] * v['noise'])}",
             ]
         )
     body = markdown_table(
@@ -99,12 +124,21 @@ def main(argv: list[str] | None = None) -> int:
             "rejected",
             "accepted as another",
             "non-gestures accepted",
+            "thresholds alone: correct / non-gestures",
         ],
         rows,
     )
-    curve = (db.meta.get("calibration") or {}).get("curve") or []
-    chosen = (db.meta.get("calibration") or {}).get("cost")
-    if curve:
+    body += (
+        "\n\nDecided as the recogniser decides: by the acceptance model where the database has one "
+        "(docs/gestures.md), else by the thresholds; the last column is the same database "
+        "deciding by its thresholds alone."
+    )
+    calibration = db.meta.get("calibration") or {}
+    chosen = calibration.get("cost")
+    if model is not None and calibration.get("acceptance_curve"):
+        body += "\n\n" + _curve_table(calibration["acceptance_curve"], scores, pops, chosen, thr)
+    curve = calibration.get("curve") or []
+    if curve and model is None:
         head = ["error cost", "calibration: sim correct / non-gestures", "calibration: pen non-gestures"]
         head += [f"{p}: correct / non-gestures" for p in pops]
         crow = []

@@ -26,9 +26,12 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, replace
+from functools import partial
+from typing import Any
 
 import numpy as np
 
+from robochat.gestures.acceptance import DEPTH, AcceptanceModel, features_for, fit_gesture_model
 from robochat.gestures.database import GestureDatabase
 from robochat.gestures.observation import Sample
 from robochat.gestures.recognizer import Recognizer
@@ -36,6 +39,10 @@ from robochat.gestures.recognizer import Recognizer
 __all__ = [
     "DEFAULT_COST",
     "OperatingPoint",
+    "acceptance_curve",
+    "decide",
+    "fit_acceptance",
+    "summarise_decisions",
     "Scored",
     "apply_thresholds",
     "choose_thresholds",
@@ -73,6 +80,9 @@ class Scored:
     user: str = ""
     gap: float = math.inf
     runner_error: float = math.inf
+    #: The first gestures in order of error as the decision weighs them
+    #: (:meth:`robochat.gestures.recognizer.Recognizer.candidates`, as JSON).
+    candidates: tuple[dict[str, Any], ...] = ()
 
     @property
     def is_gesture(self) -> bool:
@@ -94,7 +104,7 @@ class OperatingPoint:
     def to_json(self) -> dict[str, object]:
         return {
             "cost": self.cost,
-            "thresholds": {g: round(v, 6) for g, v in sorted(self.thresholds.items())},
+            "thresholds": {g: round(v, 6) if math.isfinite(v) else None for g, v in sorted(self.thresholds.items())},
             "correct": self.correct,
             "rejected": self.rejected,
             "wrong": self.wrong,
@@ -124,6 +134,7 @@ def score_samples(
         if not truth.startswith("_") and truth not in db.gestures:
             truth = "_" + truth
         r = rec.recognize(s.observation)
+        cands = tuple(c.to_json() for c in rec.candidates(s.observation, DEPTH))
         pop = population(s) if callable(population) else population
         out.append(
             Scored(
@@ -136,6 +147,7 @@ def score_samples(
                 s.user,
                 float(r.gap),
                 float(r.runner_up_error),
+                cands,
             )
         )
     return out
@@ -218,23 +230,86 @@ def choose_thresholds(
 
 def summarise_scores(scores: Sequence[Scored], thresholds: dict[str, float]) -> dict[str, dict[str, float]]:
     """Rates per population with ``thresholds``: correct, rejected, wrong, false_accepts, noise."""
+
+    def by_threshold(s: Scored) -> str | None:
+        ok = s.best is not None and s.passed and s.error <= thresholds.get(s.best, -1.0)
+        return s.best if ok else None
+
+    return summarise_decisions(scores, by_threshold)
+
+
+def decide(s: Scored, model: AcceptanceModel, thresholds: dict[str, float]) -> str | None:
+    """The gesture the recogniser accepts for ``s`` with ``model`` (None: rejected), from its
+    recorded candidates: the walk of :meth:`~robochat.gestures.recognizer.Recognizer.recognize_prepared`."""
+    cands = s.candidates[: model.depth]
+    for k, c in enumerate(cands):
+        g = c["gesture"]
+        gm = model.models.get(g)
+        if gm is None:
+            return g if c["passes_ratio"] and c["error"] <= thresholds.get(g, -1.0) else None
+        if not c["passes_ratio"]:
+            return None
+        if gm.accepts(c["evidence"]):
+            return str(g)
+        if k + 1 == len(cands):
+            return None
+    return None
+
+
+def summarise_decisions(
+    scores: Sequence[Scored], decision: Callable[[Scored], str | None]
+) -> dict[str, dict[str, float]]:
+    """Rates per population of ``decision`` (the accepted gesture or None): correct, rejected,
+    wrong, false_accepts, noise."""
     out: dict[str, dict[str, float]] = {}
     for p in sorted({s.population for s in scores}):
         mine = [s for s in scores if s.population == p]
-        g = [s for s in mine if s.is_gesture]
-        nz = [s for s in mine if not s.is_gesture]
-
-        def acc(s: Scored) -> bool:
-            return s.best is not None and s.passed and s.error <= thresholds.get(s.best, -1.0)
-
+        g = [(s, decision(s)) for s in mine if s.is_gesture]
+        nz = [decision(s) for s in mine if not s.is_gesture]
         out[p] = {
             "n": len(g),
-            "correct": sum(acc(s) and s.best == s.truth for s in g) / len(g) if g else math.nan,
-            "rejected": sum(not acc(s) for s in g) / len(g) if g else math.nan,
-            "wrong": sum(acc(s) and s.best != s.truth for s in g) / len(g) if g else math.nan,
-            "false_accepts": sum(acc(s) for s in nz) / len(nz) if nz else math.nan,
+            "correct": sum(d == s.truth for s, d in g) / len(g) if g else math.nan,
+            "rejected": sum(d is None for _, d in g) / len(g) if g else math.nan,
+            "wrong": sum(d is not None and d != s.truth for s, d in g) / len(g) if g else math.nan,
+            "false_accepts": sum(d is not None for d in nz) / len(nz) if nz else math.nan,
             "noise": len(nz),
         }
+    return out
+
+
+def fit_acceptance(scores: Sequence[Scored], gestures: Sequence[str], cost: float = DEFAULT_COST) -> AcceptanceModel:
+    """One acceptance model per gesture from held-out scores (:mod:`robochat.gestures.acceptance`):
+    fitted on the samples whose best match is that gesture and passes the ratio test, each
+    correct one worth its population weight, each error ``cost`` times its weight."""
+    good_w, bad_w = _weights(scores)
+    models = {}
+    for g in gestures:
+        feats = features_for(g)
+        idx = [
+            i
+            for i, s in enumerate(scores)
+            if s.candidates and s.candidates[0]["gesture"] == g and s.candidates[0]["passes_ratio"]
+        ]
+        values = np.array([[scores[i].candidates[0]["evidence"][f] for f in feats] for i in idx], dtype=float)
+        correct = np.array([scores[i].truth == g for i in idx])
+        gain = np.array([good_w[i] for i in idx])
+        loss = np.array([cost * bad_w[i] for i in idx])
+        models[g] = fit_gesture_model(feats, values.reshape(len(idx), len(feats)), correct, gain, loss)
+    return AcceptanceModel(models)
+
+
+def acceptance_curve(
+    scores: Sequence[Scored],
+    gestures: Sequence[str],
+    costs: Sequence[float] = (0.5, 1, 2, 4, 8, 16, 32, 64, 128),
+) -> list[tuple[OperatingPoint, AcceptanceModel]]:
+    """The operating points of acceptance models fitted at a sweep of error costs, with the
+    models; an operating point's ``thresholds`` are then the models' cuts."""
+    out = []
+    for c in costs:
+        model = fit_acceptance(scores, gestures, c)
+        summ = summarise_decisions(scores, partial(decide, model=model, thresholds={}))
+        out.append((_point(c, {g: m.cut for g, m in model.models.items()}, summ), model))
     return out
 
 
@@ -245,19 +320,20 @@ def operating_curve(
     points = []
     for c in costs:
         thr = choose_thresholds(scores, gestures, c)
-        summ = summarise_scores(scores, thr)
-        points.append(
-            OperatingPoint(
-                cost=float(c),
-                thresholds=thr,
-                correct={p: v["correct"] for p, v in summ.items()},
-                rejected={p: v["rejected"] for p, v in summ.items()},
-                wrong={p: v["wrong"] for p, v in summ.items()},
-                false_accepts={p: v["false_accepts"] for p, v in summ.items()},
-                noise={p: int(v["noise"]) for p, v in summ.items()},
-            )
-        )
+        points.append(_point(c, thr, summarise_scores(scores, thr)))
     return points
+
+
+def _point(cost: float, thresholds: dict[str, float], summ: dict[str, dict[str, float]]) -> OperatingPoint:
+    return OperatingPoint(
+        cost=float(cost),
+        thresholds=thresholds,
+        correct={p: v["correct"] for p, v in summ.items()},
+        rejected={p: v["rejected"] for p, v in summ.items()},
+        wrong={p: v["wrong"] for p, v in summ.items()},
+        false_accepts={p: v["false_accepts"] for p, v in summ.items()},
+        noise={p: int(v["noise"]) for p, v in summ.items()},
+    )
 
 
 def apply_thresholds(db: GestureDatabase, thresholds: dict[str, float], **meta: object) -> GestureDatabase:

@@ -19,8 +19,15 @@ Schema ``robochat.gestures/1``::
       ],
       "decisions": [{"gesture": "two", "variant": "mirror", "other": "five",
                      "error": 0.01, "own": 0.02, "action": "disabled"}],
+      "acceptance": {"depth": 2, "models": {"half_arrow": {   # optional: the acceptance
+          "features": ["log_error", ...], "mean": [...], "scale": [...],   # model, per gesture
+          "weights": [...], "bias": 0.1, "cut": 0.4}}},     # (robochat.gestures.acceptance)
       "meta": {...}                      # free-form: how the database was trained
     }
+
+A gesture with an acceptance model is accepted by its model's score, one without by its
+threshold; a :class:`~robochat.gestures.recognizer.Recognizer` given an explicit threshold
+uses thresholds only.
 """
 
 from __future__ import annotations
@@ -35,6 +42,7 @@ import numpy as np
 
 from robochat.errors import DataFileError, RoboChatError
 from robochat.fileio import finite_number, read_text
+from robochat.gestures.acceptance import AcceptanceModel
 from robochat.gestures.config import ICPConfig
 from robochat.gestures.variants import VARIANTS
 
@@ -146,6 +154,7 @@ class GestureDatabase:
     handed: frozenset[str] = frozenset()
     decisions: tuple[Decision, ...] = ()
     meta: dict[str, Any] = field(default_factory=dict)
+    acceptance: AcceptanceModel | None = None
 
     def __post_init__(self) -> None:
         if not self.gestures:
@@ -174,6 +183,7 @@ class GestureDatabase:
             "handed": sorted(self.handed),
             "references": [r.to_json() for r in self.references],
             "decisions": [d.to_json() for d in self.decisions],
+            **({"acceptance": self.acceptance.to_json()} if self.acceptance is not None else {}),
             "meta": self.meta,
         }
 
@@ -304,6 +314,16 @@ class GestureDatabase:
         missing = sorted({r.gesture for r in refs} - set(gestures)) if gestures else []
         if missing:
             raise bad(f"references of gestures {missing} not listed in 'gestures'")
+        acceptance = None
+        if data.get("acceptance") is not None:
+            try:
+                acceptance = AcceptanceModel.from_json(data["acceptance"])
+            except ValueError as exc:
+                raise bad(str(exc)) from None
+            known_g = set(gestures) or {r.gesture for r in refs}
+            stray = sorted(set(acceptance.models) - known_g)
+            if stray:
+                raise bad(f"acceptance models of gestures {stray} that the database does not have")
         return cls(
             references=tuple(refs),
             config=config,
@@ -314,4 +334,5 @@ class GestureDatabase:
             handed=frozenset(handed_raw),
             decisions=tuple(decisions),
             meta=dict(meta),
+            acceptance=acceptance,
         )

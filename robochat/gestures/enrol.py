@@ -12,7 +12,9 @@ variant decisions and its calibrated thresholds; enrolment
    the database without that sample's own reference (leave one out), are not all accepted by
    the base threshold gets its threshold raised to accept them with a margin, at most
    :data:`MAX_RAISE` times the base's; the diver's own non-gestures, when given, keep every
-   threshold below their errors, as training does.
+   threshold below their errors, as training does. A base with an acceptance model
+   (:mod:`robochat.gestures.acceptance`) has its cuts lowered alike: at most as far as an
+   error :data:`MAX_RAISE` times larger would lower a score.
 
 A diver's own drawings then meet their own references, which is what makes an enrolled
 database accept a distinctive style the base rejects. It takes well under a second per sample.
@@ -26,6 +28,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from robochat.errors import InputError, SourceError
+from robochat.gestures.acceptance import AcceptanceModel, GestureModel
 from robochat.gestures.database import GestureDatabase, Reference
 from robochat.gestures.observation import Observation, read_csv
 from robochat.gestures.preprocess import Prepared, Rejected
@@ -116,10 +119,16 @@ def enrol(base: GestureDatabase, samples: Sequence[EnrolSample], *, diver: str =
 
     # Leave one out: each sample against the database without its own reference.
     loo: dict[str, list[float]] = {}
+    loo_scores: dict[str, list[float]] = {}
+    models = base.acceptance.models if base.acceptance is not None else {}
     for k, (g, _source, obs) in enumerate(s for s in samples if not s[0].startswith("_")):
         others = base.references + tuple(r for j, r in enumerate(added) if j != k)
-        r = Recognizer(replace(base, references=others), threshold=math.inf, max_ratio=base.max_ratio).recognize(obs)
+        rec = Recognizer(replace(base, references=others), threshold=math.inf, max_ratio=base.max_ratio)
+        r = rec.recognize(obs)
         loo.setdefault(g, []).append(r.error if r.best == g else math.inf)
+        if g in models:
+            mine = [c for c in rec.candidates(obs) if c.gesture == g and c.passes_ratio]
+            loo_scores.setdefault(g, []).append(models[g].score(mine[0].evidence) if mine else -math.inf)
     thresholds = {g: base.threshold_for(g) for g in base.gestures}
     report: dict[str, dict[str, object]] = {}
     for g, errs in loo.items():
@@ -133,6 +142,7 @@ def enrol(base: GestureDatabase, samples: Sequence[EnrolSample], *, diver: str =
             "threshold": round(new, 6),
         }
         thresholds[g] = new
+    acceptance, cuts = _adapt_cuts(base.acceptance, loo_scores)
     noise = [(s, o) for g, s, o in samples if g.startswith("_")]
     if noise:
         rec = Recognizer(replace(db, thresholds=thresholds), threshold=math.inf, max_ratio=db.max_ratio)
@@ -141,6 +151,17 @@ def enrol(base: GestureDatabase, samples: Sequence[EnrolSample], *, diver: str =
             if r.gesture is not None and r.error <= thresholds[r.gesture]:
                 thresholds[r.gesture] = r.error * NOISE_MARGIN
                 report.setdefault(r.gesture, {})["noise_limited"] = source
+        if acceptance is not None:
+            # The diver's own non-gestures stay refused under the adapted cuts.
+            models = dict(acceptance.models)
+            judge = Recognizer(replace(db, thresholds=thresholds, acceptance=acceptance))
+            for source, o in noise:
+                r = judge.recognize(o)
+                if r.gesture is not None and "score" in r.evidence:
+                    gm = models[r.gesture]
+                    models[r.gesture] = replace(gm, cut=r.evidence["score"] + _error_units(gm, 1 / NOISE_MARGIN))
+                    cuts.setdefault(r.gesture, {})["noise_limited"] = source
+            acceptance = replace(acceptance, models=models)
     meta = dict(base.meta)
     meta["enrolment"] = {
         "diver": diver,
@@ -149,5 +170,40 @@ def enrol(base: GestureDatabase, samples: Sequence[EnrolSample], *, diver: str =
         "samples": {g: gestures.count(g) for g in dict.fromkeys(gestures)},
         "noise": len(noise),
         "thresholds": report,
+        **({"acceptance": cuts} if acceptance is not None else {}),
     }
-    return replace(db, thresholds=thresholds, threshold=max(thresholds.values()), meta=meta)
+    return replace(db, thresholds=thresholds, threshold=max(thresholds.values()), meta=meta, acceptance=acceptance)
+
+
+def _error_units(gm: GestureModel, factor: float) -> float:
+    """How much ``gm``'s score falls when the error grows by ``factor`` (the rest unchanged)."""
+    if "log_error" not in gm.features:
+        return 0.0
+    i = gm.features.index("log_error")
+    return max(-gm.weights[i], 0.0) / gm.scale[i] * math.log(factor)
+
+
+def _adapt_cuts(
+    acceptance: AcceptanceModel | None, loo_scores: dict[str, list[float]]
+) -> tuple[AcceptanceModel | None, dict[str, dict[str, object]]]:
+    """The acceptance model adapted to the diver as the thresholds are: a gesture whose samples'
+    leave-one-out scores are not all above its cut gets its cut lowered under the lowest, by
+    the score an error MARGIN times larger would lose, and never by more than an error
+    MAX_RAISE times larger would lose."""
+    if acceptance is None:
+        return None, {}
+    models = dict(acceptance.models)
+    report: dict[str, dict[str, object]] = {}
+    for g, got in loo_scores.items():
+        gm = models[g]
+        worst = min(got)
+        new = gm.cut
+        if math.isfinite(worst) and math.isfinite(gm.cut) and worst - _error_units(gm, MARGIN) < gm.cut:
+            new = max(worst - _error_units(gm, MARGIN), gm.cut - _error_units(gm, MAX_RAISE))
+        report[g] = {
+            "base": round(gm.cut, 6) if math.isfinite(gm.cut) else None,
+            "loo_min": round(worst, 6) if math.isfinite(worst) else None,
+            "cut": round(new, 6) if math.isfinite(new) else None,
+        }
+        models[g] = replace(gm, cut=new)
+    return replace(acceptance, models=models), report

@@ -10,13 +10,14 @@ reason and the scores, never an exception.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
 
-from robochat.gestures.candidates import window_cost
+from robochat.gestures.acceptance import DEPTH, evidence
+from robochat.gestures.candidates import MatchBatch, window_cost
 from robochat.gestures.config import ConfigError, ICPConfig
 from robochat.gestures.database import GestureDatabase
 from robochat.gestures.features import Features, measure
@@ -28,7 +29,13 @@ from robochat.gestures.variants import stack_variants
 if TYPE_CHECKING:  # pragma: no cover - the vocabulary module imports this one
     from robochat.gestures.vocabulary import Vocabulary
 
-__all__ = ["Recognition", "Recognizer"]
+__all__ = ["Candidate", "Recognition", "Recognizer"]
+
+
+def _stretch(a: np.ndarray) -> float:
+    """The ratio of the singular values of a 2x2 map (1: no stretch; inf: singular)."""
+    sv = np.linalg.svd(np.asarray(a, dtype=float), compute_uv=False)
+    return float(sv[0] / sv[1]) if sv[1] > 0 else math.inf
 
 
 @dataclass(frozen=True)
@@ -40,7 +47,11 @@ class Recognition:
     ``runner_up_error`` the best other gesture; ``scores`` the best error per gesture;
     ``variant`` the matched variant of ``reference`` (its source sample id); ``reason``
     says why it was rejected (empty when accepted); ``gap`` the cost of the worst-covered
-    reference point (a part of the gesture the drawing lacks).
+    reference point (a part of the gesture the drawing lacks); ``evidence`` what the
+    database's acceptance model weighed for ``best`` (:mod:`robochat.gestures.acceptance`,
+    with its ``score`` and ``cut``; empty when a threshold decided); ``passed_over`` the
+    gestures that matched better but were refused by their acceptance models (``best`` is then
+    the next one, and ``runner_up`` the best gesture after it that was not passed over).
     """
 
     gesture: str | None
@@ -54,6 +65,8 @@ class Recognition:
     features: Features | None = None
     reason: str = ""
     gap: float = math.inf
+    evidence: dict[str, float] = field(default_factory=dict)
+    passed_over: tuple[str, ...] = ()
 
     def __bool__(self) -> bool:
         return self.gesture is not None
@@ -74,6 +87,8 @@ class Recognition:
             "features": self.features.to_json() if self.features else None,
             "reason": self.reason,
             "gap": num(self.gap),
+            "evidence": {k: num(v) for k, v in self.evidence.items()},
+            "passed_over": list(self.passed_over),
         }
 
     def tokens(self, vocabulary: Vocabulary | None = None) -> tuple[str, ...]:
@@ -85,6 +100,52 @@ class Recognition:
 
             vocabulary = default_vocabulary()
         return vocabulary.tokens_for(self)
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """One gesture as the decision weighs it: its best match's ``error`` (``index``: the
+    candidate), whether it passes the ratio test against ``rival`` (the best other gesture
+    still in the running, in a window that cuts no more of the drawing), the ``runner_up``
+    still in the running, its ``evidence`` (:func:`robochat.gestures.acceptance.evidence`) and
+    its ``rank`` in order of error."""
+
+    gesture: str
+    error: float
+    passes_ratio: bool
+    evidence: dict[str, float]
+    rival: str | None
+    rival_error: float
+    runner_up: str | None
+    runner_up_error: float
+    rank: int
+    index: int
+
+    def to_json(self) -> dict[str, object]:
+        return {
+            "gesture": self.gesture,
+            "error": self.error,
+            "passes_ratio": self.passes_ratio,
+            "evidence": dict(self.evidence),
+        }
+
+
+@dataclass(frozen=True, eq=False)
+class _Matched:
+    """Every candidate of one observation matched: what the decision walks through."""
+
+    wins: tuple[Prepared, ...]
+    got: MatchBatch
+    err: np.ndarray
+    groups: np.ndarray
+    cand_cost: np.ndarray
+    scores: dict[str, float]
+    best: int
+    ranked: tuple[str, ...]
+
+    @property
+    def n_ranked(self) -> int:
+        return len(self.ranked)
 
 
 class Recognizer:
@@ -164,8 +225,66 @@ class Recognizer:
 
     def recognize_prepared(self, windows: Prepared | Sequence[Prepared]) -> Recognition:
         """Decision step on pre-processed windows of one observation (all the same point count)."""
-        db = self.database
         wins = (windows,) if isinstance(windows, Prepared) else tuple(windows)
+        m = self._match(wins)
+        if isinstance(m, Recognition):
+            return m
+        db = self.database
+        model = db.acceptance if self._own_thresholds else None
+        depth = model.depth if model is not None else 1
+        passed_over: list[str] = []
+        notes: list[str] = []
+        for cand in self._walk(m, depth, evidence_for=model.models if model is not None else {}):
+            g, error = cand.gesture, cand.error
+            gm = model.models.get(g) if model is not None else None
+            ev = dict(cand.evidence)
+            limit = db.threshold_for(g) if self._own_thresholds else self.threshold
+            if gm is None and error > limit:
+                reason = f"best match {g} has error {error:.5f} above the threshold {limit:.5f}"
+            elif not cand.passes_ratio:
+                reason = (
+                    f"best match {g} ({error:.5f}) is not clearly better than "
+                    f"{cand.rival} ({cand.rival_error:.5f}); ratio above {self.max_ratio:g}"
+                )
+            elif gm is not None:
+                score = gm.score(ev)
+                ev.update(score=score, cut=gm.cut)
+                reason = (
+                    ""
+                    if score > gm.cut
+                    else (
+                        f"best match {g} is refused by its acceptance model "
+                        f"(score {score:.3f}, cut {gm.cut:.3f}; error {error:.5f})"
+                    )
+                )
+            else:
+                reason = ""
+            if reason and gm is not None and cand.passes_ratio and cand.rank + 1 < min(depth, m.n_ranked):
+                # Refused by its model, not by the ratio test: the next gesture is weighed
+                # against those still in the running.
+                passed_over.append(g)
+                notes.append(reason)
+                continue
+            if passed_over and reason:
+                reason = "; ".join([*notes, reason])
+            return self._result(m, cand, None if reason else g, reason, ev, passed_over)
+        raise AssertionError("unreachable: the walk yields the best candidate first")  # pragma: no cover
+
+    def candidates(self, obs: Observation, depth: int = DEPTH) -> tuple[Candidate, ...]:
+        """The first ``depth`` gestures in order of error, each weighed as the decision would
+        weigh it after passing over the ones before it (for calibration: evidence of every
+        feature, whatever the database's acceptance model)."""
+        prep = self.prepare(obs)
+        if isinstance(prep, Rejected):
+            return ()
+        m = self._match(prep)
+        if isinstance(m, Recognition):
+            return ()
+        return tuple(self._walk(m, depth, evidence_for=None))
+
+    def _match(self, wins: Sequence[Prepared]) -> _Matched | Recognition:
+        """Match every candidate of every window; a Recognition when nothing could be matched."""
+        db = self.database
         c0 = len(self._refs)
         cfg = self.config
         obs_of, groups, by_group, starts = self._layout(len(wins))
@@ -205,58 +324,118 @@ class Recognizer:
         b = int(np.argmax(err <= e_min + 1e-6 * abs(e_min) + 1e-9)) if math.isfinite(e_min) else int(np.argmin(err))
         if not math.isfinite(float(err[b])):
             return Recognition(gesture=None, scores=scores, reason="no reference could be matched")
-        cand = b % c0
         self._dbg = (got, b)
-        prep = wins[b // c0]
-        best_gesture = db.references[self._ref_idx[cand]].gesture
+        first = db.references[self._ref_idx[b % c0]].gesture
+        ranked = [first] + [
+            g for g, e in sorted(scores.items(), key=lambda kv: kv[1]) if g != first and math.isfinite(e)
+        ]
+        return _Matched(tuple(wins), got, err, groups, cand_cost, scores, b, tuple(ranked))
+
+    def _walk(self, m: _Matched, depth: int, *, evidence_for: Mapping[str, object] | None) -> Iterator[Candidate]:
+        """The first ``depth`` gestures of ``m`` in order, each with the ones before passed
+        over. Evidence is measured for the gestures of ``evidence_for`` (None: all)."""
+        db = self.database
+        c0 = len(self._refs)
+        passed: list[str] = []
+        for rank, g in enumerate(m.ranked[:depth]):
+            c = m.best if rank == 0 else self._first_best(m.err, m.groups == db.gestures.index(g))
+            rival, rival_err, runner, runner_err = self._rivals(m, c, passed)
+            error = float(m.err[c])
+            ev: dict[str, float] = {}
+            if evidence_for is None or g in evidence_for:
+                ev = evidence(
+                    error=error,
+                    gap=float(m.got.gap[c]) if m.got.gap is not None else math.inf,
+                    runner_error=runner_err,
+                    reversed_variant="reverse" in self._variants[c % c0],
+                    stretch=_stretch(m.got.transform[c]),
+                )
+            yield Candidate(
+                gesture=g,
+                error=error,
+                passes_ratio=not error > self.max_ratio * rival_err,
+                evidence=ev,
+                rival=rival,
+                rival_error=rival_err,
+                runner_up=runner,
+                runner_up_error=runner_err,
+                rank=rank,
+                index=c,
+            )
+            passed.append(g)
+
+    @staticmethod
+    def _first_best(err: np.ndarray, mine: np.ndarray) -> int:
+        """The first candidate of ``mine`` (mask) within rounding of their least error."""
+        idx = np.flatnonzero(mine)
+        e = err[idx]
+        m = float(e.min())
+        return int(idx[int(np.argmax(e <= m + 1e-6 * abs(m) + 1e-9))])
+
+    def _rivals(self, m: _Matched, c: int, passed_over: Sequence[str]) -> tuple[str | None, float, str | None, float]:
+        """For candidate ``c``: the rival of the ratio test (name, error) and the runner-up
+        (name, error), among the gestures not passed over."""
+        db = self.database
+        g = db.references[self._ref_idx[c % len(self._refs)]].gesture
         runner, runner_err = None, math.inf
-        for g, e in sorted(scores.items(), key=lambda kv: kv[1]):
-            if g != best_gesture:
-                runner, runner_err = g, e
+        for h, e in sorted(m.scores.items(), key=lambda kv: kv[1]):
+            if h != g and h not in passed_over:
+                runner, runner_err = h, e
                 break
+        if len(m.wins) == 1:
+            return runner, runner_err, runner, runner_err
         # The ratio test weighs explanations of the same evidence: a rival that drops more of
-        # the drawing than the best match does (a half arrow in an hourglass's first two
-        # strokes) is not one, whatever its error.
-        rival_name, rival_err = runner, runner_err
-        if len(wins) > 1:
-            rival = np.flatnonzero((cand_cost <= cand_cost[b] + 1e-9) & (groups != groups[b]))
-            k = rival[int(np.argmin(err[rival]))] if len(rival) else -1
-            rival_err = float(err[k]) if k >= 0 else math.inf
-            rival_name = db.references[self._ref_idx[k % c0]].gesture if k >= 0 else None
-        ref = db.references[self._ref_idx[cand]]
+        # the drawing than this match does (a half arrow in an hourglass's first two strokes)
+        # is not one, whatever its error.
+        cost = m.cand_cost
+        ok = (cost <= cost[c] + 1e-9) & (m.groups != m.groups[c])
+        if passed_over:
+            ok &= ~np.isin(m.groups, [db.gestures.index(h) for h in passed_over])
+        rival = np.flatnonzero(ok)
+        if not len(rival):
+            return None, math.inf, runner, runner_err
+        k = int(rival[int(np.argmin(m.err[rival]))])
+        return db.references[self._ref_idx[k % len(self._refs)]].gesture, float(m.err[k]), runner, runner_err
+
+    def _result(
+        self,
+        m: _Matched,
+        cand: Candidate,
+        gesture: str | None,
+        reason: str,
+        ev: dict[str, float],
+        passed_over: Sequence[str],
+    ) -> Recognition:
+        wins, got, c = m.wins, m.got, cand.index
+        db = self.database
+        c0 = len(self._refs)
+        cand_i = c % c0
+        prep = wins[c // c0]
+        ref = db.references[self._ref_idx[cand_i]]
         features = measure(
             obs_angle=prep.angle,
             extent=prep.extent,
             side=prep.side,
             seconds=prep.seconds,
-            kept=(int(got.kept[b, 0]), int(got.kept[b, 1])),
-            icp_theta=float(got.theta[b]),
-            variant_name=self._variants[cand],
+            kept=(int(got.kept[c, 0]), int(got.kept[c, 1])),
+            icp_theta=float(got.theta[c]),
+            variant_name=self._variants[cand_i],
             ref_angle=ref.frame_angle,
             ref_mirrored=ref.frame_mirrored,
             handed=ref.gesture in db.handed,
         )
-        error = float(err[b])
-        reason = ""
-        limit = db.threshold_for(best_gesture) if self._own_thresholds else self.threshold
-        if error > limit:
-            reason = f"best match {best_gesture} has error {error:.5f} above the threshold {limit:.5f}"
-        elif error > self.max_ratio * rival_err:
-            reason = (
-                f"best match {best_gesture} ({error:.5f}) is not clearly better than "
-                f"{rival_name} ({rival_err:.5f}); ratio above {self.max_ratio:g}"
-            )
-        accepted = not reason
         return Recognition(
-            gesture=best_gesture if accepted else None,
-            best=best_gesture,
-            error=error,
-            runner_up=runner,
-            runner_up_error=runner_err,
-            variant=self._variants[cand],
+            gesture=gesture,
+            best=cand.gesture,
+            error=cand.error,
+            runner_up=cand.runner_up,
+            runner_up_error=cand.runner_up_error,
+            variant=self._variants[cand_i],
             reference=ref.source,
-            scores=scores,
+            scores=m.scores,
             features=features,
             reason=reason,
-            gap=float(got.gap[b]) if got.gap is not None else math.inf,
+            gap=float(got.gap[c]) if got.gap is not None else math.inf,
+            evidence=ev,
+            passed_over=tuple(passed_over),
         )

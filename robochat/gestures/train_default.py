@@ -13,9 +13,10 @@ whole training set). Steps, all deterministic:
    divers, a $1 subject), trained on all the other folds, scores the fold's samples
    (:func:`robochat.gestures.calibrate.held_out_scores`); ``--scores`` caches them;
 2. the final database, trained on everything (``--per-gesture`` references per gesture);
-3. its per-gesture thresholds, chosen on the held-out scores at error cost ``--cost``
-   (:data:`robochat.gestures.calibrate.DEFAULT_COST`), and the operating curve recorded in
-   ``meta["calibration"]``.
+3. its per-gesture thresholds and its acceptance model (:mod:`robochat.gestures.acceptance`),
+   both fitted on the held-out scores at error cost ``--cost``
+   (:data:`robochat.gestures.calibrate.DEFAULT_COST`), and both operating curves recorded in
+   ``meta["calibration"]`` (``curve``, ``acceptance_curve``).
 
 It takes about twenty minutes on one core.
 """
@@ -25,15 +26,17 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from dataclasses import asdict
+from dataclasses import asdict, replace
 from pathlib import Path
 
 from robochat.errors import SourceError
 from robochat.gestures.calibrate import (
     DEFAULT_COST,
     Scored,
+    acceptance_curve,
     apply_thresholds,
     choose_thresholds,
+    fit_acceptance,
     held_out_scores,
     operating_curve,
 )
@@ -89,14 +92,16 @@ def build_default(
     db = train_wide(per_gesture, _meta())(samples)
     thr = choose_thresholds(scores, db.gestures, cost)
     curve = [p.to_json() for p in operating_curve(scores, db.gestures)]
-    return apply_thresholds(
+    db = apply_thresholds(
         db,
         thr,
         method="held-out (leave one family / subject out)",
         cost=cost,
         folds=sorted({s.fold for s in scores}),
         curve=curve,
+        acceptance_curve=[{**p.to_json(), "acceptance": m.to_json()} for p, m in acceptance_curve(scores, db.gestures)],
     )
+    return replace(db, acceptance=fit_acceptance(scores, db.gestures, cost))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -109,7 +114,10 @@ def main(argv: list[str] | None = None) -> int:
     try:
         scores = None
         if args.scores and Path(args.scores).is_file():
-            scores = [Scored(**d) for d in json.loads(Path(args.scores).read_text())]
+            scores = [
+                Scored(**{**d, "candidates": tuple(d.get("candidates", ()))})
+                for d in json.loads(Path(args.scores).read_text())
+            ]
             samples = sim_training_samples() + load_pen(PEN_TRAIN_SUBJECTS)
         else:
             samples, scores = held_out(args.per_gesture, progress=True)

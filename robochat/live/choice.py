@@ -101,7 +101,11 @@ class GrammarChoice:
         rec = self._alone.get(gesture)
         if rec is None:
             db = self.database
-            one = replace(db, references=db.by_gesture(gesture), gestures=(gesture,), max_ratio=math.inf)
+            # Alone, a gesture has no rival: its threshold decides (an acceptance model weighs
+            # how clearly a gesture beats the others).
+            one = replace(
+                db, references=db.by_gesture(gesture), gestures=(gesture,), max_ratio=math.inf, acceptance=None
+            )
             rec = self._alone[gesture] = Recognizer(one)
         return rec
 

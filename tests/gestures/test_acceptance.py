@@ -1,0 +1,242 @@
+"""The acceptance model: fitting, its file format, the recogniser's walk, calibration and enrolment."""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from robochat.errors import DataFileError
+from robochat.gestures import GestureDatabase, Recognizer, train_database
+from robochat.gestures.acceptance import (
+    BASE_FEATURES,
+    EVIDENCE,
+    AcceptanceModel,
+    GestureModel,
+    evidence,
+    features_for,
+    fit_gesture_model,
+)
+from robochat.gestures.calibrate import decide, fit_acceptance, held_out_scores, score_samples
+from robochat.gestures.enrol import MAX_RAISE, _adapt_cuts, _error_units
+from robochat.gestures.observation import iter_dataset
+from robochat.gestures.simulate import generate_dataset, simulate
+
+
+@pytest.fixture(scope="module")
+def small(tmp_path_factory: pytest.TempPathFactory) -> tuple[GestureDatabase, list]:  # type: ignore[type-arg]
+    root = tmp_path_factory.mktemp("small")
+    generate_dataset(root, users=3, samples_per_gesture=3, noise_per_user=3, seed=5)
+    samples = list(iter_dataset(root))
+    return train_database(samples, per_gesture=1), samples
+
+
+def _model(features: tuple[str, ...] = BASE_FEATURES, cut: float = 0.0, bias: float = 0.0) -> GestureModel:
+    k = len(features)
+    return GestureModel(features, (0.0,) * k, (1.0,) * k, (-1.0,) + (0.0,) * (k - 1), bias, cut)
+
+
+# --- the model ---------------------------------------------------------------------------
+
+
+def test_fit_separates_and_chooses_the_cut_on_the_objective() -> None:
+    rng = np.random.default_rng(0)
+    good = rng.normal(-7.0, 0.3, size=(60, 1))
+    bad = rng.normal(-5.0, 0.3, size=(40, 1))
+    x = np.vstack([good, bad])
+    y = np.r_[np.ones(60, bool), np.zeros(40, bool)]
+    gain, loss = np.full(100, 1.0), np.full(100, 4.0)
+    m = fit_gesture_model(("log_error",), x, y, gain, loss)
+    assert m.weights[0] < 0  # a larger error is less likely a match
+    accepted = np.array([m.accepts({"log_error": float(v)}) for v in x[:, 0]])
+    assert accepted[:60].mean() > 0.95 and accepted[60:].mean() < 0.05
+    # Costly errors move the cut up: fewer accepted.
+    strict = fit_gesture_model(("log_error",), x, y, gain, np.full(100, 1000.0))
+    assert sum(strict.accepts({"log_error": float(v)}) for v in x[:, 0]) <= accepted.sum()
+
+
+def test_fit_of_nothing_accepts_nothing() -> None:
+    m = fit_gesture_model(BASE_FEATURES, np.zeros((0, 3)), np.zeros(0, bool), np.zeros(0), np.zeros(0))
+    assert m.cut == math.inf and not m.accepts(dict.fromkeys(BASE_FEATURES, 0.0))
+
+
+def test_only_errors_means_accept_none_and_only_matches_accept_all() -> None:
+    x = np.linspace(-8, -4, 20)[:, None]
+    none = fit_gesture_model(("log_error",), x, np.zeros(20, bool), np.ones(20), np.ones(20))
+    assert not any(none.accepts({"log_error": float(v)}) for v in x[:, 0])
+    every = fit_gesture_model(("log_error",), x, np.ones(20, bool), np.ones(20), np.ones(20))
+    assert all(every.accepts({"log_error": float(v)}) for v in x[:, 0])
+
+
+@given(
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.booleans(),
+    st.floats(allow_nan=True, allow_infinity=True),
+)
+def test_evidence_is_always_finite(error: float, gap: float, runner: float, rev: bool, stretch: float) -> None:
+    ev = evidence(error=error, gap=gap, runner_error=runner, reversed_variant=rev, stretch=stretch)
+    assert set(ev) == set(EVIDENCE) and all(math.isfinite(v) for v in ev.values())
+
+
+finite = st.floats(-1e6, 1e6, allow_nan=False)
+
+
+@settings(max_examples=60)
+@given(
+    st.lists(st.sampled_from(EVIDENCE), min_size=1, max_size=5, unique=True),
+    st.data(),
+)
+def test_model_json_round_trip(features: list[str], data: st.DataObject) -> None:
+    k = len(features)
+    m = GestureModel(
+        tuple(features),
+        tuple(data.draw(st.lists(finite, min_size=k, max_size=k))),
+        tuple(data.draw(st.lists(st.floats(1e-3, 1e3), min_size=k, max_size=k))),
+        tuple(data.draw(st.lists(finite, min_size=k, max_size=k))),
+        data.draw(finite),
+        data.draw(st.one_of(finite, st.sampled_from([math.inf, -math.inf]))),
+    )
+    back = GestureModel.from_json(json.loads(json.dumps(m.to_json())), "m")
+    assert back.features == m.features
+    assert np.allclose(back.weights, m.weights, rtol=1e-9) and np.allclose(back.mean, m.mean, rtol=1e-9)
+    assert back.cut == pytest.approx(m.cut, rel=1e-9) or back.cut == m.cut
+
+
+@pytest.mark.parametrize(
+    ("patch", "message"),
+    [
+        ({"features": ["log_error", "colour"]}, "features must be a non-empty list"),
+        ({"weights": [1.0]}, "weights must be 3 finite numbers"),
+        ({"scale": [1.0, 0.0, 1.0]}, "scale must be > 0"),
+        ({"bias": float("nan")}, "bias must be a finite number"),
+        ({"cut": "huge"}, "cut must be a finite number"),
+    ],
+)
+def test_database_names_a_bad_acceptance_model(
+    small: tuple[GestureDatabase, list],  # type: ignore[type-arg]
+    tmp_path: Path,
+    patch: dict,  # type: ignore[type-arg]
+    message: str,
+) -> None:
+    db = replace(small[0], acceptance=AcceptanceModel({"square": _model()}))
+    data = db.to_json()
+    data["acceptance"]["models"]["square"].update(patch)
+    p = tmp_path / "db.json"
+    p.write_text(json.dumps(data))
+    with pytest.raises(DataFileError, match=message) as err:
+        GestureDatabase.load(p)
+    assert "acceptance.models.square" in str(err.value) and str(p) in str(err.value)
+
+
+def test_database_refuses_a_model_of_a_gesture_it_does_not_have(small: tuple[GestureDatabase, list]) -> None:  # type: ignore[type-arg]
+    data = replace(small[0], acceptance=AcceptanceModel({"octagon": _model()})).to_json()
+    with pytest.raises(DataFileError, match="octagon"):
+        GestureDatabase.from_json(data)
+
+
+def test_database_round_trips_its_model(small: tuple[GestureDatabase, list], tmp_path: Path) -> None:  # type: ignore[type-arg]
+    db = replace(small[0], acceptance=AcceptanceModel({"square": _model(cut=-0.5), "triangle": _model(cut=math.inf)}))
+    db.save(tmp_path / "db.json")
+    back = GestureDatabase.load(tmp_path / "db.json")
+    assert back.acceptance is not None and back.acceptance.models["triangle"].cut == math.inf
+    assert back.acceptance.models["square"] == db.acceptance.models["square"]  # type: ignore[union-attr]
+
+
+# --- the recogniser's walk ---------------------------------------------------------------
+
+
+def test_a_refused_gesture_is_passed_over_for_the_next(small: tuple[GestureDatabase, list]) -> None:  # type: ignore[type-arg]
+    db = small[0]
+    obs = simulate("square", np.random.default_rng(2)).observation
+    plain = Recognizer(replace(db, max_ratio=math.inf)).recognize(obs)
+    assert plain.gesture == "square"
+    second = sorted((e, g) for g, e in plain.scores.items() if g != "square")[0][1]
+    model = AcceptanceModel({"square": _model(cut=math.inf), second: _model(cut=-math.inf)})
+    got = Recognizer(replace(db, max_ratio=math.inf, acceptance=model)).recognize(obs)
+    assert got.gesture == second and got.best == second and got.passed_over == ("square",)
+    # The runner-up is the best gesture still in the running: not the one passed over.
+    assert got.runner_up not in (None, "square", second) and got.runner_up_error >= got.error
+    assert got.evidence["cut"] == -math.inf and set(EVIDENCE) <= set(got.evidence)
+    assert got.to_json()["passed_over"] == ["square"]
+
+
+def test_refused_by_every_model_names_each(small: tuple[GestureDatabase, list]) -> None:  # type: ignore[type-arg]
+    db = small[0]
+    obs = simulate("triangle", np.random.default_rng(3)).observation
+    model = AcceptanceModel({g: _model(cut=math.inf) for g in db.gestures})
+    got = Recognizer(replace(db, max_ratio=math.inf, acceptance=model)).recognize(obs)
+    assert not got and got.best is not None
+    assert got.reason.count("refused by its acceptance model") == model.depth
+    assert len(got.passed_over) == model.depth - 1
+
+
+def test_an_explicit_threshold_ignores_the_model(small: tuple[GestureDatabase, list]) -> None:  # type: ignore[type-arg]
+    db = replace(small[0], acceptance=AcceptanceModel({g: _model(cut=math.inf) for g in small[0].gestures}))
+    obs = simulate("square", np.random.default_rng(2)).observation
+    got = Recognizer(db, threshold=math.inf, max_ratio=math.inf).recognize(obs)
+    assert got.gesture == "square" and got.evidence == {} and got.passed_over == ()
+
+
+def test_calibration_replays_the_recognisers_decision(small: tuple[GestureDatabase, list]) -> None:  # type: ignore[type-arg]
+    """decide() on recorded candidates is what Recognizer.recognize does, sample by sample."""
+    db, samples = small
+    scores = score_samples(db, samples)
+    model = fit_acceptance(scores, db.gestures, 2.0)
+    # Make the walk go past the first gesture sometimes: refuse what the fit accepts least.
+    models = dict(model.models)
+    models["half_arrow"] = replace(models["half_arrow"], cut=math.inf)
+    model = replace(model, models=models)
+    thr = {g: db.threshold_for(g) for g in db.gestures}
+    rec = Recognizer(replace(db, acceptance=model))
+    walked = 0
+    for s, sc in zip(samples, scores, strict=True):
+        r = rec.recognize(s.observation)
+        assert r.gesture == decide(sc, model, thr), s.path
+        walked += bool(r.passed_over)
+    assert walked > 0
+
+
+def test_held_out_scores_record_candidates(tmp_path: Path) -> None:
+    generate_dataset(tmp_path, users=3, samples_per_gesture=2, noise_per_user=2, seed=9)
+    samples = list(iter_dataset(tmp_path))
+    scores = held_out_scores(
+        samples, lambda s: s.user, lambda tr: train_database(tr, per_gesture=1), population=lambda s: "sim"
+    )
+    assert len(scores) == len(samples)
+    with_cands = [s for s in scores if s.candidates]
+    assert with_cands and all(s.candidates[0]["gesture"] == s.best for s in with_cands)
+    model = fit_acceptance(scores, ("triangle", "square", "hourglass", "half_arrow", "two", "five"))
+    assert set(model.models) == {"triangle", "square", "hourglass", "half_arrow", "two", "five"}
+    assert model.models["half_arrow"].features == features_for("half_arrow") != BASE_FEATURES
+
+
+# --- enrolment -----------------------------------------------------------------------------
+
+
+def test_enrolment_lowers_a_cut_by_at_most_the_raise_limit() -> None:
+    gm = replace(_model(cut=0.0), scale=(0.5, 1.0, 1.0))
+    model = AcceptanceModel({"square": gm, "triangle": gm})
+    adapted, report = _adapt_cuts(model, {"square": [-0.1, 3.0], "triangle": [-100.0]})
+    assert adapted is not None
+    limit = _error_units(gm, MAX_RAISE)
+    assert limit == pytest.approx(math.log(MAX_RAISE) / 0.5)
+    # A diver just under the cut: lowered under their worst sample.
+    assert adapted.models["square"].cut < -0.1 and adapted.models["square"].cut >= -limit
+    # A diver far under it: lowered only as far as an error MAX_RAISE times larger.
+    assert adapted.models["triangle"].cut == pytest.approx(-limit)
+    assert report["triangle"]["base"] == 0.0
+
+
+def test_enrolment_leaves_a_model_alone_when_the_diver_passes() -> None:
+    model = AcceptanceModel({"square": _model(cut=0.0)})
+    adapted, _ = _adapt_cuts(model, {"square": [5.0, 6.0]})
+    assert adapted is not None and adapted.models["square"].cut == 0.0
+    assert _adapt_cuts(None, {"square": [1.0]}) == (None, {})
