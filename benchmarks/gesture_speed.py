@@ -117,7 +117,8 @@ def main(argv: list[str] | None = None) -> int:
 
     base = default_database()
     rows: list[tuple[str, float, int]] = []
-    full = Recognizer(all_variants(base), threshold=np.inf)
+    # As shipped: thresholds and the acceptance model decide (the walk past a refused gesture).
+    full = Recognizer(all_variants(base))
     rows.append(("default db, all 8 variants (fast)", median_ms(full.recognize, test, reps), len(full._refs)))
     if jit.kernel(wait=True) is not None:
         icp.USE_COMPILED = False
@@ -125,7 +126,7 @@ def main(argv: list[str] | None = None) -> int:
         icp.USE_COMPILED = True
     else:
         print("numba is not installed: every row is the numpy loop (pip install '.[fast]')")
-    learnt = Recognizer(base, threshold=np.inf)
+    learnt = Recognizer(base)
     rows.append(("default db, learnt variants (fast)", median_ms(learnt.recognize, test, reps), len(learnt._refs)))
     no_win = Recognizer(all_variants(replace(base, config=replace(base.config, windows=False))), threshold=np.inf)
     rows.append(("  same, no trimming windows", median_ms(no_win.recognize, test, reps), len(no_win._refs)))

@@ -16,7 +16,8 @@ several measurements of the match (its *evidence*) in one logistic score per ges
   bounded affine refinement had to stretch the drawing).
 
 ``score = bias + sum(weight * (value - mean) / scale)``; the match is accepted when the score
-is above the gesture's ``cut``. Weights are fitted by weighted logistic regression, and the cut
+is above the gesture's ``cut``. Weights are fitted by weighted logistic regression, the
+error's kept <= 0 (:data:`MONOTONE`: a worse match is never more acceptable), and the cut
 chosen on the same objective as thresholds (accepted and correct minus ``cost`` x errors, per
 population), both on held-out scores (:mod:`robochat.gestures.calibrate`).
 
@@ -40,6 +41,7 @@ __all__ = [
     "DEPTH",
     "EVIDENCE",
     "EXTRA_FEATURES",
+    "MONOTONE",
     "AcceptanceModel",
     "GestureModel",
     "evidence",
@@ -54,6 +56,10 @@ BASE_FEATURES = ("log_error", "log_gap", "log_runner_ratio")
 #: ... and what a gesture that accidental shapes mimic weighs besides: a check mark is a half
 #: arrow drawn backwards, a v or a caret one stretched (held-out calibration, docs/gestures.md).
 EXTRA_FEATURES: dict[str, tuple[str, ...]] = {"half_arrow": ("reversed", "log_stretch")}
+#: Evidence whose growth may never make a match more acceptable (its weight is kept <= 0): a
+#: worse match is never a better gesture. The gap and the runner ratio stay free: a true
+#: hourglass has a close rival in the half arrow of its own first strokes.
+MONOTONE = frozenset({"log_error"})
 #: How many gestures, in order of error, the recogniser weighs before it rejects.
 DEPTH = 2
 # Errors and gaps are clamped to [_FLOOR, _CEIL] before the logarithm: an exact match (0) or a
@@ -219,7 +225,18 @@ def fit_gesture_model(
     scale = x.std(axis=0)
     scale = np.where(scale > 1e-9, scale, 1.0)
     z = (x - mean) / scale
-    beta = _logistic(z, y, weight / max(float(weight.mean()), 1e-300))
+    w_norm = weight / max(float(weight.mean()), 1e-300)
+    # Monotone evidence with a weight of the wrong sign is left out and the rest refitted
+    # (an active-set fit of the sign constraints; at most one round per feature).
+    free = list(range(len(features)))
+    while True:
+        part = _logistic(z[:, free], y, w_norm)
+        beta = np.zeros(len(features) + 1)
+        beta[free], beta[-1] = part[:-1], part[-1]
+        wrong = [i for i in free if features[i] in MONOTONE and beta[i] > 0]
+        if not wrong:
+            break
+        free.remove(max(wrong, key=lambda i: beta[i]))
     s = z @ beta[:-1] + beta[-1]
     order = np.argsort(-s, kind="stable")
     total = np.concatenate([[0.0], np.cumsum(np.where(y > 0, weight, -weight)[order])])

@@ -34,8 +34,13 @@ __all__ = ["Candidate", "Recognition", "Recognizer"]
 
 def _stretch(a: np.ndarray) -> float:
     """The ratio of the singular values of a 2x2 map (1: no stretch; inf: singular)."""
-    sv = np.linalg.svd(np.asarray(a, dtype=float), compute_uv=False)
-    return float(sv[0] / sv[1]) if sv[1] > 0 else math.inf
+    (p, q), (r, t) = (float(v) for v in a[0]), (float(v) for v in a[1])
+    # The singular values of a 2x2 map in closed form: sqrt(e +- f), e the half squared norm.
+    e = 0.5 * (p * p + q * q + r * r + t * t)
+    det = p * t - q * r
+    f = math.sqrt(max(e * e - det * det, 0.0))
+    small = e - f
+    return math.sqrt((e + f) / small) if small > 0 else math.inf
 
 
 @dataclass(frozen=True)

@@ -19,6 +19,7 @@ from robochat.gestures.acceptance import (
     EVIDENCE,
     AcceptanceModel,
     GestureModel,
+    _logistic,
     evidence,
     features_for,
     fit_gesture_model,
@@ -240,3 +241,31 @@ def test_enrolment_leaves_a_model_alone_when_the_diver_passes() -> None:
     adapted, _ = _adapt_cuts(model, {"square": [5.0, 6.0]})
     assert adapted is not None and adapted.models["square"].cut == 0.0
     assert _adapt_cuts(None, {"square": [1.0]}) == (None, {})
+
+
+def test_a_worse_match_is_never_more_acceptable() -> None:
+    """The error keeps a weight <= 0 even when the data would pull it positive."""
+    rng = np.random.default_rng(1)
+    n = 200
+    gap = rng.normal(0, 1, n)
+    err = gap + rng.normal(0, 0.3, n)  # collinear with the gap
+    y = gap - 0.5 * err < 0.3 * rng.normal(0, 1, n)  # given the gap, more error "helps"
+    x = np.column_stack([err, gap])
+    unconstrained = _logistic((x - x.mean(0)) / x.std(0), y.astype(float), np.ones(n))
+    assert unconstrained[0] > 0  # the data pull the error's weight positive ...
+    m = fit_gesture_model(("log_error", "log_gap"), x, y, np.ones(n), np.ones(n))
+    assert m.weights[0] <= 0  # ... the fit does not follow
+    base = {"log_error": -6.0, "log_gap": -5.0}
+    assert m.score({**base, "log_error": -4.0}) <= m.score(base)
+
+
+def test_the_shipped_database_decides_by_its_acceptance_model() -> None:
+    from robochat.gestures import default_database
+
+    db = default_database()
+    assert db.acceptance is not None and set(db.acceptance.models) == set(db.gestures)
+    for g, m in db.acceptance.models.items():
+        assert m.features == features_for(g) and m.weights[m.features.index("log_error")] <= 0
+    curve = db.meta["calibration"]["acceptance_curve"]
+    assert any(p["cost"] == db.meta["calibration"]["cost"] for p in curve)
+    assert all(AcceptanceModel.from_json(p["acceptance"]).models for p in curve)
