@@ -52,6 +52,8 @@ def main(argv: list[str] | None = None) -> int:
     # The ratio test only (no threshold): the database's own decision is this one plus its
     # thresholds, and the ceiling needs the errors of what passes the ratio test.
     loose = Recognizer(db, threshold=math.inf, max_ratio=db.max_ratio)
+    # The decision as shipped: thresholds, or the acceptance model where the database has one.
+    shipped = Recognizer(db)
     rows = []
     everything: list[tuple[str, str | None, float, bool]] = []
     with tempfile.TemporaryDirectory(prefix="robochat-sim-") as tmp:
@@ -62,7 +64,7 @@ def main(argv: list[str] | None = None) -> int:
             for s in iter_dataset(root):
                 r = loose.recognize(s.observation)
                 everything.append((s.gesture, r.best, r.error, r.gesture is not None))
-                accepted = r.gesture if r.gesture is not None and r.error <= db.threshold_for(r.gesture) else None
+                accepted = shipped.recognize(s.observation).gesture
                 if not s.is_gesture:
                     noise += 1
                     fa += accepted is not None

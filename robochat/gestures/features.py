@@ -72,10 +72,13 @@ def measure(
     the variant's linear map and F_ref maps the canonical frame onto the reference's
     principal-axis frame; the axis scalings of IV-A do not turn the axes and are left out.
     """
-    chain = rotation(obs_angle) @ rotation(-math.degrees(icp_theta)) @ variant(variant_name).spatial
-    chain = chain @ frame_matrix(ref_angle, ref_mirrored)
-    orientation = math.degrees(math.atan2(chain[1, 0], chain[0, 0])) % 360.0
-    mirrored = float(np.linalg.det(chain)) < 0
+    # The chain in closed form: rotations add, and a mirror D = diag(1, -1) moves past a
+    # rotation by negating it (D R(a) = R(-a) D), so the chain is +-R(phi) or +-R(phi) D.
+    v = variant(variant_name)
+    mirrored = v.mirror != ref_mirrored
+    turn = obs_angle - math.degrees(icp_theta)
+    phi = turn + ref_angle if mirrored else turn - ref_angle
+    orientation = (phi + (180.0 if v.rotate else 0.0)) % 360.0
     size_px = float(max(extent))
     size, unit = (size_px / side, "card") if side else (size_px, "px")
     first, last = kept
