@@ -144,6 +144,8 @@ def _cmd_recognize(args: argparse.Namespace) -> int:
     line = f"{rec.gesture} (error {rec.error:.4f}, variant {rec.variant}"
     if rec.runner_up:
         line += f", runner-up {rec.runner_up} {rec.runner_up_error:.4f}"
+    if rec.passed_over:
+        line += f"; passed over {', '.join(rec.passed_over)}, refused by the acceptance model"
     print(line + ")")
     if f is not None:
         hand = f", {f.handedness}-handed" if f.handedness else ""

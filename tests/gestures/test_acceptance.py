@@ -269,3 +269,29 @@ def test_the_shipped_database_decides_by_its_acceptance_model() -> None:
     curve = db.meta["calibration"]["acceptance_curve"]
     assert any(p["cost"] == db.meta["calibration"]["cost"] for p in curve)
     assert all(AcceptanceModel.from_json(p["acceptance"]).models for p in curve)
+
+
+def test_recognize_cli_says_what_was_passed_over(
+    small: tuple[GestureDatabase, list],  # type: ignore[type-arg]
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    from robochat.cli import main
+    from robochat.gestures import write_csv
+
+    db = small[0]
+    obs = simulate("square", np.random.default_rng(2)).observation
+    plain = Recognizer(replace(db, max_ratio=math.inf)).recognize(obs)
+    second = sorted((e, g) for g, e in plain.scores.items() if g != "square")[0][1]
+    model = AcceptanceModel({"square": _model(cut=math.inf), second: _model(cut=-math.inf)})
+    replace(db, max_ratio=1e9, acceptance=model).save(tmp_path / "db.json")
+    write_csv(obs, tmp_path / "square.csv")
+    capsys.readouterr()
+    assert main(["gestures", "recognize", str(tmp_path / "square.csv"), "--db", str(tmp_path / "db.json")]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith(second) and "passed over square, refused by the acceptance model" in out
+    assert (
+        main(["gestures", "recognize", str(tmp_path / "square.csv"), "--db", str(tmp_path / "db.json"), "--json"]) == 0
+    )
+    got = json.loads(capsys.readouterr().out)
+    assert got["passed_over"] == ["square"] and got["evidence"]["cut"] is None  # -inf is not JSON
