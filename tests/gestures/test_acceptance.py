@@ -295,3 +295,28 @@ def test_recognize_cli_says_what_was_passed_over(
     )
     got = json.loads(capsys.readouterr().out)
     assert got["passed_over"] == ["square"] and got["evidence"]["cut"] is None  # -inf is not JSON
+
+
+@settings(max_examples=15, deadline=None)
+@given(st.lists(st.floats(-3.0, 3.0), min_size=6, max_size=6), st.integers(1, 3))
+def test_any_models_are_replayed_exactly(small_scored: tuple, cuts: list[float], depth: int) -> None:  # type: ignore[type-arg]
+    """Whatever the cuts and depth, decide() on recorded candidates equals the recogniser."""
+    db, samples, scores = small_scored
+    base = fit_acceptance(scores, db.gestures, 4.0)
+    model = AcceptanceModel(
+        {g: replace(m, cut=m.score(scores[0].candidates[0]["evidence"]) + c) if scores[0].candidates else m
+         for (g, m), c in zip(base.models.items(), cuts, strict=True)},
+        depth=depth,
+    )  # fmt: skip
+    thr = {g: db.threshold_for(g) for g in db.gestures}
+    rec = Recognizer(replace(db, acceptance=model))
+    for s, sc in zip(samples, scores, strict=True):
+        recorded = replace(sc, candidates=tuple(c.to_json() for c in rec.candidates(s.observation, depth)))
+        assert rec.recognize(s.observation).gesture == decide(recorded, model, thr), s.path
+
+
+@pytest.fixture(scope="module")
+def small_scored(small: tuple[GestureDatabase, list]) -> tuple:  # type: ignore[type-arg]
+    db, samples = small
+    few = samples[::3]
+    return db, few, score_samples(db, few)
