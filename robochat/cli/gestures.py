@@ -113,6 +113,9 @@ def _cmd_enrol(args: argparse.Namespace) -> int:
     for g, t in info["thresholds"].items():
         if t.get("threshold") != t.get("base"):
             print(f"  {g}: threshold {t['base']} -> {t['threshold']}")
+    for g, c in info.get("acceptance", {}).items():
+        if c.get("cut") != c.get("base"):
+            print(f"  {g}: acceptance cut {c['base']} -> {c['cut']}")
     return 0
 
 

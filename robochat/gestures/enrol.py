@@ -13,8 +13,8 @@ variant decisions and its calibrated thresholds; enrolment
    the base threshold gets its threshold raised to accept them with a margin, at most
    :data:`MAX_RAISE` times the base's; the diver's own non-gestures, when given, keep every
    threshold below their errors, as training does. A base with an acceptance model
-   (:mod:`robochat.gestures.acceptance`) has its cuts lowered alike: at most as far as an
-   error :data:`MAX_RAISE` times larger would lower a score.
+   (:mod:`robochat.gestures.acceptance`) has its cuts lowered alike: at most as far as a
+   match :data:`MAX_RAISE` times worse (its error and its gap) would lower a score.
 
 A diver's own drawings then meet their own references, which is what makes an enrolled
 database accept a distinctive style the base rejects. It takes well under a second per sample.
@@ -176,11 +176,14 @@ def enrol(base: GestureDatabase, samples: Sequence[EnrolSample], *, diver: str =
 
 
 def _error_units(gm: GestureModel, factor: float) -> float:
-    """How much ``gm``'s score falls when the error grows by ``factor`` (the rest unchanged)."""
-    if "log_error" not in gm.features:
-        return 0.0
-    i = gm.features.index("log_error")
-    return max(-gm.weights[i], 0.0) / gm.scale[i] * math.log(factor)
+    """How much ``gm``'s score falls when the match gets ``factor`` times worse: its error and
+    its gap both ``factor`` times larger, the rest unchanged."""
+    fall = 0.0
+    for name in ("log_error", "log_gap"):
+        if name in gm.features:
+            i = gm.features.index(name)
+            fall += max(-gm.weights[i], 0.0) / gm.scale[i] * math.log(factor)
+    return fall
 
 
 def _adapt_cuts(
@@ -188,8 +191,8 @@ def _adapt_cuts(
 ) -> tuple[AcceptanceModel | None, dict[str, dict[str, object]]]:
     """The acceptance model adapted to the diver as the thresholds are: a gesture whose samples'
     leave-one-out scores are not all above its cut gets its cut lowered under the lowest, by
-    the score an error MARGIN times larger would lose, and never by more than an error
-    MAX_RAISE times larger would lose."""
+    the score a match MARGIN times worse would lose, and never by more than a match MAX_RAISE
+    times worse would lose (:func:`_error_units`)."""
     if acceptance is None:
         return None, {}
     models = dict(acceptance.models)

@@ -228,12 +228,19 @@ def test_enrolment_lowers_a_cut_by_at_most_the_raise_limit() -> None:
     adapted, report = _adapt_cuts(model, {"square": [-0.1, 3.0], "triangle": [-100.0]})
     assert adapted is not None
     limit = _error_units(gm, MAX_RAISE)
-    assert limit == pytest.approx(math.log(MAX_RAISE) / 0.5)
+    assert limit == pytest.approx(math.log(MAX_RAISE) / 0.5)  # _model weighs the error only
     # A diver just under the cut: lowered under their worst sample.
     assert adapted.models["square"].cut < -0.1 and adapted.models["square"].cut >= -limit
     # A diver far under it: lowered only as far as an error MAX_RAISE times larger.
     assert adapted.models["triangle"].cut == pytest.approx(-limit)
     assert report["triangle"]["base"] == 0.0
+
+
+def test_enrolment_bounds_a_model_that_ignores_the_error_by_its_gap() -> None:
+    gm = GestureModel(BASE_FEATURES, (0.0,) * 3, (1.0, 0.5, 1.0), (0.0, -2.0, 0.0), 0.0, 0.0)
+    assert _error_units(gm, MAX_RAISE) == pytest.approx(2.0 / 0.5 * math.log(MAX_RAISE))
+    adapted, _ = _adapt_cuts(AcceptanceModel({"square": gm}), {"square": [-1.0]})
+    assert adapted is not None and adapted.models["square"].cut < -1.0
 
 
 def test_enrolment_leaves_a_model_alone_when_the_diver_passes() -> None:
