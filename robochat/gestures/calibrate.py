@@ -277,25 +277,50 @@ def summarise_decisions(
     return out
 
 
-def fit_acceptance(scores: Sequence[Scored], gestures: Sequence[str], cost: float = DEFAULT_COST) -> AcceptanceModel:
-    """One acceptance model per gesture from held-out scores (:mod:`robochat.gestures.acceptance`):
-    fitted on the samples whose best match is that gesture and passes the ratio test, each
-    correct one worth its population weight, each error ``cost`` times its weight."""
+def fit_acceptance(
+    scores: Sequence[Scored], gestures: Sequence[str], cost: float = DEFAULT_COST, *, depth: int = DEPTH
+) -> AcceptanceModel:
+    """One acceptance model per gesture from held-out scores (:mod:`robochat.gestures.acceptance`),
+    each correct match worth its population weight, each error ``cost`` times its weight.
+
+    A model is fitted on the matches it will judge: first on every sample's best match that
+    passes the ratio test; then, for each further rank of the walk (``depth``), again with the
+    matches the walk reaches when the models so far refuse the ones before (a half arrow's
+    model also judges the half arrows behind a refused triangle)."""
     good_w, bad_w = _weights(scores)
-    models = {}
-    for g in gestures:
-        feats = features_for(g)
-        idx = [
-            i
-            for i, s in enumerate(scores)
-            if s.candidates and s.candidates[0]["gesture"] == g and s.candidates[0]["passes_ratio"]
-        ]
-        values = np.array([[scores[i].candidates[0]["evidence"][f] for f in feats] for i in idx], dtype=float)
-        correct = np.array([scores[i].truth == g for i in idx])
-        gain = np.array([good_w[i] for i in idx])
-        loss = np.array([cost * bad_w[i] for i in idx])
-        models[g] = fit_gesture_model(feats, values.reshape(len(idx), len(feats)), correct, gain, loss)
-    return AcceptanceModel(models)
+    model: AcceptanceModel | None = None
+    for _stage in range(max(depth, 1)):
+        rows: dict[str, list[tuple[int, dict[str, Any]]]] = {g: [] for g in gestures}
+        for i, s in enumerate(scores):
+            for c in _reached(s, model, depth):
+                if c["gesture"] in rows:
+                    rows[c["gesture"]].append((i, c))
+        models = {}
+        for g in gestures:
+            feats = features_for(g)
+            mine = rows[g]
+            values = np.array([[c["evidence"][f] for f in feats] for _, c in mine], dtype=float)
+            correct = np.array([scores[i].truth == g for i, _ in mine])
+            gain = np.array([good_w[i] for i, _ in mine])
+            loss = np.array([cost * bad_w[i] for i, _ in mine])
+            models[g] = fit_gesture_model(feats, values.reshape(len(mine), len(feats)), correct, gain, loss)
+        model = AcceptanceModel(models, depth)
+    assert model is not None
+    return model
+
+
+def _reached(s: Scored, model: AcceptanceModel | None, depth: int) -> list[dict[str, Any]]:
+    """The candidates of ``s`` that the walk weighs with ``model`` and pass the ratio test (with
+    no model yet: the first one only)."""
+    out: list[dict[str, Any]] = []
+    for k, c in enumerate(s.candidates[: depth if model is not None else 1]):
+        if not c["passes_ratio"]:
+            break
+        out.append(c)
+        gm = model.models.get(c["gesture"]) if model is not None else None
+        if gm is None or gm.accepts(c["evidence"]) or k + 1 == depth:
+            break
+    return out
 
 
 def acceptance_curve(

@@ -327,3 +327,20 @@ def small_scored(small: tuple[GestureDatabase, list]) -> tuple:  # type: ignore[
     db, samples = small
     few = samples[::3]
     return db, few, score_samples(db, few)
+
+
+def test_a_model_is_fitted_on_the_matches_the_walk_reaches() -> None:
+    from robochat.gestures.calibrate import Scored, _reached
+
+    ev = dict.fromkeys(EVIDENCE, 0.0)
+    first = {"gesture": "half_arrow", "error": 0.001, "passes_ratio": True, "evidence": ev}
+    second = {"gesture": "triangle", "error": 0.002, "passes_ratio": True, "evidence": ev}
+    s = Scored("triangle", "half_arrow", 0.001, True, candidates=(first, second))
+    assert _reached(s, None, 2) == [first]  # the first fit: best matches only
+    refuse = AcceptanceModel({"half_arrow": _model(features_for("half_arrow"), cut=math.inf)})
+    assert _reached(s, refuse, 2) == [first, second]  # the walk goes on past a refusal ...
+    assert _reached(s, refuse, 1) == [first]  # ... within its depth
+    accept = AcceptanceModel({"half_arrow": _model(features_for("half_arrow"), cut=-math.inf)})
+    assert _reached(s, accept, 2) == [first]
+    blocked = replace(s, candidates=({**first, "passes_ratio": False}, second))
+    assert _reached(blocked, refuse, 2) == []  # a ratio-test refusal ends the walk
