@@ -27,7 +27,7 @@ def test_the_set_up_commands_are_the_ones_ci_runs() -> None:
 
 
 def test_the_readme_is_short_and_carries_no_tuning_history() -> None:
-    assert len(README.splitlines()) <= 160
+    assert len(README.splitlines()) <= 150
     for phrase in ("previous database", "previous pre-processing", "(before", "this round", "not adopted", "dropped"):
         assert phrase not in README, phrase
 
