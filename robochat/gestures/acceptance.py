@@ -32,7 +32,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -44,9 +44,11 @@ __all__ = [
     "MONOTONE",
     "AcceptanceModel",
     "GestureModel",
+    "Verdict",
     "evidence",
     "features_for",
     "fit_gesture_model",
+    "judge",
 ]
 
 #: Every evidence name a model may use, in a fixed order.
@@ -258,3 +260,33 @@ def fit_gesture_model(
         float(beta[-1]),
         cut,
     )
+
+
+#: What the decision says of one candidate: accepted, over its threshold (a gesture without a
+#: model), not clearly better than its rival (the ratio test), or refused by its model.
+Verdict = Literal["accepted", "threshold", "ratio", "refused"]
+
+
+def judge(
+    gesture: str,
+    error: float,
+    passes_ratio: bool,
+    values: Mapping[str, float],
+    model: AcceptanceModel | None,
+    threshold: float,
+) -> tuple[Verdict, float | None]:
+    """The verdict on one candidate of the walk, and its model's score (None: no model).
+
+    A gesture with a model is accepted when it passes the ratio test and scores above its cut;
+    one without is accepted when its error is at most ``threshold`` and it passes the ratio
+    test. Only a ``"refused"`` candidate lets the walk go on to the next gesture.
+    """
+    gm = model.models.get(gesture) if model is not None else None
+    if gm is None:
+        if error > threshold:
+            return "threshold", None
+        return ("accepted" if passes_ratio else "ratio"), None
+    if not passes_ratio:
+        return "ratio", None
+    score = gm.score(values)
+    return ("accepted" if score > gm.cut else "refused"), score

@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from robochat.gestures.acceptance import DEPTH, AcceptanceModel, features_for, fit_gesture_model
+from robochat.gestures.acceptance import DEPTH, AcceptanceModel, features_for, fit_gesture_model, judge
 from robochat.gestures.database import GestureDatabase
 from robochat.gestures.observation import Sample
 from robochat.gestures.recognizer import Recognizer
@@ -133,8 +133,8 @@ def score_samples(
         truth = names.get(s.gesture, s.gesture)
         if not truth.startswith("_") and truth not in db.gestures:
             truth = "_" + truth
-        r = rec.recognize(s.observation)
-        cands = tuple(c.to_json() for c in rec.candidates(s.observation, DEPTH))
+        r, weighed = rec.weigh(s.observation, DEPTH)
+        cands = tuple(c.to_json() for c in weighed)
         pop = population(s) if callable(population) else population
         out.append(
             Scored(
@@ -240,18 +240,14 @@ def summarise_scores(scores: Sequence[Scored], thresholds: dict[str, float]) -> 
 
 def decide(s: Scored, model: AcceptanceModel, thresholds: dict[str, float]) -> str | None:
     """The gesture the recogniser accepts for ``s`` with ``model`` (None: rejected), from its
-    recorded candidates: the walk of :meth:`~robochat.gestures.recognizer.Recognizer.recognize_prepared`."""
+    recorded candidates: the same walk and the same :func:`~robochat.gestures.acceptance.judge`."""
     cands = s.candidates[: model.depth]
     for k, c in enumerate(cands):
-        g = c["gesture"]
-        gm = model.models.get(g)
-        if gm is None:
-            return g if c["passes_ratio"] and c["error"] <= thresholds.get(g, -1.0) else None
-        if not c["passes_ratio"]:
-            return None
-        if gm.accepts(c["evidence"]):
-            return str(g)
-        if k + 1 == len(cands):
+        g = str(c["gesture"])
+        verdict, _ = judge(g, c["error"], c["passes_ratio"], c["evidence"], model, thresholds.get(g, -1.0))
+        if verdict == "accepted":
+            return g
+        if verdict != "refused" or k + 1 == len(cands):
             return None
     return None
 
@@ -317,8 +313,8 @@ def _reached(s: Scored, model: AcceptanceModel | None, depth: int) -> list[dict[
         if not c["passes_ratio"]:
             break
         out.append(c)
-        gm = model.models.get(c["gesture"]) if model is not None else None
-        if gm is None or gm.accepts(c["evidence"]) or k + 1 == depth:
+        verdict, _ = judge(c["gesture"], c["error"], True, c["evidence"], model, -math.inf)
+        if verdict != "refused" or k + 1 == depth:
             break
     return out
 

@@ -124,10 +124,10 @@ def enrol(base: GestureDatabase, samples: Sequence[EnrolSample], *, diver: str =
     for k, (g, _source, obs) in enumerate(s for s in samples if not s[0].startswith("_")):
         others = base.references + tuple(r for j, r in enumerate(added) if j != k)
         rec = Recognizer(replace(base, references=others), threshold=math.inf, max_ratio=base.max_ratio)
-        r = rec.recognize(obs)
+        r, weighed = rec.weigh(obs)
         loo.setdefault(g, []).append(r.error if r.best == g else math.inf)
         if g in models:
-            mine = [c for c in rec.candidates(obs) if c.gesture == g and c.passes_ratio]
+            mine = [c for c in weighed if c.gesture == g and c.passes_ratio]
             loo_scores.setdefault(g, []).append(models[g].score(mine[0].evidence) if mine else -math.inf)
     thresholds = {g: base.threshold_for(g) for g in base.gestures}
     report: dict[str, dict[str, object]] = {}

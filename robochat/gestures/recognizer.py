@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from robochat.gestures.acceptance import DEPTH, evidence
+from robochat.gestures.acceptance import DEPTH, evidence, judge
 from robochat.gestures.candidates import MatchBatch, window_cost
 from robochat.gestures.config import ConfigError, ICPConfig
 from robochat.gestures.database import GestureDatabase
@@ -146,11 +146,8 @@ class _Matched:
     cand_cost: np.ndarray
     scores: dict[str, float]
     best: int
-    ranked: tuple[str, ...]
-
-    @property
-    def n_ranked(self) -> int:
-        return len(self.ranked)
+    ranked: tuple[str, ...]  # the best candidate's gesture, then the others matched, by error
+    order: tuple[str, ...]  # every gesture by error (unmatched ones last)
 
 
 class Recognizer:
@@ -230,10 +227,27 @@ class Recognizer:
 
     def recognize_prepared(self, windows: Prepared | Sequence[Prepared]) -> Recognition:
         """Decision step on pre-processed windows of one observation (all the same point count)."""
-        wins = (windows,) if isinstance(windows, Prepared) else tuple(windows)
-        m = self._match(wins)
+        m = self._match((windows,) if isinstance(windows, Prepared) else tuple(windows))
+        return m if isinstance(m, Recognition) else self._decide(m)
+
+    def candidates(self, obs: Observation, depth: int = DEPTH) -> tuple[Candidate, ...]:
+        """The first ``depth`` gestures in order of error, each weighed as the decision would
+        weigh it after passing over the ones before it (for calibration: evidence of every
+        feature, whatever the database's acceptance model)."""
+        return self.weigh(obs, depth)[1]
+
+    def weigh(self, obs: Observation, depth: int = DEPTH) -> tuple[Recognition, tuple[Candidate, ...]]:
+        """:meth:`recognize` and :meth:`candidates` of one observation, from one matching."""
+        prep = self.prepare(obs)
+        if isinstance(prep, Rejected):
+            return Recognition(gesture=None, reason=prep.reason), ()
+        m = self._match(prep)
         if isinstance(m, Recognition):
-            return m
+            return m, ()
+        return self._decide(m), tuple(self._walk(m, depth, evidence_for=None))
+
+    def _decide(self, m: _Matched) -> Recognition:
+        """Walk the gestures of ``m`` in order (:func:`robochat.gestures.acceptance.judge`)."""
         db = self.database
         model = db.acceptance if self._own_thresholds else None
         depth = model.depth if model is not None else 1
@@ -241,32 +255,25 @@ class Recognizer:
         notes: list[str] = []
         for cand in self._walk(m, depth, evidence_for=model.models if model is not None else {}):
             g, error = cand.gesture, cand.error
-            gm = model.models.get(g) if model is not None else None
-            ev = dict(cand.evidence)
             limit = db.threshold_for(g) if self._own_thresholds else self.threshold
-            if gm is None and error > limit:
-                reason = f"best match {g} has error {error:.5f} above the threshold {limit:.5f}"
-            elif not cand.passes_ratio:
-                reason = (
+            verdict, score = judge(g, error, cand.passes_ratio, cand.evidence, model, limit)
+            ev = dict(cand.evidence)
+            if score is not None and model is not None:
+                ev.update(score=score, cut=model.models[g].cut)
+            reason = {
+                "accepted": "",
+                "threshold": f"best match {g} has error {error:.5f} above the threshold {limit:.5f}",
+                "ratio": (
                     f"best match {g} ({error:.5f}) is not clearly better than "
                     f"{cand.rival} ({cand.rival_error:.5f}); ratio above {self.max_ratio:g}"
-                )
-            elif gm is not None:
-                score = gm.score(ev)
-                ev.update(score=score, cut=gm.cut)
-                reason = (
-                    ""
-                    if score > gm.cut
-                    else (
-                        f"best match {g} is refused by its acceptance model "
-                        f"(score {score:.3f}, cut {gm.cut:.3f}; error {error:.5f})"
-                    )
-                )
-            else:
-                reason = ""
-            if reason and gm is not None and cand.passes_ratio and cand.rank + 1 < min(depth, m.n_ranked):
-                # Refused by its model, not by the ratio test: the next gesture is weighed
-                # against those still in the running.
+                ),
+                "refused": (
+                    f"best match {g} is refused by its acceptance model "
+                    f"(score {ev.get('score', math.nan):.3f}, cut {ev.get('cut', math.nan):.3f}; error {error:.5f})"
+                ),
+            }[verdict]
+            if verdict == "refused" and cand.rank + 1 < min(depth, len(m.ranked)):
+                # The next gesture is weighed against those still in the running.
                 passed_over.append(g)
                 notes.append(reason)
                 continue
@@ -274,18 +281,6 @@ class Recognizer:
                 reason = "; ".join([*notes, reason])
             return self._result(m, cand, None if reason else g, reason, ev, passed_over)
         raise AssertionError("unreachable: the walk yields the best candidate first")  # pragma: no cover
-
-    def candidates(self, obs: Observation, depth: int = DEPTH) -> tuple[Candidate, ...]:
-        """The first ``depth`` gestures in order of error, each weighed as the decision would
-        weigh it after passing over the ones before it (for calibration: evidence of every
-        feature, whatever the database's acceptance model)."""
-        prep = self.prepare(obs)
-        if isinstance(prep, Rejected):
-            return ()
-        m = self._match(prep)
-        if isinstance(m, Recognition):
-            return ()
-        return tuple(self._walk(m, depth, evidence_for=None))
 
     def _match(self, wins: Sequence[Prepared]) -> _Matched | Recognition:
         """Match every candidate of every window; a Recognition when nothing could be matched."""
@@ -329,12 +324,10 @@ class Recognizer:
         b = int(np.argmax(err <= e_min + 1e-6 * abs(e_min) + 1e-9)) if math.isfinite(e_min) else int(np.argmin(err))
         if not math.isfinite(float(err[b])):
             return Recognition(gesture=None, scores=scores, reason="no reference could be matched")
-        self._dbg = (got, b)
         first = db.references[self._ref_idx[b % c0]].gesture
-        ranked = [first] + [
-            g for g, e in sorted(scores.items(), key=lambda kv: kv[1]) if g != first and math.isfinite(e)
-        ]
-        return _Matched(tuple(wins), got, err, groups, cand_cost, scores, b, tuple(ranked))
+        order = tuple(g for g, _e in sorted(scores.items(), key=lambda kv: kv[1]))
+        ranked = (first, *(g for g in order if g != first and math.isfinite(scores[g])))
+        return _Matched(tuple(wins), got, err, groups, cand_cost, scores, b, ranked, order)
 
     def _walk(self, m: _Matched, depth: int, *, evidence_for: Mapping[str, object] | None) -> Iterator[Candidate]:
         """The first ``depth`` gestures of ``m`` in order, each with the ones before passed
@@ -382,11 +375,8 @@ class Recognizer:
         (name, error), among the gestures not passed over."""
         db = self.database
         g = db.references[self._ref_idx[c % len(self._refs)]].gesture
-        runner, runner_err = None, math.inf
-        for h, e in sorted(m.scores.items(), key=lambda kv: kv[1]):
-            if h != g and h not in passed_over:
-                runner, runner_err = h, e
-                break
+        runner = next((h for h in m.order if h != g and h not in passed_over), None)
+        runner_err = m.scores[runner] if runner is not None else math.inf
         if len(m.wins) == 1:
             return runner, runner_err, runner, runner_err
         # The ratio test weighs explanations of the same evidence: a rival that drops more of
