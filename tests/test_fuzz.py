@@ -181,18 +181,23 @@ def _replace(data: Any, path: tuple[Any, ...], value: Any) -> Any:
     return data
 
 
+def _changed(data: Any, changes: list[tuple[tuple[Any, ...], Any]]) -> Any:
+    """``data`` with each change applied where its path still exists."""
+    for path, value in changes:
+        try:
+            data = _replace(data, path, value)
+        except (KeyError, IndexError, TypeError):
+            continue
+    return data
+
+
 PROFILE_PATHS = _paths(SHIPPED_PROFILE)
 
 
 @fast(1800)
 @given(st.lists(st.tuples(st.sampled_from(PROFILE_PATHS), VALUES), min_size=1, max_size=3))
 def test_random_profiles_load_or_are_refused_with_a_data_file_error(changes: list) -> None:  # type: ignore[type-arg]
-    data = SHIPPED_PROFILE
-    for path, value in changes:
-        try:
-            data = _replace(data, path, value)
-        except (KeyError, IndexError, TypeError):
-            continue
+    data = _changed(SHIPPED_PROFILE, changes)
     try:
         prof = _from_dict(data, "random.toml")
     except DataFileError as err:
@@ -222,6 +227,9 @@ SMALL_DB: dict[str, Any] = {
         {"gesture": "b", "points": [[0.0, 1.0, 0.0], [0.5, 0.0, 0.5], [1.0, 1.0, 1.0]]},
     ],
     "decisions": [{"gesture": "a", "variant": "mirror", "other": "b", "error": 0.1, "own": None, "action": "disabled"}],
+    "acceptance": {"depth": 2, "models": {"a": {
+        "features": ["log_error", "log_gap"], "mean": [-6.0, -5.0], "scale": [1.0, 0.5], "weights": [-1.0, -0.5],
+        "bias": 0.2, "cut": "-inf"}}},
     "meta": {},
 }  # fmt: skip
 DB_PATHS = _paths(SMALL_DB)
@@ -230,12 +238,7 @@ DB_PATHS = _paths(SMALL_DB)
 @fast(1200)
 @given(st.lists(st.tuples(st.sampled_from(DB_PATHS), VALUES), min_size=1, max_size=3), st.booleans())
 def test_random_databases_load_or_are_refused_with_a_data_file_error(changes: list, scale: bool) -> None:  # type: ignore[type-arg]
-    data: Any = SMALL_DB
-    for path, value in changes:
-        try:
-            data = _replace(data, path, value)
-        except (KeyError, IndexError, TypeError):
-            continue
+    data: Any = _changed(SMALL_DB, changes)
     if scale and isinstance(data.get("references"), list) and data["references"]:
         ref = data["references"][0]
         if isinstance(ref, dict) and isinstance(ref.get("points"), list):
@@ -250,6 +253,9 @@ def test_random_databases_load_or_are_refused_with_a_data_file_error(changes: li
     assert all(math.isfinite(v) and v > 0 for v in db.thresholds.values())
     for r in db.references:
         assert abs(r.points).max() <= 1e6
+    for m in db.acceptance.models.values() if db.acceptance else ():
+        assert all(math.isfinite(v) for v in (*m.mean, *m.weights, m.bias)) and all(v > 0 for v in m.scale)
+        assert m.features and len(m.features) == len(m.mean) == len(m.scale) == len(m.weights)
 
 
 JOURNAL = [
@@ -267,12 +273,7 @@ JOURNAL_PATHS = [p for p in _paths(JOURNAL) if len(p) > 1 and p[1] != "type"]
 @fast(1200)
 @given(st.lists(st.tuples(st.sampled_from(JOURNAL_PATHS), VALUES), min_size=1, max_size=3))
 def test_random_journal_records_read_or_are_refused_at_their_line(tmp_path_factory: Any, changes: list) -> None:  # type: ignore[type-arg]
-    records: Any = JOURNAL
-    for path, value in changes:
-        try:
-            records = _replace(records, path, value)
-        except (KeyError, IndexError, TypeError):
-            continue
+    records: Any = _changed(JOURNAL, changes)
     f: Path = tmp_path_factory.getbasetemp() / "fuzz.jsonl"
     try:
         f.write_text("".join(json.dumps(r) + "\n" for r in records))
