@@ -32,6 +32,18 @@ if TYPE_CHECKING:  # pragma: no cover - the vocabulary module imports this one
 __all__ = ["Candidate", "Recognition", "Recognizer"]
 
 
+def _first_least(e: np.ndarray) -> int:
+    """The index of the first value within rounding of the least of ``e`` (shape (C,)).
+
+    Symmetric gestures (a two, a five) tie in several variants; the first of the tied ones
+    wins, so that rounding (a saved database) does not flip the reported variant.
+    """
+    least = float(e.min())
+    if not math.isfinite(least):
+        return int(np.argmin(e))
+    return int(np.argmax(e <= least + 1e-6 * abs(least) + 1e-9))
+
+
 def _stretch(a: np.ndarray) -> float:
     """The ratio of the singular values of a 2x2 map (1: no stretch; inf: singular)."""
     (p, q), (r, t) = (float(v) for v in a[0]), (float(v) for v in a[1])
@@ -318,10 +330,7 @@ class Recognizer:
         scores = {db.gestures[k]: float(v) for k, v in zip(present, best_per, strict=True)}
         for g in db.gestures:
             scores.setdefault(g, math.inf)
-        # Symmetric gestures (a two, a five) tie in several variants; the first of the tied
-        # ones wins, so that rounding (a saved database) does not flip the reported variant.
-        e_min = float(err.min())
-        b = int(np.argmax(err <= e_min + 1e-6 * abs(e_min) + 1e-9)) if math.isfinite(e_min) else int(np.argmin(err))
+        b = _first_least(err)
         if not math.isfinite(float(err[b])):
             return Recognition(gesture=None, scores=scores, reason="no reference could be matched")
         first = db.references[self._ref_idx[b % c0]].gesture
@@ -336,8 +345,12 @@ class Recognizer:
         c0 = len(self._refs)
         passed: list[str] = []
         for rank, g in enumerate(m.ranked[:depth]):
-            c = m.best if rank == 0 else self._first_best(m.err, m.groups == db.gestures.index(g))
-            rival, rival_err, runner, runner_err = self._rivals(m, c, passed)
+            if rank == 0:
+                c = m.best
+            else:
+                mine = np.flatnonzero(m.groups == db.gestures.index(g))
+                c = int(mine[_first_least(m.err[mine])])
+            rival, rival_err, runner, runner_err = self._rivals(m, g, c, passed)
             error = float(m.err[c])
             ev: dict[str, float] = {}
             if evidence_for is None or g in evidence_for:
@@ -362,19 +375,12 @@ class Recognizer:
             )
             passed.append(g)
 
-    @staticmethod
-    def _first_best(err: np.ndarray, mine: np.ndarray) -> int:
-        """The first candidate of ``mine`` (mask) within rounding of their least error."""
-        idx = np.flatnonzero(mine)
-        e = err[idx]
-        m = float(e.min())
-        return int(idx[int(np.argmax(e <= m + 1e-6 * abs(m) + 1e-9))])
-
-    def _rivals(self, m: _Matched, c: int, passed_over: Sequence[str]) -> tuple[str | None, float, str | None, float]:
-        """For candidate ``c``: the rival of the ratio test (name, error) and the runner-up
-        (name, error), among the gestures not passed over."""
+    def _rivals(
+        self, m: _Matched, g: str, c: int, passed_over: Sequence[str]
+    ) -> tuple[str | None, float, str | None, float]:
+        """For candidate ``c`` (of gesture ``g``): the rival of the ratio test (name, error) and
+        the runner-up (name, error), among the gestures not passed over."""
         db = self.database
-        g = db.references[self._ref_idx[c % len(self._refs)]].gesture
         runner = next((h for h in m.order if h != g and h not in passed_over), None)
         runner_err = m.scores[runner] if runner is not None else math.inf
         if len(m.wins) == 1:
