@@ -154,9 +154,9 @@ def enrol(base: GestureDatabase, samples: Sequence[EnrolSample], *, diver: str =
         if acceptance is not None:
             # The diver's own non-gestures stay refused under the adapted cuts.
             models = dict(acceptance.models)
-            judge = Recognizer(replace(db, thresholds=thresholds, acceptance=acceptance))
+            adapted = Recognizer(replace(db, thresholds=thresholds, acceptance=acceptance))
             for source, o in noise:
-                r = judge.recognize(o)
+                r = adapted.recognize(o)
                 if r.gesture is not None and "score" in r.evidence:
                     gm = models[r.gesture]
                     models[r.gesture] = replace(gm, cut=r.evidence["score"] + _error_units(gm, 1 / NOISE_MARGIN))

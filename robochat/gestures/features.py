@@ -21,10 +21,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from robochat.gestures.geometry import rotation
 from robochat.gestures.variants import variant
 
-__all__ = ["Features", "frame_matrix", "measure"]
+__all__ = ["Features", "measure"]
 
 
 @dataclass(frozen=True)
@@ -47,12 +46,6 @@ class Features:
         }
 
 
-def frame_matrix(angle: float, mirrored: bool) -> np.ndarray:
-    """Shape (2, 2): canonical gesture frame -> a principal-axis frame at ``angle`` degrees."""
-    m = np.diag([1.0, -1.0]) if mirrored else np.eye(2)
-    return m @ rotation(-angle)
-
-
 def measure(
     *,
     obs_angle: float,
@@ -69,8 +62,9 @@ def measure(
     """Compute the features of a match.
 
     The chain canonical -> image is Rot(obs_angle) . Rot(-icp_theta) . V . F_ref, where V is
-    the variant's linear map and F_ref maps the canonical frame onto the reference's
-    principal-axis frame; the axis scalings of IV-A do not turn the axes and are left out.
+    the variant's linear map and F_ref = M . Rot(-ref_angle) (M = diag(1, -1) when the reference
+    is mirrored) maps the canonical frame onto the reference's principal-axis frame; the axis
+    scalings of IV-A do not turn the axes and are left out.
     """
     # The chain in closed form: rotations add, and a mirror D = diag(1, -1) moves past a
     # rotation by negating it (D R(a) = R(-a) D), so the chain is +-R(phi) or +-R(phi) D.

@@ -28,6 +28,7 @@ from robochat.gestures.calibrate import decide, fit_acceptance, held_out_scores,
 from robochat.gestures.enrol import MAX_RAISE, _adapt_cuts, _error_units
 from robochat.gestures.observation import iter_dataset
 from robochat.gestures.simulate import generate_dataset, simulate
+from robochat.gestures.variants import VARIANTS
 
 
 @pytest.fixture(scope="module")
@@ -344,3 +345,27 @@ def test_a_model_is_fitted_on_the_matches_the_walk_reaches() -> None:
     assert _reached(s, accept, 2) == [first]
     blocked = replace(s, candidates=({**first, "passes_ratio": False}, second))
     assert _reached(blocked, refuse, 2) == []  # a ratio-test refusal ends the walk
+
+
+@given(
+    st.floats(-720, 720),
+    st.floats(-3.2, 3.2),
+    st.sampled_from(VARIANTS),
+    st.floats(-360, 360),
+    st.booleans(),
+)
+def test_orientation_in_closed_form_is_the_matrix_chain(
+    obs: float, theta: float, name: str, ref: float, ref_mirrored: bool
+) -> None:
+    """measure()'s closed form equals Rot(obs) . Rot(-theta) . V . M . Rot(-ref) (features.py)."""
+    from robochat.gestures.features import measure
+    from robochat.gestures.geometry import rotation
+    from robochat.gestures.variants import variant
+
+    frame = (np.diag([1.0, -1.0]) if ref_mirrored else np.eye(2)) @ rotation(-ref)
+    chain = rotation(obs) @ rotation(-math.degrees(theta)) @ variant(name).spatial @ frame
+    want = math.degrees(math.atan2(chain[1, 0], chain[0, 0])) % 360.0
+    f = measure(obs_angle=obs, extent=(1.0, 1.0), side=None, seconds=np.zeros(2), kept=(0, 1), icp_theta=theta,
+                variant_name=name, ref_angle=ref, ref_mirrored=ref_mirrored, handed=True)  # fmt: skip
+    assert abs((f.orientation - want + 180.0) % 360.0 - 180.0) < 1e-6
+    assert (f.handedness == "right") == (float(np.linalg.det(chain)) < 0)
