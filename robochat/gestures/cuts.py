@@ -5,9 +5,13 @@ takes it away after the last; the paper asks divers to pause at vertices. The fi
 pauses are therefore candidate start and end points, found from the card's speed over time
 (:func:`terminal_cuts`); :func:`robochat.gestures.preprocess.prepare_windows` turns them into
 windows, and matching decides which window is the gesture.
+
+Tracks are float64 arrays (M, 3) t, x, y with increasing t, as pre-processing makes them.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -17,6 +21,7 @@ __all__ = [
     "CUTS_PER_END",
     "MAX_APPROACH",
     "MAX_CUT",
+    "PAUSE_RATIO",
     "PAUSE_SPAN",
     "REST_RATIO",
     "REST_SPAN",
@@ -52,6 +57,9 @@ UNREST_COST = 1.5
 # frames at 30 fps), STROKE_SPAN for counting movements.
 PAUSE_SPAN = 0.067
 STROKE_SPAN = 0.035
+# A pause (pause_runs) is where the card moves at under PAUSE_RATIO x its moving speed: a hand
+# that stops at a vertex is far slower than one drawing, yet never quite still.
+PAUSE_RATIO = 0.15
 # A movement (count_strokes) starts where the speed rises above STROKE_HIGH x the moving speed
 # and ends where it falls below STROKE_LOW x it.
 STROKE_LOW = 0.45
@@ -62,6 +70,17 @@ def reaches_outside(dropped: np.ndarray, kept: np.ndarray) -> bool:
     """True when the dropped points reach clearly outside the kept drawing's bounding box
     (more than 15 % of its diagonal): an approach from elsewhere, not a stroke of the shape."""
     lo, hi = kept.min(axis=0), kept.max(axis=0)
+    if len(dropped) == 0:
+        return False
+    if dropped.dtype != np.float64 or kept.dtype != np.float64:
+        return _reaches_outside_points(dropped, kept)
+    drop = [*dropped.min(axis=0).tolist(), *dropped.max(axis=0).tolist()]
+    return _reaches_outside_boxes(drop, [*lo.tolist(), *hi.tolist()], dropped, kept)
+
+
+def _reaches_outside_points(dropped: np.ndarray, kept: np.ndarray) -> bool:
+    """:func:`reaches_outside` point by point."""
+    lo, hi = kept.min(axis=0), kept.max(axis=0)
     diag = float(np.hypot(*(hi - lo)))
     if diag <= 0 or len(dropped) == 0:
         return False
@@ -69,21 +88,94 @@ def reaches_outside(dropped: np.ndarray, kept: np.ndarray) -> bool:
     return float(np.hypot(out[:, 0], out[:, 1]).max()) > 0.15 * diag
 
 
+# The bounds of _reaches_outside_boxes hold when np.hypot and math.hypot err by less than
+# _SLACK (relative; both are within an ulp or so) on results of at least _NORMAL.
+_SLACK = 1e-12
+_NORMAL = 1e-300
+
+
+def _reaches_outside_boxes(drop: list[float], box: list[float], dropped: np.ndarray, kept: np.ndarray) -> bool:
+    """:func:`reaches_outside` from the bounding boxes [lo x, lo y, hi x, hi y] of the dropped
+    points (``drop``) and of the kept ones (``box``), the points themselves only when the
+    boxes cannot tell.
+
+    Along x the dropped points reach at most ``ox`` outside (that of the leftmost or the
+    rightmost one, exactly), along y ``oy``: the farthest reach is at least max(ox, oy), and
+    at most hypot(ox, oy). Non-finite boxes go point by point.
+    """
+    dlx, dly, dhx, dhy = drop
+    lx, ly, hx, hy = box
+    if not math.isfinite(dlx + dly + dhx + dhy + lx + ly + hx + hy):
+        return _reaches_outside_points(dropped, kept)
+    diag = float(np.hypot(hx - lx, hy - ly))
+    if diag <= 0:
+        return False
+    ox = max(lx - dlx, dhx - hx, 0.0)
+    oy = max(ly - dly, dhy - hy, 0.0)
+    if ox == 0.0 and oy == 0.0:
+        return False
+    limit = 0.15 * diag
+    if limit >= _NORMAL:
+        if max(ox, oy) * (1.0 - _SLACK) > limit:
+            return True
+        if math.hypot(ox, oy) * (1.0 + _SLACK) <= limit:
+            return False
+    return _reaches_outside_points(dropped, kept)
+
+
+class _Boxes:
+    """The bounding boxes of every head ``xy[: i + 1]`` and tail ``xy[i:]`` of a track (M, 2):
+    :func:`reaches_outside` for a cut at any index without a pass over the points (those of
+    a track of another dtype than float64 are looked at point by point)."""
+
+    def __init__(self, xy: np.ndarray) -> None:
+        self.xy = xy
+        self.box: np.ndarray | None = None
+        if xy.dtype == np.float64:
+            box = np.empty((len(xy), 8))  # head lo x, lo y, hi x, hi y; tail the same
+            np.minimum.accumulate(xy, axis=0, out=box[:, 0:2])
+            np.maximum.accumulate(xy, axis=0, out=box[:, 2:4])
+            np.minimum.accumulate(xy[::-1], axis=0, out=box[::-1, 4:6])
+            np.maximum.accumulate(xy[::-1], axis=0, out=box[::-1, 6:8])
+            self.box = box
+
+    def head_outside(self, b: int) -> bool:
+        """``reaches_outside(xy[:b], xy[b:])``, for 0 < b < M."""
+        if self.box is None:
+            return _reaches_outside_points(self.xy[:b], self.xy[b:])
+        return _reaches_outside_boxes(
+            self.box[b - 1, 0:4].tolist(), self.box[b, 4:8].tolist(), self.xy[:b], self.xy[b:]
+        )
+
+    def tail_outside(self, a: int) -> bool:
+        """``reaches_outside(xy[a + 1 :], xy[: a + 1])``, for 0 <= a < M - 1."""
+        if self.box is None:
+            return _reaches_outside_points(self.xy[a + 1 :], self.xy[: a + 1])
+        return _reaches_outside_boxes(
+            self.box[a + 1, 4:8].tolist(), self.box[a, 0:4].tolist(), self.xy[a + 1 :], self.xy[: a + 1]
+        )
+
+
 def card_speed(rel: np.ndarray, span: float) -> np.ndarray:
     """Shape (M,): the speed of a cloud (M, 3) t, x, y at each sample, from its positions
     ``span`` seconds before and after (linear interpolation, clamped to the track)."""
     t = rel[:, 0]
-    t0 = np.maximum(t - span, t[0])
-    t1 = np.minimum(t + span, t[-1])
-    dx = np.interp(t1, t, rel[:, 1]) - np.interp(t0, t, rel[:, 1])
-    dy = np.interp(t1, t, rel[:, 2]) - np.interp(t0, t, rel[:, 2])
-    return np.hypot(dx, dy) / np.maximum(t1 - t0, 1e-9)
+    m = len(t)
+    when = np.empty(2 * m)  # the instants before, then those after
+    t0, t1 = when[:m], when[m:]
+    np.maximum(np.subtract(t, span, out=t0), t[0], out=t0)
+    np.minimum(np.add(t, span, out=t1), t[-1], out=t1)
+    x = np.interp(when, t, rel[:, 1])
+    y = np.interp(when, t, rel[:, 2])
+    return np.hypot(x[m:] - x[:m], y[m:] - y[:m]) / np.maximum(t1 - t0, 1e-9)
 
 
 def moving_speed(speed: np.ndarray) -> float:
     """The 75th percentile of the speeds: how fast the card goes when it moves."""
     q = int(0.75 * (len(speed) - 1))
-    return float(np.partition(speed, q)[q])
+    part = np.array(speed)  # np.partition's copy, without its wrapper
+    part.partition(q)
+    return float(part[q])
 
 
 def count_strokes(speed: np.ndarray, moving: float) -> int:
@@ -99,19 +191,19 @@ def count_strokes(speed: np.ndarray, moving: float) -> int:
 
 
 def pause_runs(rel: np.ndarray) -> list[tuple[int, int]]:
-    """Index runs (first, last) where the speed (over PAUSE_SPAN either side) is below 15 %
-    of the moving speed. Measured in time, not samples, so that pauses are found alike at any
-    frame rate and across lost frames."""
+    """Index runs (first, last) where the speed (over PAUSE_SPAN either side) is below
+    PAUSE_RATIO x the moving speed. Measured in time, not samples, so that pauses are found
+    alike at any frame rate and across lost frames."""
     m = len(rel)
     speed = card_speed(rel, PAUSE_SPAN)[1:]
     moving = moving_speed(speed)
     if moving <= 0:
         return []
-    slow = np.zeros(m + 2, dtype=np.int8)  # padded with a moving sample at each side
-    slow[1] = 1
-    slow[2:-1] = speed < 0.15 * moving
-    edges = np.flatnonzero(slow[1:] != slow[:-1])
-    return [(int(a), int(b) - 1) for a, b in zip(edges[::2], edges[1::2], strict=True)]
+    slow = np.zeros(m + 2, dtype=bool)  # padded with a moving sample at each side
+    slow[1] = True
+    np.less(speed, PAUSE_RATIO * moving, out=slow[2:-1])
+    edges = np.flatnonzero(slow[1:] != slow[:-1]).tolist()
+    return [(a, b - 1) for a, b in zip(edges[::2], edges[1::2], strict=True)]
 
 
 def unrest(rel: np.ndarray, seg: np.ndarray) -> tuple[float, float]:
@@ -125,14 +217,19 @@ def unrest(rel: np.ndarray, seg: np.ndarray) -> tuple[float, float]:
     then the cost grows linearly to UNREST_COST at REST_RATIO + 1. ``seg``: the (M - 1,) step
     lengths of the track.
     """
-    t, xy = rel[:, 0], rel[:, 1:3]
-    moving = moving_speed(seg / np.maximum(np.diff(t), 1e-9))
+    t = rel[:, 0]
+    moving = moving_speed(seg / np.maximum(t[1:] - t[:-1], 1e-9))
     if moving <= 0:
         return 0.0, 0.0
-    k0 = min(int(np.searchsorted(t, t[0] + REST_SPAN)), len(t) - 1)
-    k1 = max(int(np.searchsorted(t, t[-1] - REST_SPAN)), 0)
-    v0 = float(np.hypot(*(xy[k0] - xy[0]))) / max(float(t[k0] - t[0]), 1e-9)
-    v1 = float(np.hypot(*(xy[-1] - xy[k1]))) / max(float(t[-1] - t[k1]), 1e-9)
+    m = len(t)
+    t_first, t_last = float(t[0]), float(t[-1])
+    k0, k1 = np.searchsorted(t, [t_first + REST_SPAN, t_last - REST_SPAN]).tolist()
+    ta, xa, ya = rel[0].tolist()
+    tb, xb, yb = rel[min(k0, m - 1)].tolist()
+    tc, xc, yc = rel[max(k1, 0)].tolist()
+    td, xd, yd = rel[m - 1].tolist()
+    v0 = float(np.hypot(xb - xa, yb - ya)) / max(tb - ta, 1e-9)
+    v1 = float(np.hypot(xd - xc, yd - yc)) / max(td - tc, 1e-9)
 
     def cost(v: float) -> float:
         return UNREST_COST * min(max(v / moving - REST_RATIO, 0.0), 1.0)
@@ -161,15 +258,18 @@ def terminal_cuts(
     if m < 3 * MIN_POINTS:
         return [(0, 0.0, 0.0)], [(m - 1, 0.0, 0.0)]
     xy = rel[:, 1:3]
-    seg = np.hypot(*np.diff(xy, axis=0).T)
+    step = xy[1:] - xy[:-1]
+    seg = np.hypot(step[:, 0], step[:, 1])
     first_still, last_still = unrest(rel, seg)
     starts: list[tuple[int, float, float]] = [(0, 0.0, first_still)]
     ends: list[tuple[int, float, float]] = [(m - 1, 0.0, last_still)]
-    runs = pause_runs(rel)
+    inner = [r for r in pause_runs(rel) if r[0] > 0 and r[1] < m - 1]
+    if not inner:
+        return starts, ends
     arc = np.zeros(m)
     np.cumsum(seg, out=arc[1:])
-    total = arc[-1] if arc[-1] > 0 else 1.0
-    inner = [r for r in runs if r[0] > 0 and r[1] < m - 1]
+    total = float(arc[-1]) if arc[-1] > 0 else 1.0
+    boxes = _Boxes(xy)
     speed: list[np.ndarray] = []  # computed only when a cut past MAX_CUT asks (rarely)
 
     def one_movement(part: slice) -> bool:
@@ -178,20 +278,20 @@ def terminal_cuts(
         return count_strokes(speed[0][part], moving_speed(speed[0])) <= 1
 
     for k, (_a, b) in enumerate(inner):
-        f = float(arc[b] / total)
+        f = float(arc[b]) / total
         if f >= MAX_APPROACH or len(starts) > per_end:
             break
-        outside = reaches_outside(xy[:b], xy[b:])
+        outside = boxes.head_outside(b)
         # Past MAX_CUT only the approach: the first pause, after one movement from outside.
         if f >= MAX_CUT and not (k == 0 and outside and one_movement(slice(0, b + 1))):
             break
         inside = 0.0 if outside else f
         starts.append((b, inside, inside))
     for k, (a, _b) in enumerate(inner[::-1]):
-        f = float((total - arc[a]) / total)
+        f = (total - float(arc[a])) / total
         if f >= MAX_APPROACH or len(ends) > per_end:
             break
-        outside = reaches_outside(xy[a + 1 :], xy[: a + 1])
+        outside = boxes.tail_outside(a)
         if f >= MAX_CUT and not (k == 0 and outside and one_movement(slice(a, None))):
             break
         inside = 0.0 if outside else f
