@@ -96,12 +96,15 @@ def normalise_windows(
     t = np.interp(target, s, rel[:, 0])
     x = np.interp(target, s, xy[:, 0])
     y = np.interp(target, s, xy[:, 1])
-    t0, t1 = t[:, :1], t[:, -1:]
-    span_t = np.where(t1 - t0 > 0, t1 - t0, 1.0)
-    tn = np.broadcast_to(frac, t.shape) if time_mode == "arclength" else (t - t0) / span_t
-    cx = x - x.mean(axis=1, keepdims=True)
-    cy = y - y.mean(axis=1, keepdims=True)
-    sxx, syy, sxy = (cx * cx).mean(axis=1), (cy * cy).mean(axis=1), (cx * cy).mean(axis=1)
+    if time_mode == "arclength":
+        tn = frac  # the same for every window
+    else:
+        t0, t1 = t[:, :1], t[:, -1:]
+        tn = (t - t0) / np.where(t1 - t0 > 0, t1 - t0, 1.0)
+    # Means as sums over n: what np.mean computes, without its checks.
+    cx = x - x.sum(axis=1, keepdims=True) / n
+    cy = y - y.sum(axis=1, keepdims=True) / n
+    sxx, syy, sxy = (cx * cx).sum(axis=1) / n, (cy * cy).sum(axis=1) / n, (cx * cy).sum(axis=1) / n
     half = 0.5 * (sxx - syy)
     root = np.sqrt(half * half + sxy * sxy)
     lam1, lam2 = 0.5 * (sxx + syy) + root, 0.5 * (sxx + syy) - root
