@@ -83,7 +83,8 @@ def _marker_track(points: np.ndarray, marker: float) -> np.ndarray | str:
         if np.count_nonzero(dt_full == 0) > 0:
             return f"repeated timestamps in the track of marker {int(marker)}"
         rows = rows[idx]
-    dt = np.diff(rows[:, 0])
+    t = rows[:, 0]
+    dt = t[1:] - t[:-1]
     if len(dt) and dt.min() <= 0:
         if np.any(dt < 0):
             return f"time goes backwards in the track of marker {int(marker)}"
@@ -98,7 +99,7 @@ def _cloud(obs: Observation) -> tuple[np.ndarray, int, int] | str:
         return f"observation points have shape {pts.shape}; expected (N, 4) t, marker, x, y"
     if len(pts) == 0:
         return "empty observation"
-    if not np.all(np.isfinite(pts)):
+    if not np.isfinite(pts).all():
         return "observation contains NaN or infinite values"
     ids = pts[:, 1]
     rest = ids[ids != ids[0]]
@@ -119,9 +120,13 @@ def _cloud(obs: Observation) -> tuple[np.ndarray, int, int] | str:
         if isinstance(tr, str):
             return tr
         tracks.append((int(m), tr))
-    # IV-A: the origin is the marker whose positions have the smallest covariance.
-    spread = [float(((tr[:, 1:] - tr[:, 1:].mean(axis=0)) ** 2).sum()) / max(len(tr) - 1, 1) for _, tr in tracks]
-    o = int(np.argmin(spread))
+    # IV-A: the origin is the marker whose positions have the smallest covariance (the first
+    # of the least, as np.argmin would pick: spreads of finite points are never NaN).
+    spread: list[float] = []
+    for _, tr in tracks:
+        xy = tr[:, 1:]
+        spread.append(float(((xy - xy.sum(axis=0) / len(xy)) ** 2).sum()) / max(len(xy) - 1, 1))
+    o = 1 if spread[1] < spread[0] else 0
     (origin, otr), (cm, ctr) = tracks[o], tracks[1 - o]
     if len(ctr) < MIN_POINTS:
         return f"too few points ({len(ctr)}) for the drawing marker {cm}; need at least {MIN_POINTS}"
@@ -131,7 +136,10 @@ def _cloud(obs: Observation) -> tuple[np.ndarray, int, int] | str:
     else:
         ox = np.interp(ctr[:, 0], otr[:, 0], otr[:, 1])
         oy = np.interp(ctr[:, 0], otr[:, 0], otr[:, 2])
-    rel = np.column_stack([ctr[:, 0], ctr[:, 1] - ox, -(ctr[:, 2] - oy)])
+    rel = ctr.copy()
+    rel[:, 1] -= ox
+    rel[:, 2] -= oy
+    np.negative(rel[:, 2], out=rel[:, 2])
     return rel, origin, cm
 
 
