@@ -85,17 +85,20 @@ def normalise_windows(
     if rel[-1, 0] - rel[0, 0] <= 0:
         return Rejected("the drawing has no duration")
     xy = rel[:, 1:3]
-    if float(np.ptp(xy[:, 0])) == 0 and float(np.ptp(xy[:, 1])) == 0:
+    xs, ys = xy[:, 0], xy[:, 1]
+    if float(xs.max() - xs.min()) == 0 and float(ys.max() - ys.min()) == 0:
         return Rejected("the drawing marker does not move relative to the origin")
     rest = [spans[0]] + [(a, b, c) for a, b, c in spans[1:] if b - a + 1 >= MIN_POINTS]
-    s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
+    step = xy[1:] - xy[:-1]
+    s = np.zeros(len(xy))
+    np.cumsum(np.hypot(step[:, 0], step[:, 1]), out=s[1:])
     a_idx = np.array([a for a, _, _ in rest])
     b_idx = np.array([b for _, b, _ in rest])
     frac = _fractions(n)
     target = s[a_idx][:, None] + (s[b_idx] - s[a_idx])[:, None] * frac[None, :]  # (W, n)
     t = np.interp(target, s, rel[:, 0])
-    x = np.interp(target, s, xy[:, 0])
-    y = np.interp(target, s, xy[:, 1])
+    x = np.interp(target, s, xs)
+    y = np.interp(target, s, ys)
     if time_mode == "arclength":
         tn = frac  # the same for every window
     else:
@@ -130,11 +133,13 @@ def normalise_windows(
     # The spreads along the axes are the covariance's eigenvalues (u, v are centred).
     su, sv = np.sqrt(np.maximum(lam1, 0.0)), np.sqrt(np.maximum(lam2, 0.0))
     k = math.sqrt(12.0)
-    good = (lam1 > 0) & ((sv > 0) | (aspect == "keep"))
-    good &= np.sqrt(np.maximum(lam2, 0.0) / np.where(lam1 > 0, lam1, 1.0)) >= min_aspect
+    lam1_safe = np.where(lam1 > 0, lam1, 1.0)
+    good = lam1 > 0 if aspect == "keep" else (lam1 > 0) & (sv > 0)
+    good &= np.sqrt(np.maximum(lam2, 0.0) / lam1_safe) >= min_aspect
     if not good[0]:
         return Rejected("the drawing is a line (no spread across its principal axis)")
-    good &= rel[b_idx, 0] - rel[a_idx, 0] > 0
+    dur = rel[b_idx, 0] - rel[a_idx, 0]
+    good &= dur > 0
     su_safe = np.where(good, su, 1.0)
     pts = np.empty((len(rest), n, 3))
     pts[:, :, 0] = u / (k * su_safe[:, None])
@@ -143,8 +148,8 @@ def normalise_windows(
     secs = t - t[:, :1]
     angles = np.degrees(np.arctan2(ey, ex)).tolist()
     ext_u, ext_v = (k * su).tolist(), (k * sv).tolist()
-    iso = (lam2 / np.where(lam1 > 0, lam1, 1.0)).tolist()
-    dur = (rel[b_idx, 0] - rel[a_idx, 0]).tolist()
+    iso = (lam2 / lam1_safe).tolist()
+    durations = dur.tolist()
     side_f = float(side) if side else None
     return tuple(
         Prepared(
@@ -152,7 +157,7 @@ def normalise_windows(
             seconds=secs[w],
             angle=angles[w],
             extent=(ext_u[w], ext_v[w]),
-            duration=dur[w],
+            duration=durations[w],
             origin=origin,
             cloud_marker=cm,
             side=side_f,
