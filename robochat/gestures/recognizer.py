@@ -316,8 +316,9 @@ class Recognizer:
                 got = match_batch(wins[0].points, refs, cfg, mask, groups)
             else:
                 got = match_batch(np.stack([w.points for w in wins]), refs, cfg, mask, groups, obs_of)
-        cand_cost = np.array([w.trim_cost for w in wins])[obs_of]  # each candidate's window's
-        if cand_cost.any():
+        trim = [w.trim_cost for w in wins]
+        cand_cost = np.array(trim)[obs_of]  # each candidate's window's
+        if any(trim):
             # A window that cuts what may be a stroke of the gesture, or keeps a moving track
             # end, pays for it (past IV-C).
             got = replace(got, error=window_cost(got.error, cand_cost, self.config))
@@ -327,7 +328,7 @@ class Recognizer:
         # ones: the scores are the refined errors (every gesture keeps one survivor).
         best_per = np.minimum.reduceat(err[by_group], starts)
         present = groups[by_group[starts]]
-        scores = {db.gestures[k]: float(v) for k, v in zip(present, best_per, strict=True)}
+        scores = {db.gestures[k]: v for k, v in zip(present.tolist(), best_per.tolist(), strict=True)}
         for g in db.gestures:
             scores.setdefault(g, math.inf)
         b = _first_least(err)
