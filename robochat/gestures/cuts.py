@@ -4,7 +4,9 @@ A diver brings the card into view (often from the frame edge) before the first v
 takes it away after the last; the paper asks divers to pause at vertices. The first and last
 pauses are therefore candidate start and end points, found from the card's speed over time
 (:func:`terminal_cuts`); :func:`robochat.gestures.preprocess.prepare_windows` turns them into
-windows, and matching decides which window is the gesture.
+windows, and matching decides which window is the gesture. Not every diver pauses: a hand
+that sweeps into the first vertex still slows there, so where one movement ends and the next
+begins (:func:`stroke_dips`) is a candidate too, for an approach from outside the drawing.
 
 Tracks are float64 arrays (M, 3) t, x, y with increasing t, as pre-processing makes them.
 """
@@ -34,6 +36,7 @@ __all__ = [
     "moving_speed",
     "reaches_outside",
     "pause_runs",
+    "stroke_dips",
     "terminal_cuts",
     "unrest",
 ]
@@ -190,6 +193,24 @@ def count_strokes(speed: np.ndarray, moving: float) -> int:
     return int(np.count_nonzero((lab[1:] == 1) & (lab[:-1] == -1)) + int(lab[0] == 1))
 
 
+def stroke_dips(speed: np.ndarray, moving: float) -> list[int]:
+    """Where one movement ends and the next begins, with or without a stop: for each fall of
+    ``speed`` (shape (S,)) below STROKE_LOW x ``moving`` between two runs above STROKE_HIGH x
+    it (the hysteresis of :func:`count_strokes`), the index of its slowest sample."""
+    if moving <= 0 or len(speed) == 0:
+        return []
+    lab = np.where(speed > STROKE_HIGH * moving, 1, np.where(speed < STROKE_LOW * moving, -1, 0))
+    idx = np.flatnonzero(lab)
+    signs = lab[idx]
+    change = np.flatnonzero(signs[1:] != signs[:-1]) + 1  # positions in idx where the level flips
+    out: list[int] = []
+    for p, q in zip(change[:-1], change[1:], strict=True):
+        if signs[p] == -1:  # a slow run after a movement, and the movement that follows it
+            a, b = int(idx[p]), int(idx[q])
+            out.append(a + int(np.argmin(speed[a:b])))
+    return out
+
+
 def pause_runs(rel: np.ndarray) -> list[tuple[int, int]]:
     """Index runs (first, last) where the speed (over PAUSE_SPAN either side) is below
     PAUSE_RATIO x the moving speed. Measured in time, not samples, so that pauses are found
@@ -244,14 +265,17 @@ def terminal_cuts(
     share is the arc fraction a cut drops inside the drawing and cost what the window pays.
 
     The track's own ends come first; they drop nothing but cost how far the track is from rest
-    there (:func:`unrest`). Then the end of each of the first ``per_end`` pauses after some
-    movement (the start of the last pauses before the final movement) that cut off less than
-    MAX_CUT of the arc length. A cut whose dropped part reaches outside the rest of the
-    drawing (an approach from elsewhere) drops and costs nothing; one that does not drops and
-    costs the arc fraction, since it may be a stroke of the gesture itself. The approach
-    proper (the first pause after a single movement from outside, or the last pause before a
-    single movement out) may be longer, up to MAX_APPROACH: bringing the card in is one
-    movement, a gesture's strokes are several.
+    there (:func:`unrest`). Then, from each end inwards, the end of each of the first
+    ``per_end`` pauses after some movement (the start of the last pauses before the final
+    movement) that cut off less than MAX_CUT of the arc length. A cut whose dropped part
+    reaches outside the rest of the drawing (an approach from elsewhere) drops and costs
+    nothing; one that does not drops and costs the arc fraction, since it may be a stroke of
+    the gesture itself. The approach proper (the first cut after a single movement from
+    outside, or the last before a single movement out) may be longer, up to MAX_APPROACH:
+    bringing the card in is one movement, a gesture's strokes are several. Where the card
+    does not stop, the low point between two movements (:func:`stroke_dips`) is a candidate
+    as well, but only for a cut that drops an approach from outside: inside the drawing, a
+    corner the card sweeps through is the gesture's own.
     """
     per_end = CUTS_PER_END if per_end is None else per_end
     m = len(rel)
@@ -263,36 +287,48 @@ def terminal_cuts(
     first_still, last_still = unrest(rel, seg)
     starts: list[tuple[int, float, float]] = [(0, 0.0, first_still)]
     ends: list[tuple[int, float, float]] = [(m - 1, 0.0, last_still)]
-    inner = [r for r in pause_runs(rel) if r[0] > 0 and r[1] < m - 1]
-    if not inner:
+    runs = pause_runs(rel)
+    speed = card_speed(rel, STROKE_SPAN)
+    moving = moving_speed(speed)
+    # (first, last, is a pause): the pauses inside the track, and the dips outside any pause.
+    marks = [(a, b, True) for a, b in runs if a > 0 and b < m - 1]
+    dips = stroke_dips(speed, moving)
+    if dips:
+        paused = np.zeros(m, dtype=bool)
+        for a, b in runs:
+            paused[a : b + 1] = True
+        marks += [(d, d, False) for d in dips if 0 < d < m - 1 and not paused[d]]
+        marks.sort()
+    if not marks:
         return starts, ends
     arc = np.zeros(m)
     np.cumsum(seg, out=arc[1:])
     total = float(arc[-1]) if arc[-1] > 0 else 1.0
     boxes = _Boxes(xy)
-    speed: list[np.ndarray] = []  # computed only when a cut past MAX_CUT asks (rarely)
 
     def one_movement(part: slice) -> bool:
-        if not speed:
-            speed.append(card_speed(rel, STROKE_SPAN))
-        return count_strokes(speed[0][part], moving_speed(speed[0])) <= 1
+        return count_strokes(speed[part], moving) <= 1
 
-    for k, (_a, b) in enumerate(inner):
+    for _a, b, pause in marks:
         f = float(arc[b]) / total
         if f >= MAX_APPROACH or len(starts) > per_end:
             break
         outside = boxes.head_outside(b)
-        # Past MAX_CUT only the approach: the first pause, after one movement from outside.
-        if f >= MAX_CUT and not (k == 0 and outside and one_movement(slice(0, b + 1))):
+        if not (pause or outside):
+            continue
+        # Past MAX_CUT only the approach: the first cut, after one movement from outside.
+        if f >= MAX_CUT and not (len(starts) == 1 and outside and one_movement(slice(0, b + 1))):
             break
         inside = 0.0 if outside else f
         starts.append((b, inside, inside))
-    for k, (a, _b) in enumerate(inner[::-1]):
+    for a, _b, pause in marks[::-1]:
         f = (total - float(arc[a])) / total
         if f >= MAX_APPROACH or len(ends) > per_end:
             break
         outside = boxes.tail_outside(a)
-        if f >= MAX_CUT and not (k == 0 and outside and one_movement(slice(a, None))):
+        if not (pause or outside):
+            continue
+        if f >= MAX_CUT and not (len(ends) == 1 and outside and one_movement(slice(a, None))):
             break
         inside = 0.0 if outside else f
         ends.append((a, inside, inside))

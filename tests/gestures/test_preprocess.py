@@ -275,3 +275,66 @@ def test_each_stop_and_go_segment_is_one_movement(segments: list[tuple[float, fl
     rel = np.column_stack([pts[:, 0], pts[:, 2], -pts[:, 3]])
     v = card_speed(rel, STROKE_SPAN)
     assert count_strokes(v, moving_speed(v)) == len(segments)
+
+
+Reach = tuple[tuple[float, float], tuple[float, float], float, float]
+
+
+def _swept(moves: list[Reach], fps: float = 30.0) -> Observation:
+    """An observation from overlapping reaches (start, end, t0, seconds; pixels, y up): each
+    minimum-jerk reach starts before the last one ends, so the card slows at a corner but does
+    not stop there (a diver who never pauses). 0.3 s of rest before and after."""
+    t_end = max(t0 + d for _a, _b, t0, d in moves) + 0.3
+    t = np.arange(0.0, t_end + 0.3, 1 / fps)
+    xy = np.tile(np.asarray(moves[0][0], dtype=float), (len(t), 1))
+    for a, b, t0, d in moves:
+        u = np.clip((t - 0.3 - t0) / d, 0.0, 1.0)
+        xy += np.outer(10 * u**3 - 15 * u**4 + 6 * u**5, np.subtract(b, a))
+    free = np.column_stack([t, 320.0 + xy[:, 0], 240.0 - xy[:, 1]])
+    org = np.column_stack([t, np.full(len(t), 100.0), np.full(len(t), 100.0)])
+    return Observation.from_tracks({0: org, 1: free})
+
+
+def test_an_approach_the_card_sweeps_through_is_cut_at_the_low_point() -> None:
+    # A half arrow after an approach from outside, drawn without a stop anywhere: the card
+    # only slows where the approach turns into the shaft. That low point is a candidate start,
+    # since what it drops reaches outside the drawing; the corners inside the drawing, which
+    # the card sweeps through in the same way, are never cut.
+    from robochat.gestures.cuts import pause_runs
+
+    shaft = [((0, 0), (200, 0), 0.45, 0.5), ((200, 0), (144, 56), 0.85, 0.35)]
+    obs = _swept([((-200, -150), (0, 0), 0.0, 0.55), *shaft])
+    wins = prepare_windows(obs)
+    assert wins
+    pts = obs.points[obs.points[:, 1] == 1]
+    rel = np.column_stack([pts[:, 0], pts[:, 2], -pts[:, 3]])
+    assert not [r for r in pause_runs(rel) if 0 < r[0] and r[1] < len(rel) - 1]  # no stop inside
+    vertex = int(round((0.3 + 0.5) * 30))  # where the approach meets the shaft, give or take
+    assert any(abs(w.window[0] - vertex) <= 3 and w.trim_cost == 0.0 for w in wins)
+    got = Recognizer(default_database()).recognize(obs)
+    assert got.gesture == "half_arrow", got.reason
+    # Without the approach nothing reaches outside: no window drops a corner of the drawing.
+    alone = prepare_windows(_swept(shaft))
+    assert alone and all(w.window[0] == 0 for w in alone)
+
+
+@given(st.lists(st.floats(0.0, 3.0, allow_nan=False), min_size=0, max_size=60), st.floats(0.1, 3.0))
+def test_stroke_dips_are_the_low_points_between_movements(speeds: list[float], moving: float) -> None:
+    # One low point per boundary between two movements, each under STROKE_LOW x the moving
+    # speed and the slowest sample of its fall, in track order: as many as count_strokes
+    # counts movements, less the first.
+    from robochat.gestures.cuts import STROKE_HIGH, STROKE_LOW, count_strokes, stroke_dips
+
+    v = np.array(speeds)
+    dips = stroke_dips(v, moving)
+    assert len(dips) == max(count_strokes(v, moving) - 1, 0)
+    assert dips == sorted(set(dips))
+    for d in dips:
+        assert v[d] < STROKE_LOW * moving
+        left = d
+        while left > 0 and v[left - 1] <= STROKE_HIGH * moving:
+            left -= 1
+        right = d
+        while right < len(v) - 1 and v[right + 1] <= STROKE_HIGH * moving:
+            right += 1
+        assert v[d] == v[left : right + 1].min()
