@@ -309,6 +309,17 @@ def terminal_cuts(
     def one_movement(part: slice) -> bool:
         return count_strokes(speed[part], moving) <= 1
 
+    # Marks with no movement between them are one slow-down (a pause the jitter splits, the
+    # long tail of a reach): a start is cut at the group's last mark, an end at its first.
+    fast = np.concatenate([[0], np.cumsum(speed > STROKE_HIGH * moving)])
+    groups: list[tuple[int, int, bool]] = []
+    for a, b, pause in marks:
+        if groups and fast[a] == fast[groups[-1][1] + 1]:
+            groups[-1] = (groups[-1][0], b, groups[-1][2] or pause)
+        else:
+            groups.append((a, b, pause))
+    marks = groups
+
     for _a, b, pause in marks:
         f = float(arc[b]) / total
         if f >= MAX_APPROACH or len(starts) > per_end:

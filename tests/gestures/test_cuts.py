@@ -8,6 +8,8 @@ timestamps, dropped points on the edge of the kept box or at the 15 % limit.
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 from hypothesis import given
@@ -22,6 +24,8 @@ from robochat.gestures.cuts import (
     PAUSE_SPAN,
     REST_RATIO,
     REST_SPAN,
+    STROKE_HIGH,
+    STROKE_LOW,
     STROKE_SPAN,
     UNREST_COST,
     count_strokes,
@@ -76,6 +80,26 @@ def ref_unrest(rel: np.ndarray, seg: np.ndarray) -> tuple[float, float]:
     return c0, c1
 
 
+def ref_stroke_dips(speed: np.ndarray, moving: float) -> list[int]:
+    """Sample by sample: after a movement (above STROKE_HIGH x moving), the slowest sample of
+    the fall below STROKE_LOW x moving, once the next movement begins."""
+    out: list[int] = []
+    state, low = 0, -1
+    for i, v in enumerate(speed.tolist()):
+        if moving <= 0:
+            break
+        if v > STROKE_HIGH * moving:
+            if state == -1:
+                out.append(low)
+            state = 1
+        elif v < STROKE_LOW * moving and state != 0:
+            if state == 1:
+                state, low = -1, i
+            elif v < speed[low]:
+                low = i
+    return out
+
+
 def ref_terminal_cuts(
     rel: np.ndarray, per_end: int | None = None
 ) -> tuple[list[tuple[int, float, float]], list[tuple[int, float, float]]]:
@@ -88,24 +112,38 @@ def ref_terminal_cuts(
     first, last = ref_unrest(rel, seg)
     arc = np.concatenate([[0.0], np.cumsum(seg)])
     total = arc[-1] if arc[-1] > 0 else 1.0
-    inner = [r for r in ref_pause_runs(rel) if r[0] > 0 and r[1] < m - 1]
+    runs = ref_pause_runs(rel)
     speed = ref_card_speed(rel, STROKE_SPAN)
+    moving = ref_moving_speed(speed)
+    marks = [(a, b, True) for a, b in runs if a > 0 and b < m - 1]
+    for d in ref_stroke_dips(speed, moving):
+        if 0 < d < m - 1 and not any(a <= d <= b for a, b in runs):
+            marks.append((d, d, False))
+    marks.sort()
+    groups: list[tuple[int, int, bool]] = []  # marks with no movement between them, merged
+    for a, b, pause in marks:
+        if groups and not any(v > STROKE_HIGH * moving for v in speed[groups[-1][1] + 1 : a]):
+            groups[-1] = (groups[-1][0], b, groups[-1][2] or pause)
+        else:
+            groups.append((a, b, pause))
 
     def one_movement(part: slice) -> bool:
-        return count_strokes(speed[part], ref_moving_speed(speed)) <= 1
+        return count_strokes(speed[part], moving) <= 1
 
     out = []
-    for end, cuts_at in (("start", inner), ("end", inner[::-1])):
+    for end, cuts_at in (("start", groups), ("end", groups[::-1])):
         got = [(0, 0.0, first)] if end == "start" else [(m - 1, 0.0, last)]
-        for k, (a, b) in enumerate(cuts_at):
+        for a, b, pause in cuts_at:
             i = b if end == "start" else a
             f = float(arc[b] / total) if end == "start" else float((total - arc[a]) / total)
             if f >= MAX_APPROACH or len(got) > per_end:
                 break
             head, tail = (xy[:b], xy[b:]) if end == "start" else (xy[a + 1 :], xy[: a + 1])
             outside = ref_reaches_outside(head, tail)
+            if not (pause or outside):
+                continue
             part = slice(0, b + 1) if end == "start" else slice(a, None)
-            if f >= MAX_CUT and not (k == 0 and outside and one_movement(part)):
+            if f >= MAX_CUT and not (len(got) == 1 and outside and one_movement(part)):
                 break
             got.append((i, 0.0 if outside else f, 0.0 if outside else f))
         out.append(got)
@@ -149,6 +187,25 @@ tracks = st.builds(
 @given(tracks, st.sampled_from([None, 0, 1, 2, 5]))
 def test_terminal_cuts_equal_the_reference(rel: np.ndarray, per_end: int | None) -> None:
     _same(cuts.terminal_cuts(rel, per_end), ref_terminal_cuts(rel, per_end))
+
+
+@given(tracks, st.floats(0.01, 3.0))
+def test_stroke_dips_equal_the_reference(rel: np.ndarray, moving: float) -> None:
+    v = ref_card_speed(rel, STROKE_SPAN)
+    scale = ref_moving_speed(v)
+    _same(cuts.stroke_dips(v, moving * scale), ref_stroke_dips(v, moving * scale))
+
+
+@given(tracks)
+def test_a_movement_separates_every_two_candidate_cuts(rel: np.ndarray) -> None:
+    # Two candidate starts (or ends) with no movement between them would be one slow-down cut
+    # twice, and would use up the candidates before the vertex the gesture starts from.
+    starts, ends = cuts.terminal_cuts(rel, 5)
+    speed = ref_card_speed(rel, STROKE_SPAN)
+    fast = speed > STROKE_HIGH * ref_moving_speed(speed)
+    for got in (sorted(i for i, _s, _c in starts[1:]), sorted(i for i, _s, _c in ends[1:])):
+        for i, j in itertools.pairwise(got):
+            assert fast[i:j].any()
 
 
 @given(tracks, st.sampled_from([PAUSE_SPAN, STROKE_SPAN, 0.0, 1.0]))

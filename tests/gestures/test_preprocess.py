@@ -338,3 +338,31 @@ def test_stroke_dips_are_the_low_points_between_movements(speeds: list[float], m
         while right < len(v) - 1 and v[right + 1] <= STROKE_HIGH * moving:
             right += 1
         assert v[d] == v[left : right + 1].min()
+
+
+def test_a_slow_down_split_into_several_pauses_is_one_candidate() -> None:
+    # A half arrow, then a short lead-out whose card drifts to a halt in small nudges: each
+    # nudge splits the stop into another pause, but none is a movement. The stops of that one
+    # slow-down are one candidate end, so the pause at the last vertex is still a candidate.
+    nudges: list[tuple[str, list[tuple[float, float]], float]] = []
+    p = np.array([264.0, 100.0])
+    for _ in range(4):
+        q = p + (6.0, 1.5)
+        nudges += [("move", [tuple(p), tuple(q)], 0.25), ("hold", [tuple(q)], 0.15)]
+        p = q
+    pieces = [
+        ("hold", [(0, 0)], 0.3),
+        ("move", [(0, 0), (200, 0)], 0.5),
+        ("hold", [(200, 0)], 0.3),
+        ("move", [(200, 0), (144, 56)], 0.3),
+        ("hold", [(144, 56)], 0.3),
+        ("move", [(144, 56), (264, 100)], 0.35),
+        *nudges,
+    ]
+    obs = _timed(pieces)
+    wins = prepare_windows(obs)
+    assert wins
+    last_vertex = int((0.3 + 0.5 + 0.3 + 0.3) * 30)  # the pause at the barb's end begins
+    assert any(abs(w.window[1] - last_vertex) <= 3 for w in wins)
+    got = Recognizer(default_database()).recognize(obs)
+    assert got.gesture == "half_arrow", got.reason
