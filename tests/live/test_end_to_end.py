@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -175,13 +176,17 @@ def test_image_folder_source(scenes, database, tmp_path: Path) -> None:
 
 def test_gesture_features_become_command_parameters(scenes, shipped_database) -> None:
     # A half arrow: its handedness picks TURN_LEFT or TURN_RIGHT, its direction the ANGLE (45 deg bins).
+    # The shipped references decide by their thresholds here (a database without an acceptance
+    # model): what becomes a parameter is under test, not where the model's cut falls for one
+    # drawing, which benchmarks/unseen_divers.py measures on many.
     script = (
         Script().cards("2 DURATION")
         .gesture("half_arrow", rotation_deg=45, handedness="left")
         .gesture("half_arrow", rotation_deg=270, handedness="right")
         .cards("EXECUTE")
     )  # fmt: skip
-    res = watch(scenes.get("arrows", script).path, database=shipped_database)
+    by_thresholds = dataclasses.replace(shipped_database, acceptance=None)
+    res = watch(scenes.get("arrows", script).path, database=by_thresholds)
     assert [g.gesture for g in res.of("gesture")] == ["half_arrow", "half_arrow"]
     assert list(res.programs) == [parse_program("2 DURATION 4 5 ANGLE TURN_LEFT 9 0 ANGLE TURN_RIGHT EXECUTE")]
     assert res.pose.heading % 360 == pytest.approx(315.0)
