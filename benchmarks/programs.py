@@ -8,7 +8,7 @@ counted, the gestures as observations drawn by that diver (families of
 simulator's divers of seed 3). Each journal is replayed (``robochat.live.replay``, as
 ``robochat replay J --trace T``) with and without grammar-aware choice. A program counts when
 its trace holds exactly the intended actions and parameters: those of the same program shown
-on cards alone.
+on cards alone. A last column lets each diver redraw, once, a gesture the feedback refused.
 """
 
 from __future__ import annotations
@@ -39,6 +39,7 @@ from robochat.gestures.families import (  # noqa: E402
     family_traits,
 )
 from robochat.gestures.observation import Observation  # noqa: E402
+from robochat.gestures.recognizer import Recognizer  # noqa: E402
 from robochat.gestures.simulate import SimulatedDiver, simulate, simulate_noise  # noqa: E402
 from robochat.interpreter.trace import read_trace  # noqa: E402
 from robochat.live.feedback import CardEvent, GestureEvent  # noqa: E402
@@ -69,10 +70,13 @@ SCRIPTS: tuple[tuple[str, tuple[object, ...], str], ...] = (
 Drawer = Callable[[str, object, float], Observation]  # (gesture or "_noise", options, t0) -> observation
 
 
-def family_drawer(family: str, seed: int) -> Drawer:
+def family_drawer(family: str, seed: int, stream: int = 0) -> Drawer:
+    """A diver of ``family``; ``stream`` > 0: the same diver, other drawings."""
     rng = np.random.default_rng([seed, sum(map(ord, family))])
     tr = family_traits(family, rng)
     bias = family_biases(tr, rng)
+    if stream:
+        rng = np.random.default_rng([seed, sum(map(ord, family)), stream])
     count = [0]
 
     def draw(what: str, opts: object, t0: float) -> Observation:
@@ -90,9 +94,12 @@ def family_drawer(family: str, seed: int) -> Drawer:
     return draw
 
 
-def classic_drawer(index: int, seed: int) -> Drawer:
+def classic_drawer(index: int, seed: int, stream: int = 0) -> Drawer:
+    """A diver of the old simulator; ``stream`` > 0: the same diver, other drawings."""
     rng = np.random.default_rng([seed, index])
     diver = SimulatedDiver.random(rng, f"diver{index}")
+    if stream:
+        rng = np.random.default_rng([seed, index, stream])
 
     def draw(what: str, opts: object, t0: float) -> Observation:
         if what == "_noise":
@@ -106,8 +113,17 @@ def classic_drawer(index: int, seed: int) -> Drawer:
     return draw
 
 
-def write_journal(path: Path, steps: tuple[object, ...], draw: Drawer | None) -> None:
-    """A journal of ``steps``; with ``draw`` None, gestures are shown as the cards they mean."""
+def write_journal(
+    path: Path,
+    steps: tuple[object, ...],
+    draw: Drawer | None,
+    redraw: tuple[Drawer, Callable[[Observation], bool]] | None = None,
+) -> None:
+    """A journal of ``steps``; with ``draw`` None, gestures are shown as the cards they mean.
+
+    ``redraw`` (drawer, refused): the diver watches the feedback and, when it says a gesture
+    was not recognised (``refused(observation)``), draws it once more with that drawer; a
+    non-gesture is never redrawn, the diver meant nothing by it."""
     t = 0.0
     with Journal(path) as jr:
         jr.header(source="benchmarks/programs.py")
@@ -129,10 +145,15 @@ def write_journal(path: Path, steps: tuple[object, ...], draw: Drawer | None) ->
                     t += 1.0
                     jr.event(CardEvent(t=t, token=w, since=t - 0.3))
                 continue
-            obs = draw("_noise" if kind == "noise" else rest[0], rest[1] if len(rest) > 1 else None, t + 1.0)
-            t_end = float(obs.points[:, 0].max())
-            jr.event(GestureEvent(t=t_end, t_start=t + 1.0, observation=obs))
-            t = t_end
+            what, opts = ("_noise" if kind == "noise" else rest[0]), (rest[1] if len(rest) > 1 else None)
+            obs = draw(what, opts, t + 1.0)
+            while True:
+                t_end = float(obs.points[:, 0].max())
+                jr.event(GestureEvent(t=t_end, t_start=t + 1.0, observation=obs))
+                t = t_end
+                if redraw is None or kind == "noise" or not redraw[1](obs):
+                    break
+                obs, redraw = redraw[0](what, opts, t + 1.0), None
         jr.write({"type": "end", "t": t + 1.0, "frames": 0})
 
 
@@ -146,12 +167,7 @@ def _actions(trace: Path) -> list[tuple[str, tuple[tuple[str, float], ...]]]:
 
 
 def run(db: GestureDatabase, divers: int) -> dict[str, dict[str, int]]:
-    drawers: list[tuple[str, Drawer]] = []
-    for fam in TEST_FAMILIES:
-        for k in range(divers):
-            drawers.append(("test families", family_drawer(fam, 100 + k)))
-    for k in range(divers):
-        drawers.append(("old simulator", classic_drawer(k, 3)))
+    drawers = _drawers(divers)
     tally: dict[str, dict[str, int]] = {}
     with tempfile.TemporaryDirectory(prefix="robochat-programs-") as tmp:
         root = Path(tmp)
@@ -160,20 +176,46 @@ def run(db: GestureDatabase, divers: int) -> dict[str, dict[str, int]]:
             write_journal(root / "cards.jsonl", steps, None)
             replay(root / "cards.jsonl", database=db, trace=root / "cards.trace", grammar=False)
             wanted[name] = _actions(root / "cards.trace")
-        for pop, draw in drawers:
+        rec = Recognizer(db)
+
+        def refused(obs: Observation) -> bool:
+            return not rec.recognize(obs)
+
+        # The redrawn journal holds the same first drawings as the plain one; a refused gesture
+        # is followed by another drawing by the same diver (another stream of drawings).
+        for (pop, draw), (_p, draw_again) in zip(drawers, _drawers(divers, stream=1), strict=True):
             for name, steps, _text in SCRIPTS:
-                write_journal(root / "j.jsonl", steps, draw)
-                for mode in (False, True):
-                    replay(root / "j.jsonl", database=db, trace=root / "t.jsonl", grammar=mode)
-                    got = _actions(root / "t.jsonl")
-                    key = f"{pop}|{'grammar' if mode else 'plain'}"
-                    row = tally.setdefault(key, {"n": 0, "ok": 0})
-                    row["n"] += 1
-                    row["ok"] += got == wanted[name]
-                    per = tally.setdefault(f"{name}|{'grammar' if mode else 'plain'}", {"n": 0, "ok": 0})
-                    per["n"] += 1
-                    per["ok"] += got == wanted[name]
+                first: list[tuple[float, Observation]] = []
+
+                def keep(what: str, opts: object, t0: float, draw: Drawer = draw, first: list = first) -> Observation:  # type: ignore[type-arg]
+                    first.append((t0, draw(what, opts, t0)))
+                    return first[-1][1]
+
+                def again(what: str, opts: object, t0: float, first: list = first) -> Observation:  # type: ignore[type-arg]
+                    was, obs = first.pop(0)
+                    return Observation(points=obs.points + np.array([t0 - was, 0, 0, 0]), side=obs.side)
+
+                for mode, drawer, judge in (("plain", keep, None), ("redrawn", again, (draw_again, refused))):
+                    write_journal(root / "j.jsonl", steps, drawer, judge)
+                    for grammar in (False, True) if mode == "plain" else (False,):
+                        replay(root / "j.jsonl", database=db, trace=root / "t.jsonl", grammar=grammar)
+                        ok = _actions(root / "t.jsonl") == wanted[name]
+                        col = "grammar" if grammar else mode
+                        for key in (f"{pop}|{col}", f"{name}|{col}"):
+                            row = tally.setdefault(key, {"n": 0, "ok": 0})
+                            row["n"] += 1
+                            row["ok"] += ok
     return tally
+
+
+def _drawers(divers: int, stream: int = 0) -> list[tuple[str, Drawer]]:
+    out: list[tuple[str, Drawer]] = []
+    for fam in TEST_FAMILIES:
+        for k in range(divers):
+            out.append(("test families", family_drawer(fam, 100 + k, stream)))
+    for k in range(divers):
+        out.append(("old simulator", classic_drawer(k, 3, stream)))
+    return out
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -185,16 +227,22 @@ def main(argv: list[str] | None = None) -> int:
     db = GestureDatabase.load(args.db) if args.db else default_database()
     tally = run(db, args.divers)
     rows = []
+    cols = ("plain", "grammar", "redrawn")
     for label in ["test families", "old simulator"] + [name for name, _s, _t in SCRIPTS]:
-        a, b = tally.get(f"{label}|plain"), tally.get(f"{label}|grammar")
-        if a and b:
-            rows.append([label, a["n"], f"{100 * a['ok'] / a['n']:.1f} %", f"{100 * b['ok'] / b['n']:.1f} %"])
+        got = [tally.get(f"{label}|{c}") for c in cols]
+        if all(got):
+            rows.append([label, got[0]["n"], *(f"{100 * g['ok'] / g['n']:.1f} %" for g in got)])  # type: ignore[index]
     n = sum(tally[f"{p}|plain"]["n"] for p in ("test families", "old simulator"))
-    ok = [sum(tally[f"{p}|{m}"]["ok"] for p in ("test families", "old simulator")) for m in ("plain", "grammar")]
-    rows.insert(2, ["all", n, f"{100 * ok[0] / n:.1f} %", f"{100 * ok[1] / n:.1f} %"])
-    body = markdown_table(["programs dictated by", "programs", "run exactly as meant", "with grammar-aware choice"],
-                          rows)  # fmt: skip
+    ok = [sum(tally[f"{p}|{c}"]["ok"] for p in ("test families", "old simulator")) for c in cols]
+    rows.insert(2, ["all", n, *(f"{100 * k / n:.1f} %" for k in ok)])
+    body = markdown_table(["programs dictated by", "programs", "run exactly as meant", "with grammar-aware choice",
+                           "the diver redraws a refused gesture once"], rows)  # fmt: skip
     body += "\n\nScripts: " + "; ".join(f"{name} (`{text}`)" for name, _s, text in SCRIPTS) + "."
+    body += (
+        " Last column: the same divers, each gesture the feedback refuses drawn once more (a new"
+        " drawing), as a diver does on seeing it; without grammar-aware choice. The target is"
+        " judged on the first column."
+    )
     where = machine()  # one reading of the load for the printed and the written copy
     print(f"Machine: {where}\n\n{body}")
     if args.write:
