@@ -27,6 +27,7 @@ __all__ = [
     "PAUSE_SPAN",
     "REST_RATIO",
     "REST_SPAN",
+    "SLOWDOWN_ARC",
     "STROKE_HIGH",
     "STROKE_LOW",
     "STROKE_SPAN",
@@ -63,6 +64,9 @@ STROKE_SPAN = 0.035
 # A pause (pause_runs) is where the card moves at under PAUSE_RATIO x its moving speed: a hand
 # that stops at a vertex is far slower than one drawing, yet never quite still.
 PAUSE_RATIO = 0.15
+# Pauses and low points with no movement between them are one slow-down when the card goes
+# less than SLOWDOWN_ARC of the arc length from one to the next.
+SLOWDOWN_ARC = 0.05
 # A movement (count_strokes) starts where the speed rises above STROKE_HIGH x the moving speed
 # and ends where it falls below STROKE_LOW x it.
 STROKE_LOW = 0.45
@@ -309,12 +313,13 @@ def terminal_cuts(
     def one_movement(part: slice) -> bool:
         return count_strokes(speed[part], moving) <= 1
 
-    # Marks with no movement between them are one slow-down (a pause the jitter splits, the
-    # long tail of a reach): a start is cut at the group's last mark, an end at its first.
+    # Marks with no movement between them, and little way, are one slow-down (a pause the
+    # jitter splits, the long tail of a reach): a start is cut at the group's last mark, an
+    # end at its first. A short slow stroke between two pauses (a barb) stays two marks.
     fast = np.concatenate([[0], np.cumsum(speed > STROKE_HIGH * moving)])
     groups: list[tuple[int, int, bool]] = []
     for a, b, pause in marks:
-        if groups and fast[a] == fast[groups[-1][1] + 1]:
+        if groups and fast[a] == fast[groups[-1][1] + 1] and arc[a] - arc[groups[-1][1]] < SLOWDOWN_ARC * total:
             groups[-1] = (groups[-1][0], b, groups[-1][2] or pause)
         else:
             groups.append((a, b, pause))

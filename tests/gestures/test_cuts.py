@@ -24,6 +24,7 @@ from robochat.gestures.cuts import (
     PAUSE_SPAN,
     REST_RATIO,
     REST_SPAN,
+    SLOWDOWN_ARC,
     STROKE_HIGH,
     STROKE_LOW,
     STROKE_SPAN,
@@ -122,7 +123,8 @@ def ref_terminal_cuts(
     marks.sort()
     groups: list[tuple[int, int, bool]] = []  # marks with no movement between them, merged
     for a, b, pause in marks:
-        if groups and not any(v > STROKE_HIGH * moving for v in speed[groups[-1][1] + 1 : a]):
+        still = not any(v > STROKE_HIGH * moving for v in speed[groups[-1][1] + 1 : a]) if groups else False
+        if still and arc[a] - arc[groups[-1][1]] < SLOWDOWN_ARC * total:
             groups[-1] = (groups[-1][0], b, groups[-1][2] or pause)
         else:
             groups.append((a, b, pause))
@@ -197,15 +199,18 @@ def test_stroke_dips_equal_the_reference(rel: np.ndarray, moving: float) -> None
 
 
 @given(tracks)
-def test_a_movement_separates_every_two_candidate_cuts(rel: np.ndarray) -> None:
-    # Two candidate starts (or ends) with no movement between them would be one slow-down cut
-    # twice, and would use up the candidates before the vertex the gesture starts from.
+def test_a_movement_or_some_way_separates_every_two_candidate_cuts(rel: np.ndarray) -> None:
+    # Two candidate starts (or ends) with neither a movement nor SLOWDOWN_ARC of the way
+    # between them would be one slow-down cut twice, and would use up the candidates before
+    # the vertex the gesture starts from.
     starts, ends = cuts.terminal_cuts(rel, 5)
     speed = ref_card_speed(rel, STROKE_SPAN)
     fast = speed > STROKE_HIGH * ref_moving_speed(speed)
+    arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(rel[:, 1:3], axis=0).T))])
+    total = arc[-1] if arc[-1] > 0 else 1.0
     for got in (sorted(i for i, _s, _c in starts[1:]), sorted(i for i, _s, _c in ends[1:])):
         for i, j in itertools.pairwise(got):
-            assert fast[i:j].any()
+            assert fast[i:j].any() or arc[j] - arc[i] >= SLOWDOWN_ARC * total * (1 - 1e-12)
 
 
 @given(tracks, st.sampled_from([PAUSE_SPAN, STROKE_SPAN, 0.0, 1.0]))
