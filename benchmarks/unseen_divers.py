@@ -65,7 +65,10 @@ def test_scores(db: GestureDatabase, pen: bool = True) -> list[Scored]:
 
 def _curve_table(curve: list[dict], scores: list[Scored], pops: list[str], chosen: object, thr: dict) -> str:  # type: ignore[type-arg]
     """The acceptance model's operating curve: calibration and test sets, one row per error cost."""
+    nested = all("nested" in pt for pt in curve)
     head = ["error cost", "calibration: sim correct / non-gestures", "calibration: pen correct / non-gestures"]
+    if nested:
+        head += ["nested: sim correct / non-gestures", "nested: pen correct / non-gestures"]
     head += [f"{p}: correct / non-gestures" for p in pops]
     rows = []
     for pt in curve:
@@ -75,12 +78,25 @@ def _curve_table(curve: list[dict], scores: list[Scored], pops: list[str], chose
         cells = [f"{pt['cost']:g}{mark}"]
         for pop in ("sim", "pen"):
             cells.append(f"{_pct(pt['correct'].get(pop, math.nan))} / {_pct(pt['false_accepts'].get(pop, math.nan))}")
+        if nested:
+            for pop in ("sim", "pen"):
+                v = pt["nested"].get(pop, {})
+                cells.append(f"{_pct(v.get('correct', math.nan))} / {_pct(v.get('false_accepts', math.nan))}")
         cells += [f"{_pct(t[p]['correct'])} / {_pct(t[p]['false_accepts'])}" for p in pops]
         rows.append(cells)
     return (
         "Operating curve. Each row's acceptance models are fitted on the held-out scores of the "
         "training folds (calibration columns) for one error cost; the other columns are what "
-        "the test sets get with them (chosen without looking at them).\n\n" + markdown_table(head, rows)
+        "the test sets get with them (chosen without looking at them)."
+        + (
+            " The nested columns decide each training fold by models fitted on the other folds"
+            " alone: what the fit does for divers it never saw, where the calibration columns"
+            " judge it on its own data."
+            if nested
+            else ""
+        )
+        + "\n\n"
+        + markdown_table(head, rows)
     )
 
 

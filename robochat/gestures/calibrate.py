@@ -47,6 +47,7 @@ __all__ = [
     "apply_thresholds",
     "choose_thresholds",
     "held_out_scores",
+    "nested_decisions",
     "operating_curve",
     "score_samples",
     "summarise_scores",
@@ -303,6 +304,26 @@ def fit_acceptance(
         model = AcceptanceModel(models, depth)
     assert model is not None
     return model
+
+
+def nested_decisions(
+    scores: Sequence[Scored], gestures: Sequence[str], cost: float = DEFAULT_COST, *, depth: int = DEPTH
+) -> dict[str, dict[str, float]]:
+    """:func:`summarise_decisions` of acceptance models judged on divers their fit never saw:
+    each fold's scores decided by models fitted (:func:`fit_acceptance`) on the other folds'.
+
+    The scores are already held out from the references; this holds them out from the models
+    too, so the rates are what the fitting does for a new fold, not how well it fits its own
+    data. With a single fold there is nothing to fit on and every match is refused."""
+    folds = sorted({s.fold for s in scores})
+    verdict: dict[int, str | None] = {}
+    for f in folds:
+        model = fit_acceptance([s for s in scores if s.fold != f], gestures, cost, depth=depth)
+        for i, s in enumerate(scores):
+            if s.fold == f:
+                verdict[i] = decide(s, model, {})
+    index = {id(s): i for i, s in enumerate(scores)}
+    return summarise_decisions(scores, lambda s: verdict[index[id(s)]])
 
 
 def _reached(s: Scored, model: AcceptanceModel | None, depth: int) -> list[dict[str, Any]]:

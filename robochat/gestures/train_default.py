@@ -16,7 +16,9 @@ whole training set). Steps, all deterministic:
 3. its per-gesture thresholds and its acceptance model (:mod:`robochat.gestures.acceptance`),
    both fitted on the held-out scores at error cost ``--cost``
    (:data:`robochat.gestures.calibrate.DEFAULT_COST`), and both operating curves recorded in
-   ``meta["calibration"]`` (``curve``, ``acceptance_curve``).
+   ``meta["calibration"]`` (``curve``, ``acceptance_curve``); each point of the acceptance
+   curve also says what models fitted without a fold do on it (``nested``,
+   :func:`robochat.gestures.calibrate.nested_decisions`).
 
 It takes about twenty minutes on one core.
 """
@@ -38,6 +40,7 @@ from robochat.gestures.calibrate import (
     choose_thresholds,
     fit_acceptance,
     held_out_scores,
+    nested_decisions,
     operating_curve,
 )
 from robochat.gestures.database import GestureDatabase
@@ -99,7 +102,10 @@ def build_default(
         cost=cost,
         folds=sorted({s.fold for s in scores}),
         curve=curve,
-        acceptance_curve=[{**p.to_json(), "acceptance": m.to_json()} for p, m in acceptance_curve(scores, db.gestures)],
+        acceptance_curve=[
+            {**p.to_json(), "acceptance": m.to_json(), "nested": nested_decisions(scores, db.gestures, p.cost)}
+            for p, m in acceptance_curve(scores, db.gestures)
+        ],
     )
     return replace(db, acceptance=fit_acceptance(scores, db.gestures, cost))
 

@@ -369,3 +369,30 @@ def test_orientation_in_closed_form_is_the_matrix_chain(
                 variant_name=name, ref_angle=ref, ref_mirrored=ref_mirrored, handed=True)  # fmt: skip
     assert abs((f.orientation - want + 180.0) % 360.0 - 180.0) < 1e-6
     assert (f.handedness == "right") == (float(np.linalg.det(chain)) < 0)
+
+
+def test_nested_decisions_judge_each_fold_by_a_fit_that_never_saw_it() -> None:
+    # Fold "a" alone holds non-gestures that match the square closely. Fitted on every fold,
+    # the model refuses close squares for their sake and accepts none of them; a fit on the
+    # other folds has never seen such a non-gesture and accepts them, which is what a new
+    # diver drawing like fold "a" would meet: the nested rates show it, the in-sample ones hide it.
+    from robochat.gestures.calibrate import Scored, nested_decisions, summarise_decisions
+
+    rng = np.random.default_rng(3)
+
+    def scored(truth: str, error: float, fold: str) -> Scored:
+        e = float(error * math.exp(rng.normal(0.0, 0.2)))
+        ev = {"log_error": math.log(e), "log_gap": math.log(e) + 1.0, "log_runner_ratio": float(rng.normal(-2.0, 0.3))}
+        ev.update({"reversed": 0.0, "log_stretch": 0.0})
+        cand = {"gesture": "square", "error": e, "passes_ratio": True, "evidence": ev}
+        return Scored(truth, "square", e, True, population="sim", fold=fold, candidates=(cand,))
+
+    scores = [scored("_noise", 1e-4, "a") for _ in range(12)]
+    for f in ("b", "c"):
+        scores += [scored("square", 1e-4, f) for _ in range(15)] + [scored("_noise", 1e-2, f) for _ in range(6)]
+    own = fit_acceptance(scores, ("square",), 8.0)
+    inside = summarise_decisions(scores, lambda s: decide(s, own, {}))
+    nested = nested_decisions(scores, ("square",), 8.0)
+    assert inside["sim"]["false_accepts"] == 0.0
+    assert nested["sim"]["false_accepts"] >= 12 / 24
+    assert nested["sim"]["n"] == inside["sim"]["n"] == 30
