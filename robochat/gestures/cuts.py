@@ -185,12 +185,18 @@ def moving_speed(speed: np.ndarray) -> float:
     return float(part[q])
 
 
+def _levels(speed: np.ndarray, moving: float) -> np.ndarray:
+    """Shape (S,): 1 where ``speed`` is above STROKE_HIGH x ``moving`` (a movement), -1 where it
+    is below STROKE_LOW x it (slow), 0 between (the hysteresis band)."""
+    return np.where(speed > STROKE_HIGH * moving, 1, np.where(speed < STROKE_LOW * moving, -1, 0))
+
+
 def count_strokes(speed: np.ndarray, moving: float) -> int:
     """How many movements ``speed`` (shape (S,), the card's speed at each sample) makes: runs
     above STROKE_HIGH x ``moving`` separated by a fall below STROKE_LOW x it (hysteresis, so
     that jitter about one level is not a new movement). The paper asks divers to pause at the
     vertices, and a hand slows at a corner even when it does not stop."""
-    lab = np.where(speed > STROKE_HIGH * moving, 1, np.where(speed < STROKE_LOW * moving, -1, 0))
+    lab = _levels(speed, moving)
     lab = lab[lab != 0]
     if len(lab) == 0 or moving <= 0:
         return 0
@@ -203,7 +209,7 @@ def stroke_dips(speed: np.ndarray, moving: float) -> list[int]:
     it (the hysteresis of :func:`count_strokes`), the index of its slowest sample."""
     if moving <= 0 or len(speed) == 0:
         return []
-    lab = np.where(speed > STROKE_HIGH * moving, 1, np.where(speed < STROKE_LOW * moving, -1, 0))
+    lab = _levels(speed, moving)
     idx = np.flatnonzero(lab)
     signs = lab[idx]
     change = np.flatnonzero(signs[1:] != signs[:-1]) + 1  # positions in idx where the level flips
@@ -279,7 +285,9 @@ def terminal_cuts(
     bringing the card in is one movement, a gesture's strokes are several. Where the card
     does not stop, the low point between two movements (:func:`stroke_dips`) is a candidate
     as well, but only for a cut that drops an approach from outside: inside the drawing, a
-    corner the card sweeps through is the gesture's own.
+    corner the card sweeps through is the gesture's own. Pauses and low points of one
+    slow-down (no movement and less than SLOWDOWN_ARC of the arc between them) are one
+    candidate: the end of its last for a start, the start of its first for an end.
     """
     per_end = CUTS_PER_END if per_end is None else per_end
     m = len(rel)
@@ -323,9 +331,8 @@ def terminal_cuts(
             groups[-1] = (groups[-1][0], b, groups[-1][2] or pause)
         else:
             groups.append((a, b, pause))
-    marks = groups
 
-    for _a, b, pause in marks:
+    for _a, b, pause in groups:
         f = float(arc[b]) / total
         if f >= MAX_APPROACH or len(starts) > per_end:
             break
@@ -337,7 +344,7 @@ def terminal_cuts(
             break
         inside = 0.0 if outside else f
         starts.append((b, inside, inside))
-    for a, _b, pause in marks[::-1]:
+    for a, _b, pause in groups[::-1]:
         f = (total - float(arc[a])) / total
         if f >= MAX_APPROACH or len(ends) > per_end:
             break
