@@ -272,18 +272,7 @@ class Recognizer:
             ev = dict(cand.evidence)
             if score is not None and model is not None:
                 ev.update(score=score, cut=model.models[g].cut)
-            reason = {
-                "accepted": "",
-                "threshold": f"best match {g} has error {error:.5f} above the threshold {limit:.5f}",
-                "ratio": (
-                    f"best match {g} ({error:.5f}) is not clearly better than "
-                    f"{cand.rival} ({cand.rival_error:.5f}); ratio above {self.max_ratio:g}"
-                ),
-                "refused": (
-                    f"best match {g} is refused by its acceptance model "
-                    f"(score {ev.get('score', math.nan):.3f}, cut {ev.get('cut', math.nan):.3f}; error {error:.5f})"
-                ),
-            }[verdict]
+            reason = self._reason(verdict, cand, limit, ev)
             if verdict == "refused" and cand.rank + 1 < min(depth, len(m.ranked)):
                 # The next gesture is weighed against those still in the running.
                 passed_over.append(g)
@@ -293,6 +282,23 @@ class Recognizer:
                 reason = "; ".join([*notes, reason])
             return self._result(m, cand, None if reason else g, reason, ev, passed_over)
         raise AssertionError("unreachable: the walk yields the best candidate first")  # pragma: no cover
+
+    def _reason(self, verdict: str, cand: Candidate, limit: float, ev: Mapping[str, float]) -> str:
+        """Why ``cand`` was not accepted (empty when it was); formatted only when it was not."""
+        g, error = cand.gesture, cand.error
+        if verdict == "threshold":
+            return f"best match {g} has error {error:.5f} above the threshold {limit:.5f}"
+        if verdict == "ratio":
+            return (
+                f"best match {g} ({error:.5f}) is not clearly better than "
+                f"{cand.rival} ({cand.rival_error:.5f}); ratio above {self.max_ratio:g}"
+            )
+        if verdict == "refused":
+            return (
+                f"best match {g} is refused by its acceptance model "
+                f"(score {ev.get('score', math.nan):.3f}, cut {ev.get('cut', math.nan):.3f}; error {error:.5f})"
+            )
+        return ""
 
     def _match(self, wins: Sequence[Prepared]) -> _Matched | Recognition:
         """Match every candidate of every window; a Recognition when nothing could be matched."""
