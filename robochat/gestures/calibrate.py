@@ -315,15 +315,11 @@ def nested_decisions(
     The scores are already held out from the references; this holds them out from the models
     too, so the rates are what the fitting does for a new fold, not how well it fits its own
     data. With a single fold there is nothing to fit on and every match is refused."""
-    folds = sorted({s.fold for s in scores})
-    verdict: dict[int, str | None] = {}
-    for f in folds:
-        model = fit_acceptance([s for s in scores if s.fold != f], gestures, cost, depth=depth)
-        for i, s in enumerate(scores):
-            if s.fold == f:
-                verdict[i] = decide(s, model, {})
-    index = {id(s): i for i, s in enumerate(scores)}
-    return summarise_decisions(scores, lambda s: verdict[index[id(s)]])
+    models = {
+        f: fit_acceptance([s for s in scores if s.fold != f], gestures, cost, depth=depth)
+        for f in sorted({s.fold for s in scores})
+    }
+    return summarise_decisions(scores, lambda s: decide(s, models[s.fold], {}))
 
 
 def _reached(s: Scored, model: AcceptanceModel | None, depth: int) -> list[dict[str, Any]]:
