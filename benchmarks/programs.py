@@ -67,7 +67,7 @@ SCRIPTS: tuple[tuple[str, tuple[object, ...], str], ...] = (
      "2 5 DURATION HOVER EXECUTE"),
 )  # fmt: skip
 
-Drawer = Callable[[str, object, float], Observation]  # (gesture or "_noise", options, t0) -> observation
+Drawer = Callable[[str, object], Observation]  # (gesture or "_noise", options) -> observation from t = 0
 
 
 def family_drawer(family: str, seed: int, stream: int = 0) -> Drawer:
@@ -79,17 +79,15 @@ def family_drawer(family: str, seed: int, stream: int = 0) -> Drawer:
         rng = np.random.default_rng([seed, sum(map(ord, family)), stream])
     count = [0]
 
-    def draw(what: str, opts: object, t0: float) -> Observation:
+    def draw(what: str, opts: object) -> Observation:
         if what == "_noise":
             count[0] += 1
-            obs = draw_family_noise(FAMILY_NOISE[count[0] % len(FAMILY_NOISE)], tr, rng)
-        elif what == "half_arrow":
+            return draw_family_noise(FAMILY_NOISE[count[0] % len(FAMILY_NOISE)], tr, rng)
+        if what == "half_arrow":
             hand, orient = opts  # type: ignore[misc]
             rot = float(orient) - (180.0 if hand == "right" else 0.0)
-            obs = draw_family_gesture(what, tr, rng, bias[what], handedness=hand, rotation_deg=rot)
-        else:
-            obs = draw_family_gesture(what, tr, rng, bias[what])
-        return Observation(points=obs.points + np.array([t0, 0, 0, 0]), side=obs.side)
+            return draw_family_gesture(what, tr, rng, bias[what], handedness=hand, rotation_deg=rot)
+        return draw_family_gesture(what, tr, rng, bias[what])
 
     return draw
 
@@ -101,29 +99,46 @@ def classic_drawer(index: int, seed: int, stream: int = 0) -> Drawer:
     if stream:
         rng = np.random.default_rng([seed, index, stream])
 
-    def draw(what: str, opts: object, t0: float) -> Observation:
+    def draw(what: str, opts: object) -> Observation:
         if what == "_noise":
-            return simulate_noise(rng, diver, t0=t0).observation
+            return simulate_noise(rng, diver).observation
         if what == "half_arrow":
             hand, orient = opts  # type: ignore[misc]
             rot = float(orient) - (180.0 if hand == "right" else 0.0)
-            return simulate(what, rng, diver, handedness=hand, rotation_deg=rot, t0=t0).observation
-        return simulate(what, rng, diver, t0=t0).observation
+            return simulate(what, rng, diver, handedness=hand, rotation_deg=rot).observation
+        return simulate(what, rng, diver).observation
 
     return draw
+
+
+def _what(step: object) -> tuple[str, object]:
+    """What a drawing step draws: (gesture or "_noise", its options)."""
+    kind, *rest = step  # type: ignore[misc]
+    return ("_noise" if kind == "noise" else rest[0]), (rest[1] if len(rest) > 1 else None)
+
+
+def drawings(steps: tuple[object, ...], draw: Drawer) -> list[Observation]:
+    """Each drawing step of ``steps`` (gestures and non-gestures) drawn once by ``draw``."""
+    return [draw(*_what(step)) for step in steps if not isinstance(step, str)]
+
+
+def _at(obs: Observation, t0: float) -> Observation:
+    return Observation(points=obs.points + np.array([t0, 0, 0, 0]), side=obs.side)
 
 
 def write_journal(
     path: Path,
     steps: tuple[object, ...],
-    draw: Drawer | None,
+    drawn: list[Observation] | None,
     redraw: tuple[Drawer, Callable[[Observation], bool]] | None = None,
 ) -> None:
-    """A journal of ``steps``; with ``draw`` None, gestures are shown as the cards they mean.
+    """A journal of ``steps``, its drawing steps shown as ``drawn`` (:func:`drawings`, in
+    order); with ``drawn`` None, gestures are shown as the cards they mean.
 
     ``redraw`` (drawer, refused): the diver watches the feedback and, when it says a gesture
     was not recognised (``refused(observation)``), draws it once more with that drawer; a
     non-gesture is never redrawn, the diver meant nothing by it."""
+    shown = iter(drawn or ())
     t = 0.0
     with Journal(path) as jr:
         jr.header(source="benchmarks/programs.py")
@@ -133,7 +148,7 @@ def write_journal(
                 jr.event(CardEvent(t=t, token=step, since=t - 0.3))
                 continue
             kind, *rest = step  # type: ignore[misc]
-            if draw is None:
+            if drawn is None:
                 if kind == "noise":
                     continue
                 name = rest[0]
@@ -145,15 +160,14 @@ def write_journal(
                     t += 1.0
                     jr.event(CardEvent(t=t, token=w, since=t - 0.3))
                 continue
-            what, opts = ("_noise" if kind == "noise" else rest[0]), (rest[1] if len(rest) > 1 else None)
-            obs = draw(what, opts, t + 1.0)
-            while True:
+            obs = _at(next(shown), t + 1.0)
+            for attempt in (1, 2):
                 t_end = float(obs.points[:, 0].max())
                 jr.event(GestureEvent(t=t_end, t_start=t + 1.0, observation=obs))
                 t = t_end
-                if redraw is None or kind == "noise" or not redraw[1](obs):
+                if attempt == 2 or redraw is None or kind == "noise" or not redraw[1](obs):
                     break
-                obs, redraw = redraw[0](what, opts, t + 1.0), None
+                obs = _at(redraw[0](*_what(step)), t + 1.0)
         jr.write({"type": "end", "t": t + 1.0, "frames": 0})
 
 
@@ -185,18 +199,9 @@ def run(db: GestureDatabase, divers: int) -> dict[str, dict[str, int]]:
         # is followed by another drawing by the same diver (another stream of drawings).
         for (pop, draw), (_p, draw_again) in zip(drawers, _drawers(divers, stream=1), strict=True):
             for name, steps, _text in SCRIPTS:
-                first: list[tuple[float, Observation]] = []
-
-                def keep(what: str, opts: object, t0: float, draw: Drawer = draw, first: list = first) -> Observation:  # type: ignore[type-arg]
-                    first.append((t0, draw(what, opts, t0)))
-                    return first[-1][1]
-
-                def again(what: str, opts: object, t0: float, first: list = first) -> Observation:  # type: ignore[type-arg]
-                    was, obs = first.pop(0)
-                    return Observation(points=obs.points + np.array([t0 - was, 0, 0, 0]), side=obs.side)
-
-                for mode, drawer, judge in (("plain", keep, None), ("redrawn", again, (draw_again, refused))):
-                    write_journal(root / "j.jsonl", steps, drawer, judge)
+                first = drawings(steps, draw)
+                for mode, judge in (("plain", None), ("redrawn", (draw_again, refused))):
+                    write_journal(root / "j.jsonl", steps, first, judge)
                     for grammar in (False, True) if mode == "plain" else (False,):
                         replay(root / "j.jsonl", database=db, trace=root / "t.jsonl", grammar=grammar)
                         ok = _actions(root / "t.jsonl") == wanted[name]
