@@ -49,10 +49,9 @@ def main(argv: list[str] | None = None) -> int:
     add_write_option(ap)
     args = ap.parse_args(argv)
     db = GestureDatabase.load(args.db) if args.db else default_database()
-    # The ratio test only (no threshold): the database's own decision is this one plus its
-    # thresholds, and the ceiling needs the errors of what passes the ratio test.
-    loose = Recognizer(db, threshold=math.inf, max_ratio=db.max_ratio)
-    # The decision as shipped: thresholds, or the acceptance model where the database has one.
+    # The decision as shipped (thresholds, or the acceptance model where the database has one)
+    # and, from the same matching, the best candidate: the ceiling needs the errors of what
+    # passes the ratio test.
     shipped = Recognizer(db)
     rows = []
     everything: list[tuple[str, str | None, float, bool]] = []
@@ -62,9 +61,11 @@ def main(argv: list[str] | None = None) -> int:
             generate_dataset(root, seed=seed, noise_per_user=10)
             n = right = rejected = wrong = top2 = fa = noise = 0
             for s in iter_dataset(root):
-                r = loose.recognize(s.observation)
-                everything.append((s.gesture, r.best, r.error, r.gesture is not None))
-                accepted = shipped.recognize(s.observation).gesture
+                got, weighed = shipped.weigh(s.observation, 1)
+                c = weighed[0] if weighed else None
+                best, runner = (c.gesture, c.runner_up) if c else (None, None)
+                everything.append((s.gesture, best, c.error if c else math.inf, bool(c and c.passes_ratio)))
+                accepted = got.gesture
                 if not s.is_gesture:
                     noise += 1
                     fa += accepted is not None
@@ -73,7 +74,7 @@ def main(argv: list[str] | None = None) -> int:
                 right += accepted == s.gesture
                 rejected += accepted is None
                 wrong += accepted is not None and accepted != s.gesture
-                top2 += s.gesture in (r.best, r.runner_up)
+                top2 += s.gesture in (best, runner)
             rows.append(
                 {
                     "seed": seed,
