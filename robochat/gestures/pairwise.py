@@ -13,7 +13,7 @@ import numpy as np
 
 from robochat.gestures.config import ICPConfig
 from robochat.gestures.icp import match_batch
-from robochat.gestures.variants import apply_variant, stack_variants
+from robochat.gestures.variants import stack_variants
 
 __all__ = ["error_matrix", "error_tensor", "k_medoids", "mirror_distance"]
 
@@ -35,11 +35,11 @@ def error_matrix(
     which = np.zeros((n_obs, n_ref), dtype=int)
     if not len(stack):
         return errors, which
+    of_ref = [np.flatnonzero(ref_arr == r) for r in range(n_ref)]
     for i, obs in enumerate(observations):
         got = match_batch(obs, stack, cfg, mask, groups=ref_arr)
         err = np.where(got.coarse, np.inf, got.error)
-        for r in range(n_ref):
-            sel = np.flatnonzero(ref_arr == r)
+        for r, sel in enumerate(of_ref):
             if len(sel):
                 k = sel[int(np.argmin(err[sel]))]
                 errors[i, r] = err[k]
@@ -56,16 +56,10 @@ def error_tensor(
     """Shape (n_obs, n_refs, n_variants): the symmetric error of every observation against
     every reference in every variant; one batched ICP run per observation."""
     n_ref, n_var = len(references), len(variants)
-    cand = [apply_variant(r, v) for r in references for v in variants]
-    m = max(len(c) for c in cand)
-    stack = np.zeros((len(cand), m, 3))
-    mask = np.zeros((len(cand), m), dtype=bool)
-    for k, c in enumerate(cand):
-        stack[k, : len(c)] = c
-        mask[k, : len(c)] = True
+    stack, mask, *_ = stack_variants(references, [variants] * n_ref)  # reference-major, as reshaped below
     out = np.full((len(observations), n_ref, n_var), np.inf)
     for i, obs in enumerate(observations):
-        got = match_batch(obs, stack, cfg, None if mask.all() else mask)
+        got = match_batch(obs, stack, cfg, mask)
         out[i] = np.where(got.coarse, np.inf, got.error).reshape(n_ref, n_var)
     return out
 
