@@ -127,19 +127,26 @@ def cross_check_variants(
     typical = [
         float(np.median(loo[g][np.isfinite(loo[g])])) if np.isfinite(loo[g]).any() else math.inf for g in gestures
     ]
+    # Each sample's own error (its best against its gesture's other references, in any
+    # variant) and the error within which another gesture's reference conflicts with it.
+    own: list[float] = []
+    limits: list[float] = []
+    for si in range(len(obs_pts)):
+        b = obs_g[si]
+        mine = (ref_g == b) & np.array([sid != obs_sid[si] for sid in ref_sid])
+        own_err = float(tensor[si][mine].min()) if mine.any() else float("inf")
+        if not np.isfinite(own_err):
+            own_err = float(obs_own[si])
+        # A badly drawn sample (own error far above its gesture's typical one) must
+        # not disable variants: its own error counts at most as the median.
+        own_err = min(own_err, float(typical[b]))
+        own.append(own_err)
+        limits.append(max(own_err * CONFLICT_MARGIN, 0.5 * CONFLICT_FLOOR) if np.isfinite(own_err) else CONFLICT_FLOOR)
     for vi, v in enumerate(var_all):
         if v == "identity":
             continue
         for si in range(len(obs_pts)):
-            b = obs_g[si]
-            mine = (ref_g == b) & np.array([sid != obs_sid[si] for sid in ref_sid])
-            own_err = float(tensor[si][mine].min()) if mine.any() else float("inf")
-            if not np.isfinite(own_err):
-                own_err = float(obs_own[si])
-            # A badly drawn sample (own error far above its gesture's typical one) must
-            # not disable variants: its own error counts at most as the median.
-            own_err = min(own_err, float(typical[b]))
-            limit = max(own_err * CONFLICT_MARGIN, 0.5 * CONFLICT_FLOOR) if np.isfinite(own_err) else CONFLICT_FLOOR
+            b, own_err, limit = obs_g[si], own[si], limits[si]
             for ri in np.flatnonzero(ref_g != b):
                 a = gestures[ref_g[ri]]
                 err_v = float(tensor[si, ri, vi])
