@@ -36,6 +36,7 @@ from robochat.gestures.database import Decision, GestureDatabase, Reference
 from robochat.gestures.observation import Observation, Sample
 from robochat.gestures.pairwise import error_matrix, error_tensor, k_medoids, mirror_distance
 from robochat.gestures.preprocess import Prepared
+from robochat.gestures.recognizer import Recognizer
 from robochat.gestures.shapes import GESTURE_PATHS, canonical_observation
 from robochat.gestures.train_select import Templates, collect, pick_medoids, prepare_samples, settle_windows
 from robochat.gestures.train_variants import (
@@ -117,9 +118,6 @@ def calibrate(
                 gestures=gestures,
                 handed=frozenset(handed),
             )
-            # Imported here: the recognizer imports the database, which training builds.
-            from robochat.gestures.recognizer import Recognizer
-
             rz = Recognizer(rec_db, max_ratio=max_ratio)
             got = [rz.recognize_prepared(w) for w in noise]
             # Only non-gestures that pass the ratio test can be accepted: each gesture's
