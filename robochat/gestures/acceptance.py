@@ -36,6 +36,8 @@ from typing import Any, Literal
 
 import numpy as np
 
+from robochat.fileio import finite_number
+
 __all__ = [
     "BASE_FEATURES",
     "DEPTH",
@@ -144,28 +146,24 @@ class GestureModel:
 
         def numbers(key: str, positive: bool = False) -> tuple[float, ...]:
             got = data.get(key)
-            if not isinstance(got, list) or len(got) != len(feats) or not all(_finite(v) for v in got):
+            if not isinstance(got, list) or len(got) != len(feats) or not all(finite_number(v) for v in got):
                 raise ValueError(f"{where}.{key} must be {len(feats)} finite numbers, one per feature")
             if positive and not all(v > 0 for v in got):
                 raise ValueError(f"{where}.{key} must be > 0")
             return tuple(float(v) for v in got)
 
         bias = data.get("bias")
-        if not _finite(bias):
+        if not finite_number(bias):
             raise ValueError(f"{where}.bias must be a finite number")
-        bias_v = float(bias)  # type: ignore[arg-type]  # _finite checked it is a number
+        bias_v = float(bias)
         cut = data.get("cut")
         if cut in ("inf", "-inf"):
             cut_v = math.inf if cut == "inf" else -math.inf
-        elif _finite(cut):
-            cut_v = float(cut)  # type: ignore[arg-type]
+        elif finite_number(cut):
+            cut_v = float(cut)
         else:
             raise ValueError(f'{where}.cut must be a finite number, "inf" or "-inf"')
         return cls(tuple(feats), numbers("mean"), numbers("scale", True), numbers("weights"), bias_v, cut_v)
-
-
-def _finite(v: Any) -> bool:
-    return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
 
 
 @dataclass(frozen=True)

@@ -35,6 +35,7 @@ from pathlib import Path
 from typing import Any
 
 from robochat.errors import DataFileError, SourceError
+from robochat.fileio import finite_number
 from robochat.gestures.features import Features
 from robochat.gestures.recognizer import Recognition
 
@@ -135,7 +136,7 @@ def _tokens(v: Any, where: str, name: str) -> tuple[str, ...]:
 
 
 def _number(v: Any, where: str, name: str) -> float:
-    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(float(v)):
+    if not finite_number(v):
         raise DataFileError(f"{where}: expected a number, got {v!r}", path=name)
     return float(v)
 
