@@ -288,10 +288,12 @@ class Link:
         self._send_sticks(NEUTRAL)
 
     def hold_depth(self, depth: float | None) -> None:
-        """Stream an ALT_HOLD depth target at 5 Hz (None: stop); sent at once."""
+        """Stream an ALT_HOLD depth target at 5 Hz (None: stop); a first target is sent at once,
+        a moving one goes with the stream."""
         target = None if self.held else depth
+        first = self._depth_target is None
         self._depth_target = target
-        if target is not None:
+        if target is not None and first:
             self._send_depth(target)
 
     def _send_sticks(self, s: tuple[int, int, int, int]) -> None:
@@ -322,4 +324,5 @@ class Link:
                 self._send_depth(target)
                 next_depth = now + 0.2  # re-sent at 5 Hz: one message moves at most 1.1 m (ref "Depth")
             rate = self.clock.rate if self.clock.rate > 0 else 1.0
-            self._closed.wait(max(0.001, min(next_mc - now, next_hb - now, 0.2) / rate))
+            until_mc = next_mc - now if self.streaming else 0.2  # no pilot input before streaming
+            self._closed.wait(max(0.001, min(until_mc, next_hb - now, 0.2) / rate))
