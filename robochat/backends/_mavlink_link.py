@@ -162,9 +162,14 @@ class Link:
                 _log.debug("receive: %s", exc)
                 time.sleep(0.05)
                 continue
-            if m is None or m.get_srcSystem() != self.system:
+            # Only the autopilot itself: a camera or gimbal of the vehicle (another component)
+            # has its own clock and its own attitude.
+            if m is None or m.get_srcSystem() != self.system or m.get_srcComponent() != self.component:
                 continue
-            self._take(m, time.monotonic())
+            try:
+                self._take(m, time.monotonic())
+            except Exception:  # one malformed message must not end the telemetry
+                _log.exception("receive: could not take %s", m.get_type())
 
     def _take(self, m: Any, wall: float) -> None:
         kind = m.get_type()
@@ -173,8 +178,6 @@ class Link:
             self.clock.update(m.time_boot_ms / 1000.0, wall)
         with self.cond:
             if kind == "HEARTBEAT":
-                if m.get_srcComponent() != self.component:
-                    return  # a camera or gimbal of the vehicle
                 tel.heartbeat_at, tel.vehicle_type, tel.autopilot = wall, m.type, m.autopilot
                 tel.base_mode, tel.mode = m.base_mode, m.custom_mode
             elif kind == "ATTITUDE":

@@ -271,7 +271,8 @@ class MavlinkBackend:
             return
         dt = vehicle_s - last
         n, e, v = self._dr
-        thrust = next((u for t, u in reversed(self._thrusts) if t <= vehicle_s), 0.0)
+        # A copy: the action thread and stop() append while this runs on the receiver thread.
+        thrust = next((u for t, u in reversed(tuple(self._thrusts)) if t <= vehicle_s), 0.0)
         speeding = abs(thrust) > abs(v)
         tau = max(0.05, self.settings.spin_up if speeding else self.settings.coast_time)
         v += (thrust - v) * min(1.0, dt / tau)
