@@ -66,10 +66,6 @@ class VehicleClock:
             while len(self._samples) > 2 and wall - self._samples[0][1] > 3.0:
                 self._samples.popleft()
 
-    @property
-    def known(self) -> bool:
-        return bool(self._samples)
-
     def span(self) -> float:
         """Wall seconds of samples behind the rate estimate."""
         with self._lock:
@@ -89,17 +85,14 @@ class Telemetry:
 
     heartbeat_at: float = -math.inf
     vehicle_type: int = -1
-    autopilot: int = -1
     base_mode: int = 0
     mode: int = -1
     yaw: float = math.nan  # compass deg
     yaw_rate: float = 0.0  # deg/s, clockwise
-    attitude_at: float = -math.inf
     depth_alt: float = math.nan  # -relative_alt, m
     local: tuple[float, float, float, float, float] | None = None  # n, e, d, vn, ve
     local_at: float = -math.inf
     health: int = 0
-    sys_status_at: float = -math.inf
     photos: int = 0
 
     @property
@@ -178,12 +171,11 @@ class Link:
             self.clock.update(m.time_boot_ms / 1000.0, wall)
         with self.cond:
             if kind == "HEARTBEAT":
-                tel.heartbeat_at, tel.vehicle_type, tel.autopilot = wall, m.type, m.autopilot
+                tel.heartbeat_at, tel.vehicle_type = wall, m.type
                 tel.base_mode, tel.mode = m.base_mode, m.custom_mode
             elif kind == "ATTITUDE":
                 tel.yaw = wrap360(math.degrees(m.yaw))
                 tel.yaw_rate = math.degrees(m.yawspeed)
-                tel.attitude_at = wall
                 if self.on_attitude is not None:
                     self.on_attitude(m.time_boot_ms / 1000.0, tel.yaw)
             elif kind == "GLOBAL_POSITION_INT":
@@ -191,7 +183,7 @@ class Link:
             elif kind == "LOCAL_POSITION_NED":
                 tel.local, tel.local_at = (m.x, m.y, m.z, m.vx, m.vy), wall
             elif kind == "SYS_STATUS":
-                tel.health, tel.sys_status_at = m.onboard_control_sensors_health, wall
+                tel.health = m.onboard_control_sensors_health
             elif kind == "STATUSTEXT":
                 text = m.text if isinstance(m.text, str) else bytes(m.text).decode(errors="replace")
                 self.texts.append((wall, text.rstrip("\x00")))
