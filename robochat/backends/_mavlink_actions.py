@@ -155,11 +155,8 @@ def _servo(b: MavlinkBackend, cmd: Command, distance: float, speed: float, durat
         link.set_sticks(x=x, y=-500.0 * cross)
         return not ramp and abs(left) <= st.position_tolerance and abs(v_along) < 0.05
 
-    while not step():
-        if link.clock.now() > end:
-            raise _error(f"{cmd.name} did not reach its end point within {_timeout(b, duration + 3.0):.0f} s")
-        b._wait_vehicle(lambda: True, 0.0, cmd.name)
-        b._halt.wait(0.02 / max(1.0, link.clock.rate))
+    if not b._wait_vehicle(step, end - link.clock.now(), cmd.name):
+        raise _error(f"{cmd.name} did not reach its end point within {_timeout(b, duration + 3.0):.0f} s")
     link.set_sticks()
 
 
