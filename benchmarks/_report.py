@@ -56,6 +56,11 @@ def pct(xs: Sequence[float], q: float) -> float:
     return s[min(len(s) - 1, int(round(q / 100 * (len(s) - 1))))]
 
 
+def p50_p99_us(xs: Sequence[float]) -> str:
+    """``xs`` (seconds) as "p50 ... µs, p99 ... µs"."""
+    return f"p50 {pct(xs, 50) * 1e6:.0f} µs, p99 {pct(xs, 99) * 1e6:.0f} µs"
+
+
 def sig(x: float, digits: int = 3) -> str:
     """``x`` to ``digits`` significant figures, never in exponent form (12345 -> "12,300", 0.01234 -> "0.0123")."""
     if not math.isfinite(x) or x == 0:

@@ -29,6 +29,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from _machine import machine  # noqa: E402
 from _peers import event_wakeups  # noqa: E402
 from _report import add_write_option, invocation, markdown_table, pct, write_section  # noqa: E402
+from _report import p50_p99_us as _us  # noqa: E402
 
 from robochat.interpreter import Session, SimRobot  # noqa: E402
 from robochat.interpreter.trace import read_trace  # noqa: E402
@@ -91,10 +92,6 @@ def soak(trials: int, seed: int, folder: Path) -> dict[str, object]:
         "trials": trials, "ok": ok, "aborted": aborted, "records": len(records),
         "to_stop": to_stop, "to_return": to_return, "peer": peer,
     }  # fmt: skip
-
-
-def _us(xs: list[float]) -> str:
-    return f"p50 {pct(xs, 50) * 1e6:.0f} µs, p99 {pct(xs, 99) * 1e6:.0f} µs"
 
 
 def main() -> int:

@@ -29,6 +29,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from _machine import machine  # noqa: E402
 from _peers import event_wakeups  # noqa: E402
 from _report import add_write_option, invocation, markdown_table, pct, sig, write_section  # noqa: E402
+from _report import p50_p99_us as _us  # noqa: E402
 
 from robochat.interpreter import Session, SimRobot, plan_program  # noqa: E402
 from robochat.interpreter.model import ORIGIN, advance  # noqa: E402
@@ -143,33 +144,32 @@ class _TimedSim(SimRobot):
 def bench_estop(triggers: int) -> list[list[object]]:
     sim = _TimedSim()
     # with a trace attached, as on a dive: run() returns once the cut action is on disk
-    tmp = tempfile.TemporaryDirectory()
-    session = Session(sim, trace=Path(tmp.name) / "trace.jsonl")
-    plan = session.plan("6 0 DURATION HOVER")  # a minute-long action: always mid-action
-    to_stop, to_return, to_result, peer = [], [], [], []
-    rng = random.Random(1)
-    for _ in range(triggers):
-        sim.began.clear()
-        ex = session.run_async(plan)
-        sim.began.wait(5)
-        time.sleep(rng.uniform(0.0005, 0.003))  # well inside the action
-        t = time.perf_counter()
-        session.estop.trigger("bench")
-        res = ex.wait(5)
-        to_result.append(time.perf_counter() - t)
-        assert res is not None and res.status == "estopped", res
-        to_stop.append(sim.t_stop - t)
-        to_return.append(sim.t_return - t)
-        session.estop.release()
-    peer = event_wakeups(triggers, rng)  # the floor for any thread hand-off
-    session.close()
-    tmp.cleanup()
+    with tempfile.TemporaryDirectory() as tmp:
+        session = Session(sim, trace=Path(tmp) / "trace.jsonl")
+        plan = session.plan("6 0 DURATION HOVER")  # a minute-long action: always mid-action
+        to_stop, to_return, to_result, peer = [], [], [], []
+        rng = random.Random(1)
+        for _ in range(triggers):
+            sim.began.clear()
+            ex = session.run_async(plan)
+            sim.began.wait(5)
+            time.sleep(rng.uniform(0.0005, 0.003))  # well inside the action
+            t = time.perf_counter()
+            session.estop.trigger("bench")
+            res = ex.wait(5)
+            to_result.append(time.perf_counter() - t)
+            assert res is not None and res.status == "estopped", res
+            to_stop.append(sim.t_stop - t)
+            to_return.append(sim.t_return - t)
+            session.estop.release()
+        peer = event_wakeups(triggers, rng)  # the floor for any thread hand-off
+        session.close()
     print(f"e-stop latency, real-time simulator mid-action, trace attached, {triggers} triggers:")
     _row("trigger -> stop() entered", to_stop, "   (target p99 <= 1000 us)")
     _row("trigger -> perform() returned", to_return, "   (target p99 <= 20000 us)")
     _row("trigger -> run() result in hand", to_result, "   (the cut action traced)")
     _row("peer: Event.set -> thread awake", peer, "")
-    floor = f"`Event.set()` → waiting thread awake: p50 {pct(peer, 50) * 1e6:.0f} µs, p99 {pct(peer, 99) * 1e6:.0f} µs"
+    floor = f"`Event.set()` → waiting thread awake: {_us(peer)}"
     return [
         [f"e-stop trigger → `stop()` entered, real-time simulator mid-action, trace attached, {triggers} triggers",
          _us(to_stop), floor, f"{pct(to_stop, 99) / pct(peer, 99):.2f}", "p99 ≤ 1 ms"],
@@ -178,10 +178,6 @@ def bench_estop(triggers: int) -> list[list[object]]:
         ["e-stop trigger → `run()` returned (the cut action in the trace)", _us(to_result), floor,
          f"{pct(to_result, 99) / pct(peer, 99):.2f}", ""],
     ]  # fmt: skip
-
-
-def _us(xs: list[float]) -> str:
-    return f"p50 {pct(xs, 50) * 1e6:.0f} µs, p99 {pct(xs, 99) * 1e6:.0f} µs"
 
 
 def _row(label: str, xs: list[float], note: str) -> None:
