@@ -128,7 +128,7 @@ def main(argv: list[str] | None = None) -> int:
         print("numba is not installed: every row is the numpy loop (pip install '.[fast]')")
     learnt = Recognizer(base)
     rows.append(("default db, learnt variants (fast)", median_ms(learnt.recognize, test, reps), len(learnt._refs)))
-    no_win = Recognizer(all_variants(replace(base, config=replace(base.config, windows=False))), threshold=np.inf)
+    no_win = Recognizer(all_variants(replace(base, config=replace(base.config, windows=False))))
     rows.append(("  same, no trimming windows", median_ms(no_win.recognize, test, reps), len(no_win._refs)))
     paper_db = all_variants(train_database(train, per_gesture=2, config=ICPConfig(method="paper"), threshold=1.0))
     paper = Recognizer(paper_db, threshold=np.inf)
