@@ -123,9 +123,9 @@ class Recognition:
 class Candidate:
     """One gesture as the decision weighs it: its best match's ``error`` (``index``: the
     candidate), whether it passes the ratio test against ``rival`` (the best other gesture
-    still in the running, in a window that cuts no more of the drawing), the ``runner_up``
-    still in the running, its ``evidence`` (:func:`robochat.gestures.acceptance.evidence`) and
-    its ``rank`` in order of error."""
+    still in the running, in a window that cuts no more of the drawing and holds this one's),
+    the ``runner_up`` still in the running, its ``evidence``
+    (:func:`robochat.gestures.acceptance.evidence`) and its ``rank`` in order of error."""
 
     gesture: str
     error: float
@@ -397,6 +397,13 @@ class Recognizer:
         # is not one, whatever its error.
         cost = m.cand_cost
         ok = (cost <= cost[c] + 1e-9) & (m.groups != m.groups[c])
+        # Nor is one whose window does not hold all of this one's: a half arrow in the last
+        # strokes of a two explains part of what the two explains, however little its cut
+        # costs (a cut is free when what it drops reaches outside the rest).
+        c0 = len(self._refs)
+        lo, hi = m.wins[c // c0].window
+        spans = np.repeat(np.array([w.window for w in m.wins]), c0, axis=0)
+        ok &= (spans[:, 0] <= lo) & (spans[:, 1] >= hi)
         if passed_over:
             ok &= ~np.isin(m.groups, [db.gestures.index(h) for h in passed_over])
         rival = np.flatnonzero(ok)

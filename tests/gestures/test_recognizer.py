@@ -229,6 +229,28 @@ def test_a_rival_that_drops_more_of_the_drawing_does_not_veto_the_match() -> Non
     assert got.runner_up_error == pytest.approx(1.4 * e_h, rel=1e-6)
 
 
+def test_a_rival_that_keeps_less_of_the_drawing_does_not_veto_the_match() -> None:
+    # A window inside the drawing (the last strokes of a two, cut where the card slowed, for
+    # free) holds a half arrow whose error is close to the two's. It explains part of what the
+    # two explains: no rival for the ratio test. A rival window as large as the two's is one.
+    from dataclasses import replace
+
+    rec = Recognizer(default_database())
+    opts = rec.config.prepare_options()
+    two = prepare(gesture_observation("two"), opts)
+    ha = prepare(polyline_observation([(0, 0), (1, 0), (0.76, 0.24)]), opts)
+    assert two and ha
+    e_two, e_ha = rec.recognize_prepared(two).error, rec.recognize_prepared(ha).error
+    assert e_two < e_ha < 2 * e_two  # a close runner-up (max_ratio 0.5)
+    whole = replace(two, window=(0, 79), trim_cost=0.0)
+    for inner in ((40, 79), (0, 60), (20, 60)):
+        got = rec.recognize_prepared([whole, replace(ha, window=inner, trim_cost=0.0)])
+        assert got.gesture == "two", (inner, got.reason)
+        assert got.runner_up == "half_arrow"
+    same = rec.recognize_prepared([whole, replace(ha, window=(0, 79), trim_cost=0.0)])
+    assert not same and "not clearly better than half_arrow" in same.reason
+
+
 def _with_tail(obs: Observation, direction: tuple[float, float], length: float) -> Observation:
     """``obs`` whose free card (marker 1) moves on from its last position by ``length`` px in
     ``direction`` at 400 px/s: a lead-out too long for a trimming window to cut."""
