@@ -11,8 +11,10 @@ variant decisions and its calibrated thresholds; enrolment
 2. recalibrates the thresholds for this diver: a gesture whose samples, each matched against
    the database without that sample's own reference (leave one out), are not all accepted by
    the base threshold gets its threshold raised to accept them with a margin, at most
-   :data:`MAX_RAISE` times the base's; the diver's own non-gestures, when given, keep every
-   threshold below their errors, as training does. A base with an acceptance model
+   :data:`MAX_RAISE` times the base's; a sample even that would refuse raises nothing (a
+   threshold raised part way would not bring it in, only loosen the gesture for the diver's
+   accidental shapes). The diver's own non-gestures, when given, keep every threshold below
+   their errors, as training does. A base with an acceptance model
    (:mod:`robochat.gestures.acceptance`) has its cuts lowered alike: at most as far as a
    match :data:`MAX_RAISE` times worse (its error and its gap) would lower a score.
 
@@ -134,8 +136,11 @@ def enrol(base: GestureDatabase, samples: Sequence[EnrolSample], *, diver: str =
     for g, errs in loo.items():
         worst = max(errs)
         new = thresholds[g]
-        if math.isfinite(worst) and worst * MARGIN > new:
-            new = min(worst * MARGIN, MAX_RAISE * base.threshold_for(g))
+        # As for the cuts (_adapt_cuts): a sample the highest threshold would still refuse
+        # raises nothing.
+        within = [e for e in errs if e * MARGIN <= MAX_RAISE * base.threshold_for(g)]
+        if within and max(within) * MARGIN > new:
+            new = max(within) * MARGIN
         report[g] = {
             "base": round(thresholds[g], 6),
             "loo_max": round(worst, 6) if math.isfinite(worst) else None,
@@ -192,7 +197,7 @@ def _adapt_cuts(
     """The acceptance model adapted to the diver as the thresholds are: a gesture whose samples'
     leave-one-out scores are not all above its cut gets its cut lowered under the lowest, by
     the score a match MARGIN times worse would lose, and never by more than a match MAX_RAISE
-    times worse would lose (:func:`_error_units`)."""
+    times worse would lose (:func:`_error_units`); a sample beyond that lowers nothing."""
     if acceptance is None:
         return None, {}
     models = dict(acceptance.models)
@@ -201,8 +206,12 @@ def _adapt_cuts(
         gm = models[g]
         worst = min(got)
         new = gm.cut
-        if math.isfinite(worst) and math.isfinite(gm.cut) and worst - _error_units(gm, MARGIN) < gm.cut:
-            new = max(worst - _error_units(gm, MARGIN), gm.cut - _error_units(gm, MAX_RAISE))
+        floor = gm.cut - _error_units(gm, MAX_RAISE)
+        # A sample that even the lowest cut would refuse is not brought in by lowering the
+        # cut part way: that only loosens it for the diver's accidental shapes.
+        within = [v for v in got if math.isfinite(v) and v - _error_units(gm, MARGIN) >= floor]
+        if within and math.isfinite(gm.cut) and min(within) - _error_units(gm, MARGIN) < gm.cut:
+            new = min(within) - _error_units(gm, MARGIN)
         report[g] = {
             "base": round(gm.cut, 6) if math.isfinite(gm.cut) else None,
             "loo_min": round(worst, 6) if math.isfinite(worst) else None,

@@ -225,16 +225,19 @@ def test_held_out_scores_record_candidates(tmp_path: Path) -> None:
 
 def test_enrolment_lowers_a_cut_by_at_most_the_raise_limit() -> None:
     gm = replace(_model(cut=0.0), scale=(0.5, 1.0, 1.0))
-    model = AcceptanceModel({"square": gm, "triangle": gm})
-    adapted, report = _adapt_cuts(model, {"square": [-0.1, 3.0], "triangle": [-100.0]})
+    model = AcceptanceModel({"square": gm, "triangle": gm, "two": gm})
+    adapted, report = _adapt_cuts(model, {"square": [-0.1, 3.0], "triangle": [-100.0], "two": [-0.1, -100.0]})
     assert adapted is not None
     limit = _error_units(gm, MAX_RAISE)
     assert limit == pytest.approx(math.log(MAX_RAISE) / 0.5)  # _model weighs the error only
     # A diver just under the cut: lowered under their worst sample.
     assert adapted.models["square"].cut < -0.1 and adapted.models["square"].cut >= -limit
-    # A diver far under it: lowered only as far as an error MAX_RAISE times larger.
-    assert adapted.models["triangle"].cut == pytest.approx(-limit)
+    # A sample no cut within the limit would accept lowers nothing: part way would not bring
+    # it in, only loosen the gesture for the diver's accidental shapes.
+    assert adapted.models["triangle"].cut == 0.0
     assert report["triangle"]["base"] == 0.0
+    # Beside one within reach, the cut comes down for that one alone.
+    assert adapted.models["two"].cut == adapted.models["square"].cut
 
 
 def test_enrolment_bounds_a_model_that_ignores_the_error_by_its_gap() -> None:
