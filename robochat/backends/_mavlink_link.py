@@ -22,7 +22,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-from robochat.backends.frame import depth_from_relative_alt, wrap360
+from robochat.backends.frame import DEPTH_ONLY, depth_from_relative_alt, wrap360
 
 os.environ.setdefault("MAVLINK20", "1")  # pymavlink speaks MAVLink 1 unless told (ref "Link basics")
 
@@ -295,10 +295,10 @@ class Link:
         self.send(lambda m: m.manual_control_send(self.system, s[0], s[1], s[2], s[3], 0))
 
     def _send_depth(self, depth: float) -> None:
-        # Only z used (type_mask 0x0DFB), alt = -depth; ALT_HOLD takes it as its target (ref "Depth").
+        # Only z used (DEPTH_ONLY), alt = -depth; ALT_HOLD takes it as its target (ref "Depth").
         ms = int(self.clock.now() * 1000) & 0xFFFFFFFF
         self.send(lambda m: m.set_position_target_global_int_send(
-            ms, self.system, self.component, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, 0x0DFB,
+            ms, self.system, self.component, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, DEPTH_ONLY,
             0, 0, -depth, 0, 0, 0, 0, 0, 0, 0, 0))  # fmt: skip
 
     def _stream(self) -> None:

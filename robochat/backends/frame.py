@@ -22,7 +22,11 @@ from dataclasses import dataclass
 
 from robochat.interpreter.model import Pose
 
-__all__ = ["Frame", "depth_from_relative_alt", "wrap180", "wrap360"]
+__all__ = ["DEPTH_ONLY", "Frame", "depth_from_relative_alt", "wrap180", "wrap360"]
+
+#: SET_POSITION_TARGET_GLOBAL_INT.type_mask that uses only z (alt = -depth): ALT_HOLD takes it as
+#: its depth target (ref "Depth"); the link sends it and the simulator honours only it.
+DEPTH_ONLY = 0x0DFB
 
 
 def wrap360(deg: float) -> float:
