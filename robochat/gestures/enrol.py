@@ -135,12 +135,7 @@ def enrol(base: GestureDatabase, samples: Sequence[EnrolSample], *, diver: str =
     report: dict[str, dict[str, object]] = {}
     for g, errs in loo.items():
         worst = max(errs)
-        new = thresholds[g]
-        # As for the cuts (_adapt_cuts): a sample the highest threshold would still refuse
-        # raises nothing.
-        within = [e for e in errs if e * MARGIN <= MAX_RAISE * base.threshold_for(g)]
-        if within and max(within) * MARGIN > new:
-            new = max(within) * MARGIN
+        new = _raised(thresholds[g], errs)
         report[g] = {
             "base": round(thresholds[g], 6),
             "loo_max": round(worst, 6) if math.isfinite(worst) else None,
@@ -178,6 +173,15 @@ def enrol(base: GestureDatabase, samples: Sequence[EnrolSample], *, diver: str =
         **({"acceptance": cuts} if acceptance is not None else {}),
     }
     return replace(db, thresholds=thresholds, threshold=max(thresholds.values()), meta=meta, acceptance=acceptance)
+
+
+def _raised(threshold: float, errors: Sequence[float]) -> float:
+    """``threshold`` raised to accept the diver's leave-one-out ``errors`` with MARGIN, at most
+    to MAX_RAISE times it. An error even that would refuse raises nothing: a threshold raised
+    part way would not bring the sample in, only loosen the gesture for the diver's accidental
+    shapes (as the cuts, :func:`_adapt_cuts`)."""
+    within = [e for e in errors if e * MARGIN <= MAX_RAISE * threshold]
+    return max(threshold, max(within, default=0.0) * MARGIN)
 
 
 def _error_units(gm: GestureModel, factor: float) -> float:

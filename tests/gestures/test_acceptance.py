@@ -25,7 +25,7 @@ from robochat.gestures.acceptance import (
     fit_gesture_model,
 )
 from robochat.gestures.calibrate import decide, fit_acceptance, held_out_scores, score_samples
-from robochat.gestures.enrol import MAX_RAISE, _adapt_cuts, _error_units
+from robochat.gestures.enrol import MARGIN, MAX_RAISE, _adapt_cuts, _error_units, _raised
 from robochat.gestures.observation import iter_dataset
 from robochat.gestures.simulate import generate_dataset, simulate
 from robochat.gestures.variants import VARIANTS
@@ -238,6 +238,15 @@ def test_enrolment_lowers_a_cut_by_at_most_the_raise_limit() -> None:
     assert report["triangle"]["base"] == 0.0
     # Beside one within reach, the cut comes down for that one alone.
     assert adapted.models["two"].cut == adapted.models["square"].cut
+
+
+def test_enrolment_raises_a_threshold_by_at_most_the_raise_limit() -> None:
+    assert _raised(1.0, [0.5, 0.7]) == 1.0  # all accepted: unchanged
+    assert _raised(1.0, [0.5, 1.2]) == pytest.approx(1.2 * MARGIN)  # the worst, with the margin
+    assert _raised(1.0, [MAX_RAISE / MARGIN]) == pytest.approx(MAX_RAISE)  # just within reach
+    # Out of reach, or not matched at all (inf): nothing raised for it, the others still count.
+    assert _raised(1.0, [10.0 * MAX_RAISE, math.inf]) == 1.0
+    assert _raised(1.0, [1.2, 10.0 * MAX_RAISE]) == pytest.approx(1.2 * MARGIN)
 
 
 def test_enrolment_bounds_a_model_that_ignores_the_error_by_its_gap() -> None:
