@@ -156,6 +156,7 @@ class _Matched:
     err: np.ndarray
     groups: np.ndarray
     cand_cost: np.ndarray
+    cand_span: np.ndarray  # (C, 2): each candidate's window (first, last index of the track)
     scores: dict[str, float]
     best: int
     ranked: tuple[str, ...]  # the best candidate's gesture, then the others matched, by error
@@ -324,6 +325,7 @@ class Recognizer:
                 got = match_batch(np.stack([w.points for w in wins]), refs, cfg, mask, groups, obs_of)
         trim = [w.trim_cost for w in wins]
         cand_cost = np.array(trim)[obs_of]  # each candidate's window's
+        cand_span = np.array([w.window for w in wins])[obs_of]
         if any(trim):
             # A window that cuts what may be a stroke of the gesture, or keeps a moving track
             # end, pays for it (past IV-C).
@@ -343,7 +345,7 @@ class Recognizer:
         first = db.references[self._ref_idx[b % c0]].gesture
         order = tuple(g for g, _e in sorted(scores.items(), key=lambda kv: kv[1]))
         ranked = (first, *(g for g in order if g != first and math.isfinite(scores[g])))
-        return _Matched(tuple(wins), got, err, groups, cand_cost, scores, b, ranked, order)
+        return _Matched(tuple(wins), got, err, groups, cand_cost, cand_span, scores, b, ranked, order)
 
     def _walk(self, m: _Matched, depth: int, *, evidence_for: Mapping[str, object] | None) -> Iterator[Candidate]:
         """The first ``depth`` gestures of ``m`` in order, each with the ones before passed
@@ -400,10 +402,8 @@ class Recognizer:
         # Nor is one whose window does not hold all of this one's: a half arrow in the last
         # strokes of a two explains part of what the two explains, however little its cut
         # costs (a cut is free when what it drops reaches outside the rest).
-        c0 = len(self._refs)
-        lo, hi = m.wins[c // c0].window
-        spans = np.repeat(np.array([w.window for w in m.wins]), c0, axis=0)
-        ok &= (spans[:, 0] <= lo) & (spans[:, 1] >= hi)
+        spans = m.cand_span
+        ok &= (spans[:, 0] <= spans[c, 0]) & (spans[:, 1] >= spans[c, 1])
         if passed_over:
             ok &= ~np.isin(m.groups, [db.gestures.index(h) for h in passed_over])
         rival = np.flatnonzero(ok)
