@@ -22,8 +22,11 @@ from robochat.fileio import read_text
 
 __all__ = [
     "CSV_HEADER",
+    "MAX_COORDINATE",
+    "MAX_TIME",
     "Observation",
     "Sample",
+    "in_range",
     "iter_dataset",
     "read_csv",
     "write_csv",
@@ -85,6 +88,23 @@ class Sample:
         return not self.gesture.startswith("_")
 
 
+#: The largest |x| or |y| a file may give, in pixels: far beyond any camera's frame, and small
+#: enough that the squared distances of the matching stay finite.
+MAX_COORDINATE = 1e6
+#: The largest |t| a file may give, in seconds: a Unix time fits, and float64 still resolves
+#: microseconds there.
+MAX_TIME = 1e10
+
+
+def in_range(t: float, x: float, y: float) -> bool:
+    """Whether one row's time and position are finite and within :data:`MAX_TIME` and
+    :data:`MAX_COORDINATE`."""
+    return (
+        math.isfinite(t) and math.isfinite(x) and math.isfinite(y)
+        and abs(t) <= MAX_TIME and abs(x) <= MAX_COORDINATE and abs(y) <= MAX_COORDINATE
+    )  # fmt: skip
+
+
 def _parse_rows(text: str, name: str) -> np.ndarray:
     reader = csv.reader(io.StringIO(text))
     try:
@@ -114,6 +134,13 @@ def _parse_rows(text: str, name: str) -> np.ndarray:
             ) from None
         if not all(math.isfinite(v) for v in (t, x, y)):
             raise DataFileError("t, x and y must be finite numbers", path=name, line=lineno)
+        if not in_range(t, x, y):
+            raise DataFileError(
+                f"t {t:g}, x {x:g}, y {y:g} out of range: |t| must be at most {MAX_TIME:g} s and |x|, |y| "
+                f"at most {MAX_COORDINATE:g} pixels",
+                path=name,
+                line=lineno,
+            )
         rows.append((t, float(marker), x, y))
     return np.array(rows, dtype=float).reshape(-1, 4)
 

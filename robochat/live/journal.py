@@ -19,6 +19,7 @@ from typing import IO, Any
 
 from robochat.errors import DataFileError, SourceError
 from robochat.fileio import finite_number, read_text
+from robochat.gestures.observation import MAX_COORDINATE, in_range
 from robochat.jsonl import JsonLinesWriter
 from robochat.live.feedback import FeedbackEvent, observation_from_json, to_json
 
@@ -58,7 +59,8 @@ def _numbers(v: Any) -> bool:
 
 
 def _observation(v: Any) -> bool:
-    """``{"points": [[t, marker, x, y], ...], "side": {"<marker>": px}}``, all finite."""
+    """``{"points": [[t, marker, x, y], ...], "side": {"<marker>": px}}``, all finite, times and
+    positions in range as in a CSV (:func:`robochat.gestures.observation.in_range`)."""
     if not isinstance(v, dict):
         return False
     points, side = v.get("points", []), v.get("side", {})
@@ -69,10 +71,13 @@ def _observation(v: Any) -> bool:
             return False
         if not (float(row[1]).is_integer() and _marker(int(row[1]))):
             return False
+        if not in_range(float(row[0]), float(row[2]), float(row[3])):
+            return False
     return all(
-        isinstance(k, str) and k.isascii() and k.lstrip("-").isdigit() and len(k) <= 10 and finite_number(x) and x > 0
+        isinstance(k, str) and k.isascii() and k.lstrip("-").isdigit() and len(k) <= 10 and finite_number(x)
+        and 0 < x <= MAX_COORDINATE
         for k, x in side.items()
-    )
+    )  # fmt: skip
 
 
 #: The fields each record type may have, and what each must be (unknown fields are kept: a

@@ -82,6 +82,9 @@ BAD_RECORDS = [
     {"type": "gesture", "t": 1, "observation": {"points": [[0, 1, "x", 3]]}},
     {"type": "gesture", "t": 1, "observation": {"points": [], "side": {"a": 3}}},
     {"type": "gesture", "t": 1, "observation": {"points": [], "side": {"1": "big"}}},
+    {"type": "gesture", "t": 1, "observation": {"points": [[0, 1, 1e300, 3]]}},
+    {"type": "gesture", "t": 1, "observation": {"points": [[1e15, 1, 2, 3]]}},
+    {"type": "gesture", "t": 1, "observation": {"points": [], "side": {"1": 1e300}}},
     {"type": "gesture", "t": 1, "t_start": "0", "observation": {"points": []}},
     {"type": "gesture", "t": 1},
     {"type": "end", "t": 1, "frames": "10"},
@@ -181,13 +184,21 @@ def test_an_image_claiming_ten_billion_pixels_is_a_source_error(tmp_path: Path, 
 
 
 # -- CSV and deck ---------------------------------------------------------------------------
-@pytest.mark.parametrize("marker", ["9" * 400, "9" * 5000, "²", "١"])
-def test_an_observation_csv_with_a_monstrous_marker_id_is_a_data_file_error(tmp_path: Path, marker: str) -> None:
+@pytest.mark.parametrize(
+    ("row", "says"),
+    [(f"0.0,{m},1.0,2.0", "at most 9 digits") for m in ("9" * 400, "9" * 5000, "²", "١")]
+    + [(r, "at most 1e+06 pixels") for r in ("0,1,1e300,2", "0,1,1,-1e7", "1e15,1,1,2")],
+)
+def test_an_observation_csv_row_it_cannot_use_is_a_data_file_error_saying_what_a_row_holds(
+    tmp_path: Path, row: str, says: str
+) -> None:
+    # A monstrous marker id; or finite but absurd values, which would overflow the matching's
+    # squared distances (x, y) or lose the timestamps' precision (t).
     f = tmp_path / "o.csv"
-    f.write_text(f"t,marker,x,y\n0.0,{marker},1.0,2.0\n")
+    f.write_text(f"t,marker,x,y\n0,1,1,2\n{row}\n")
     with pytest.raises(DataFileError) as info:
         read_csv(f)
-    assert info.value.line == 2
+    assert info.value.line == 3 and says in str(info.value)
 
 
 @pytest.mark.parametrize("key", ['"²"', '"' + "1" * 5000 + '"', '"٣"'])
