@@ -42,6 +42,7 @@ __all__ = [
     "acceptance_curve",
     "decide",
     "fit_acceptance",
+    "fold_models",
     "summarise_decisions",
     "Scored",
     "apply_thresholds",
@@ -315,11 +316,19 @@ def nested_decisions(
     The scores are already held out from the references; this holds them out from the models
     too, so the rates are what the fitting does for a new fold, not how well it fits its own
     data. With a single fold there is nothing to fit on and every match is refused."""
-    models = {
+    models = fold_models(scores, gestures, cost, depth=depth)
+    return summarise_decisions(scores, lambda s: decide(s, models[s.fold], {}))
+
+
+def fold_models(
+    scores: Sequence[Scored], gestures: Sequence[str], cost: float = DEFAULT_COST, *, depth: int = DEPTH
+) -> dict[str, AcceptanceModel]:
+    """Per fold of ``scores``, the acceptance models fitted (:func:`fit_acceptance`) on the
+    other folds' scores: what :func:`nested_decisions` decides each fold by."""
+    return {
         f: fit_acceptance([s for s in scores if s.fold != f], gestures, cost, depth=depth)
         for f in sorted({s.fold for s in scores})
     }
-    return summarise_decisions(scores, lambda s: decide(s, models[s.fold], {}))
 
 
 def _reached(s: Scored, model: AcceptanceModel | None, depth: int) -> list[dict[str, Any]]:
