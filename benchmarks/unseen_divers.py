@@ -35,6 +35,7 @@ from _report import add_write_option, invocation, markdown_table, write_section 
 from robochat.errors import SourceError  # noqa: E402
 from robochat.gestures import default_database, iter_dataset  # noqa: E402
 from robochat.gestures.acceptance import AcceptanceModel  # noqa: E402
+from robochat.gestures.budget import shifted  # noqa: E402
 from robochat.gestures.calibrate import Scored, decide, score_samples, summarise_decisions, summarise_scores  # noqa: E402
 from robochat.gestures.database import GestureDatabase  # noqa: E402
 from robochat.gestures.families import TEST_FAMILIES, TRAIN_FAMILIES, family_samples  # noqa: E402
@@ -74,15 +75,13 @@ def _curve_table(curve: list[dict], scores: list[Scored], pops: list[str], chose
     for pt in curve:
         m = AcceptanceModel.from_json(pt["acceptance"])
         t = summarise_decisions(scores, lambda s, m=m: decide(s, m, thr))
-        mark = " (default)" if chosen is not None and float(pt["cost"]) == float(chosen) else ""
+        mark = " (default, before the budget)" if chosen is not None and float(pt["cost"]) == float(chosen) else ""
         cells = [f"{pt['cost']:g}{mark}"]
         for pop in ("sim", "pen"):
             cells.append(f"{_pct(pt['correct'].get(pop, math.nan))} / {_pct(pt['false_accepts'].get(pop, math.nan))}")
         if nested:
-            for pop in ("sim", "pen"):
-                v = pt["nested"].get(pop, {})
-                cells.append(f"{_pct(v.get('correct', math.nan))} / {_pct(v.get('false_accepts', math.nan))}")
-        cells += [f"{_pct(t[p]['correct'])} / {_pct(t[p]['false_accepts'])}" for p in pops]
+            cells += [_rates(pt["nested"].get(pop, {})) for pop in ("sim", "pen")]
+        cells += [_rates(t[p]) for p in pops]
         rows.append(cells)
     return (
         "Operating curve. Each row's acceptance models are fitted on the held-out scores of the "
@@ -98,6 +97,36 @@ def _curve_table(curve: list[dict], scores: list[Scored], pops: list[str], chose
         + "\n\n"
         + markdown_table(head, rows)
     )
+
+
+def _budget_table(calibration: dict, scores: list[Scored], pops: list[str]) -> str:  # type: ignore[type-arg]
+    """The budget's operating curve: per budget, the cut offsets, the nested rates they were
+    chosen on, and what the test sets get with the cost point's models so shifted."""
+    base = next(pt for pt in calibration["acceptance_curve"] if float(pt["cost"]) == float(calibration["cost"]))
+    model = AcceptanceModel.from_json(base["acceptance"])
+    head = ["budget", "cut offsets", "nested: sim correct / non-gestures", "nested: pen correct / non-gestures"]
+    head += [f"{p}: correct / rejected / non-gestures" for p in pops]
+    rows = []
+    for pt in calibration["budget_curve"]:
+        mark = " (default)" if float(pt["budget"]) == float(calibration.get("budget", math.nan)) else ""
+        m = shifted(model, pt["offsets"])
+        t = summarise_decisions(scores, lambda s, m=m: decide(s, m, {}))
+        offsets = ", ".join(f"{g} {v:+g}" for g, v in pt["offsets"].items()) or "none"
+        cells = [f"{100 * pt['budget']:g} %{mark}", offsets]
+        cells += [_rates(pt["nested"].get(pop, {})) for pop in ("sim", "pen")]
+        cells += [_rates(t[p], "correct", "rejected", "false_accepts") for p in pops]
+        rows.append(cells)
+    return (
+        "Budget curve. The default point starts from the cost-8 models and lowers cuts while, on the "
+        "nested rates, no population's false accepts (nor wrong gestures) exceed the budget "
+        "(robochat.gestures.budget; chosen on the calibration folds alone). The test columns are "
+        "what the test sets get at each budget.\n\n" + markdown_table(head, rows)
+    )
+
+
+def _rates(v: dict, *keys: str) -> str:  # type: ignore[type-arg]
+    """``v``'s rates (correct / false accepts unless ``keys`` name others) as one cell."""
+    return " / ".join(_pct(v.get(k, math.nan)) for k in keys or ("correct", "false_accepts"))
 
 
 def _pct(v: float) -> str:
@@ -153,6 +182,8 @@ def main(argv: list[str] | None = None) -> int:
     chosen = calibration.get("cost")
     if model is not None and calibration.get("acceptance_curve"):
         body += "\n\n" + _curve_table(calibration["acceptance_curve"], scores, pops, chosen, thr)
+        if calibration.get("budget_curve"):
+            body += "\n\n" + _budget_table(calibration, scores, pops)
     curve = calibration.get("curve") or []
     if curve and model is None:
         head = ["error cost", "calibration: sim correct / non-gestures", "calibration: pen non-gestures"]

@@ -1,7 +1,7 @@
 """Regenerate the shipped default database ``gestures/default_db.json``.
 
     python -m robochat.gestures.train_default [--out gestures/default_db.json] [--per-gesture K]
-                                              [--cost C] [--scores FILE.json]
+                                              [--cost C] [--budget B] [--scores FILE.json]
 
 It reads **real pen strokes**: the $1 unistroke logs (Wobbrock, Wilson & Li, UIST 2007),
 subjects s01-s04, from ``$ROBOCHAT_DATASETS`` or ``../shared/datasets``
@@ -18,7 +18,11 @@ whole training set). Steps, all deterministic:
    (:data:`robochat.gestures.calibrate.DEFAULT_COST`), and both operating curves recorded in
    ``meta["calibration"]`` (``curve``, ``acceptance_curve``); each point of the acceptance
    curve also says what models fitted without a fold do on it (``nested``,
-   :func:`robochat.gestures.calibrate.nested_decisions`).
+   :func:`robochat.gestures.calibrate.nested_decisions`);
+4. the cuts of the acceptance model lowered within a false-accept budget on those nested rates
+   (``--budget``, :mod:`robochat.gestures.budget`), recorded as ``meta["calibration"]``
+   ``budget``, ``cut_offsets`` and ``budget_curve`` (the same at every budget of
+   :data:`robochat.gestures.budget.BUDGETS`).
 
 It takes about twenty minutes on one core.
 """
@@ -32,6 +36,7 @@ from dataclasses import asdict, replace
 from pathlib import Path
 
 from robochat.errors import SourceError
+from robochat.gestures.budget import BUDGET, BUDGETS, budget_point, shifted
 from robochat.gestures.calibrate import (
     DEFAULT_COST,
     Scored,
@@ -39,6 +44,7 @@ from robochat.gestures.calibrate import (
     apply_thresholds,
     choose_thresholds,
     fit_acceptance,
+    fold_models,
     held_out_scores,
     nested_decisions,
     operating_curve,
@@ -85,6 +91,7 @@ def build_default(
     *,
     per_gesture: int = DEFAULT_PER_GESTURE,
     cost: float = DEFAULT_COST,
+    budget: float = BUDGET,
     scores: list[Scored] | None = None,
     samples: list | None = None,
     progress: bool = False,  # type: ignore[type-arg]
@@ -95,6 +102,9 @@ def build_default(
     db = train_wide(per_gesture, _meta())(samples)
     thr = choose_thresholds(scores, db.gestures, cost)
     curve = [p.to_json() for p in operating_curve(scores, db.gestures)]
+    folds = fold_models(scores, db.gestures, cost)
+    points = [budget_point(scores, db.gestures, b, cost, folds=folds) for b in sorted({*BUDGETS, budget})]
+    chosen = next(p for p in points if p.budget == budget)
     db = apply_thresholds(
         db,
         thr,
@@ -106,8 +116,11 @@ def build_default(
             {**p.to_json(), "acceptance": m.to_json(), "nested": nested_decisions(scores, db.gestures, p.cost)}
             for p, m in acceptance_curve(scores, db.gestures)
         ],
+        budget=budget,
+        cut_offsets=chosen.offsets,
+        budget_curve=[p.to_json() for p in points],
     )
-    return replace(db, acceptance=fit_acceptance(scores, db.gestures, cost))
+    return replace(db, acceptance=shifted(fit_acceptance(scores, db.gestures, cost), chosen.offsets))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -115,8 +128,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", default=str(Path(__file__).resolve().parents[2] / "gestures" / "default_db.json"))
     ap.add_argument("--per-gesture", type=int, default=DEFAULT_PER_GESTURE)
     ap.add_argument("--cost", type=float, default=DEFAULT_COST, help="error cost of the operating point")
+    ap.add_argument("--budget", type=float, default=BUDGET,
+                    help="nested false accepts allowed per population, in [0, 1)")  # fmt: skip
     ap.add_argument("--scores", help="cache of the held-out scores (JSON; read if present, else written)")
     args = ap.parse_args(argv)
+    if not 0.0 <= args.budget < 1.0:
+        ap.error(f"--budget must be in [0, 1), got {args.budget:g}")
     try:
         scores = None
         if args.scores and Path(args.scores).is_file():
@@ -132,7 +149,7 @@ def main(argv: list[str] | None = None) -> int:
     except SourceError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    db = build_default(per_gesture=args.per_gesture, cost=args.cost, scores=scores, samples=samples)
+    db = build_default(per_gesture=args.per_gesture, cost=args.cost, budget=args.budget, scores=scores, samples=samples)
     db.save(args.out)
     print(
         f"wrote {args.out}: {len(db.references)} references, thresholds "

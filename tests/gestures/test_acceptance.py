@@ -289,6 +289,15 @@ def test_the_shipped_database_decides_by_its_acceptance_model() -> None:
     curve = db.meta["calibration"]["acceptance_curve"]
     assert any(p["cost"] == db.meta["calibration"]["cost"] for p in curve)
     assert all(AcceptanceModel.from_json(p["acceptance"]).models for p in curve)
+    # Its cuts are the cost point's, moved by the budget's offsets, and the budget point it
+    # records spends no more than its budget on the nested rates.
+    cal = db.meta["calibration"]
+    at_cost = AcceptanceModel.from_json(next(p for p in curve if p["cost"] == cal["cost"])["acceptance"])
+    for g, m in db.acceptance.models.items():
+        assert m.cut == pytest.approx(at_cost.models[g].cut + cal["cut_offsets"].get(g, 0.0), abs=1e-8)
+    chosen = next(p for p in cal["budget_curve"] if p["budget"] == cal["budget"])
+    assert chosen["offsets"] == cal["cut_offsets"]
+    assert all(v["false_accepts"] <= cal["budget"] and v["wrong"] <= cal["budget"] for v in chosen["nested"].values())
 
 
 def test_recognize_cli_says_what_was_passed_over(
