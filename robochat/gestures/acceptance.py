@@ -168,13 +168,22 @@ class GestureModel:
 
 @dataclass(frozen=True)
 class AcceptanceModel:
-    """The models of a database's gestures; a gesture without one is decided by its threshold."""
+    """The models of a database's gestures; a gesture without one is decided by its threshold.
+
+    ``max_ratio``: the ratio test a match must pass before its model weighs it (its error at
+    most this times its rival's); None: the database's ``max_ratio``. At 1 there is none: a
+    candidate of the walk is the best of the gestures still in the running, and how clearly it
+    wins is the model's ``log_runner_ratio`` to weigh."""
 
     models: Mapping[str, GestureModel]
     depth: int = DEPTH
+    max_ratio: float | None = None
 
     def to_json(self) -> dict[str, Any]:
-        return {"depth": self.depth, "models": {g: m.to_json() for g, m in self.models.items()}}
+        out: dict[str, Any] = {"depth": self.depth, "models": {g: m.to_json() for g, m in self.models.items()}}
+        if self.max_ratio is not None:
+            out["max_ratio"] = self.max_ratio
+        return out
 
     @classmethod
     def from_json(cls, data: Any, where: str = "acceptance") -> AcceptanceModel:
@@ -184,7 +193,10 @@ class AcceptanceModel:
         if isinstance(depth, bool) or not isinstance(depth, int) or not 1 <= depth <= 16:
             raise ValueError(f"{where}.depth must be a whole number from 1 to 16, got {depth!r}")
         models = {str(g): GestureModel.from_json(m, f"{where}.models.{g}") for g, m in data["models"].items()}
-        return cls(models, depth)
+        ratio = data.get("max_ratio")
+        if ratio is not None and not (finite_number(ratio) and ratio > 0):
+            raise ValueError(f"{where}.max_ratio must be a finite number > 0, got {str(ratio)[:40]}")
+        return cls(models, depth, None if ratio is None else float(ratio))
 
 
 def _logistic(x: np.ndarray, y: np.ndarray, w: np.ndarray) -> np.ndarray:

@@ -49,7 +49,9 @@ __all__ = [
     "choose_thresholds",
     "held_out_scores",
     "nested_decisions",
+    "objective",
     "operating_curve",
+    "ratio_curve",
     "score_samples",
     "summarise_scores",
 ]
@@ -246,12 +248,31 @@ def decide(s: Scored, model: AcceptanceModel, thresholds: dict[str, float]) -> s
     cands = s.candidates[: model.depth]
     for k, c in enumerate(cands):
         g = str(c["gesture"])
-        verdict, _ = judge(g, c["error"], c["passes_ratio"], c["evidence"], model, thresholds.get(g, -1.0))
+        verdict, _ = judge(g, c["error"], _passes(c, model.max_ratio), c["evidence"], model, thresholds.get(g, -1.0))
         if verdict == "accepted":
             return g
         if verdict != "refused" or k + 1 == len(cands):
             return None
     return None
+
+
+def _passes(c: dict[str, Any], max_ratio: float | None) -> bool:
+    """Whether the recorded candidate ``c`` passes the ratio test at ``max_ratio`` (None, or a
+    score recorded without its rival's error: as recorded, at the database's)."""
+    if max_ratio is None or "rival_error" not in c:
+        return bool(c["passes_ratio"])
+    rival = math.inf if c["rival_error"] is None else float(c["rival_error"])
+    return not float(c["error"]) > max_ratio * rival
+
+
+def objective(summary: dict[str, dict[str, float]], cost: float = DEFAULT_COST) -> float:
+    """The calibration's objective on a :func:`summarise_decisions` summary: accepted and
+    correct minus ``cost`` x (wrong gestures + false accepts), rates summed over populations."""
+
+    def rate(v: dict[str, float], key: str) -> float:
+        return 0.0 if math.isnan(v[key]) else v[key]  # a population without any: nothing to count
+
+    return sum(rate(v, "correct") - cost * (rate(v, "wrong") + rate(v, "false_accepts")) for v in summary.values())
 
 
 def summarise_decisions(
@@ -276,7 +297,12 @@ def summarise_decisions(
 
 
 def fit_acceptance(
-    scores: Sequence[Scored], gestures: Sequence[str], cost: float = DEFAULT_COST, *, depth: int = DEPTH
+    scores: Sequence[Scored],
+    gestures: Sequence[str],
+    cost: float = DEFAULT_COST,
+    *,
+    depth: int = DEPTH,
+    max_ratio: float | None = None,
 ) -> AcceptanceModel:
     """One acceptance model per gesture from held-out scores (:mod:`robochat.gestures.acceptance`),
     each correct match worth its population weight, each error ``cost`` times its weight.
@@ -290,7 +316,7 @@ def fit_acceptance(
     for _stage in range(max(depth, 1)):
         rows: dict[str, list[tuple[int, dict[str, Any]]]] = {g: [] for g in gestures}
         for i, s in enumerate(scores):
-            for c in _reached(s, model, depth):
+            for c in _reached(s, model, depth, max_ratio):
                 if c["gesture"] in rows:
                     rows[c["gesture"]].append((i, c))
         models = {}
@@ -302,13 +328,18 @@ def fit_acceptance(
             gain = np.array([good_w[i] for i, _ in mine])
             loss = np.array([cost * bad_w[i] for i, _ in mine])
             models[g] = fit_gesture_model(feats, values.reshape(len(mine), len(feats)), correct, gain, loss)
-        model = AcceptanceModel(models, depth)
+        model = AcceptanceModel(models, depth, max_ratio)
     assert model is not None
     return model
 
 
 def nested_decisions(
-    scores: Sequence[Scored], gestures: Sequence[str], cost: float = DEFAULT_COST, *, depth: int = DEPTH
+    scores: Sequence[Scored],
+    gestures: Sequence[str],
+    cost: float = DEFAULT_COST,
+    *,
+    depth: int = DEPTH,
+    max_ratio: float | None = None,
 ) -> dict[str, dict[str, float]]:
     """:func:`summarise_decisions` of acceptance models judged on divers their fit never saw:
     each fold's scores decided by models fitted (:func:`fit_acceptance`) on the other folds'.
@@ -316,27 +347,47 @@ def nested_decisions(
     The scores are already held out from the references; this holds them out from the models
     too, so the rates are what the fitting does for a new fold, not how well it fits its own
     data. With a single fold there is nothing to fit on and every match is refused."""
-    models = fold_models(scores, gestures, cost, depth=depth)
+    models = fold_models(scores, gestures, cost, depth=depth, max_ratio=max_ratio)
     return summarise_decisions(scores, lambda s: decide(s, models[s.fold], {}))
 
 
 def fold_models(
-    scores: Sequence[Scored], gestures: Sequence[str], cost: float = DEFAULT_COST, *, depth: int = DEPTH
+    scores: Sequence[Scored],
+    gestures: Sequence[str],
+    cost: float = DEFAULT_COST,
+    *,
+    depth: int = DEPTH,
+    max_ratio: float | None = None,
 ) -> dict[str, AcceptanceModel]:
     """Per fold of ``scores``, the acceptance models fitted (:func:`fit_acceptance`) on the
     other folds' scores: what :func:`nested_decisions` decides each fold by."""
     return {
-        f: fit_acceptance([s for s in scores if s.fold != f], gestures, cost, depth=depth)
+        f: fit_acceptance([s for s in scores if s.fold != f], gestures, cost, depth=depth, max_ratio=max_ratio)
         for f in sorted({s.fold for s in scores})
     }
 
 
-def _reached(s: Scored, model: AcceptanceModel | None, depth: int) -> list[dict[str, Any]]:
-    """The candidates of ``s`` that the walk weighs with ``model`` and pass the ratio test (with
-    no model yet: the first one only)."""
+def ratio_curve(
+    scores: Sequence[Scored], gestures: Sequence[str], ratios: Sequence[float], cost: float = DEFAULT_COST
+) -> list[dict[str, Any]]:
+    """Per ratio test of the acceptance model (``AcceptanceModel.max_ratio``): the nested rates
+    (:func:`nested_decisions`) and their :func:`objective` at ``cost``. The scores must record
+    their rivals' errors (as :func:`score_samples` does)."""
+    out = []
+    for r in ratios:
+        n = nested_decisions(scores, gestures, cost, max_ratio=r)
+        out.append({"max_ratio": float(r), "objective": round(objective(n, cost), 6), "nested": n})
+    return out
+
+
+def _reached(
+    s: Scored, model: AcceptanceModel | None, depth: int, max_ratio: float | None = None
+) -> list[dict[str, Any]]:
+    """The candidates of ``s`` that the walk weighs with ``model`` and pass the ratio test at
+    ``max_ratio`` (:func:`_passes`; with no model yet: the first one only)."""
     out: list[dict[str, Any]] = []
     for k, c in enumerate(s.candidates[: depth if model is not None else 1]):
-        if not c["passes_ratio"]:
+        if not _passes(c, max_ratio):
             break
         out.append(c)
         verdict, _ = judge(c["gesture"], c["error"], True, c["evidence"], model, -math.inf)
@@ -349,12 +400,14 @@ def acceptance_curve(
     scores: Sequence[Scored],
     gestures: Sequence[str],
     costs: Sequence[float] = (0.5, 1, 2, 4, 8, 16, 32, 64, 128),
+    *,
+    max_ratio: float | None = None,
 ) -> list[tuple[OperatingPoint, AcceptanceModel]]:
     """The operating points of acceptance models fitted at a sweep of error costs, with the
     models; an operating point's ``thresholds`` are then the models' cuts."""
     out = []
     for c in costs:
-        model = fit_acceptance(scores, gestures, c)
+        model = fit_acceptance(scores, gestures, c, max_ratio=max_ratio)
         summ = summarise_decisions(scores, partial(decide, model=model, thresholds={}))
         out.append((_point(c, {g: m.cut for g, m in model.models.items()}, summ), model))
     return out

@@ -143,6 +143,8 @@ class Candidate:
             "gesture": self.gesture,
             "error": self.error,
             "passes_ratio": self.passes_ratio,
+            # What another ratio test would need (calibrate.decide); None: no rival.
+            "rival_error": self.rival_error if math.isfinite(self.rival_error) else None,
             "evidence": dict(self.evidence),
         }
 
@@ -264,16 +266,19 @@ class Recognizer:
         db = self.database
         model = db.acceptance if self._own_thresholds else None
         depth = model.depth if model is not None else 1
+        # A model may bring its own ratio test (AcceptanceModel.max_ratio).
+        ratio = model.max_ratio if model is not None and model.max_ratio is not None else self.max_ratio
         passed_over: list[str] = []
         notes: list[str] = []
         for cand in self._walk(m, depth, evidence_for=model.models if model is not None else {}):
             g, error = cand.gesture, cand.error
             limit = db.threshold_for(g) if self._own_thresholds else self.threshold
-            verdict, score = judge(g, error, cand.passes_ratio, cand.evidence, model, limit)
+            passes = cand.passes_ratio if ratio == self.max_ratio else not error > ratio * cand.rival_error
+            verdict, score = judge(g, error, passes, cand.evidence, model, limit)
             ev = dict(cand.evidence)
             if score is not None and model is not None:
                 ev.update(score=score, cut=model.models[g].cut)
-            reason = self._reason(verdict, cand, limit, ev)
+            reason = self._reason(verdict, cand, limit, ev, ratio)
             if verdict == "refused" and cand.rank + 1 < min(depth, len(m.ranked)):
                 # The next gesture is weighed against those still in the running.
                 passed_over.append(g)
@@ -284,7 +289,7 @@ class Recognizer:
             return self._result(m, cand, None if reason else g, reason, ev, passed_over)
         raise AssertionError("unreachable: the walk yields the best candidate first")  # pragma: no cover
 
-    def _reason(self, verdict: str, cand: Candidate, limit: float, ev: Mapping[str, float]) -> str:
+    def _reason(self, verdict: str, cand: Candidate, limit: float, ev: Mapping[str, float], ratio: float) -> str:
         """Why ``cand`` was not accepted (empty when it was); formatted only when it was not."""
         g, error = cand.gesture, cand.error
         if verdict == "threshold":
@@ -292,7 +297,7 @@ class Recognizer:
         if verdict == "ratio":
             return (
                 f"best match {g} ({error:.5f}) is not clearly better than "
-                f"{cand.rival} ({cand.rival_error:.5f}); ratio above {self.max_ratio:g}"
+                f"{cand.rival} ({cand.rival_error:.5f}); ratio above {ratio:g}"
             )
         if verdict == "refused":
             return (

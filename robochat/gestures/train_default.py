@@ -19,12 +19,15 @@ whole training set). Steps, all deterministic:
    ``meta["calibration"]`` (``curve``, ``acceptance_curve``); each point of the acceptance
    curve also says what models fitted without a fold do on it (``nested``,
    :func:`robochat.gestures.calibrate.nested_decisions`);
-4. the cuts of the acceptance model lowered within a false-accept budget on those nested rates
+4. the acceptance model's own ratio test (``AcceptanceModel.max_ratio``), the one of
+   :data:`MODEL_RATIOS` with the best nested objective (``meta["calibration"]["ratio_curve"]``,
+   ``model_max_ratio``);
+5. the cuts of the acceptance model lowered within a false-accept budget on those nested rates
    (``--budget``, :mod:`robochat.gestures.budget`), recorded as ``meta["calibration"]``
    ``budget``, ``cut_offsets`` and ``budget_curve`` (the same at every budget of
    :data:`robochat.gestures.budget.BUDGETS`).
 
-It takes about twenty minutes on one core.
+It takes about seven minutes on one core of the machine in docs/performance.md.
 """
 
 from __future__ import annotations
@@ -48,6 +51,7 @@ from robochat.gestures.calibrate import (
     held_out_scores,
     nested_decisions,
     operating_curve,
+    ratio_curve,
 )
 from robochat.gestures.database import GestureDatabase
 from robochat.gestures.wide import (
@@ -64,6 +68,9 @@ from robochat.gestures.wide import (
 __all__ = ["DEFAULT_PER_GESTURE", "build_default", "held_out", "main"]
 
 DEFAULT_PER_GESTURE = 3
+#: The ratio tests the acceptance model may be fitted under (``AcceptanceModel.max_ratio``; 1 is
+#: none): the one whose nested objective is best is kept (the first of equals).
+MODEL_RATIOS = (0.5, 0.6, 0.7, 0.8, 1.0)
 
 
 def _meta() -> dict[str, object]:
@@ -99,10 +106,14 @@ def build_default(
     """Train and calibrate the default database (same result every run)."""
     if samples is None or scores is None:
         samples, scores = held_out(per_gesture, progress=progress)
+    if any("rival_error" not in c for s in scores for c in s.candidates):
+        raise SourceError("the held-out scores do not record their rivals' errors (an older --scores cache?): rescore")
     db = train_wide(per_gesture, _meta())(samples)
     thr = choose_thresholds(scores, db.gestures, cost)
     curve = [p.to_json() for p in operating_curve(scores, db.gestures)]
-    folds = fold_models(scores, db.gestures, cost)
+    ratios = ratio_curve(scores, db.gestures, MODEL_RATIOS, cost)
+    ratio = max(ratios, key=lambda p: p["objective"])["max_ratio"]
+    folds = fold_models(scores, db.gestures, cost, max_ratio=ratio)
     points = [budget_point(scores, db.gestures, b, cost, folds=folds) for b in sorted({*BUDGETS, budget})]
     chosen = next(p for p in points if p.budget == budget)
     db = apply_thresholds(
@@ -113,14 +124,18 @@ def build_default(
         folds=sorted({s.fold for s in scores}),
         curve=curve,
         acceptance_curve=[
-            {**p.to_json(), "acceptance": m.to_json(), "nested": nested_decisions(scores, db.gestures, p.cost)}
-            for p, m in acceptance_curve(scores, db.gestures)
-        ],
+            {**p.to_json(), "acceptance": m.to_json(),
+             "nested": nested_decisions(scores, db.gestures, p.cost, max_ratio=ratio)}
+            for p, m in acceptance_curve(scores, db.gestures, max_ratio=ratio)
+        ],  # fmt: skip
+        model_max_ratio=ratio,
+        ratio_curve=ratios,
         budget=budget,
         cut_offsets=chosen.offsets,
         budget_curve=[p.to_json() for p in points],
     )
-    return replace(db, acceptance=shifted(fit_acceptance(scores, db.gestures, cost), chosen.offsets))
+    model = fit_acceptance(scores, db.gestures, cost, max_ratio=ratio)
+    return replace(db, acceptance=shifted(model, chosen.offsets))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -149,7 +164,13 @@ def main(argv: list[str] | None = None) -> int:
     except SourceError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    db = build_default(per_gesture=args.per_gesture, cost=args.cost, budget=args.budget, scores=scores, samples=samples)
+    try:
+        db = build_default(
+            per_gesture=args.per_gesture, cost=args.cost, budget=args.budget, scores=scores, samples=samples
+        )
+    except SourceError as exc:
+        print(f"error: {args.scores}: {exc}", file=sys.stderr)
+        return 2
     db.save(args.out)
     print(
         f"wrote {args.out}: {len(db.references)} references, thresholds "

@@ -138,6 +138,35 @@ def test_database_names_a_bad_acceptance_model(
     assert "acceptance.models.square" in str(err.value) and str(p) in str(err.value)
 
 
+@pytest.mark.parametrize("ratio", [0, -1, "half", float("nan"), True])
+def test_database_names_a_bad_ratio_test_of_its_model(
+    small: tuple[GestureDatabase, list],  # type: ignore[type-arg]
+    tmp_path: Path,
+    ratio: object,
+) -> None:
+    data = replace(small[0], acceptance=AcceptanceModel({"square": _model()})).to_json()
+    data["acceptance"]["max_ratio"] = ratio
+    p = tmp_path / "db.json"
+    p.write_text(json.dumps(data))
+    with pytest.raises(DataFileError, match=r"acceptance\.max_ratio must be a finite number > 0") as err:
+        GestureDatabase.load(p)
+    assert str(p) in str(err.value)
+
+
+def test_a_models_own_ratio_test_round_trips_and_decides(small: tuple[GestureDatabase, list], tmp_path: Path) -> None:  # type: ignore[type-arg]
+    # A database whose own ratio test refuses every match (max_ratio tiny), with a model that
+    # accepts everything and brings a ratio test of 1 (none): the model's decides.
+    db = replace(small[0], max_ratio=1e-9)
+    accept_all = AcceptanceModel({g: _model(cut=-math.inf) for g in db.gestures}, max_ratio=1.0)
+    replace(db, acceptance=accept_all).save(tmp_path / "db.json")
+    back = GestureDatabase.load(tmp_path / "db.json")
+    assert back.acceptance is not None and back.acceptance.max_ratio == 1.0
+    obs = simulate("square", np.random.default_rng(2)).observation
+    assert Recognizer(back).recognize(obs)
+    refused = Recognizer(replace(back, acceptance=replace(back.acceptance, max_ratio=None))).recognize(obs)
+    assert not refused and "not clearly better" in refused.reason
+
+
 def test_database_refuses_a_model_of_a_gesture_it_does_not_have(small: tuple[GestureDatabase, list]) -> None:  # type: ignore[type-arg]
     data = replace(small[0], acceptance=AcceptanceModel({"octagon": _model()})).to_json()
     with pytest.raises(DataFileError, match="octagon"):
@@ -327,15 +356,23 @@ def test_recognize_cli_says_what_was_passed_over(
 
 
 @settings(max_examples=15, deadline=None)
-@given(st.lists(st.floats(-3.0, 3.0), min_size=6, max_size=6), st.integers(1, 3))
-def test_any_models_are_replayed_exactly(small_scored: tuple, cuts: list[float], depth: int) -> None:  # type: ignore[type-arg]
-    """Whatever the cuts and depth, decide() on recorded candidates equals the recogniser."""
+@given(
+    st.lists(st.floats(-3.0, 3.0), min_size=6, max_size=6),
+    st.integers(1, 3),
+    st.sampled_from([None, 0.3, 0.5, 0.8, 1.0]),
+)
+def test_any_models_are_replayed_exactly(  # type: ignore[type-arg]
+    small_scored: tuple, cuts: list[float], depth: int, ratio: float | None
+) -> None:
+    """Whatever the cuts, depth and the model's own ratio test, decide() on recorded candidates
+    equals the recogniser."""
     db, samples, scores = small_scored
     base = fit_acceptance(scores, db.gestures, 4.0)
     model = AcceptanceModel(
         {g: replace(m, cut=m.score(scores[0].candidates[0]["evidence"]) + c) if scores[0].candidates else m
          for (g, m), c in zip(base.models.items(), cuts, strict=True)},
         depth=depth,
+        max_ratio=ratio,
     )  # fmt: skip
     thr = {g: db.threshold_for(g) for g in db.gestures}
     rec = Recognizer(replace(db, acceptance=model))

@@ -233,9 +233,12 @@ def test_a_rival_that_keeps_less_of_the_drawing_does_not_veto_the_match() -> Non
     # A window inside the drawing (the last strokes of a two, cut where the card slowed, for
     # free) holds a half arrow whose error is close to the two's. It explains part of what the
     # two explains: no rival for the ratio test. A rival window as large as the two's is one.
+    # (The database's ratio test, max_ratio 0.5: the shipped model has none of its own.)
     from dataclasses import replace
 
-    rec = Recognizer(default_database())
+    db = default_database()
+    assert db.acceptance is not None
+    rec = Recognizer(replace(db, acceptance=replace(db.acceptance, max_ratio=None)))
     opts = rec.config.prepare_options()
     two = prepare(gesture_observation("two"), opts)
     ha = prepare(polyline_observation([(0, 0), (1, 0), (0.76, 0.24)]), opts)

@@ -244,6 +244,25 @@ def test_training_the_default_says_when_the_pen_strokes_are_missing(
     assert not (tmp_path / "db.json").exists()
 
 
+def test_training_the_default_refuses_a_scores_cache_without_rival_errors(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # An older cache recorded only whether each candidate passed the database's ratio test;
+    # the model's own ratio test cannot be chosen from it.
+    import json
+
+    from robochat.gestures import train_default
+
+    cand = {"gesture": "square", "error": 1e-3, "passes_ratio": True, "evidence": {}}
+    row = {"truth": "square", "best": "square", "error": 1e-3, "passed": True, "candidates": [cand]}
+    cache = tmp_path / "scores.json"
+    cache.write_text(json.dumps([row]))
+    monkeypatch.setattr(train_default, "sim_training_samples", lambda: [])
+    monkeypatch.setattr(train_default, "load_pen", lambda subjects: [])
+    assert train_default.main(["--scores", str(cache), "--out", str(tmp_path / "db.json")]) == 2
+    assert "rivals' errors" in capsys.readouterr().err and not (tmp_path / "db.json").exists()
+
+
 def test_the_shipped_database_says_what_it_was_trained_on() -> None:
     from robochat.gestures import default_database
 
