@@ -124,6 +124,25 @@ def _budget_table(calibration: dict, scores: list[Scored], pops: list[str]) -> s
     )
 
 
+def _ratio_table(calibration: dict) -> str:  # type: ignore[type-arg]
+    """The acceptance model's own ratio test: per bound, the nested rates and objective it was chosen on."""
+    rows = []
+    for pt in calibration["ratio_curve"]:
+        mark = " (default)" if float(pt["max_ratio"]) == float(calibration.get("model_max_ratio", math.nan)) else ""
+        label = f"{pt['max_ratio']:g}{mark}" + (", none" if float(pt["max_ratio"]) >= 1.0 else "")
+        cells = [label, f"{pt['objective']:.4f}"]
+        cells += [_rates(pt["nested"].get(pop, {})) for pop in ("sim", "pen")]
+        rows.append(cells)
+    head = ["model's ratio test (error / rival's)", "nested objective", "nested: sim correct / non-gestures",
+            "nested: pen correct / non-gestures"]  # fmt: skip
+    return (
+        "The acceptance model's own ratio test (AcceptanceModel.max_ratio), chosen on the nested "
+        f"objective (correct minus {calibration.get('cost', 8):g} x errors, summed over the populations) "
+        "before the cost and budget points above; the database's thresholds keep their own.\n\n"
+        + markdown_table(head, rows)
+    )
+
+
 def _rates(v: dict, *keys: str) -> str:  # type: ignore[type-arg]
     """``v``'s rates (correct / false accepts unless ``keys`` name others) as one cell."""
     return " / ".join(_pct(v.get(k, math.nan)) for k in keys or ("correct", "false_accepts"))
@@ -184,6 +203,8 @@ def main(argv: list[str] | None = None) -> int:
         body += "\n\n" + _curve_table(calibration["acceptance_curve"], scores, pops, chosen, thr)
         if calibration.get("budget_curve"):
             body += "\n\n" + _budget_table(calibration, scores, pops)
+        if calibration.get("ratio_curve"):
+            body += "\n\n" + _ratio_table(calibration)
     curve = calibration.get("curve") or []
     if curve and model is None:
         head = ["error cost", "calibration: sim correct / non-gestures", "calibration: pen non-gestures"]
