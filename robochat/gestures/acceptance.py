@@ -51,6 +51,7 @@ __all__ = [
     "features_for",
     "fit_gesture_model",
     "judge",
+    "passes_ratio",
 ]
 
 #: Every evidence name a model may use, in a fixed order.
@@ -179,6 +180,10 @@ class AcceptanceModel:
     depth: int = DEPTH
     max_ratio: float | None = None
 
+    def ratio(self, default: float) -> float:
+        """The ratio test the models decide after: their own, else ``default`` (the database's)."""
+        return default if self.max_ratio is None else self.max_ratio
+
     def to_json(self) -> dict[str, Any]:
         out: dict[str, Any] = {"depth": self.depth, "models": {g: m.to_json() for g, m in self.models.items()}}
         if self.max_ratio is not None:
@@ -270,6 +275,11 @@ def fit_gesture_model(
         float(beta[-1]),
         cut,
     )
+
+
+def passes_ratio(error: float, rival_error: float, max_ratio: float) -> bool:
+    """The ratio test: ``error`` at most ``max_ratio`` times the rival's (no rival, inf: passes)."""
+    return not error > max_ratio * rival_error
 
 
 #: What the decision says of one candidate: accepted, over its threshold (a gesture without a

@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from robochat.gestures.acceptance import DEPTH, AcceptanceModel, features_for, fit_gesture_model, judge
+from robochat.gestures.acceptance import DEPTH, AcceptanceModel, features_for, fit_gesture_model, judge, passes_ratio
 from robochat.gestures.database import GestureDatabase
 from robochat.gestures.observation import Sample
 from robochat.gestures.recognizer import Recognizer
@@ -262,7 +262,7 @@ def _passes(c: dict[str, Any], max_ratio: float | None) -> bool:
     if max_ratio is None or "rival_error" not in c:
         return bool(c["passes_ratio"])
     rival = math.inf if c["rival_error"] is None else float(c["rival_error"])
-    return not float(c["error"]) > max_ratio * rival
+    return passes_ratio(float(c["error"]), rival, max_ratio)
 
 
 def objective(summary: dict[str, dict[str, float]], cost: float = DEFAULT_COST) -> float:

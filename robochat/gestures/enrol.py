@@ -123,16 +123,16 @@ def enrol(base: GestureDatabase, samples: Sequence[EnrolSample], *, diver: str =
     loo: dict[str, list[float]] = {}
     loo_scores: dict[str, list[float]] = {}
     models = base.acceptance.models if base.acceptance is not None else {}
-    # The model's own ratio test, as the recogniser applies it (AcceptanceModel.max_ratio).
-    own_ratio = base.acceptance.max_ratio if base.acceptance is not None else None
-    ratio = base.max_ratio if own_ratio is None else own_ratio
+    # The ratio test the recogniser will apply: the model's own, where it has one. (The leave-
+    # one-out errors of the thresholds are the best match's, whatever the ratio.)
+    ratio = base.acceptance.ratio(base.max_ratio) if base.acceptance is not None else base.max_ratio
     for k, (g, _source, obs) in enumerate(s for s in samples if not s[0].startswith("_")):
         others = base.references + tuple(r for j, r in enumerate(added) if j != k)
-        rec = Recognizer(replace(base, references=others), threshold=math.inf, max_ratio=base.max_ratio)
+        rec = Recognizer(replace(base, references=others), threshold=math.inf, max_ratio=ratio)
         r, weighed = rec.weigh(obs)
         loo.setdefault(g, []).append(r.error if r.best == g else math.inf)
         if g in models:
-            mine = [c for c in weighed if c.gesture == g and not c.error > ratio * c.rival_error]
+            mine = [c for c in weighed if c.gesture == g and c.passes_ratio]
             loo_scores.setdefault(g, []).append(models[g].score(mine[0].evidence) if mine else -math.inf)
     thresholds = {g: base.threshold_for(g) for g in base.gestures}
     report: dict[str, dict[str, object]] = {}

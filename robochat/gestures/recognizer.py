@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from robochat.gestures.acceptance import DEPTH, evidence, judge
+from robochat.gestures.acceptance import DEPTH, evidence, judge, passes_ratio
 from robochat.gestures.candidates import MatchBatch, window_cost
 from robochat.gestures.config import ConfigError, ICPConfig
 from robochat.gestures.database import GestureDatabase
@@ -267,14 +267,13 @@ class Recognizer:
         model = db.acceptance if self._own_thresholds else None
         depth = model.depth if model is not None else 1
         # A model may bring its own ratio test (AcceptanceModel.max_ratio).
-        ratio = model.max_ratio if model is not None and model.max_ratio is not None else self.max_ratio
+        ratio = model.ratio(self.max_ratio) if model is not None else self.max_ratio
         passed_over: list[str] = []
         notes: list[str] = []
-        for cand in self._walk(m, depth, evidence_for=model.models if model is not None else {}):
+        for cand in self._walk(m, depth, evidence_for=model.models if model is not None else {}, ratio=ratio):
             g, error = cand.gesture, cand.error
             limit = db.threshold_for(g) if self._own_thresholds else self.threshold
-            passes = cand.passes_ratio if ratio == self.max_ratio else not error > ratio * cand.rival_error
-            verdict, score = judge(g, error, passes, cand.evidence, model, limit)
+            verdict, score = judge(g, error, cand.passes_ratio, cand.evidence, model, limit)
             ev = dict(cand.evidence)
             if score is not None and model is not None:
                 ev.update(score=score, cut=model.models[g].cut)
@@ -352,10 +351,14 @@ class Recognizer:
         ranked = (first, *(g for g in order if g != first and math.isfinite(scores[g])))
         return _Matched(tuple(wins), got, err, groups, cand_cost, cand_span, scores, b, ranked, order)
 
-    def _walk(self, m: _Matched, depth: int, *, evidence_for: Mapping[str, object] | None) -> Iterator[Candidate]:
+    def _walk(
+        self, m: _Matched, depth: int, *, evidence_for: Mapping[str, object] | None, ratio: float | None = None
+    ) -> Iterator[Candidate]:
         """The first ``depth`` gestures of ``m`` in order, each with the ones before passed
-        over. Evidence is measured for the gestures of ``evidence_for`` (None: all)."""
+        over. Evidence is measured for the gestures of ``evidence_for`` (None: all); the ratio
+        test is at ``ratio`` (None: the recogniser's ``max_ratio``)."""
         db = self.database
+        ratio = self.max_ratio if ratio is None else ratio
         c0 = len(self._refs)
         passed: list[str] = []
         for rank, g in enumerate(m.ranked[:depth]):
@@ -378,7 +381,7 @@ class Recognizer:
             yield Candidate(
                 gesture=g,
                 error=error,
-                passes_ratio=not error > self.max_ratio * rival_err,
+                passes_ratio=passes_ratio(error, rival_err, ratio),
                 evidence=ev,
                 rival=rival,
                 rival_error=rival_err,
