@@ -27,7 +27,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from robochat.gestures.evaluate import Classifier, Guess  # noqa: E402
+from robochat.gestures.evaluation.evaluate import Classifier, Guess  # noqa: E402
 from robochat.gestures.observation import Observation, Sample  # noqa: E402
 
 __all__ = ["DollarOne", "dollar1_trainer", "normalise", "stroke_of"]
@@ -178,7 +178,7 @@ def stroke_of(obs: Observation) -> np.ndarray:
 
 
 def dollar1_trainer() -> object:
-    """A trainer for :func:`robochat.gestures.evaluate.run_protocol`: $1 on the given samples."""
+    """A trainer for :func:`robochat.gestures.evaluation.evaluate.run_protocol`: $1 on the given samples."""
 
     def train(samples: Sequence[Sample], per_gesture: int) -> Classifier:
         rec = DollarOne()
@@ -199,7 +199,7 @@ def dollar1_trainer() -> object:
 
 
 def _main() -> None:
-    from robochat.gestures.simulate import simulate, SimulatedDiver  # noqa: I001
+    from robochat.gestures.sim.simulate import simulate, SimulatedDiver  # noqa: I001
 
     rng = np.random.default_rng(0)
     names = [f"g{i}" for i in range(16)]

@@ -3,9 +3,9 @@
     python benchmarks/enrolment.py [--db BASE.json] [--per-gesture 2] [--trials 3] [--write]
 
 For each held-out diver and trial: enrol ``--per-gesture`` random samples of each gesture
-(``robochat.gestures.enrol.enrol``) into the base database (the shipped one by default), then
+(``robochat.gestures.training.enrol.enrol``) into the base database (the shipped one by default), then
 recognise the diver's other gesture samples and their non-gestures with the base and with the
-enrolled database. Divers: the test families of ``robochat.gestures.families`` (seed 1, never
+enrolled database. Divers: the test families of ``robochat.gestures.sim.families`` (seed 1, never
 used in training), the old simulator's divers of seed 1, and the $1 subjects s05-s06 (their
 triangles and rectangles enrolled; their 14 other classes are the non-gestures).
 """
@@ -30,9 +30,9 @@ from _report import add_write_option, invocation, markdown_table, write_section 
 from robochat.errors import SourceError  # noqa: E402
 from robochat.gestures import Recognizer, default_database  # noqa: E402
 from robochat.gestures.database import GestureDatabase  # noqa: E402
-from robochat.gestures.enrol import enrol  # noqa: E402
-from robochat.gestures.families import TEST_FAMILIES, family_samples  # noqa: E402
 from robochat.gestures.observation import Sample  # noqa: E402
+from robochat.gestures.sim.families import TEST_FAMILIES, family_samples  # noqa: E402
+from robochat.gestures.training.enrol import enrol  # noqa: E402
 
 
 def held_out_divers(pen: bool = True) -> dict[str, tuple[str, list[Sample]]]:
@@ -40,7 +40,7 @@ def held_out_divers(pen: bool = True) -> dict[str, tuple[str, list[Sample]]]:
     import tempfile
 
     from robochat.gestures.observation import iter_dataset
-    from robochat.gestures.simulate import generate_dataset
+    from robochat.gestures.sim.simulate import generate_dataset
 
     by: dict[str, tuple[str, list[Sample]]] = {}
     for s in family_samples(TEST_FAMILIES, divers=2, per_gesture=8, noise=8, seed=1):
@@ -50,7 +50,7 @@ def held_out_divers(pen: bool = True) -> dict[str, tuple[str, list[Sample]]]:
         for s in iter_dataset(tmp):
             by.setdefault("classic-" + s.user, ("classic", []))[1].append(s)
     if pen:
-        from robochat.gestures.wide import PEN_TEST_SUBJECTS, load_pen
+        from robochat.gestures.training.corpus import PEN_TEST_SUBJECTS, load_pen
 
         try:
             for s in load_pen(PEN_TEST_SUBJECTS):

@@ -51,8 +51,8 @@ from _machine import machine  # noqa: E402
 from _report import add_write_option, invocation, markdown_table, sig, write_section  # noqa: E402
 from dollar1 import dollar1_trainer, stroke_of  # noqa: E402
 
-from robochat.gestures import jit  # noqa: E402
-from robochat.gestures.evaluate import Classifier, Guess, Summary, icp_trainer, run_protocol  # noqa: E402
+from robochat.gestures.evaluation.evaluate import Classifier, Guess, Summary, icp_trainer, run_protocol  # noqa: E402
+from robochat.gestures.matching import jit  # noqa: E402
 from robochat.gestures.observation import Observation, Sample  # noqa: E402
 
 # 3DTCGS classes that are deliberately 3-D: their x-y projections need not differ.
@@ -108,8 +108,8 @@ def dollarpy_trainer() -> Any:
 
 def prepare(tmp: Path, which: Sequence[str], datasets: Path | None) -> dict[str, tuple[Path, bool]]:
     """Dataset folders (root, pooled) written into ``tmp``."""
-    from robochat.gestures.importers import import_dollar_xml, import_midair_json
-    from robochat.gestures.simulate import generate_dataset
+    from robochat.gestures.data.importers import import_dollar_xml, import_midair_json
+    from robochat.gestures.sim.simulate import generate_dataset
 
     out: dict[str, tuple[Path, bool]] = {}
     if "dollar" in which and datasets is not None:
@@ -133,7 +133,7 @@ def prepare(tmp: Path, which: Sequence[str], datasets: Path | None) -> dict[str,
 
 def trainers() -> dict[str, Any]:
     from robochat.gestures import ICPConfig
-    from robochat.gestures.icp import ORIENTED_VARIANTS
+    from robochat.gestures.matching.icp import ORIENTED_VARIANTS
 
     return {
         "ours-fast": icp_trainer(ICPConfig()),
@@ -268,7 +268,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     rows: list[dict[str, Any]] = []
     with tempfile.TemporaryDirectory(prefix="robochat-accuracy-") as tmp:
         folders = prepare(Path(tmp), [d.strip() for d in args.datasets.split(",")], datasets)
-        from robochat.gestures.evaluate import load_samples
+        from robochat.gestures.evaluation.evaluate import load_samples
 
         for dname, (folder, pool) in folders.items():
             samples = load_samples(folder)
@@ -294,8 +294,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         if "sim" in folders:
             try:
                 from robochat.gestures import default_database
-                from robochat.gestures.evaluate import evaluate_dataset
-                from robochat.gestures.simulate import generate_dataset
+                from robochat.gestures.evaluation.evaluate import evaluate_dataset
+                from robochat.gestures.sim.simulate import generate_dataset
 
                 db = default_database()
                 generate_dataset(Path(tmp) / "unseen", users=6, samples_per_gesture=10, noise_per_user=5, seed=1000)

@@ -11,7 +11,8 @@ Measures the median time per observation (one core: BLAS threads are pinned to 1
 3. how the time grows with points per observation (resampling N) and with references.
 
 With numba installed (``pip install '.[fast]'``) the refinement loop is compiled
-(robochat/gestures/_kernels.py, compiled before timing); rows marked "numpy loop" switch that off in the same run.
+(robochat/gestures/matching/_kernels.py, compiled before timing); rows marked "numpy loop" switch that off
+in the same run.
 
 Every number is a median over the observations of the best of ``--repeats`` rounds; ratios
 are against $1 measured on the same observations in the same run.
@@ -47,7 +48,7 @@ from _machine import machine  # noqa: E402
 from _report import add_write_option, invocation, markdown_table, sig, write_section  # noqa: E402
 from dollar1 import DollarOne, stroke_of  # noqa: E402
 
-from robochat.gestures import (  # noqa: E402  # noqa: E402
+from robochat.gestures import (  # noqa: E402
     GESTURES,
     VARIANTS,
     GestureDatabase,
@@ -55,11 +56,10 @@ from robochat.gestures import (  # noqa: E402  # noqa: E402
     Observation,
     Recognizer,
     default_database,
-    icp,
-    jit,
-    simulate,
-    train_database,
 )
+from robochat.gestures.matching import icp, jit  # noqa: E402
+from robochat.gestures.sim import simulate  # noqa: E402
+from robochat.gestures.training import train_database  # noqa: E402
 
 
 def median_ms(fn: Callable[[Observation], object], observations: Sequence[Observation], repeats: int) -> float:
@@ -148,7 +148,7 @@ def main(argv: list[str] | None = None) -> int:
     shared = Path(os.environ.get("ROBOCHAT_DATASETS", str(ROOT.parent / "shared" / "datasets")))
     logs = shared / "dollar1-unistroke" / "xml_logs"
     if logs.is_dir():
-        from robochat.gestures.importers import import_dollar_xml
+        from robochat.gestures.data.importers import import_dollar_xml
         from robochat.gestures.observation import iter_dataset
 
         with tempfile.TemporaryDirectory() as tmp:

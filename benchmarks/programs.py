@@ -4,7 +4,7 @@
 
 For each held-out diver and each script below, a session journal is written: the cards as
 counted, the gestures as observations drawn by that diver (families of
-``robochat.gestures.families.TEST_FAMILIES``, which no training used, seed 2; and the old
+``robochat.gestures.sim.families.TEST_FAMILIES``, which no training used, seed 2; and the old
 simulator's divers of seed 3). Each journal is replayed (``robochat.live.replay``, as
 ``robochat replay J --trace T``) with and without grammar-aware choice. A program counts when
 its trace holds exactly the intended actions and parameters: those of the same program shown
@@ -30,7 +30,9 @@ from _report import add_write_option, invocation, markdown_table, write_section 
 
 from robochat.gestures import default_database  # noqa: E402
 from robochat.gestures.database import GestureDatabase  # noqa: E402
-from robochat.gestures.families import (  # noqa: E402
+from robochat.gestures.observation import Observation  # noqa: E402
+from robochat.gestures.recognizer import Recognizer  # noqa: E402
+from robochat.gestures.sim.families import (  # noqa: E402
     FAMILY_NOISE,
     TEST_FAMILIES,
     draw_family_gesture,
@@ -38,9 +40,7 @@ from robochat.gestures.families import (  # noqa: E402
     family_biases,
     family_traits,
 )
-from robochat.gestures.observation import Observation  # noqa: E402
-from robochat.gestures.recognizer import Recognizer  # noqa: E402
-from robochat.gestures.simulate import SimulatedDiver, simulate, simulate_noise  # noqa: E402
+from robochat.gestures.sim.simulate import SimulatedDiver, simulate, simulate_noise  # noqa: E402
 from robochat.interpreter.trace import read_trace  # noqa: E402
 from robochat.live.feedback import CardEvent, GestureEvent  # noqa: E402
 from robochat.live.journal import Journal  # noqa: E402

@@ -30,7 +30,7 @@ from _report import add_write_option, invocation, markdown_table, sig, write_sec
 
 from robochat.gestures import Recognizer, default_database, iter_dataset  # noqa: E402
 from robochat.gestures.database import GestureDatabase  # noqa: E402
-from robochat.gestures.simulate import generate_dataset  # noqa: E402
+from robochat.gestures.sim.simulate import generate_dataset  # noqa: E402
 
 
 def _seeds(text: str) -> list[int]:

@@ -4,7 +4,7 @@
 
 Test sets (none of them trains or calibrates anything):
 
-- ``test families``: the families of ``robochat.gestures.families.TEST_FAMILIES``, which no
+- ``test families``: the families of ``robochat.gestures.sim.families.TEST_FAMILIES``, which no
   training ever used (4 divers each, 6 samples per gesture, 12 non-gestures each, seed 1);
 - ``training families, new divers``: the other families, divers of seed 1 (training: seed 0);
 - ``old simulator``: ``generate_dataset(seed=S, noise_per_user=10)``, S = 1, 2 (training: 0);
@@ -35,12 +35,12 @@ from _report import add_write_option, invocation, markdown_table, write_section 
 from robochat.errors import SourceError  # noqa: E402
 from robochat.gestures import default_database, iter_dataset  # noqa: E402
 from robochat.gestures.acceptance import AcceptanceModel  # noqa: E402
-from robochat.gestures.budget import shifted  # noqa: E402
-from robochat.gestures.calibrate import Scored, decide, score_samples, summarise_decisions, summarise_scores  # noqa: E402
 from robochat.gestures.database import GestureDatabase  # noqa: E402
-from robochat.gestures.families import TEST_FAMILIES, TRAIN_FAMILIES, family_samples  # noqa: E402
-from robochat.gestures.simulate import generate_dataset  # noqa: E402
-from robochat.gestures.wide import PEN_TEST_SUBJECTS, load_pen  # noqa: E402
+from robochat.gestures.sim.families import TEST_FAMILIES, TRAIN_FAMILIES, family_samples  # noqa: E402
+from robochat.gestures.sim.simulate import generate_dataset  # noqa: E402
+from robochat.gestures.training.budget import shifted  # noqa: E402
+from robochat.gestures.training.calibrate import Scored, decide, score_samples, summarise_decisions, summarise_scores  # noqa: E402
+from robochat.gestures.training.corpus import PEN_TEST_SUBJECTS, load_pen  # noqa: E402
 
 
 def test_scores(db: GestureDatabase, pen: bool = True) -> list[Scored]:
@@ -119,7 +119,7 @@ def _budget_table(calibration: dict, scores: list[Scored], pops: list[str]) -> s
     return (
         "Budget curve. The default point starts from the cost-8 models and lowers cuts while, on the "
         "nested rates, no population's false accepts (nor wrong gestures) exceed the budget "
-        "(robochat.gestures.budget; chosen on the calibration folds alone). The test columns are "
+        "(robochat.gestures.training.budget; chosen on the calibration folds alone). The test columns are "
         "what the test sets get at each budget.\n\n" + markdown_table(head, rows)
     )
 

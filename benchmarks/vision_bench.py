@@ -34,7 +34,7 @@ import numpy as np  # noqa: E402
 from _machine import machine as _machine_name  # noqa: E402
 from _report import add_write_option, invocation, markdown_table, write_section  # noqa: E402
 
-from robochat.gestures import jit  # noqa: E402
+from robochat.gestures.matching import jit  # noqa: E402
 from robochat.interpreter import Session  # noqa: E402
 from robochat.live.demo import fig1_script  # noqa: E402
 from robochat.live.stream import TokenStream  # noqa: E402

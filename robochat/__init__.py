@@ -50,10 +50,11 @@ _LAZY = {
     **dict.fromkeys(
         (
             "GestureDatabase", "ICPConfig", "Observation", "Recognition", "Recognizer", "Vocabulary",
-            "default_database", "default_vocabulary", "load_vocabulary", "read_csv", "train_database",
+            "default_database", "default_vocabulary", "load_vocabulary", "read_csv",
         ),
         "robochat.gestures",
     ),
+    "train_database": "robochat.gestures.training",
     **dict.fromkeys(("Deck", "MarkerDetector", "default_deck", "load_deck", "print_deck"), "robochat.vision"),
     **dict.fromkeys(("Journal", "TokenStream", "read_journal", "replay", "run_demo", "watch"), "robochat.live"),
 }  # fmt: skip

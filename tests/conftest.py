@@ -60,8 +60,8 @@ def tiny_database() -> GestureDatabase:
     """Two clean drawings per gesture: trains in a second, and accepts almost nothing real."""
     import numpy as np
 
-    from robochat.gestures import train_database
-    from robochat.gestures.simulate import GESTURE_PATHS, simulate
+    from robochat.gestures.sim.simulate import GESTURE_PATHS, simulate
+    from robochat.gestures.training import train_database
 
     rng = np.random.default_rng(0)
     return train_database({g: [simulate(g, rng, clean=True).observation for _ in range(2)] for g in GESTURE_PATHS})

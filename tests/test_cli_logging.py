@@ -107,7 +107,7 @@ def test_progress_is_silent_off_a_terminal_and_drawn_when_asked() -> None:
 
 
 def test_commands_print_no_progress_when_not_on_a_terminal(tmp_path: Path, capsys) -> None:
-    from robochat.gestures.simulate import generate_dataset
+    from robochat.gestures.sim.simulate import generate_dataset
 
     generate_dataset(tmp_path / "data", users=2, samples_per_gesture=1, noise_per_user=0, seed=3)
     db = tmp_path / "db.json"

@@ -4,6 +4,7 @@ statements of robochat/*, function-level and TYPE_CHECKING imports included."""
 from __future__ import annotations
 
 import ast
+import os
 from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parents[1] / "robochat"
@@ -77,3 +78,109 @@ def test_the_check_sees_imports_inside_functions_and_type_checking_blocks() -> N
 def test_every_part_is_in_the_table() -> None:
     parts = {p.name for p in PACKAGE.iterdir() if p.is_dir() and (p / "__init__.py").exists()}
     assert parts <= set(ALLOWED), parts - set(ALLOWED)
+
+
+# --- inside gestures/: the runtime at the top (and its stages prepare/, matching/) never reaches
+# the offline parts, and no two modules import each other, directly or round a circle.
+
+GESTURES = PACKAGE / "gestures"
+OFFLINE = ("training", "sim", "data", "evaluation")
+
+
+def module_name(path: Path, package: Path = PACKAGE) -> str:
+    rel = path.relative_to(package.parent).with_suffix("")
+    parts = rel.parts[:-1] if rel.name == "__init__" else rel.parts
+    return ".".join(parts)
+
+
+def module_graph(package: Path = PACKAGE) -> dict[str, set[str]]:
+    """Module -> the robochat modules it imports; ``from pkg import sub`` counts as importing ``pkg.sub``."""
+    files = {module_name(p, package): p for p in sorted(package.rglob("*.py"))}
+    graph: dict[str, set[str]] = {}
+    for name, path in files.items():
+        out: set[str] = set()
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.Import):
+                out.update(a.name for a in node.names if a.name in files)
+            elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module in files:
+                subs = {f"{node.module}.{a.name}" for a in node.names} & set(files)
+                out.update(subs)
+                if len(subs) < len(node.names):
+                    out.add(node.module)
+        graph[name] = out - {name}
+    return graph
+
+
+def circles(graph: dict[str, set[str]], within: str) -> list[list[str]]:
+    """The strongly connected groups (of two or more modules) among the modules under ``within``."""
+    nodes = [n for n in graph if n == within or n.startswith(within + ".")]
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    found: list[list[str]] = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        for w in sorted(graph[v] & set(nodes)):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            group = []
+            while True:
+                w = stack.pop()
+                group.append(w)
+                if w == v:
+                    break
+            if len(group) > 1:
+                found.append(sorted(group))
+
+    for n in nodes:
+        if n not in index:
+            visit(n)
+    return sorted(found)
+
+
+def is_offline(module: str) -> bool:
+    parts = module.split(".")
+    return len(parts) > 2 and parts[1] == "gestures" and parts[2] in OFFLINE
+
+
+def test_the_gesture_runtime_never_imports_training_sim_data_or_evaluation() -> None:
+    graph = module_graph()
+    runtime = [m for m in graph if m.startswith("robochat.gestures") and not is_offline(m)]
+    bad = sorted(f"{m} imports {d}" for m in runtime for d in graph[m] if is_offline(d))
+    assert bad == []
+
+
+def test_gestures_has_no_import_circles() -> None:
+    # recognizer <-> vocabulary (through Recognition.tokens()) is the one left; issue 23 cuts it
+    # once Recognition lives in gestures/result.py.
+    known = [["robochat.gestures.recognizer", "robochat.gestures.vocabulary"]]
+    assert circles(module_graph(), "robochat.gestures") == known
+
+
+def test_a_circle_is_found(tmp_path: Path) -> None:
+    pkg = tmp_path / "robochat"
+    (pkg / "g").mkdir(parents=True)
+    for name, src in {"__init__": "", "g/__init__": "", "g/a": "from robochat.g import b\n",
+                      "g/b": "def f():\n    import robochat.g.c\n", "g/c": "from robochat.g.a import x\n",
+                      "g/d": "from robochat.g import a\n"}.items():  # fmt: skip
+        (pkg / f"{name}.py").write_text(src)
+    assert circles(module_graph(pkg), "robochat.g") == [["robochat.g.a", "robochat.g.b", "robochat.g.c"]]
+
+
+def test_import_robochat_gestures_loads_only_the_runtime() -> None:
+    import subprocess
+    import sys
+
+    code = "import sys, robochat.gestures; print('\\n'.join(m for m in sys.modules if m.startswith('robochat')))"
+    env = {**os.environ, "PYTHONPATH": str(PACKAGE.parent)}
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120)
+    assert done.returncode == 0, done.stderr
+    loaded = done.stdout.split()
+    assert "robochat.gestures.recognizer" in loaded
+    assert [m for m in loaded if is_offline(m)] == []

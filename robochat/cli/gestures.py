@@ -59,7 +59,7 @@ def _database(path: str | None) -> Any:
 
 
 def _samples(folder: str) -> list[Any]:
-    from robochat.gestures.evaluate import load_samples
+    from robochat.gestures.evaluation.evaluate import load_samples
 
     samples = load_samples(folder)
     if not samples:
@@ -70,7 +70,7 @@ def _samples(folder: str) -> list[Any]:
 def _settings(args: argparse.Namespace) -> tuple[Any, tuple[str, ...]]:
     """The ICP config and candidate variants of --method and --oriented."""
     from robochat.gestures import VARIANTS, ICPConfig
-    from robochat.gestures.icp import ORIENTED_VARIANTS
+    from robochat.gestures.matching.icp import ORIENTED_VARIANTS
 
     if args.oriented:
         return ICPConfig.oriented(method=args.method), ORIENTED_VARIANTS
@@ -78,7 +78,7 @@ def _settings(args: argparse.Namespace) -> tuple[Any, tuple[str, ...]]:
 
 
 def _cmd_train(args: argparse.Namespace) -> int:
-    from robochat.gestures import train_database
+    from robochat.gestures.training import train_database
 
     samples = _samples(args.dir)
     config, variants = _settings(args)
@@ -97,7 +97,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
 def _cmd_enrol(args: argparse.Namespace) -> int:
     import time
 
-    from robochat.gestures.enrol import enrol, read_enrolment
+    from robochat.gestures.training.enrol import enrol, read_enrolment
 
     base = _database(args.db)
     samples = read_enrolment(args.dir)
@@ -178,7 +178,7 @@ def _table(summary: Any, title: str) -> str:
 
 
 def _cmd_eval(args: argparse.Namespace) -> int:
-    from robochat.gestures.evaluate import evaluate_dataset, write_report
+    from robochat.gestures.evaluation.evaluate import evaluate_dataset, write_report
 
     db = _database(args.db)
     _samples(args.dir)  # a clear error for a missing or empty folder
@@ -204,7 +204,7 @@ def _templates(text: str) -> list[int]:
 
 
 def _cmd_protocol(args: argparse.Namespace) -> int:
-    from robochat.gestures.evaluate import icp_trainer, run_protocol
+    from robochat.gestures.evaluation.evaluate import icp_trainer, run_protocol
 
     samples = _samples(args.dir)
     result = run_protocol(
@@ -226,14 +226,14 @@ def _cmd_protocol(args: argparse.Namespace) -> int:
 
 
 def _cmd_import_dollar(args: argparse.Namespace) -> int:
-    from robochat.gestures.importers import import_dollar_xml
+    from robochat.gestures.data.importers import import_dollar_xml
 
     print(import_dollar_xml(args.src, args.out, by_speed=not args.by_subject).describe())
     return 0
 
 
 def _cmd_import_midair(args: argparse.Namespace) -> int:
-    from robochat.gestures.importers import import_midair_json
+    from robochat.gestures.data.importers import import_midair_json
 
     print(import_midair_json(args.src, args.out, scale=args.scale, joint=args.joint).describe())
     return 0

@@ -11,7 +11,7 @@ __all__ = ["register"]
 
 
 def _cmd_warmup(args: argparse.Namespace) -> int:
-    from robochat.gestures import jit
+    from robochat.gestures.matching import jit
 
     if not args.json:
         print("compiling the gesture kernels (numba; 10-20 s after an install, then cached) ...", flush=True)

@@ -1,5 +1,14 @@
 """Gesture recognition (issue 4): ICP with temporal penalty, trimming and inverse matching.
 
+This package is the runtime a dive loads: the modules at its top (observation, database, config,
+variants, features, shapes, acceptance, recognizer, vocabulary) and its two stages,
+:mod:`~robochat.gestures.prepare` and :mod:`~robochat.gestures.matching`. The offline tools live
+in :mod:`~robochat.gestures.training`, :mod:`~robochat.gestures.sim`, :mod:`~robochat.gestures.data`
+and :mod:`~robochat.gestures.evaluation`; ``import robochat.gestures`` loads none of them.
+
+May import: :mod:`robochat.errors`, :mod:`robochat.fileio` and the shared root modules; nothing
+else of robochat. The runtime never imports the offline subpackages.
+
 The public API::
 
     from robochat.gestures import Recognizer, default_database, read_csv, default_vocabulary
@@ -12,9 +21,8 @@ from robochat.gestures.config import ICPConfig
 from robochat.gestures.database import GestureDatabase, Reference
 from robochat.gestures.features import Features
 from robochat.gestures.observation import Observation, Sample, iter_dataset, read_csv, write_csv
-from robochat.gestures.preprocess import GestureInputError
+from robochat.gestures.prepare.preprocess import GestureInputError
 from robochat.gestures.recognizer import Recognition, Recognizer
-from robochat.gestures.train import train_database
 from robochat.gestures.variants import VARIANTS
 from robochat.gestures.vocabulary import Vocabulary, default_vocabulary, load_vocabulary
 
@@ -36,7 +44,6 @@ __all__ = [
     "iter_dataset",
     "load_vocabulary",
     "read_csv",
-    "train_database",
     "write_csv",
 ]
 

@@ -19,7 +19,7 @@ several measurements of the match (its *evidence*) in one logistic score per ges
 is above the gesture's ``cut``. Weights are fitted by weighted logistic regression, the
 error's kept <= 0 (:data:`MONOTONE`: a worse match is never more acceptable), and the cut
 chosen on the same objective as thresholds (accepted and correct minus ``cost`` x errors, per
-population), both on held-out scores (:mod:`robochat.gestures.calibrate`).
+population), both on held-out scores (:mod:`robochat.gestures.training.calibrate`).
 
 The recogniser takes the gestures in order of error: one refused by its model is passed over
 and the next is weighed against the gestures still in the running, up to :data:`DEPTH`

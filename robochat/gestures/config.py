@@ -14,7 +14,7 @@ from types import MappingProxyType
 from typing import Literal, NamedTuple
 
 from robochat.errors import InputError
-from robochat.gestures.prepared import MIN_ASPECT, AspectMode, PrepareOptions, TimeMode
+from robochat.gestures.prepare.prepared import MIN_ASPECT, AspectMode, PrepareOptions, TimeMode
 
 __all__ = [
     "ALIGNED_WEIGHT",
@@ -200,7 +200,7 @@ class ICPConfig:
         return replace(self, **unset)
 
     def prepare_options(self) -> PrepareOptions:
-        """The pre-processing part of the resolved settings (:mod:`robochat.gestures.preprocess`)."""
+        """The pre-processing part of the resolved settings (:mod:`robochat.gestures.prepare.preprocess`)."""
         r = self.resolved()
         return PrepareOptions(
             points=r.points or None,
@@ -217,7 +217,7 @@ class ICPConfig:
         return asdict(self.prepare_options())
 
     def match_params(self) -> MatchParams:
-        """The record the fast matchers read (:mod:`robochat.gestures.fast`, ``_kernels``)."""
+        """The record the fast matchers read (:mod:`robochat.gestures.matching.fast`, ``_kernels``)."""
         stretch = float(self.max_stretch or 1.0)
         return MatchParams(
             keep=int(self.keep),

@@ -1,7 +1,7 @@
 """Recognise an observation against a database (paper section IV, decision step).
 
 Every reference is matched in each of its admissible variants, all candidates in one batched
-ICP run (:func:`robochat.gestures.icp.match_batch`). The best variant per reference, the best
+ICP run (:func:`robochat.gestures.matching.icp.match_batch`). The best variant per reference, the best
 reference per gesture, the best gesture and the runner-up decide; the match is accepted only
 under the acceptance threshold. "No gesture" is a falsy :class:`Recognition` carrying the
 reason and the scores, never an exception.
@@ -17,13 +17,13 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from robochat.gestures.acceptance import DEPTH, evidence, judge, passes_ratio
-from robochat.gestures.candidates import MatchBatch, window_cost
 from robochat.gestures.config import ConfigError, ICPConfig
 from robochat.gestures.database import GestureDatabase
 from robochat.gestures.features import Features, measure
-from robochat.gestures.icp import match_batch, match_windows
+from robochat.gestures.matching.candidates import MatchBatch, window_cost
+from robochat.gestures.matching.icp import match_batch, match_windows
 from robochat.gestures.observation import Observation
-from robochat.gestures.preprocess import Prepared, Rejected, prepare, prepare_windows
+from robochat.gestures.prepare.preprocess import Prepared, Rejected, prepare, prepare_windows
 from robochat.gestures.variants import stack_variants
 
 if TYPE_CHECKING:  # pragma: no cover - the vocabulary module imports this one

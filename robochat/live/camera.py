@@ -15,7 +15,8 @@ from typing import Any
 import cv2
 
 from robochat.errors import SourceError
-from robochat.gestures import GestureDatabase, Recognizer, Vocabulary, default_vocabulary, jit
+from robochat.gestures import GestureDatabase, Recognizer, Vocabulary, default_vocabulary
+from robochat.gestures.matching import jit
 from robochat.language import Profile, default_profile
 from robochat.live.annotate import Annotator
 from robochat.live.choice import GrammarChoice

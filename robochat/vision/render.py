@@ -2,7 +2,7 @@
 
 A :class:`Script` says what the diver shows and when: token cards (``cards("4 REPEAT")``)
 and gestures drawn with the two gesture cards (``gesture("two")``), the latter along the
-tracks of the simulated divers of :mod:`robochat.gestures.simulate`. :class:`SceneRenderer`
+tracks of the simulated divers of :mod:`robochat.gestures.sim.simulate`. :class:`SceneRenderer`
 draws every frame: a water background with a sandy floor and marine snow, each card held by
 an arm, perspective-warped, with its white quiet zone and label, then the water itself (a
 blue-green colour cast, haze that lowers contrast), lens blur, motion blur on fast cards,
@@ -26,7 +26,7 @@ import cv2
 import numpy as np
 
 from robochat.errors import InputError
-from robochat.gestures.simulate import SimulatedDiver, simulate, simulate_noise
+from robochat.gestures.sim.simulate import SimulatedDiver, simulate, simulate_noise
 from robochat.vision.deck import Deck, default_deck
 from robochat.vision.markers import marker_image
 from robochat.vision.script import CardShot, GestureShot, RenderResult, Script, Water

@@ -13,7 +13,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from robochat.errors import DataFileError
-from robochat.gestures import GestureDatabase, Recognizer, train_database
+from robochat.gestures import GestureDatabase, Recognizer
 from robochat.gestures.acceptance import (
     BASE_FEATURES,
     EVIDENCE,
@@ -24,10 +24,11 @@ from robochat.gestures.acceptance import (
     features_for,
     fit_gesture_model,
 )
-from robochat.gestures.calibrate import decide, fit_acceptance, held_out_scores, score_samples
-from robochat.gestures.enrol import MARGIN, MAX_RAISE, _adapt_cuts, _error_units, _raised
 from robochat.gestures.observation import iter_dataset
-from robochat.gestures.simulate import generate_dataset, simulate
+from robochat.gestures.sim.simulate import generate_dataset, simulate
+from robochat.gestures.training import train_database
+from robochat.gestures.training.calibrate import decide, fit_acceptance, held_out_scores, score_samples
+from robochat.gestures.training.enrol import MARGIN, MAX_RAISE, _adapt_cuts, _error_units, _raised
 from robochat.gestures.variants import VARIANTS
 
 
@@ -389,7 +390,7 @@ def small_scored(small: tuple[GestureDatabase, list]) -> tuple:  # type: ignore[
 
 
 def test_a_model_is_fitted_on_the_matches_the_walk_reaches() -> None:
-    from robochat.gestures.calibrate import Scored, _reached
+    from robochat.gestures.training.calibrate import Scored, _reached
 
     ev = dict.fromkeys(EVIDENCE, 0.0)
     first = {"gesture": "half_arrow", "error": 0.001, "passes_ratio": True, "evidence": ev}
@@ -434,7 +435,7 @@ def test_nested_decisions_judge_each_fold_by_a_fit_that_never_saw_it() -> None:
     # the model refuses close squares for their sake and accepts none of them; a fit on the
     # other folds has never seen such a non-gesture and accepts them, which is what a new
     # diver drawing like fold "a" would meet: the nested rates show it, the in-sample ones hide it.
-    from robochat.gestures.calibrate import Scored, nested_decisions, summarise_decisions
+    from robochat.gestures.training.calibrate import Scored, nested_decisions, summarise_decisions
 
     rng = np.random.default_rng(3)
 

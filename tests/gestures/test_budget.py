@@ -1,4 +1,4 @@
-"""The false-accept budget that sets the shipped database's default point (robochat.gestures.budget)."""
+"""The false-accept budget that sets the shipped database's default point (robochat.gestures.training.budget)."""
 
 from __future__ import annotations
 
@@ -9,8 +9,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from robochat.gestures.budget import STEP, budget_point, shifted
-from robochat.gestures.calibrate import Scored, decide, fold_models, summarise_decisions
+from robochat.gestures.training.budget import STEP, budget_point, shifted
+from robochat.gestures.training.calibrate import Scored, decide, fold_models, summarise_decisions
 
 G = ("square",)
 

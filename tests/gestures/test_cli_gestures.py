@@ -9,8 +9,8 @@ from pathlib import Path
 import pytest
 
 from robochat.cli import main
-from robochat.gestures.evaluate import SUMMARY_KEYS
-from robochat.gestures.simulate import generate_dataset
+from robochat.gestures.evaluation.evaluate import SUMMARY_KEYS
+from robochat.gestures.sim.simulate import generate_dataset
 
 
 @pytest.fixture(scope="module")

@@ -1,4 +1,4 @@
-"""Terminal cuts (past IV-C): the fast paths of robochat.gestures.cuts against plain references.
+"""Terminal cuts (past IV-C): the fast paths of robochat.gestures.prepare.cuts against plain references.
 
 The references below compute each quantity the direct way (a pass over the points, one
 interpolation per coordinate and instant); the module must give the same results to the bit,
@@ -15,8 +15,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from robochat.gestures import cuts
-from robochat.gestures.cuts import (
+from robochat.gestures.prepare import cuts
+from robochat.gestures.prepare.cuts import (
     CUTS_PER_END,
     MAX_APPROACH,
     MAX_CUT,
@@ -31,7 +31,7 @@ from robochat.gestures.cuts import (
     UNREST_COST,
     count_strokes,
 )
-from robochat.gestures.prepared import MIN_POINTS
+from robochat.gestures.prepare.prepared import MIN_POINTS
 
 # The reference of reaches_outside is the module's own pass over the points.
 ref_reaches_outside = cuts._reaches_outside_points

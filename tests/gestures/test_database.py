@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 
 from robochat.errors import DataFileError
-from robochat.gestures import GESTURES, GestureDatabase, Recognizer, train_database
+from robochat.gestures import GESTURES, GestureDatabase, Recognizer
 from robochat.gestures.database import SCHEMA
+from robochat.gestures.training import train_database
 
 from ._helpers import gesture_observation, move
 

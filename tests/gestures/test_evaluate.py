@@ -11,7 +11,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from robochat.gestures.evaluate import (
+from robochat.gestures.evaluation.evaluate import (
     SUMMARY_KEYS,
     Classifier,
     Guess,
@@ -169,9 +169,9 @@ def test_report_figures(tmp_path: Path) -> None:
 
 
 def test_evaluate_a_trained_database_on_simulated_divers(tmp_path: Path) -> None:
-    from robochat.gestures import train_database
     from robochat.gestures.observation import iter_dataset
-    from robochat.gestures.simulate import generate_dataset
+    from robochat.gestures.sim.simulate import generate_dataset
+    from robochat.gestures.training import train_database
 
     generate_dataset(tmp_path / "train", users=1, samples_per_gesture=2, noise_per_user=0, seed=5)
     generate_dataset(tmp_path / "test", users=1, samples_per_gesture=1, noise_per_user=2, seed=6)

@@ -10,8 +10,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from robochat.gestures import ICPConfig
-from robochat.gestures.icp import MatchBatch, match_batch
-from robochat.gestures.preprocess import prepare
+from robochat.gestures.matching.icp import MatchBatch, match_batch
+from robochat.gestures.prepare.preprocess import prepare
 from robochat.gestures.shapes import GESTURE_PATHS
 from robochat.gestures.variants import VARIANTS, apply_variant, compose_variants, variant
 
@@ -182,9 +182,10 @@ def test_stretch_is_bounded_so_shapes_stay_apart() -> None:
 
 
 def test_compiled_match_gives_the_numpy_results(monkeypatch: pytest.MonkeyPatch) -> None:
-    # robochat.gestures._kernels (numba, optional) and the batched numpy code are two
+    # robochat.gestures.matching._kernels (numba, optional) and the batched numpy code are two
     # implementations of one algorithm: same errors, poses and gaps to rounding.
-    from robochat.gestures import icp, jit, simulate
+    from robochat.gestures.matching import icp, jit
+    from robochat.gestures.sim import simulate
 
     if jit.kernel(wait=True) is None:
         pytest.skip("numba is not installed: only the numpy loop exists")

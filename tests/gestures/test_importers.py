@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from robochat.errors import DataFileError, SourceError
-from robochat.gestures.importers import FREE_MARKER, ORIGIN_MARKER, import_dollar_xml, import_midair_json
+from robochat.gestures.data.importers import FREE_MARKER, ORIGIN_MARKER, import_dollar_xml, import_midair_json
 from robochat.gestures.observation import iter_dataset, read_csv
 
 XML = """\ufeff<?xml version="1.0" encoding="utf-8" standalone="yes"?>

@@ -9,8 +9,9 @@ from collections.abc import Iterator
 import numpy as np
 import pytest
 
-from robochat.gestures import Recognizer, _kernels, icp, jit
-from robochat.gestures.simulate import simulate
+from robochat.gestures import Recognizer
+from robochat.gestures.matching import _kernels, icp, jit
+from robochat.gestures.sim.simulate import simulate
 
 # Generous bounds: they only keep a broken build from hanging the suite, they time nothing.
 BOUND = 120.0

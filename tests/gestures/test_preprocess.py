@@ -7,8 +7,9 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from robochat.gestures import GESTURES, ICPConfig, Observation, Recognizer, default_database, train_database
-from robochat.gestures.preprocess import GestureInputError, prepare, prepare_or_raise, prepare_windows
+from robochat.gestures import GESTURES, ICPConfig, Observation, Recognizer, default_database
+from robochat.gestures.prepare.preprocess import GestureInputError, prepare, prepare_or_raise, prepare_windows
+from robochat.gestures.training import train_database
 
 from ._helpers import gesture_observation, move
 
@@ -172,7 +173,7 @@ def _timed(
 ) -> Observation:
     """An observation from moves (min-jerk, through the given points) and holds, in pixels
     (y up); ``keep`` drops the free card's frames where False (lost by the detector)."""
-    from robochat.gestures.motion import Timeline
+    from robochat.gestures.sim.motion import Timeline
 
     tl = Timeline()
     for kind, pts, seconds in pieces:
@@ -260,7 +261,7 @@ def test_each_stop_and_go_segment_is_one_movement(segments: list[tuple[float, fl
     # at speeds within 30 % of each other, with or without a pause between: one movement per
     # segment, whatever the directions, lengths and pauses. (At 30 fps a stop between two
     # reaches of under about 0.2 s each falls between frames: hypothesis found 2 x 0.16 s.)
-    from robochat.gestures.cuts import STROKE_SPAN, card_speed, count_strokes, moving_speed
+    from robochat.gestures.prepare.cuts import STROKE_SPAN, card_speed, count_strokes, moving_speed
 
     pieces: list[tuple[str, list[tuple[float, float]], float]] = [("hold", [(0.0, 0.0)], 0.2)]
     p = np.zeros(2)
@@ -300,7 +301,7 @@ def test_an_approach_the_card_sweeps_through_is_cut_at_the_low_point() -> None:
     # only slows where the approach turns into the shaft. That low point is a candidate start,
     # since what it drops reaches outside the drawing; the corners inside the drawing, which
     # the card sweeps through in the same way, are never cut.
-    from robochat.gestures.cuts import pause_runs
+    from robochat.gestures.prepare.cuts import pause_runs
 
     shaft = [((0, 0), (200, 0), 0.45, 0.5), ((200, 0), (144, 56), 0.85, 0.35)]
     obs = _swept([((-200, -150), (0, 0), 0.0, 0.55), *shaft])
@@ -323,7 +324,7 @@ def test_stroke_dips_are_the_low_points_between_movements(speeds: list[float], m
     # One low point per boundary between two movements, each under STROKE_LOW x the moving
     # speed and the slowest sample of its fall, in track order: as many as count_strokes
     # counts movements, less the first.
-    from robochat.gestures.cuts import STROKE_HIGH, STROKE_LOW, count_strokes, stroke_dips
+    from robochat.gestures.prepare.cuts import STROKE_HIGH, STROKE_LOW, count_strokes, stroke_dips
 
     v = np.array(speeds)
     dips = stroke_dips(v, moving)

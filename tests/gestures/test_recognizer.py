@@ -19,10 +19,10 @@ from robochat.gestures import (
     Recognition,
     Recognizer,
     default_database,
-    simulate,
-    train_database,
 )
-from robochat.gestures.preprocess import prepare
+from robochat.gestures.prepare.preprocess import prepare
+from robochat.gestures.sim import simulate
+from robochat.gestures.training import train_database
 from robochat.gestures.variants import variant
 
 from ._helpers import gesture_observation, move, polyline_observation

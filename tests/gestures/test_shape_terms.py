@@ -8,9 +8,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from robochat.gestures import GESTURES, GestureDatabase, ICPConfig, train_database
-from robochat.gestures.icp import ALIGNED_WEIGHT, DIRECTION_WEIGHT, match_windows
-from robochat.gestures.preprocess import prepare
+from robochat.gestures import GESTURES, GestureDatabase, ICPConfig
+from robochat.gestures.matching.icp import ALIGNED_WEIGHT, DIRECTION_WEIGHT, match_windows
+from robochat.gestures.prepare.preprocess import prepare
+from robochat.gestures.training import train_database
 
 from ._helpers import gesture_observation, move, polyline_observation
 

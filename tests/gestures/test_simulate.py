@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 from robochat.gestures.observation import iter_dataset
 from robochat.gestures.shapes import GESTURE_PATHS
-from robochat.gestures.simulate import (
+from robochat.gestures.sim.simulate import (
     FRAME,
     NOISE_KINDS,
     SimulatedDiver,

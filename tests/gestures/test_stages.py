@@ -12,9 +12,9 @@ from hypothesis import strategies as st
 
 from robochat.gestures import ICPConfig
 from robochat.gestures.config import ALIGNED_WEIGHT, DIRECTION_WEIGHT, METHOD_DEFAULTS, MatchParams, MethodDefaults
-from robochat.gestures.preprocess import Prepared, PrepareOptions, prepare, prepare_windows
+from robochat.gestures.prepare.preprocess import Prepared, PrepareOptions, prepare, prepare_windows
 from robochat.gestures.shapes import GESTURE_PATHS, canonical_observation
-from robochat.gestures.train_select import collect, pick_medoids, prepare_samples, settle_windows
+from robochat.gestures.training.select import collect, pick_medoids, prepare_samples, settle_windows
 
 from ._helpers import gesture_observation
 

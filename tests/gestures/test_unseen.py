@@ -12,17 +12,10 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from robochat.cli import main
-from robochat.gestures import GestureDatabase, Recognizer, train_database, write_csv
-from robochat.gestures.calibrate import (
-    Scored,
-    apply_thresholds,
-    choose_thresholds,
-    held_out_scores,
-    operating_curve,
-    summarise_scores,
-)
-from robochat.gestures.enrol import enrol, read_enrolment
-from robochat.gestures.families import (
+from robochat.gestures import GestureDatabase, Recognizer, write_csv
+from robochat.gestures.observation import iter_dataset
+from robochat.gestures.prepare.preprocess import Rejected
+from robochat.gestures.sim.families import (
     FAMILIES,
     FAMILY_NOISE,
     TEST_FAMILIES,
@@ -32,9 +25,17 @@ from robochat.gestures.families import (
     family_of,
     family_samples,
 )
-from robochat.gestures.observation import iter_dataset
-from robochat.gestures.preprocess import Rejected
-from robochat.gestures.simulate import GESTURE_PATHS, generate_dataset
+from robochat.gestures.sim.simulate import GESTURE_PATHS, generate_dataset
+from robochat.gestures.training import train_database
+from robochat.gestures.training.calibrate import (
+    Scored,
+    apply_thresholds,
+    choose_thresholds,
+    held_out_scores,
+    operating_curve,
+    summarise_scores,
+)
+from robochat.gestures.training.enrol import enrol, read_enrolment
 
 G = tuple(GESTURE_PATHS)
 
@@ -233,8 +234,8 @@ def test_training_the_default_says_when_the_pen_strokes_are_missing(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     from robochat.errors import SourceError
-    from robochat.gestures import train_default
-    from robochat.gestures.wide import load_pen
+    from robochat.gestures.training import default as train_default
+    from robochat.gestures.training.corpus import load_pen
 
     monkeypatch.setenv("ROBOCHAT_DATASETS", str(tmp_path))
     with pytest.raises(SourceError, match="dollar1-unistroke"):
@@ -251,7 +252,7 @@ def test_training_the_default_refuses_a_scores_cache_without_rival_errors(
     # the model's own ratio test cannot be chosen from it.
     import json
 
-    from robochat.gestures import train_default
+    from robochat.gestures.training import default as train_default
 
     cand = {"gesture": "square", "error": 1e-3, "passes_ratio": True, "evidence": {}}
     row = {"truth": "square", "best": "square", "error": 1e-3, "passed": True, "candidates": [cand]}
@@ -267,7 +268,8 @@ def test_the_shipped_database_says_what_it_was_trained_on() -> None:
     from robochat.gestures import default_database
 
     meta = default_database().meta
-    assert meta["trained_from"] == "robochat.gestures.wide"
+    # the shipped file predates issue 23, when the corpus module was robochat.gestures.wide
+    assert meta["trained_from"] in {"robochat.gestures.training.corpus", "robochat.gestures.wide"}
     assert meta["pen"]["subjects"] == ["s01", "s02", "s03", "s04"] and "Wobbrock" in meta["pen"]["source"]
     calib = meta["calibration"]
     assert calib["cost"] in [p["cost"] for p in calib["curve"]]

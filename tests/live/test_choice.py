@@ -11,7 +11,7 @@ import pytest
 
 from robochat.gestures import Recognition, default_database, default_vocabulary
 from robochat.gestures.observation import Observation
-from robochat.gestures.simulate import SimulatedDiver, simulate
+from robochat.gestures.sim.simulate import SimulatedDiver, simulate
 from robochat.interpreter import Session
 from robochat.language import Composer, parse_program
 from robochat.live.choice import Candidates, GrammarChoice, fits

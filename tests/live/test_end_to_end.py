@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from robochat.cli import main
-from robochat.gestures import train_database
-from robochat.gestures.simulate import simulate
+from robochat.gestures.sim.simulate import simulate
+from robochat.gestures.training import train_database
 from robochat.interpreter import read_trace
 from robochat.language import parse_program
 from robochat.live.camera import watch

@@ -20,9 +20,9 @@ false_accepts, ms_median, per_user, per_gesture``):
   ``handedness``: for datasets with a simulator manifest, the fraction of correct matches
   reporting the drawn handedness; and ``_noise`` for the non-gestures).
 
-The parts: :mod:`robochat.gestures.scoring` (classifiers, records, the summary),
-:mod:`robochat.gestures.protocol` (the $1 paper's user-dependent protocol) and
-:mod:`robochat.gestures.figures` (the paper's Fig. 6-9); this module evaluates a database on a
+The parts: :mod:`robochat.gestures.evaluation.scoring` (classifiers, records, the summary),
+:mod:`robochat.gestures.evaluation.protocol` (the $1 paper's user-dependent protocol) and
+:mod:`robochat.gestures.evaluation.figures` (the paper's Fig. 6-9); this module evaluates a database on a
 dataset folder and gives all their names in one place.
 """
 
@@ -32,9 +32,9 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from robochat.gestures.figures import threshold_sweep, write_report
-from robochat.gestures.protocol import Split, protocol_splits, run_protocol
-from robochat.gestures.scoring import (
+from robochat.gestures.evaluation.figures import threshold_sweep, write_report
+from robochat.gestures.evaluation.protocol import Split, protocol_splits, run_protocol
+from robochat.gestures.evaluation.scoring import (
     SUMMARY_KEYS,
     Classifier,
     Guess,
@@ -92,6 +92,6 @@ def _manifest_handedness(root: Path) -> dict[Path, str]:
     """Drawn handedness per file from a simulated dataset's ``manifest.csv`` (empty if none)."""
     if not (root / "manifest.csv").is_file():
         return {}
-    from robochat.gestures.simulate import read_manifest
+    from robochat.gestures.sim.simulate import read_manifest
 
     return {(root / k).resolve(): v["handedness"] for k, v in read_manifest(root).items() if v.get("handedness")}

@@ -4,12 +4,12 @@ One observation is matched against C candidates at once (every reference in ever
 variant). The matcher is split into its stages:
 
 - :mod:`robochat.gestures.config`: :class:`ICPConfig` and the table of per-method defaults;
-- :mod:`robochat.gestures.general`: the paper's general ICP loop, batched over candidates
+- :mod:`robochat.gestures.matching.general`: the paper's general ICP loop, batched over candidates
   (``method="paper"``, and whatever the fast path does not cover);
-- :mod:`robochat.gestures.fast`: the fast method in batched numpy;
-- ``robochat.gestures._kernels``: the fast method compiled (numba, optional; served by
-  :mod:`robochat.gestures.jit` once compiled);
-- :mod:`robochat.gestures.candidates`: the result (:class:`MatchBatch`) and the pruning rule.
+- :mod:`robochat.gestures.matching.fast`: the fast method in batched numpy;
+- ``robochat.gestures.matching._kernels``: the fast method compiled (numba, optional; served by
+  :mod:`robochat.gestures.matching.jit` once compiled);
+- :mod:`robochat.gestures.matching.candidates`: the result (:class:`MatchBatch`) and the pruning rule.
 
 :func:`match_batch` picks the general loop or the fast path; :func:`match_windows` picks the
 compiled kernel or the numpy code. The score is the symmetric error (IV-E): the mean of the
@@ -23,8 +23,6 @@ import math
 
 import numpy as np
 
-from robochat.gestures import jit
-from robochat.gestures.candidates import MatchBatch, empty_batch, window_cost
 from robochat.gestures.config import (
     ALIGNED_WEIGHT,
     DIRECTION_WEIGHT,
@@ -34,8 +32,10 @@ from robochat.gestures.config import (
     ConfigError,
     ICPConfig,
 )
-from robochat.gestures.fast import match_windows_numpy
-from robochat.gestures.general import match_general
+from robochat.gestures.matching import jit
+from robochat.gestures.matching.candidates import MatchBatch, empty_batch, window_cost
+from robochat.gestures.matching.fast import match_windows_numpy
+from robochat.gestures.matching.general import match_general
 
 __all__ = [
     "ALIGNED_WEIGHT",
@@ -53,8 +53,8 @@ __all__ = [
     "window_cost",
 ]
 
-# Use the compiled kernel (robochat.gestures._kernels, numba) when it is installed and compiled
-# (robochat.gestures.jit: never waited for); the batched numpy code gives the same results to
+# Use the compiled kernel (robochat.gestures.matching._kernels, numba) when it is installed and compiled
+# (robochat.gestures.matching.jit: never waited for); the batched numpy code gives the same results to
 # rounding (tests compare them, benchmarks switch this off).
 USE_COMPILED = True
 
@@ -69,7 +69,7 @@ def match_windows(
 
     Shapes: ``windows`` (W, N, 3), ``refs`` (R, N, 3), ``groups`` (R,) the gesture of each
     reference (each group's best candidate survives pruning). Runs the compiled kernel when
-    it is available and :data:`USE_COMPILED`, else :func:`robochat.gestures.fast.match_windows_numpy`.
+    it is available and :data:`USE_COMPILED`, else :func:`robochat.gestures.matching.fast.match_windows_numpy`.
     """
     # Skip resolving an already resolved config: this runs once per recognition.
     if None in (cfg.max_iterations, cfg.windows, cfg.init, cfg.aligned_weight, cfg.direction_weight, cfg.max_stretch):

@@ -1,31 +1,31 @@
 """Regenerate the shipped default database ``gestures/default_db.json``.
 
-    python -m robochat.gestures.train_default [--out gestures/default_db.json] [--per-gesture K]
+    python -m robochat.gestures.training.default [--out gestures/default_db.json] [--per-gesture K]
                                               [--cost C] [--budget B] [--scores FILE.json]
 
 It reads **real pen strokes**: the $1 unistroke logs (Wobbrock, Wilson & Li, UIST 2007),
 subjects s01-s04, from ``$ROBOCHAT_DATASETS`` or ``../shared/datasets``
 (``dollar1-unistroke/xml_logs``), and stops with an error naming the folder when they are
-absent. The rest is simulated and regenerated here (:mod:`robochat.gestures.wide` lists the
+absent. The rest is simulated and regenerated here (:mod:`robochat.gestures.training.corpus` lists the
 whole training set). Steps, all deterministic:
 
 1. held-out scores: one database per fold (a family of simulated divers, the old simulator's
    divers, a $1 subject), trained on all the other folds, scores the fold's samples
-   (:func:`robochat.gestures.calibrate.held_out_scores`); ``--scores`` caches them;
+   (:func:`robochat.gestures.training.calibrate.held_out_scores`); ``--scores`` caches them;
 2. the final database, trained on everything (``--per-gesture`` references per gesture);
 3. its per-gesture thresholds and its acceptance model (:mod:`robochat.gestures.acceptance`),
    both fitted on the held-out scores at error cost ``--cost``
-   (:data:`robochat.gestures.calibrate.DEFAULT_COST`), and both operating curves recorded in
+   (:data:`robochat.gestures.training.calibrate.DEFAULT_COST`), and both operating curves recorded in
    ``meta["calibration"]`` (``curve``, ``acceptance_curve``); each point of the acceptance
    curve also says what models fitted without a fold do on it (``nested``,
-   :func:`robochat.gestures.calibrate.nested_decisions`);
+   :func:`robochat.gestures.training.calibrate.nested_decisions`);
 4. the acceptance model's own ratio test (``AcceptanceModel.max_ratio``), the one of
    :data:`MODEL_RATIOS` with the best nested objective (``meta["calibration"]["ratio_curve"]``,
    ``model_max_ratio``);
 5. the cuts of the acceptance model lowered within a false-accept budget on those nested rates
-   (``--budget``, :mod:`robochat.gestures.budget`), recorded as ``meta["calibration"]``
+   (``--budget``, :mod:`robochat.gestures.training.budget`), recorded as ``meta["calibration"]``
    ``budget``, ``cut_offsets`` and ``budget_curve`` (the same at every budget of
-   :data:`robochat.gestures.budget.BUDGETS`).
+   :data:`robochat.gestures.training.budget.BUDGETS`).
 
 It takes about seven minutes on one core of the machine in docs/performance.md.
 """
@@ -38,9 +38,11 @@ import sys
 from dataclasses import asdict, replace
 from pathlib import Path
 
+from robochat._resources import shared_file
 from robochat.errors import SourceError
-from robochat.gestures.budget import BUDGET, BUDGETS, budget_point, shifted
-from robochat.gestures.calibrate import (
+from robochat.gestures.database import GestureDatabase
+from robochat.gestures.training.budget import BUDGET, BUDGETS, budget_point, shifted
+from robochat.gestures.training.calibrate import (
     DEFAULT_COST,
     Scored,
     acceptance_curve,
@@ -53,8 +55,7 @@ from robochat.gestures.calibrate import (
     operating_curve,
     ratio_curve,
 )
-from robochat.gestures.database import GestureDatabase
-from robochat.gestures.wide import (
+from robochat.gestures.training.corpus import (
     CLASSIC,
     FAMILY_SETTINGS,
     PEN_TRAIN_SUBJECTS,
@@ -75,7 +76,7 @@ MODEL_RATIOS = (0.5, 0.6, 0.7, 0.8, 1.0)
 
 def _meta() -> dict[str, object]:
     return {
-        "trained_from": "robochat.gestures.wide",
+        "trained_from": "robochat.gestures.training.corpus",
         "simulation": CLASSIC,
         "families": FAMILY_SETTINGS,
         "pen": {
@@ -140,7 +141,7 @@ def build_default(
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", default=str(Path(__file__).resolve().parents[2] / "gestures" / "default_db.json"))
+    ap.add_argument("--out", default=str(shared_file("gestures", "default_db.json")))
     ap.add_argument("--per-gesture", type=int, default=DEFAULT_PER_GESTURE)
     ap.add_argument("--cost", type=float, default=DEFAULT_COST, help="error cost of the operating point")
     ap.add_argument("--budget", type=float, default=BUDGET,

@@ -2,15 +2,15 @@
 
 What the shipped ``gestures/default_db.json`` learns from (issue 11):
 
-- the divers of :mod:`robochat.gestures.simulate` (6 divers, seed 0: the database's old data);
-- the training families of :mod:`robochat.gestures.families` (:data:`TRAIN_FAMILIES`, 2 divers
+- the divers of :mod:`robochat.gestures.sim.simulate` (6 divers, seed 0: the database's old data);
+- the training families of :mod:`robochat.gestures.sim.families` (:data:`TRAIN_FAMILIES`, 2 divers
   each, seed 0); the test families never train or calibrate anything;
 - real pen strokes of the $1 unistroke logs (Wobbrock, Wilson & Li, UIST 2007), subjects
   :data:`PEN_TRAIN_SUBJECTS` only: their ``triangle`` and ``rectangle`` as ``triangle`` and
   ``square``, their 14 other classes as non-gestures. Subjects s05 and s06 (and s07-s11, not
   in this copy) never train or calibrate anything.
 
-Calibration is leave-one-group-out (:func:`robochat.gestures.calibrate.held_out_scores`): one
+Calibration is leave-one-group-out (:func:`robochat.gestures.training.calibrate.held_out_scores`): one
 fold per family, one for the old simulator's divers, one per $1 subject. Each fold is scored
 by a database trained on all the others, and the thresholds are chosen on those scores.
 """
@@ -25,8 +25,8 @@ from pathlib import Path
 
 from robochat.errors import SourceError
 from robochat.gestures.database import GestureDatabase
-from robochat.gestures.families import TRAIN_FAMILIES, family_of, family_samples
 from robochat.gestures.observation import Sample, iter_dataset
+from robochat.gestures.sim.families import TRAIN_FAMILIES, family_of, family_samples
 
 __all__ = [
     "GESTURE_ORDER",
@@ -75,9 +75,10 @@ def dollar_logs(datasets: Path | None = None) -> Path:
 
     if datasets is None:
         env = os.environ.get("ROBOCHAT_DATASETS")
-        checkout = Path(__file__).resolve().parents[2]
-        # ../shared/datasets of the checkout, or of the main checkout for a worktree in wt/.
-        near = [checkout.parent / "shared" / "datasets", checkout.parent.parent / "shared" / "datasets"]
+        # Otherwise the nearest shared/datasets beside the checkout or one of its parents,
+        # whatever the layout of the checkout (a clone, a worktree, an unpacked sdist).
+        checkout = Path(__file__).resolve().parents[3]
+        near = [d / "shared" / "datasets" for d in checkout.parents]
         datasets = Path(env) if env else next((p for p in near if p.is_dir()), near[0])
     logs = datasets / "dollar1-unistroke" / "xml_logs"
     if not logs.is_dir():
@@ -91,7 +92,7 @@ def dollar_logs(datasets: Path | None = None) -> Path:
 def load_pen(subjects: Sequence[str], datasets: Path | None = None) -> list[Sample]:
     """The $1 samples of ``subjects`` (``s01`` ...; each subject's speeds as users ``s01-fast`` ...),
     ``triangle`` and ``rectangle`` renamed to the vocabulary, the other classes as ``_<name>``."""
-    from robochat.gestures.importers import import_dollar_xml
+    from robochat.gestures.data.importers import import_dollar_xml
 
     logs = dollar_logs(datasets)
     out: list[Sample] = []
@@ -109,7 +110,7 @@ def load_pen(subjects: Sequence[str], datasets: Path | None = None) -> list[Samp
 
 def sim_training_samples() -> list[Sample]:
     """The simulated training divers: the old simulator's six and the training families."""
-    from robochat.gestures.simulate import generate_dataset
+    from robochat.gestures.sim.simulate import generate_dataset
 
     with tempfile.TemporaryDirectory(prefix="robochat-sim-") as tmp:
         generate_dataset(tmp, **CLASSIC)
@@ -127,7 +128,7 @@ def train_wide(
 ) -> Callable[[Sequence[Sample]], GestureDatabase]:
     """A trainer for :func:`held_out_scores`: the pen non-gestures are left out of training
     (they only calibrate, which the held-out scores do), everything else trains."""
-    from robochat.gestures.train import train_database
+    from robochat.gestures.training.train import train_database
 
     def train(samples: Sequence[Sample]) -> GestureDatabase:
         use = [s for s in samples if not (is_pen(s) and not s.is_gesture)]

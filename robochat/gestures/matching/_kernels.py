@@ -1,7 +1,7 @@
 """The fast method compiled (optional: needs numba, ``pip install robochat[fast]``).
 
 At 32 points per cloud and about a dozen surviving candidates, the batched numpy code of
-:func:`robochat.gestures.fast.match_windows_numpy` spends its time in numpy's per-call overhead, not
+:func:`robochat.gestures.matching.fast.match_windows_numpy` spends its time in numpy's per-call overhead, not
 in arithmetic. :func:`match` runs the same steps in one compiled call: the initial pose of
 every window x reference (the i <-> i similarity), pruning, and per surviving candidate the
 similarity iterations (IV-B correspondences with the temporal penalty, Procrustes with scale,
@@ -34,7 +34,7 @@ _lock = threading.Lock()
 
 
 def match() -> Callable[..., tuple[np.ndarray, ...]] | None:
-    """The compiled fast match (:func:`robochat.gestures.icp.match_windows` in one call), or
+    """The compiled fast match (:func:`robochat.gestures.matching.icp.match_windows` in one call), or
     None without numba, or when it fails to compile here: the numpy code is the fallback, so
     a broken JIT never breaks recognition. The first call compiles (or loads the cache)."""
     global _compiled, _checked
@@ -167,7 +167,7 @@ if njit is not None:
         params: MatchParams,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The similarity iterations, the bounded affine steps and the IV-E errors of each
-        candidate c (rows of the arrays): as robochat.gestures.fast._refine_numpy and iv_e."""
+        candidate c (rows of the arrays): as robochat.gestures.matching.fast._refine_numpy and iv_e."""
         penalty, threshold, iterations = params.penalty, params.threshold, params.iterations
         max_rot, lo_s, hi_s = params.max_rot, params.lo_s, params.hi_s
         stretch, steps = params.stretch, params.steps

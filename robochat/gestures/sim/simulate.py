@@ -30,11 +30,11 @@ from pathlib import Path
 
 import numpy as np
 
-from robochat.gestures.divers import FRAME, Drawing, SimulatedDiver
 from robochat.gestures.geometry import rotate
-from robochat.gestures.motion import bbox_centre, bowed, place, render
 from robochat.gestures.observation import Observation, write_csv
 from robochat.gestures.shapes import GESTURE_PATHS, NO_MIRROR
+from robochat.gestures.sim.divers import FRAME, Drawing, SimulatedDiver
+from robochat.gestures.sim.motion import bbox_centre, bowed, place, render
 
 __all__ = [
     "FRAME",

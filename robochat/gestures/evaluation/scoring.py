@@ -3,7 +3,7 @@
 Every recogniser is seen through one small interface, a *classifier* ``Observation -> Guess``,
 so RoboChat's ICP recogniser, the clean-room $1 and dollarpy ($P) are measured by the same code.
 :func:`summarise` turns the tested samples (:class:`Record`) into a :class:`Summary`, whose
-numbers :mod:`robochat.gestures.evaluate` describes.
+numbers :mod:`robochat.gestures.evaluation.evaluate` describes.
 """
 
 from __future__ import annotations
@@ -188,7 +188,8 @@ def icp_trainer(config: Any = None, variants: Sequence[str] | None = None) -> Tr
     ``variants``: the candidate variants (default all eight)."""
 
     def train(samples: Sequence[Sample], per_gesture: int) -> Classifier:
-        from robochat.gestures import VARIANTS, Recognizer, train_database
+        from robochat.gestures import VARIANTS, Recognizer
+        from robochat.gestures.training import train_database
 
         db = train_database(
             [s for s in samples if s.is_gesture],

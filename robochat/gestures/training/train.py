@@ -2,20 +2,20 @@
 
 :func:`train_database` runs named phases, each a function with its own docstring:
 
-1. prepare (:func:`~robochat.gestures.train_select.prepare_samples`): every sample
+1. prepare (:func:`~robochat.gestures.training.select.prepare_samples`): every sample
    pre-processed, lines let in when the vocabulary draws them;
-2. medoids (:func:`~robochat.gestures.train_select.pick_medoids`): per gesture, the reference
+2. medoids (:func:`~robochat.gestures.training.select.pick_medoids`): per gesture, the reference
    is the medoid of its training samples, the sample with the smallest mean symmetric error
    against the others (IV-F); with ``per_gesture=K`` the K medoids of a k-medoids clustering,
    so that a gesture drawn in several styles keeps one reference per style;
-3. windows (:func:`~robochat.gestures.train_select.settle_windows`): trimming windows kept
+3. windows (:func:`~robochat.gestures.training.select.settle_windows`): trimming windows kept
    only when the data needs them;
-4. orientation (:func:`~robochat.gestures.train_variants.merged_by_rotation`): the image
+4. orientation (:func:`~robochat.gestures.training.variants.merged_by_rotation`): the image
    frame instead when rotation invariance merges two gestures;
-5. variants (:func:`~robochat.gestures.train_variants.seen_variants`,
-   :func:`~robochat.gestures.train_variants.cross_check_variants`): the variants the samples show, less
+5. variants (:func:`~robochat.gestures.training.variants.seen_variants`,
+   :func:`~robochat.gestures.training.variants.cross_check_variants`): the variants the samples show, less
    those that make one gesture look like another;
-6. handedness (:func:`~robochat.gestures.train_variants.handedness`);
+6. handedness (:func:`~robochat.gestures.training.variants.handedness`);
 7. calibration (:func:`calibrate`): the acceptance thresholds and the ratio test.
 
 Every decision is recorded in the database.
@@ -34,12 +34,12 @@ from robochat.errors import InputError
 from robochat.gestures.config import ORIENTED_VARIANTS, ICPConfig
 from robochat.gestures.database import Decision, GestureDatabase, Reference
 from robochat.gestures.observation import Observation, Sample
-from robochat.gestures.pairwise import error_matrix, error_tensor, k_medoids, mirror_distance
-from robochat.gestures.preprocess import Prepared
+from robochat.gestures.prepare.preprocess import Prepared
 from robochat.gestures.recognizer import Recognizer
 from robochat.gestures.shapes import GESTURE_PATHS, canonical_observation
-from robochat.gestures.train_select import Templates, collect, pick_medoids, prepare_samples, settle_windows
-from robochat.gestures.train_variants import (
+from robochat.gestures.training.pairwise import error_matrix, error_tensor, k_medoids, mirror_distance
+from robochat.gestures.training.select import Templates, collect, pick_medoids, prepare_samples, settle_windows
+from robochat.gestures.training.variants import (
     cross_check_variants,
     handedness,
     make_references,

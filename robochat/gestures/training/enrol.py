@@ -33,7 +33,7 @@ from robochat.errors import InputError, SourceError
 from robochat.gestures.acceptance import AcceptanceModel, GestureModel
 from robochat.gestures.database import GestureDatabase, Reference
 from robochat.gestures.observation import Observation, read_csv
-from robochat.gestures.preprocess import Prepared, Rejected
+from robochat.gestures.prepare.preprocess import Prepared, Rejected
 from robochat.gestures.recognizer import Recognizer
 
 __all__ = ["MAX_RAISE", "EnrolSample", "enrol", "read_enrolment"]
@@ -82,8 +82,8 @@ def _best_window(rec: Recognizer, obs: Observation, source: str) -> tuple[Prepar
 def _frame(p: Prepared, gesture: str, db: GestureDatabase) -> tuple[float, bool]:
     """The new reference's frame in the gesture's canonical frame, as training computes it."""
     from robochat.gestures.shapes import GESTURE_PATHS
-    from robochat.gestures.train_select import template
-    from robochat.gestures.train_variants import reference_frame
+    from robochat.gestures.training.select import template
+    from robochat.gestures.training.variants import reference_frame
 
     return reference_frame(p, template(gesture, GESTURE_PATHS, db.config), db.config)
 

@@ -1,5 +1,5 @@
 """Simulated divers' traits (:class:`SimulatedDiver`) and one simulated sample with its ground
-truth (:class:`Drawing`); :mod:`robochat.gestures.simulate` draws them.
+truth (:class:`Drawing`); :mod:`robochat.gestures.sim.simulate` draws them.
 """
 
 from __future__ import annotations

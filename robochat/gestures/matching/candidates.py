@@ -1,6 +1,6 @@
 """What a match of one observation against C candidates returns, and the pruning rule.
 
-Shared by the three matchers (:mod:`robochat.gestures.general`, :mod:`robochat.gestures.fast`
+Shared by the three matchers (:mod:`robochat.gestures.matching.general`, :mod:`robochat.gestures.matching.fast`
 and the compiled ``_kernels``) and by the recognizer, which reads a :class:`MatchBatch`
 whichever matcher made it.
 """

@@ -24,10 +24,10 @@ import numpy as np
 from robochat.gestures.config import ICPConfig
 from robochat.gestures.database import Decision, Reference
 from robochat.gestures.geometry import rotation
-from robochat.gestures.icp import match_batch
-from robochat.gestures.pairwise import error_matrix, error_tensor, mirror_distance
-from robochat.gestures.preprocess import Prepared
-from robochat.gestures.train_select import Selection, Templates, TrainingSet, template
+from robochat.gestures.matching.icp import match_batch
+from robochat.gestures.prepare.preprocess import Prepared
+from robochat.gestures.training.pairwise import error_matrix, error_tensor, mirror_distance
+from robochat.gestures.training.select import Selection, Templates, TrainingSet, template
 from robochat.gestures.variants import VARIANTS, apply_variant, compose_variants, variant
 
 __all__ = [

@@ -1,6 +1,6 @@
 """The fast method in batched numpy: W windows of one observation against R references.
 
-Equal point counts, no padding, no in-loop trimming (:func:`robochat.gestures.icp.match_windows`
+Equal point counts, no padding, no in-loop trimming (:func:`robochat.gestures.matching.icp.match_windows`
 sends those cases here, or to the compiled ``_kernels`` when numba is installed; both give
 the same results to rounding). Same steps as the general loop (IV-B correspondences with the
 temporal penalty, closed form pose, IV-E symmetric error), written for speed: at 32 points per
@@ -15,8 +15,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from robochat.gestures.candidates import MatchBatch, survivors
 from robochat.gestures.config import MatchParams
+from robochat.gestures.matching.candidates import MatchBatch, survivors
 
 __all__ = ["match_windows_numpy"]
 
@@ -93,7 +93,7 @@ def _refine_numpy(
     avg: np.ndarray,
 ) -> tuple[np.ndarray, ...]:
     """The fast method's refinement, batched numpy over the C surviving candidates (the
-    same as robochat.gestures._kernels when numba is installed): ``iterations`` similarity
+    same as robochat.gestures.matching._kernels when numba is installed): ``iterations`` similarity
     steps (IV-B correspondences with the temporal penalty; Procrustes with scale, clamped),
     then the bounded affine steps. Returns the final points (C, N) complex, the similarity
     (c, s, tx, ty), and the affine map (C, 2, 2), (C, 2) applied on top of it."""

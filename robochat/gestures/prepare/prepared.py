@@ -1,8 +1,8 @@
 """What pre-processing takes and gives: :class:`PrepareOptions`, :class:`Prepared`, :class:`Rejected`.
 
 Kept apart from the pre-processing steps so that the configuration
-(:mod:`robochat.gestures.config`) and every step (:mod:`robochat.gestures.normalise`,
-:mod:`robochat.gestures.cuts`) can share them without importing each other.
+(:mod:`robochat.gestures.config`) and every step (:mod:`robochat.gestures.prepare.normalise`,
+:mod:`robochat.gestures.prepare.cuts`) can share them without importing each other.
 """
 
 from __future__ import annotations
@@ -39,7 +39,7 @@ class GestureInputError(InputError):
 
 @dataclass(frozen=True)
 class PrepareOptions:
-    """How :func:`robochat.gestures.preprocess.prepare` normalises an observation (IV-A).
+    """How :func:`robochat.gestures.prepare.preprocess.prepare` normalises an observation (IV-A).
 
     ``points``: resample to this many points (None keeps the observed points, the paper's way).
     ``time_mode``: "time" keeps real time, "arclength" uses the arc-length fraction

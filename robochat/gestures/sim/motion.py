@@ -13,8 +13,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from robochat.gestures.divers import SimulatedDiver
 from robochat.gestures.observation import Observation
+from robochat.gestures.sim.divers import SimulatedDiver
 
 __all__ = ["Timeline", "along", "bbox_centre", "bowed", "place", "render"]
 

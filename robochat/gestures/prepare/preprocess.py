@@ -20,10 +20,10 @@ from typing import TypedDict, Unpack
 
 import numpy as np
 
-from robochat.gestures.cuts import MAX_CUT, count_strokes, terminal_cuts
-from robochat.gestures.normalise import normalise, normalise_windows, resample
 from robochat.gestures.observation import Observation
-from robochat.gestures.prepared import (
+from robochat.gestures.prepare.cuts import MAX_CUT, count_strokes, terminal_cuts
+from robochat.gestures.prepare.normalise import normalise, normalise_windows, resample
+from robochat.gestures.prepare.prepared import (
     MIN_ASPECT,
     MIN_POINTS,
     AspectMode,
@@ -172,7 +172,7 @@ def prepare_windows(
     takes it away after the last; the paper asks divers to pause at vertices. The first and
     last pauses are therefore candidate start and end points: besides the whole drawing, the
     windows that drop the movement before the first pause and/or after the last one
-    (:func:`robochat.gestures.cuts.terminal_cuts`). Which window is the gesture is decided by
+    (:func:`robochat.gestures.prepare.cuts.terminal_cuts`). Which window is the gesture is decided by
     matching (the smallest symmetric error). The first window is always the whole
     observation, as :func:`prepare` makes it. ``options`` and keywords as for :func:`prepare`.
     """

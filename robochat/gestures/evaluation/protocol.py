@@ -18,8 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from robochat.gestures.observation import Sample
-from robochat.gestures.scoring import (
+from robochat.gestures.evaluation.scoring import (
     Progress,
     Record,
     Summary,
@@ -29,6 +28,7 @@ from robochat.gestures.scoring import (
     load_samples,
     summarise,
 )
+from robochat.gestures.observation import Sample
 
 __all__ = ["Split", "protocol_splits", "run_protocol"]
 

@@ -1,6 +1,6 @@
 """Which fast-method kernel serves a recognition: the compiled one when it is ready, numpy until then.
 
-With numba installed, the compiled kernel (:mod:`robochat.gestures._kernels`) is several times
+With numba installed, the compiled kernel (:mod:`robochat.gestures.matching._kernels`) is several times
 faster than the batched numpy code, but its first use in a fresh install compiles for 10-20 s
 (later processes load numba's cache in a fraction of a second). Recognition must never wait
 for that: a diver drawing a gesture in front of a live camera would see the robot freeze. So
@@ -40,7 +40,7 @@ NOTICE_AFTER = 3.0
 
 def _build() -> Kernel | None:
     """Compile (or load) the kernel; None without numba or when it cannot compile here."""
-    from robochat.gestures import _kernels
+    from robochat.gestures.matching import _kernels
 
     return _kernels.match()
 

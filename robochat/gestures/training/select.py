@@ -15,12 +15,12 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from robochat.gestures.candidates import window_cost
 from robochat.gestures.config import ALIGNED_WEIGHT, DIRECTION_WEIGHT, ICPConfig
+from robochat.gestures.matching.candidates import window_cost
 from robochat.gestures.observation import Observation, Sample
-from robochat.gestures.pairwise import error_matrix, k_medoids
-from robochat.gestures.preprocess import Prepared, Rejected, prepare, prepare_windows
+from robochat.gestures.prepare.preprocess import Prepared, Rejected, prepare, prepare_windows
 from robochat.gestures.shapes import canonical_observation
+from robochat.gestures.training.pairwise import error_matrix, k_medoids
 
 __all__ = [
     "MAX_TRAINING_SAMPLES",

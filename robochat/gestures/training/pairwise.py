@@ -1,7 +1,7 @@
 """Measuring tools of training: errors between many clouds at once, k-medoids, mirror distance.
 
 Each batches one observation against every reference (in every variant) into one ICP run
-(:func:`robochat.gestures.icp.match_batch`), so that the O(n^2) comparisons of training cost
+(:func:`robochat.gestures.matching.icp.match_batch`), so that the O(n^2) comparisons of training cost
 n runs, not n^2.
 """
 
@@ -12,7 +12,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from robochat.gestures.config import ICPConfig
-from robochat.gestures.icp import match_batch
+from robochat.gestures.matching.icp import match_batch
 from robochat.gestures.variants import stack_variants
 
 __all__ = ["error_matrix", "error_tensor", "k_medoids", "mirror_distance"]

@@ -1,4 +1,4 @@
-"""Families of simulated divers, independent of :mod:`robochat.gestures.simulate`.
+"""Families of simulated divers, independent of :mod:`robochat.gestures.sim.simulate`.
 
 A database trained on one simulator learns that simulator's habits. To train and calibrate
 for divers nobody trained on, this module draws the six gestures with a different motion
@@ -306,7 +306,7 @@ def draw_family_gesture(
 
     ``rotation_deg`` (counter-clockwise as displayed) fixes the orientation instead of a random
     one: the issue's path turned by it, after the mirror image of a right-handed half arrow
-    (which then points the other way, as in :mod:`robochat.gestures.simulate`)."""
+    (which then points the other way, as in :mod:`robochat.gestures.sim.simulate`)."""
     v = np.asarray(GESTURE_PATHS[gesture], dtype=float).copy()
     if bias is not None:
         v = v + bias

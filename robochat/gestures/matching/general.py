@@ -29,8 +29,8 @@ import math
 
 import numpy as np
 
-from robochat.gestures.candidates import MatchBatch, survivors
 from robochat.gestures.config import ICPConfig
+from robochat.gestures.matching.candidates import MatchBatch, survivors
 
 __all__ = ["match_general"]
 
@@ -115,7 +115,7 @@ def match_general(
 ) -> MatchBatch:
     """The general loop on W windows ``obs`` (W, N, 3) against C candidates ``refs`` (C, M, 3),
     ``obs_of`` (C,) the window of each candidate; ``cfg`` resolved, shapes checked and
-    non-empty (see :func:`robochat.gestures.icp.match_batch`)."""
+    non-empty (see :func:`robochat.gestures.matching.icp.match_batch`)."""
     n = obs.shape[1]
     c_all, m = len(refs), refs.shape[1]
     rxy = refs[:, :, :2]

@@ -1,4 +1,4 @@
-"""Figures like the paper's Fig. 6-9 from an evaluation :class:`~robochat.gestures.scoring.Summary`."""
+"""Figures like the paper's Fig. 6-9 from an evaluation :class:`~robochat.gestures.evaluation.scoring.Summary`."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from robochat.gestures.scoring import Record, Summary
+from robochat.gestures.evaluation.scoring import Record, Summary
 
 __all__ = ["threshold_sweep", "write_report"]
 

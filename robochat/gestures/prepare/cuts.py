@@ -3,7 +3,7 @@
 A diver brings the card into view (often from the frame edge) before the first vertex and
 takes it away after the last; the paper asks divers to pause at vertices. The first and last
 pauses are therefore candidate start and end points, found from the card's speed over time
-(:func:`terminal_cuts`); :func:`robochat.gestures.preprocess.prepare_windows` turns them into
+(:func:`terminal_cuts`); :func:`robochat.gestures.prepare.preprocess.prepare_windows` turns them into
 windows, and matching decides which window is the gesture. Not every diver pauses: a hand
 that sweeps into the first vertex still slows there, so where one movement ends and the next
 begins (:func:`stroke_dips`) is a candidate too, for an approach from outside the drawing.
@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from robochat.gestures.prepared import MIN_POINTS
+from robochat.gestures.prepare.prepared import MIN_POINTS
 
 __all__ = [
     "CUTS_PER_END",

@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from robochat.gestures.prepared import MIN_POINTS, Prepared, PrepareOptions, Rejected
+from robochat.gestures.prepare.prepared import MIN_POINTS, Prepared, PrepareOptions, Rejected
 
 __all__ = ["normalise", "normalise_windows", "principal_axis", "resample"]
 
