@@ -11,7 +11,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mav
 
 from robochat.backends.frame import DEPTH_ONLY
 
-__all__ = ["DEPTH_ONLY", "MODES", "SimConfig", "State", "interp"]
+__all__ = ["DEPTH_ONLY", "MODES", "SimConfig", "State", "default_params", "interp"]
 
 MODES = {0: "STABILIZE", 1: "ACRO", 2: "ALT_HOLD", 3: "AUTO", 4: "GUIDED", 7: "CIRCLE", 9: "SURFACE",
          16: "POSHOLD", 19: "MANUAL", 21: "SURFTRAK"}  # fmt: skip
@@ -26,6 +26,7 @@ SWAY = 0.566 / 0.599  # y = 600 gives 0.566 m/s
 YAW = ((0, 0.0), (100, 0.0), (200, 8.2), (400, 24.9), (600, 41.4), (800, 57.4), (1000, 71.9))
 CLIMB = ((0, 0.0), (100, 0.0), (250, 0.34), (500, 0.90))  # |z - 500| above the dead band
 DIVE = ((0, 0.0), (100, 0.0), (250, 0.37), (500, 0.98))
+EKF_UNINITIALISED, EKF_ALIGNED, EKF_WITH_POSITION = 0x400, 0xA7, 0x33F
 DEFAULT_RATES = {"ATTITUDE": 10.0, "VFR_HUD": 10.0, "GLOBAL_POSITION_INT": 3.0, "SYSTEM_TIME": 3.0,
                  "SYS_STATUS": 2.0, "HEARTBEAT": 1.0, "LOCAL_POSITION_NED": 3.0}  # fmt: skip
 
@@ -57,9 +58,23 @@ class SimConfig:
     fs_gcs_enable: int = 2  # 2 disarm, 3 ALT_HOLD, 0 off
     fs_gcs_timeout: float = 5.0
     stuck: bool = False  # thrusters do nothing (an action that can never converge)
+    # A cold boot (ref "Readiness before arming: the heading"): EKF_STATUS_REPORT flags 0x400
+    # (not initialised) and ATTITUDE.yaw 0.0 until the yaw alignment at ``align_after``, then
+    # 0xA7 (bit 0, EKF_ATTITUDE: the heading is valid), 0x33F once there is a position estimate.
+    align_after: float = 5.3
+    lost_acks: tuple[int, ...] = ()  # commands obeyed whose COMMAND_ACK is lost (a lossy tether)
+    unanswered: tuple[int, ...] = ()  # commands neither obeyed nor ACKed (an autopilot without them)
     yaw: float = 30.0  # compass heading at boot, deg
     depth: float = 0.0
     dt: float = 0.01
+
+
+def default_params(cfg: SimConfig) -> dict[str, float]:
+    """The vehicle's parameters at boot (ref "Failsafes": the firmware's defaults); PARAM_SET
+    changes them at run time and the failsafes read them from here."""
+    return {"FS_PILOT_INPUT": float(cfg.fs_pilot_input), "FS_PILOT_TIMEOUT": cfg.fs_pilot_timeout,
+            "FS_GCS_ENABLE": float(cfg.fs_gcs_enable), "FS_GCS_TIMEOUT": cfg.fs_gcs_timeout,
+            "JS_GAIN_DEFAULT": 0.5, "FS_EKF_THRESH": 0.8}  # fmt: skip
 
 
 @dataclass

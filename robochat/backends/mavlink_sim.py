@@ -23,9 +23,18 @@ convention below is the real firmware's, as recorded in ``../shared/reference/ar
   the depth target, at most 1.1 m from the depth at that moment; z outside 400..600 climbs or
   descends at the measured rates; SURFACE rises and switches itself to ALT_HOLD at the top
   (ref "Depth");
-* failsafes: FS_PILOT_INPUT 2 disarms ("Lost manual control") 3 s after the last MANUAL_CONTROL,
-  FS_GCS 2 disarms 5 s after the last heartbeat or MANUAL_CONTROL from system 255, once heard
+* failsafes read from the vehicle's parameters (PARAM_REQUEST_READ / PARAM_SET answered with
+  PARAM_VALUE, changes take effect at once): FS_PILOT_INPUT 2 disarms ("Lost manual control")
+  FS_PILOT_TIMEOUT (3 s) after the last MANUAL_CONTROL, 1 goes neutral; FS_GCS_ENABLE 2 disarms
+  FS_GCS_TIMEOUT (5 s) after the last heartbeat or MANUAL_CONTROL from system 255, once heard
   (ref "Failsafes");
+* a cold boot: EKF_STATUS_REPORT (only when asked for) says 0x400 until the yaw alignment at
+  ``align_after`` (5.3 s), then 0xA7 (bit 0, EKF_ATTITUDE); ATTITUDE.yaw reads 0.0 until then
+  (ref "Readiness before arming: the heading");
+* faults for the tests: ``cut_link()`` (the tether: nothing in or out, the vehicle runs on),
+  ``mute()`` (one way: it obeys, nothing it sends arrives), ``freeze()`` (the vehicle's
+  process stopped, as SIGSTOP: no time passes, nothing is read or sent until ``thaw()``),
+  ``lost_acks`` (obeyed, the ACK lost) and ``unanswered`` commands (neither);
 * telemetry at the firmware's default rates (ATTITUDE 10, VFR_HUD 10, GLOBAL_POSITION_INT 3,
   SYSTEM_TIME 3, SYS_STATUS 2, HEARTBEAT 1 Hz; LOCAL_POSITION_NED only with a position
   estimate), changed by MAV_CMD_SET_MESSAGE_INTERVAL (ref "Telemetry");
@@ -58,6 +67,9 @@ from robochat.backends._sim_model import (
     DEFAULT_RATES,
     DEPTH_ONLY,
     DIVE,
+    EKF_ALIGNED,
+    EKF_UNINITIALISED,
+    EKF_WITH_POSITION,
     FORCE_DISARM,
     MANUAL,
     MODES,
@@ -69,6 +81,7 @@ from robochat.backends._sim_model import (
     YAW,
     SimConfig,
     State,
+    default_params,
     interp,
 )  # fmt: skip
 
@@ -87,6 +100,11 @@ class VehicleSimulator:
         self.s.armed = self.config.armed
         self.lock = threading.RLock()
         self.link_up = True
+        self.frozen = False
+        self.muted = False
+        self.params = default_params(self.config)
+        self.lost_acks = set(self.config.lost_acks)  # changeable while running, as the faults are
+        self.unanswered = set(self.config.unanswered)
         self.received: dict[str, int] = {}
         self.manual: list[tuple[float, int, int, int, int, int]] = []  # (t, sysid, x, y, z, r)
         self.rates = {getattr(mav, f"MAVLINK_MSG_ID_{k}"): 1.0 / v for k, v in DEFAULT_RATES.items()}
@@ -149,6 +167,21 @@ class VehicleSimulator:
     def restore_link(self) -> None:
         self.link_up = True
 
+    def mute(self) -> None:
+        """A one-way tether fault: the vehicle hears and obeys, but nothing it sends arrives."""
+        self.muted = True
+
+    def unmute(self) -> None:
+        self.muted = False
+
+    def freeze(self) -> None:
+        """The vehicle's process is stopped (SIGSTOP): no time passes, nothing is read or sent;
+        what the backend sends meanwhile waits in the socket until :meth:`thaw`."""
+        self.frozen = True
+
+    def thaw(self) -> None:
+        self.frozen = False
+
     def events(self) -> list[tuple[float, str]]:
         with self.lock:
             return list(self.s.log)
@@ -171,6 +204,10 @@ class VehicleSimulator:
         cfg = self.config
         wall0 = time.monotonic()
         while self._running:
+            if self.frozen:
+                time.sleep(0.005)
+                wall0 = time.monotonic() - self.s.t / cfg.speedup  # no vehicle time passes
+                continue
             target_t = (time.monotonic() - wall0) * cfg.speedup
             with self.lock:
                 steps = 0
@@ -225,7 +262,7 @@ class VehicleSimulator:
                 self._handle(m)
 
     def _send(self, msg: Any) -> None:
-        if not self.link_up:
+        if not self.link_up or self.muted:
             return
         buf = msg.pack(self._enc)
         for sock, _ in list(self._clients):
@@ -258,17 +295,36 @@ class VehicleSimulator:
                 s.sticks = (m.x, m.y, m.z, m.r)
                 s.last_mc = s.last_gcs = s.t
         elif kind == "COMMAND_LONG" and m.target_system == 1 and m.target_component in (0, 1):
+            if m.command in self.unanswered:
+                return
             result = self._command(m)
+            if m.command in self.lost_acks:
+                return
             self._send(self._enc.command_ack_encode(m.command, result, 0, 0, src, m.get_srcComponent()))
             if m.command in (mav.MAV_CMD_DO_DIGICAM_CONTROL, mav.MAV_CMD_IMAGE_START_CAPTURE) and result == 0:
                 self._photo()
         elif kind == "SET_MODE" and m.target_system == 1:
             if m.custom_mode in MODES and self._mode_allowed(m.custom_mode):
                 self._set_mode(m.custom_mode)
+        elif kind in ("PARAM_REQUEST_READ", "PARAM_SET") and m.target_system == 1:
+            self._param(m, kind == "PARAM_SET")
         elif kind == "SET_POSITION_TARGET_GLOBAL_INT" and m.target_system == 1:
             if s.mode == ALT_HOLD and m.type_mask == DEPTH_ONLY:
                 # One message moves the target at most about 1.1 m (ref "Depth").
                 s.target = max(0.0, min(s.d + 1.1, max(s.d - 1.1, -m.alt)))
+
+    def _param(self, m: Any, setting: bool) -> None:
+        name = m.param_id if isinstance(m.param_id, str) else bytes(m.param_id).decode(errors="replace")
+        name = name.rstrip("\x00")
+        names = list(self.params)
+        if not setting and m.param_index >= 0:
+            name = names[m.param_index] if m.param_index < len(names) else ""
+        if name not in self.params:
+            return  # ArduPilot does not answer an unknown parameter
+        if setting:
+            self.params[name] = float(m.param_value)
+        self._send(self._enc.param_value_encode(name.encode(), self.params[name], mav.MAV_PARAM_TYPE_REAL32,
+                                                len(names), names.index(name)))  # fmt: skip
 
     def _mode_allowed(self, mode: int) -> bool:
         if mode in self.config.refuse_modes or mode == 3:  # AUTO: no mission
@@ -385,17 +441,19 @@ class VehicleSimulator:
         return 0.0
 
     def _failsafes(self) -> None:
-        s, cfg = self.s, self.config
+        s, p = self.s, self.params
         quiet = s.t - max(s.last_mc, s.armed_at)
-        if cfg.fs_pilot_input and quiet > cfg.fs_pilot_timeout:
-            if cfg.fs_pilot_input == 2:
+        pilot = int(p["FS_PILOT_INPUT"])
+        if pilot and quiet > p["FS_PILOT_TIMEOUT"]:
+            if pilot == 2:
                 self._disarm("Lost manual control")
                 return
             s.sticks = (0, 0, 500, 0)
-        if cfg.fs_gcs_enable and s.last_gcs > -math.inf and s.t - s.last_gcs > cfg.fs_gcs_timeout:
+        gcs = int(p["FS_GCS_ENABLE"])
+        if gcs and s.last_gcs > -math.inf and s.t - s.last_gcs > p["FS_GCS_TIMEOUT"]:
             s.last_gcs = -math.inf  # acts once
             self._say("MYGCS: 255, heartbeat lost", mav.MAV_SEVERITY_CRITICAL)
-            if cfg.fs_gcs_enable == 2:
+            if gcs == 2:
                 self._disarm("Disarming motors")
             else:
                 self._set_mode(ALT_HOLD)
@@ -416,10 +474,17 @@ class VehicleSimulator:
             self._due[msgid] = max(s.t, self._due.get(msgid, 0.0) + period)
             self._message(msgid)
 
+    @property
+    def aligned(self) -> bool:
+        """Whether the EKF has aligned its yaw (the heading it reports is the vehicle's)."""
+        return self.s.t >= self.config.align_after
+
     def _message(self, msgid: int) -> None:
         s, e = self.s, self._enc
         ms = int(s.t * 1000)
-        yaw_rad = math.atan2(math.sin(math.radians(s.yaw)), math.cos(math.radians(s.yaw)))  # (-pi, pi]
+        # Until the yaw alignment the EKF reports a heading of 0.0 whatever the vehicle's is.
+        yaw = s.yaw if self.aligned else 0.0
+        yaw_rad = math.atan2(math.sin(math.radians(yaw)), math.cos(math.radians(yaw)))  # (-pi, pi]
         c, sn = math.cos(math.radians(s.yaw)), math.sin(math.radians(s.yaw))
         vn, ve = s.u * c - s.v * sn, s.u * sn + s.v * c
         if msgid == mav.MAVLINK_MSG_ID_HEARTBEAT:
@@ -431,12 +496,18 @@ class VehicleSimulator:
             lon = int((149.1652374 + s.e / (111_320.0 * math.cos(math.radians(35.36)))) * 1e7)
             self._send(e.global_position_int_encode(ms, lat, lon, int(584_000 - s.d * 1000), int(-s.d * 1000),
                                                     int(vn * 100), int(ve * 100), int(s.w * 100),
-                                                    int(round(s.yaw * 100)) % 36000))  # fmt: skip
+                                                    int(round(yaw * 100)) % 36000))  # fmt: skip
         elif msgid == mav.MAVLINK_MSG_ID_LOCAL_POSITION_NED:
             if s.t >= self.config.position_after:  # only with a position estimate (ref "Telemetry")
                 self._send(e.local_position_ned_encode(ms, s.n, s.e, s.d, vn, ve, s.w))
         elif msgid == mav.MAVLINK_MSG_ID_VFR_HUD:
-            self._send(e.vfr_hud_encode(0.0, math.hypot(vn, ve), int(round(s.yaw)) % 360, 0, -s.d, -s.w))
+            self._send(e.vfr_hud_encode(0.0, math.hypot(vn, ve), int(round(yaw)) % 360, 0, -s.d, -s.w))
+        elif msgid == mav.MAVLINK_MSG_ID_EKF_STATUS_REPORT:
+            if not self.aligned:
+                flags = EKF_UNINITIALISED
+            else:
+                flags = EKF_WITH_POSITION if s.t >= self.config.position_after else EKF_ALIGNED
+            self._send(e.ekf_status_report_encode(flags, 0.1, 0.1, 0.1, 0.05, 0.0))
         elif msgid == mav.MAVLINK_MSG_ID_SYS_STATUS:
             health = PREARM if s.t >= self.config.ready_after else 0
             self._send(e.sys_status_encode(PREARM, PREARM, health, 0, 16000, 100, 90, 0, 0, 0, 0, 0, 0))
