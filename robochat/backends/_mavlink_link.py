@@ -19,7 +19,7 @@ import os
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 from robochat.backends.frame import DEPTH_ONLY, depth_from_relative_alt, wrap360
@@ -32,6 +32,15 @@ __all__ = ["Link", "Telemetry", "VehicleClock", "command_name", "result_name"]
 
 _log = logging.getLogger("robochat.backends.mavlink")
 mavlink = mavutil.mavlink
+
+
+def _pymavlink_print(*args: object, **_kw: object) -> None:
+    # pymavlink's TCP link print()s its reconnect attempts ("Attempting reconnect", "EOF on TCP
+    # socket"), hundreds of lines while a vehicle reboots: they go to the log, not the console.
+    _log.debug("pymavlink: %s", " ".join(str(a) for a in args))
+
+
+mavutil.print = _pymavlink_print  # type: ignore[attr-defined]  # shadows the builtin in that module only
 NEUTRAL = (0, 0, 500, 0)  # x, y, z, r: z is 0..1000 with 500 neutral (ref "Moving")
 _CLOCKED = {"ATTITUDE", "GLOBAL_POSITION_INT", "LOCAL_POSITION_NED", "SYSTEM_TIME"}
 
@@ -94,6 +103,8 @@ class Telemetry:
     local_at: float = -math.inf
     health: int = 0
     photos: int = 0
+    ekf_flags: int | None = None  # EKF_STATUS_REPORT.flags, None before the first report
+    params: dict[str, float] = field(default_factory=dict)  # PARAM_VALUEs heard
 
     @property
     def armed(self) -> bool:
@@ -138,12 +149,14 @@ class Link:
         for t in self._threads:
             t.join(2.0)
         self._threads = []
-        if self._conn is not None:
+        conn, self._conn = self._conn, None
+        if conn is not None:
             try:
-                self._conn.close()
-            except OSError:
-                pass
-            self._conn = None
+                conn.close()
+            # pymavlink's TCP link has no socket left after a failed reconnect (the vehicle
+            # died): closing it raises AttributeError. There is nothing left to close.
+            except (OSError, AttributeError) as exc:
+                _log.debug("close: %s", exc)
 
     # -- receiving ----------------------------------------------------------------------------
     def _receive(self) -> None:
@@ -151,7 +164,9 @@ class Link:
         while not self._closed.is_set():
             try:
                 m = conn.recv_match(blocking=True, timeout=0.05)
-            except (OSError, ValueError) as exc:  # a serial device unplugged, a socket reset
+            # A serial device unplugged, a socket reset, pymavlink's TCP link without a socket
+            # between reconnect attempts (AttributeError): the link watch reports the silence.
+            except (OSError, ValueError, AttributeError) as exc:
                 _log.debug("receive: %s", exc)
                 time.sleep(0.05)
                 continue
@@ -196,6 +211,11 @@ class Link:
                     waiting.popleft()[0] = m.result
             elif kind == "CAMERA_FEEDBACK":
                 tel.photos += 1
+            elif kind == "EKF_STATUS_REPORT":
+                tel.ekf_flags = m.flags
+            elif kind == "PARAM_VALUE":
+                name = m.param_id if isinstance(m.param_id, str) else bytes(m.param_id).decode(errors="replace")
+                tel.params[name.rstrip("\x00")] = float(m.param_value)
             else:
                 return
             self.cond.notify_all()
@@ -238,11 +258,13 @@ class Link:
                 return
             try:
                 fn(conn.mav)
-            except OSError as exc:  # the link is down; the heartbeat watch reports it
+            except (OSError, AttributeError) as exc:  # the link is down; the heartbeat watch reports it
                 _log.debug("send: %s", exc)
 
-    def command(self, cmd: int, *params: float, timeout: float = 1.5, tries: int = 2) -> tuple[int | None, float]:
-        """COMMAND_LONG to the vehicle, re-sent when unanswered; (ACK result or None, sent at)."""
+    def command(self, cmd: int, *params: float, timeout: float = 1.5, tries: int = 2,
+                cancel: threading.Event | None = None) -> tuple[int | None, float]:  # fmt: skip
+        """COMMAND_LONG to the vehicle, re-sent when unanswered; (ACK result or None, sent at).
+        ``cancel`` set (the e-stop) ends the wait at once, unanswered."""
         p = (list(params) + [0.0] * 7)[:7]
         sent = time.monotonic()
         ticket: list[int | None] = [None]
@@ -254,8 +276,10 @@ class Link:
                 m.command_long_send(self.system, self.component, cmd, a, *p)
 
             self.send(long)
-            if self.wait(lambda: ticket[0] is not None, timeout):
-                return ticket[0], sent
+            if self.wait(lambda: ticket[0] is not None or (cancel is not None and cancel.is_set()), timeout):
+                if ticket[0] is not None:
+                    return ticket[0], sent
+                break
         with self.cond:  # unanswered: it must not take a later command's ACK
             queue = self._waiting[cmd]
             for i, other in enumerate(queue):
@@ -263,6 +287,31 @@ class Link:
                     del queue[i]
                     break
         return ticket[0], sent
+
+    def param(self, name: str, *, timeout: float = 1.0, tries: int = 2,
+              cancel: threading.Event | None = None) -> float | None:  # fmt: skip
+        """Read one parameter (PARAM_REQUEST_READ, answered by PARAM_VALUE); None unanswered."""
+        for _ in range(tries):
+            with self.cond:
+                self.tel.params.pop(name, None)
+            self.send(lambda m: m.param_request_read_send(self.system, self.component, name.encode(), -1))
+            done = self.wait(lambda: name in self.tel.params or (cancel is not None and cancel.is_set()), timeout)
+            if name in self.tel.params:
+                return self.tel.params[name]
+            if done:  # cancelled
+                break
+        return None
+
+    def set_param(self, name: str, value: float, *, timeout: float = 1.0, tries: int = 2) -> bool:
+        """PARAM_SET, confirmed by the PARAM_VALUE echo carrying the new value."""
+        for _ in range(tries):
+            with self.cond:
+                self.tel.params.pop(name, None)
+            self.send(lambda m: m.param_set_send(self.system, self.component, name.encode(), value,
+                                                 mavlink.MAV_PARAM_TYPE_REAL32))  # fmt: skip
+            if self.wait(lambda: name in self.tel.params, timeout):
+                return abs(self.tel.params[name] - value) < 1e-3
+        return False
 
     def set_sticks(self, x: float = 0, y: float = 0, z: float = 500, r: float = 0) -> None:
         """The pilot input streamed from now on (sent at once when it changes)."""

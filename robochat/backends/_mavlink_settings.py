@@ -34,6 +34,12 @@ class MavlinkSettings:
     ready_timeout: float = 30.0  # for the pre-arm checks to pass
     link_timeout: float = 2.0  # wall s without HEARTBEAT: link lost
     stop_timeout: float = 1.0  # wall s for stop() to see the disarm in HEARTBEAT
+    disarm_deadline: float = 10.0  # wall s close() keeps streaming neutral and retrying the disarm
+    heading_timeout: float = 30.0  # s to wait for EKF_STATUS_REPORT to say the heading is valid
+    require_heading: bool = True  # never arm before EKF_STATUS_REPORT says EKF_ATTITUDE
+    failsafe_limit: float = 1.0  # s: warn when a crash of RoboChat would leave the vehicle armed longer
+    allow_no_failsafe: bool = False  # arm although FS_PILOT_INPUT does not disarm (0 or 1)
+    set_failsafe: bool = False  # set FS_PILOT_INPUT=2, FS_PILOT_TIMEOUT=failsafe_limit for the session
     pilot_rate: float = 20.0  # Hz of MANUAL_CONTROL (>= 10: the pilot-input failsafe, ref "Failsafes")
     heartbeat_rate: float = 10.0  # Hz of the vehicle's HEARTBEAT we ask for (stop latency, ref "Stop latency")
     telemetry_rate: float = 20.0  # Hz of ATTITUDE, GLOBAL_POSITION_INT, LOCAL_POSITION_NED we ask for
@@ -77,7 +83,8 @@ class MavlinkSettings:
             if not ok:
                 raise BackendOptionError(key, f"option {key}={getattr(self, key)!r}: expected {what}")
 
-        for key in ("heartbeat_timeout", "ready_timeout", "link_timeout", "stop_timeout", "heartbeat_rate",
+        for key in ("heartbeat_timeout", "ready_timeout", "link_timeout", "stop_timeout", "disarm_deadline",
+                    "heading_timeout", "heartbeat_rate",
                     "telemetry_rate", "turn_tolerance", "depth_tolerance", "position_tolerance", "turn_lead",
                     "settle_time", "timeout_factor", "timeout_margin"):  # fmt: skip
             v = getattr(self, key)
@@ -85,6 +92,9 @@ class MavlinkSettings:
         for key in ("spin_up", "coast_time", "coast_wait"):
             v = getattr(self, key)
             need(math.isfinite(v) and 0 <= v <= 60, key, "a number of seconds in [0, 60]")
+        # ArduSub documents FS_PILOT_TIMEOUT as 0.1..3 s; below 0.1 s it fires continuously (ref "Failsafes").
+        need(math.isfinite(self.failsafe_limit) and 0.1 <= self.failsafe_limit <= 3.0, "failsafe_limit",
+             "0.1..3 s (FS_PILOT_TIMEOUT's documented range)")  # fmt: skip
         need(10 <= self.pilot_rate <= 100, "pilot_rate", "10..100 Hz (ArduSub's pilot-input failsafe needs >= 10)")
         for key in ("turn_r", "correction_r"):
             need(100 < getattr(self, key) <= 1000, key, "a MANUAL_CONTROL r in 101..1000")

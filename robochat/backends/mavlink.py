@@ -2,12 +2,17 @@
 
 It follows the :class:`~robochat.interpreter.Backend` protocol: the constructor touches nothing;
 ``connect()`` waits for the vehicle's HEARTBEAT (a :class:`LinkError`, exit 2, naming the
-endpoint), checks it is a submarine, asks for its telemetry (MAV_CMD_SET_MESSAGE_INTERVAL),
-waits for its pre-arm checks and sets ALT_HOLD, checking every COMMAND_ACK; ``perform`` arms
-before a program's first action (and leaves it armed between programs) and carries each action
-out closed-loop on telemetry; ``stop()`` (any thread) sends neutral at once, disarms (forcing
-if it must) and confirms the disarm in HEARTBEAT; ``pose`` is measured, in RoboChat's frame
-(:mod:`robochat.backends.frame`). Refusals and NACKs are :class:`VehicleError` (exit 1) naming
+endpoint), checks it is a submarine, reads its failsafe parameters (refusing a vehicle whose
+pilot-input failsafe does not disarm), asks for its telemetry (MAV_CMD_SET_MESSAGE_INTERVAL),
+waits for its pre-arm checks and for a valid heading (EKF_STATUS_REPORT) and sets ALT_HOLD,
+checking every COMMAND_ACK; ``perform`` arms before a program's first action (and leaves it
+armed between programs) and carries each action out closed-loop on telemetry; ``stop()`` (any
+thread) sends neutral at once, disarms (forcing if it must) and confirms the disarm in
+HEARTBEAT; ``close()`` keeps streaming neutral and retrying the disarm until a HEARTBEAT
+confirms it or ``disarm_deadline`` passes, and then raises a :class:`VehicleError` saying the
+vehicle may still be armed and what its own failsafe will do (the safety contract of
+docs/mavlink.md); ``pose`` is measured, in RoboChat's frame (:mod:`robochat.backends.frame`).
+Refusals and NACKs are :class:`VehicleError` (exit 1) naming
 the command and the vehicle's reason. What each action does, and how done is decided, is in
 docs/mavlink.md. Conventions follow ``../shared/reference/ardusub-mavlink.md`` ("ref").
 """
@@ -15,11 +20,13 @@ docs/mavlink.md. Conventions follow ``../shared/reference/ardusub-mavlink.md`` (
 from __future__ import annotations
 
 import collections
+import enum
 import logging
 import math
 import threading
 import time
 from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 from typing import Any
 
 from robochat.errors import ExecutionError, SourceError
@@ -32,14 +39,17 @@ except ImportError as exc:  # pragma: no cover - exercised without pymavlink onl
         raise
     _ml = None  # type: ignore[assignment]
 from robochat.backends import _mavlink_actions as _actions
+from robochat.backends._mavlink_failsafe import FAILSAFE_PARAMS, Failsafes, FailsafeVerdict, judge
 from robochat.backends._mavlink_settings import MavlinkSettings, speed_to_x
 from robochat.backends.frame import Frame
 
-__all__ = ["LinkError", "MavlinkBackend", "MavlinkSettings", "VehicleError", "StopReport"]
+__all__ = ["ArmState", "Failsafes", "LinkError", "MavlinkBackend", "MavlinkSettings", "StopReport", "VehicleError"]
 
 _log = logging.getLogger("robochat.backends.mavlink")
 SUBMARINE, ALT_HOLD, SURFACE, FORCE_DISARM = 12, 2, 9, 21196  # ref "Identity and start-up"
 CMD_SET_MODE, CMD_ARM, CMD_INTERVAL, CMD_DIGICAM, CMD_CAPTURE = 176, 400, 511, 203, 2000
+EKF_ATTITUDE = 1  # EKF_STATUS_REPORT bit 0: the attitude, heading included, is valid (ref "Readiness")
+DEFAULT_PILOT_TIMEOUT = 3.0  # the firmware's FS_PILOT_TIMEOUT, when it could not be read (ref "Failsafes")
 
 
 class LinkError(SourceError):
@@ -54,13 +64,26 @@ class _Halted(Exception):
     """stop() was called: the running action returns at once."""
 
 
-class StopReport:
-    """Timings of the last :meth:`MavlinkBackend.stop` (wall s after the call)."""
+class ArmState(enum.Enum):
+    """Who answers for the vehicle being armed (docs/mavlink.md, "The safety contract")."""
 
-    def __init__(self) -> None:
-        self.ack: float | None = None
-        self.disarm_seen: float | None = None
-        self.forced = False
+    DISARMED = "disarmed"
+    """Nothing to do on exit: never armed by us, or a HEARTBEAT after our disarm said disarmed."""
+    UNCERTAIN = "uncertain"
+    """An ARM sent and not (yet) answered, or a disarm not yet confirmed: treated as armed."""
+    ARMED = "armed"
+    """The ARM was ACKed or a HEARTBEAT says armed (a vehicle taken over included)."""
+
+
+@dataclass
+class StopReport:
+    """How the last disarm of :meth:`MavlinkBackend.stop` or ``close`` went (wall s after the call)."""
+
+    ack: float | None = None
+    disarm_seen: float | None = None
+    forced: bool = False
+    attempts: int = 0
+    interrupted: bool = False  # a second signal: no longer waiting
 
 
 class MavlinkBackend:
@@ -78,10 +101,11 @@ class MavlinkBackend:
         )
         self._link: Any = None
         self._halt = threading.Event()
-        self._stop_lock = threading.Lock()
-        self._we_armed = False
-        self._arming = False
+        self._stop_lock = threading.RLock()  # RLock: a signal handler may stop() while close() disarms
+        self._arm_state = ArmState.DISARMED
         self._arm_pending = True
+        self.failsafes = Failsafes()  # as read at connect
+        self._restore: dict[str, float] = {}  # parameters set for the session, with their old values
         self._frame: Frame | None = None
         self._nominal = 0.0  # the heading turns aim at (absolute, so errors do not add up)
         self._resync = True
@@ -104,6 +128,23 @@ class MavlinkBackend:
         return self._link is not None
 
     @property
+    def arm_state(self) -> ArmState:
+        return self._arm_state
+
+    @property
+    def _we_armed(self) -> bool:  # the vehicle is ours to disarm (kept for the benchmarks)
+        return self._arm_state is not ArmState.DISARMED
+
+    @property
+    def pose_source(self) -> str:
+        """``measured`` when x and y come from the vehicle's position estimate, ``dead-reckoned``
+        when they are integrated from the commanded speed (heading and depth are always measured)."""
+        link = self._link
+        if link is not None and self.settings.use_position and link.local() is not None:
+            return "measured"
+        return "dead-reckoned"
+
+    @property
     def time_scale(self) -> float:
         """Vehicle seconds per wall second (a SITL speed-up); the session stamps the trace with it."""
         return self._time_scale
@@ -121,7 +162,11 @@ class MavlinkBackend:
             raise LinkError(f"{st.connect}: cannot open the MAVLink endpoint: {exc}") from None
         try:
             self._link = link
-            self._handshake(link)
+            try:
+                self._handshake(link)
+            except _Halted:
+                self._check_halt("connecting")
+                raise
         except BaseException:
             self._link = None
             link.close()
@@ -140,13 +185,19 @@ class MavlinkBackend:
         if tel.armed and not st.take_over:
             raise VehicleError(f"{st.connect}: the vehicle is already armed by someone else; disarm it (QGroundControl)"
                                " or take it over with --backend-option take_over=1")  # fmt: skip
-        self._we_armed = tel.armed  # taken over: ours to disarm
+        self._arm_state = ArmState.ARMED if tel.armed else ArmState.DISARMED  # taken over: ours to disarm
         link.streaming = True  # neutral pilot input from now on: ALT_HOLD holds still
+        self._check_failsafes(link)
+        unanswered = False
         for name, hz in (("HEARTBEAT", st.heartbeat_rate), ("ATTITUDE", st.telemetry_rate),
                          ("GLOBAL_POSITION_INT", st.telemetry_rate), ("LOCAL_POSITION_NED", st.telemetry_rate),
-                         ("SYS_STATUS", 2.0)):  # fmt: skip
+                         ("SYS_STATUS", 2.0), ("EKF_STATUS_REPORT", 2.0)):  # fmt: skip
             msgid = getattr(_ml.mavlink, f"MAVLINK_MSG_ID_{name}")
-            result, _ = link.command(CMD_INTERVAL, msgid, 1e6 / hz)
+            # An autopilot that ACKed none so far will not ACK the rest: one short try each.
+            timeout, tries = (0.3, 1) if unanswered else (1.5, 2)
+            result, _ = link.command(CMD_INTERVAL, msgid, 1e6 / hz, timeout=timeout, tries=tries, cancel=self._halt)
+            self._check_halt("connecting")
+            unanswered = unanswered or result is None
             if result != 0:
                 _log.warning("MAV_CMD_SET_MESSAGE_INTERVAL %s at %g Hz: %s", name, hz,
                              "no ACK" if result is None else _ml.result_name(result))  # fmt: skip
@@ -162,27 +213,152 @@ class MavlinkBackend:
             said = f"; the vehicle says: {texts[-1]!r}" if texts else "; it sent no STATUSTEXT saying why"
             raise VehicleError(f"{st.connect}: the vehicle is not ready to arm after {st.ready_timeout:g} s "
                                f"(SYS_STATUS pre-arm check not passed){said}")  # fmt: skip
+        if not tel.armed:
+            self._wait_heading()
         self._set_mode(ALT_HOLD, "ALT_HOLD")
 
+    def _heading_valid(self) -> bool:
+        flags = self._link.tel.ekf_flags
+        return flags is not None and bool(flags & EKF_ATTITUDE)
+
+    def _wait_heading(self) -> None:
+        """Wait (``heading_timeout``) until EKF_STATUS_REPORT says the attitude, heading included,
+        is valid: armed before the yaw alignment, a vehicle turns the wrong way (ref "Readiness")."""
+        st, link = self.settings, self._link
+        if not st.require_heading or self._heading_valid():
+            return
+        _log.warning("waiting up to %g s for the vehicle's heading: EKF_STATUS_REPORT does not say EKF_ATTITUDE "
+                     "yet (the compass yaw alignment takes about 5 s after the vehicle boots)",
+                     st.heading_timeout)  # fmt: skip
+        since = time.monotonic()
+        if self._wait_vehicle(self._heading_valid, st.heading_timeout):
+            _log.warning("the vehicle's heading is valid (after %.1f s)", time.monotonic() - since)
+            return
+        if self._halt.is_set():
+            raise _Halted
+        flags = link.tel.ekf_flags
+        if flags is None:
+            raise VehicleError(f"{st.connect}: no EKF_STATUS_REPORT from the vehicle within {st.heading_timeout:g} s, "
+                               "so nobody can tell whether its heading is valid; RoboChat does not arm on a heading "
+                               "it cannot trust (--backend-option require_heading=0 arms anyway)")  # fmt: skip
+        texts = link.texts_since(-math.inf)
+        said = f"; the vehicle says: {texts[-1]!r}" if texts else ""
+        raise VehicleError(f"{st.connect}: the vehicle's heading is not valid after {st.heading_timeout:g} s "
+                           f"(EKF_STATUS_REPORT flags 0x{flags:X}, EKF_ATTITUDE not set){said}; RoboChat does not "
+                           "arm on an unaligned heading: wait for 'initial yaw alignment complete'")  # fmt: skip
+
+    def _check_failsafes(self, link: Any) -> None:
+        """Read the vehicle's failsafe parameters, say what a crash of RoboChat would leave, refuse
+        a pilot-input failsafe that does not disarm (``allow_no_failsafe`` overrides) and warn
+        when it acts later than ``failsafe_limit``; ``set_failsafe`` sets them for the session."""
+        st = self.settings
+        values: dict[str, float | None] = {}
+        for name in FAILSAFE_PARAMS:  # a vehicle that answered none so far: one short try each
+            quick = bool(values) and all(v is None for v in values.values())
+            values[name] = link.param(name, timeout=0.3 if quick else 1.0, tries=1 if quick else 2, cancel=self._halt)
+            self._check_halt("connecting")
+        fs = self.failsafes = Failsafes.from_params(values)
+        verdict = judge(fs, st.failsafe_limit)
+        if st.set_failsafe and verdict in (FailsafeVerdict.SLOW, FailsafeVerdict.NO_DISARM):
+            for name, value in (("FS_PILOT_INPUT", 2.0), ("FS_PILOT_TIMEOUT", st.failsafe_limit)):
+                old = values[name]
+                if old is None or abs(old - value) < 1e-6:
+                    continue
+                if not link.set_param(name, value):
+                    raise VehicleError(f"{st.connect}: set_failsafe: the vehicle did not take {name}={value:g}")
+                self._restore[name] = old
+                _log.warning("%s set to %g for this session (was %g); set back when RoboChat closes", name, value, old)
+            values.update({name: link.tel.params.get(name) for name in FAILSAFE_PARAMS[:2]})
+            fs = self.failsafes = Failsafes.from_params(values)
+            verdict = judge(fs, st.failsafe_limit)
+        fix_input = ("set FS_PILOT_INPUT to 2 (disarm) in QGroundControl (Vehicle Setup > Parameters), or "
+                     "--backend-option set_failsafe=1 sets FS_PILOT_INPUT=2 and "
+                     f"FS_PILOT_TIMEOUT={st.failsafe_limit:g} for this session and restores them at the "
+                     "end")  # fmt: skip
+        if verdict is FailsafeVerdict.NO_DISARM:
+            if not st.allow_no_failsafe:
+                raise VehicleError(f"{st.connect}: refusing to arm: the pilot-input failsafe does not disarm "
+                                   f"(FS_PILOT_INPUT={fs.pilot_input}, 2 disarms): {fs.after_death()}. "
+                                   f"To fix it, {fix_input} "
+                                   "(--backend-option allow_no_failsafe=1 arms anyway)")  # fmt: skip
+            _log.warning("%s (allow_no_failsafe=1)", fs.after_death())
+        elif verdict is FailsafeVerdict.SLOW:
+            _log.warning("%s, more than the limit of %g s (failsafe_limit). To fix it, set FS_PILOT_TIMEOUT to %g in "
+                         "QGroundControl (Vehicle Setup > Parameters), or --backend-option set_failsafe=1 sets it for "
+                         "this session and restores it at the end", fs.after_death(), st.failsafe_limit,
+                         st.failsafe_limit)  # fmt: skip
+        elif verdict is FailsafeVerdict.UNKNOWN:
+            _log.warning("%s; on the firmware's defaults it disarms %g s later", fs.after_death(),
+                         DEFAULT_PILOT_TIMEOUT)  # fmt: skip
+        else:
+            _log.info("%s", fs.after_death())
+
+    def _restore_params(self) -> None:
+        link, restore, self._restore = self._link, self._restore, {}
+        for name, value in restore.items():
+            if not link.set_param(name, value, timeout=0.5):
+                _log.error("could not set %s back to %g (the link is down?): set it in QGroundControl", name, value)
+            else:
+                _log.warning("%s set back to %g", name, value)
+
     def close(self) -> None:
+        """Neutral, then disarm what RoboChat armed: neutral keeps streaming and the disarm is
+        retried until a HEARTBEAT confirms it or ``disarm_deadline`` (wall s) passes; then a
+        :class:`VehicleError` says the vehicle may still be armed and what its failsafe will do."""
         link = self._link
         if link is None:
             return
         self._halt.set()
+        failure: str | None = None
         try:
-            link.neutral(hold=True)
-            if self._we_armed or self._arming:
-                self._disarm(StopReport())
+            with self._stop_lock:
+                link.neutral(hold=True)
+                if self._arm_state is not ArmState.DISARMED:
+                    report = StopReport()
+                    try:
+                        self._disarm(report, self.settings.disarm_deadline)
+                    except KeyboardInterrupt:  # a second Ctrl-C / signal: stop waiting, say so
+                        report.interrupted = True
+                    self.last_stop = report
+                    if self._arm_state is not ArmState.DISARMED:
+                        failure = self._gave_up(report)
+                if self._restore:
+                    self._restore_params()
         finally:
             self._link = None
             link.close()
+        if failure is not None:
+            raise VehicleError(failure)
+
+    def _gave_up(self, report: StopReport) -> str:
+        """The last line when the disarm was not confirmed: plainly, and what happens next."""
+        st, tel = self.settings, self._link.tel
+        quiet = time.monotonic() - tel.heartbeat_at
+        why = ("you stopped waiting for the disarm" if report.interrupted else
+               f"no HEARTBEAT confirmed the disarm within {st.disarm_deadline:g} s")  # fmt: skip
+        link_state = (f"the link is down: no HEARTBEAT for {quiet:.1f} s" if quiet > st.link_timeout else
+                      f"the vehicle did not answer {report.attempts} disarm commands")  # fmt: skip
+        fs = self.failsafes
+        after = fs.disarms_after()
+        if after is not None:
+            then = (f"its own failsafe ({fs.describe()}) disarms it {after:.1f} s after the last pilot input it "
+                    f"received, so at the latest {after:.1f} s from now")  # fmt: skip
+        elif fs.known:
+            then = (f"its own failsafe will NOT disarm it ({fs.describe()}): disarm it from QGroundControl or cut "
+                    "its power")  # fmt: skip
+        else:
+            then = (f"its failsafe parameters are unknown; on the firmware's defaults (FS_PILOT_INPUT=2, "
+                    f"FS_PILOT_TIMEOUT={DEFAULT_PILOT_TIMEOUT:g} s) it disarms {DEFAULT_PILOT_TIMEOUT:g} s after the "
+                    "last pilot input it received")  # fmt: skip
+        return f"the vehicle may still be armed: {why} ({link_state}); {then}. Check it in QGroundControl."
 
     # -- commands ------------------------------------------------------------------------------
     def _check_halt(self, what: str) -> None:
         if self._halt.is_set():
             if what == "arming":
                 raise _Halted
-            raise ExecutionError(f"{what} cancelled by stop()")
+            raise ExecutionError(f"{what} to the vehicle stopped by the emergency stop (Ctrl-C, a signal or the "
+                                 "ESTOP card); nothing was armed")  # fmt: skip
 
     def _refused(self, cmd: int, what: str, result: int | None, sent: float) -> VehicleError:
         time.sleep(0.1)  # a STATUSTEXT giving the reason may follow the ACK by a few ms
@@ -193,51 +369,79 @@ class MavlinkBackend:
 
     def _set_mode(self, mode: int, name: str) -> None:
         link = self._link
-        result, sent = link.command(CMD_SET_MODE, 1, mode)  # param1 = 1: custom mode (ref "Identity")
+        # param1 = 1: a custom mode (ref "Identity")
+        result, sent = link.command(CMD_SET_MODE, 1, mode, cancel=self._halt)
+        if self._halt.is_set() and result is None:
+            raise _Halted
         if result != 0:
             raise self._refused(CMD_SET_MODE, f"mode {name} ({mode})", result, sent)
         if not link.wait(lambda: link.tel.mode == mode, 2.0):
             raise VehicleError(f"mode {name} ({mode}): ACKed, but the HEARTBEAT still says mode {link.tel.mode}")
 
     def _arm(self) -> None:
-        link, st = self._link, self.settings
-        if link.tel.armed:
-            if not self._we_armed and not st.take_over:
+        link, st, tel = self._link, self.settings, self._link.tel
+        if tel.armed:
+            if self._arm_state is ArmState.DISARMED and not st.take_over:
                 raise VehicleError("the vehicle was armed by someone else; --backend-option take_over=1 to drive it")
-            self._we_armed = True
+            self._arm_state = ArmState.ARMED
             return
-        if link.tel.mode != ALT_HOLD:
+        if st.require_heading and not self._heading_valid():
+            self._wait_heading()  # the EKF reset its yaw since connect: never arm on it
+        if tel.mode != ALT_HOLD:
             self._set_mode(ALT_HOLD, "ALT_HOLD")
         link.neutral()
-        self._arming = True  # a stop() from now on disarms, whatever the HEARTBEAT says yet
-        try:
-            result, sent = link.command(CMD_ARM, 1)
-            if result != 0:
-                raise self._refused(CMD_ARM, "arming", result, sent)
-            self._we_armed = True  # accepted: ours to disarm, even before a HEARTBEAT shows it
-            if not link.wait(lambda: link.tel.armed or self._halt.is_set(), 3.0):
-                raise VehicleError("arming: ACKed, but the HEARTBEAT does not show the vehicle armed within 3 s")
+        # From the ARM on, RoboChat answers for the vehicle until a HEARTBEAT says disarmed:
+        # every way out (a refusal, a lost ACK, a stop) goes through neutral and a disarm.
+        self._arm_state = ArmState.UNCERTAIN
+        result, sent = link.command(CMD_ARM, 1, cancel=self._halt)
+        self._check_halt("arming")
+        if result is None:
+            # A lossy tether can lose the ACK of an ARM the vehicle obeyed: the HEARTBEAT decides.
+            if not link.wait(lambda: (tel.heartbeat_at > sent and tel.armed) or self._halt.is_set(), 1.5):
+                raise VehicleError("arming: no COMMAND_ACK for MAV_CMD_COMPONENT_ARM_DISARM and no HEARTBEAT showing "
+                                   "the vehicle armed; it may have armed, so it is being disarmed")  # fmt: skip
             self._check_halt("arming")
-        finally:
-            self._arming = False
+            _log.warning("arming: the COMMAND_ACK was lost, but the HEARTBEAT says armed: carrying on")
+        elif result != 0:
+            raise self._refused(CMD_ARM, "arming", result, sent)
+        elif not link.wait(lambda: tel.armed or self._halt.is_set(), 3.0):
+            raise VehicleError("arming: ACKed, but the HEARTBEAT does not show the vehicle armed within 3 s")
+        self._check_halt("arming")
+        self._arm_state = ArmState.ARMED
 
-    def _disarm(self, report: StopReport) -> None:
-        link, st = self._link, self.settings
+    def _disarm(self, report: StopReport, deadline: float) -> None:
+        """Disarm until a HEARTBEAT confirms it or ``deadline`` wall seconds pass: neutral is
+        re-sent (and keeps streaming), the disarm re-sent, forced once refused or unanswered."""
+        link, tel = self._link, self._link.tel
         t0 = time.monotonic()
-        end = t0 + st.stop_timeout
-        result, _ = link.command(CMD_ARM, 0, 0, timeout=min(0.25, st.stop_timeout), tries=1)
-        if result != 0:  # refused or unanswered: force it (ref "Identity": param2 = 21196)
-            report.forced = True
-            result, _ = link.command(CMD_ARM, 0, FORCE_DISARM, timeout=max(0.05, end - time.monotonic()), tries=1)
-        if result == 0:
-            report.ack = time.monotonic() - t0
-        # Confirmed only by a HEARTBEAT sent after the command (an older one may predate the arming).
-        if link.wait(lambda: link.tel.heartbeat_at > t0 and not link.tel.armed, max(0.0, end - time.monotonic())):
-            report.disarm_seen = time.monotonic() - t0
-            self._we_armed = False
-        else:
-            _log.error("disarm not confirmed in HEARTBEAT within %g s (%s)", st.stop_timeout,
-                       "no ACK" if result is None else _ml.result_name(result))  # fmt: skip
+        end = t0 + deadline
+        self._arm_state = ArmState.UNCERTAIN  # until a HEARTBEAT says otherwise
+
+        def disarmed() -> bool:
+            # Only a HEARTBEAT received after the first disarm (an older one may predate the arming).
+            return tel.heartbeat_at > t0 and not tel.armed
+
+        result: int | None = None
+        while True:
+            link.neutral(hold=True)
+            left = end - time.monotonic()
+            param2 = FORCE_DISARM if report.forced else 0  # ref "Identity": force with 21196
+            result, _ = link.command(CMD_ARM, 0, param2, timeout=max(0.05, min(0.25, left)), tries=1)
+            report.attempts += 1
+            if result == 0 and report.ack is None:
+                report.ack = time.monotonic() - t0
+            if result != 0 and not report.forced:  # refused or unanswered: force it at once
+                report.forced = True
+                if time.monotonic() < end:
+                    continue
+            if link.wait(disarmed, max(0.0, min(0.5, end - time.monotonic()))):
+                report.disarm_seen = time.monotonic() - t0
+                self._arm_state = ArmState.DISARMED
+                return
+            if time.monotonic() >= end:
+                break
+        _log.error("disarm not confirmed in HEARTBEAT within %g s (%d tries, last: %s)", deadline, report.attempts,
+                   "no ACK" if result is None else _ml.result_name(result))  # fmt: skip
 
     # -- stop / resume -------------------------------------------------------------------------
     def stop(self) -> None:
@@ -251,9 +455,9 @@ class MavlinkBackend:
         self._resync = True
         with self._stop_lock:
             self._arm_pending = True
-            if self._arming or self._we_armed or (link.tel.armed and self.settings.take_over):
+            if self._arm_state is not ArmState.DISARMED or (link.tel.armed and self.settings.take_over):
                 report = StopReport()
-                self._disarm(report)
+                self._disarm(report, self.settings.stop_timeout)
                 self.last_stop = report
 
     def resume(self) -> None:
@@ -336,8 +540,8 @@ class MavlinkBackend:
         if quiet > st.link_timeout:
             raise VehicleError(f"link lost: no HEARTBEAT from the vehicle for {quiet:.1f} s "
                                f"(limit {st.link_timeout:g} s)")  # fmt: skip
-        if self._we_armed and not link.tel.armed:
-            self._we_armed = False
+        if self._arm_state is ArmState.ARMED and not link.tel.armed:
+            self._arm_state = ArmState.DISARMED  # the HEARTBEAT says so: nothing left to disarm
             self._arm_pending = True
             texts = link.texts_since(time.monotonic() - 5.0)
             why = f" (the vehicle said: {texts[-1]!r})" if texts else ""

@@ -20,6 +20,7 @@ __all__ = ["main"]
 EXIT_OK = 0
 EXIT_INPUT = 1
 EXIT_USAGE = 2
+EXIT_INTERRUPTED = 130  # 128 + SIGINT, the shell's convention; docs/mavlink.md, "Exit codes"
 
 
 def _build_parser() -> argparse.ArgumentParser:
@@ -63,9 +64,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except RoboChatError as err:
         report(err)
         return EXIT_INPUT
-    except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:  # Ctrl-C, SIGTERM or SIGHUP outside a running program: exit 130
+        print(f"interrupted ({exc or 'Ctrl-C'})", file=sys.stderr)
+        return EXIT_INTERRUPTED
     except BrokenPipeError:
         return EXIT_OK
 

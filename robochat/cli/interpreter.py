@@ -5,14 +5,13 @@ from __future__ import annotations
 import argparse
 import logging
 import os
-import signal
 import sys
-from types import FrameType
 from typing import Any
 
 from robochat.backends.loader import BackendSpecError
 from robochat.cli._logging import add_quiet_option
 from robochat.cli._output import print_json, read_program, shown_name
+from robochat.cli._signals import stop_signals
 from robochat.cli._values import distinct_outputs, positive
 from robochat.cli.backends import add_backend_arguments, backend_from_args, close_backend
 from robochat.cli.language import add_json_option, add_profile_option, profile_from_args
@@ -174,17 +173,14 @@ def _run(args: argparse.Namespace) -> int:
         session.subscribe(_printer(args.quiet, starts=getattr(backend, "clock", "real") != "simulated"))
     session.subscribe(note_stop)
 
-    def on_sigint(signum: int, frame: FrameType | None) -> None:
-        if session.estop.latched:  # a second Ctrl-C: the backend did not stop; give up waiting
-            signal.default_int_handler(signum, frame)
-        session.estop.trigger("SIGINT (Ctrl-C)")
+    def on_stop(reason: str) -> None:  # SIGINT, SIGTERM, SIGHUP: the e-stop (a second one: stop waiting)
+        session.estop.trigger(reason)
         if session.state == "running":
-            print("emergency stop (Ctrl-C): stopping the robot; Ctrl-C again stops waiting for it", file=sys.stderr)
+            print(f"emergency stop ({reason}): stopping the robot; Ctrl-C again stops waiting for it", file=sys.stderr)
 
-    previous = signal.signal(signal.SIGINT, on_sigint)
     status = 0
     results: list[RunResult] = []
-    try:
+    with stop_signals(on_stop):
         try:  # connect now: an unreachable robot is reported before anything moves
             session.connect()
         except BaseException:
@@ -209,18 +205,18 @@ def _run(args: argparse.Namespace) -> int:
         except KeyboardInterrupt:
             if not session.estop.latched:
                 raise
-            gave_up = True  # the second Ctrl-C (see on_sigint)
+            gave_up = True  # the second signal (see stop_signals)
         if gave_up:
             session.close(timeout=0)
+            fs = getattr(backend, "failsafes", None)  # the MAVLink backend says what the vehicle will do
+            then = f"; {fs.after_death()}" if fs is not None else ""
             print(
-                "error: second Ctrl-C: the backend has not returned since the emergency stop; "
-                "no longer waiting for it (the robot may still be moving)",
+                "error: a second Ctrl-C or signal: the backend has not returned since the emergency stop; "
+                f"no longer waiting for it (the robot may still be moving{then})",
                 file=sys.stderr,
             )
             return 130
         session.close()
-    finally:
-        signal.signal(signal.SIGINT, previous)
     if args.plot is not None and trace is not None:
         from robochat.interpreter.plot import plot_trace
 

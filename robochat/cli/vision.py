@@ -13,6 +13,7 @@ from tqdm import tqdm
 
 from robochat._progress import FrameProgress
 from robochat.cli._logging import add_quiet_option, show_progress
+from robochat.cli._signals import stop_signals
 from robochat.cli._values import distinct_outputs, non_negative, positive, positive_int
 from robochat.cli.backends import add_backend_arguments, close_backend, open_backend
 from robochat.cli.language import add_json_option, add_profile_option, profile_from_args
@@ -67,18 +68,19 @@ def _cmd_watch(args: argparse.Namespace) -> int:
     )
     progress = FrameProgress("watch", enabled=show_progress(args))
     profile = profile_from_args(args)
-    backend = open_backend(args, profile)
-    try:
-        res = watch(
-            args.source, deck=args.deck, database=args.db, backend=backend, profile=profile,
-            annotate=args.annotate, trace=args.trace, journal=args.journal, on_event=_printer(args.quiet),
-            progress=progress, fps=args.fps, hold=args.hold, timeout=args.timeout, detector_mode=args.detector,
-            reconnect=args.reconnect,
-            grammar=args.grammar,
-        )  # fmt: skip
-    finally:
-        progress.close()
-        close_backend(backend)
+    with stop_signals():  # SIGTERM and SIGHUP act as Ctrl-C: the e-stop, then the vehicle disarmed
+        backend = open_backend(args, profile)
+        try:
+            res = watch(
+                args.source, deck=args.deck, database=args.db, backend=backend, profile=profile,
+                annotate=args.annotate, trace=args.trace, journal=args.journal, on_event=_printer(args.quiet),
+                progress=progress, fps=args.fps, hold=args.hold, timeout=args.timeout, detector_mode=args.detector,
+                reconnect=args.reconnect,
+                grammar=args.grammar,
+            )  # fmt: skip
+        finally:
+            progress.close()
+            close_backend(backend)
     print(_summary(res))
     for what, path in (("annotated video", args.annotate), ("trace", args.trace), ("journal", args.journal)):
         if path:
@@ -111,14 +113,15 @@ def _cmd_replay(args: argparse.Namespace) -> int:
         {"--trace": args.trace, "--journal": args.journal},
     )
     profile = profile_from_args(args)
-    backend = open_backend(args, profile)
-    try:
-        res = replay(
-            args.journal_file, database=args.db, backend=backend, profile=profile,
-            trace=args.trace, journal=args.journal, on_event=_printer(args.quiet), grammar=args.grammar,
-        )  # fmt: skip
-    finally:
-        close_backend(backend)
+    with stop_signals():  # SIGTERM and SIGHUP act as Ctrl-C: the e-stop
+        backend = open_backend(args, profile)
+        try:
+            res = replay(
+                args.journal_file, database=args.db, backend=backend, profile=profile,
+                trace=args.trace, journal=args.journal, on_event=_printer(args.quiet), grammar=args.grammar,
+            )  # fmt: skip
+        finally:
+            close_backend(backend)
     print(_summary(res))
     return _session_status(res)
 
@@ -183,12 +186,13 @@ def _cmd_demo(args: argparse.Namespace) -> int:
         bars[stage](i, n)
 
     t0 = time.perf_counter()
-    backend = open_backend(args, profile_from_args(args))
-    try:
-        res = run_demo(args.out, seed=args.seed, database=args.db, on_event=_printer(args.quiet), progress=progress,
-                       backend=backend)  # fmt: skip
-    finally:
-        close_backend(backend)
+    with stop_signals():  # SIGTERM and SIGHUP act as Ctrl-C: the e-stop
+        backend = open_backend(args, profile_from_args(args))
+        try:
+            res = run_demo(args.out, seed=args.seed, database=args.db, on_event=_printer(args.quiet), progress=progress,
+                           backend=backend)  # fmt: skip
+        finally:
+            close_backend(backend)
     for bar in bars.values():
         bar.close()
     print(_summary(res.session))

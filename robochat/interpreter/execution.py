@@ -144,6 +144,11 @@ class Execution:
         if self.bus:
             self.bus.emit(ev)
 
+    def _pose_source(self) -> str | None:
+        """The backend's word on where its pose comes from (``measured``, ``dead-reckoned``)."""
+        src = getattr(self.backend, "pose_source", None)
+        return src if isinstance(src, str) else None
+
     def _backend_pose(self, fallback: Pose) -> Pose:
         p = getattr(self.backend, "pose", None)
         if p is None:
@@ -288,7 +293,9 @@ class Execution:
                     pose = self._backend_pose(plan.poses[i])
             if trace is not None:
                 try:
-                    trace.write(seq, cmd, ts, te, pose, aborted=cut and clock is not None)
+                    trace.write(
+                        seq, cmd, ts, te, pose, aborted=cut and clock is not None, pose_source=self._pose_source()
+                    )
                 except (OSError, ValueError) as exc:  # disk full, closed: stop rather than lose it
                     return self._failed(i, cmd, exc, te, pose)
             if cut:
@@ -372,7 +379,7 @@ class Execution:
             pose = self._backend_pose(plan.poses[i])
             if self.trace is not None:
                 try:
-                    self.trace.write(seq, cmd, ts, te, pose)
+                    self.trace.write(seq, cmd, ts, te, pose, pose_source=self._pose_source())
                 except (OSError, ValueError) as exc:  # disk full, closed: stop rather than lose it
                     self._finish(self._failed(i, cmd, exc, te, pose), out)
                     return out
@@ -397,7 +404,7 @@ class Execution:
                 pose = self._backend_pose(planned)
                 if self.trace is not None:
                     try:
-                        self.trace.write(seq, cmd, ts, stop_t, pose, aborted=True)
+                        self.trace.write(seq, cmd, ts, stop_t, pose, aborted=True, pose_source=self._pose_source())
                     except (OSError, ValueError):  # the e-stop result matters more than its record
                         pass
                 self._finish(self._estopped(i, i + 1, stop_t, pose), out)

@@ -145,13 +145,15 @@ class Session:
                 if self.trace is not None:
                     self.trace.close()
                 return False
-        if self._connected:
-            fn = getattr(self.backend, "close", None)
-            if fn is not None:
-                fn()
-            self._connected = False
-        if self.trace is not None:
-            self.trace.close()
+        try:
+            if self._connected:
+                fn = getattr(self.backend, "close", None)
+                self._connected = False
+                if fn is not None:
+                    fn()  # may raise: a vehicle that may still be armed says so
+        finally:
+            if self.trace is not None:
+                self.trace.close()
         return True
 
     def __enter__(self) -> Session:

@@ -27,10 +27,20 @@ __all__ = ["ABORTED_KEYS", "TRACE_KEYS", "TraceWriter", "read_trace", "trace_rec
 TRACE_KEYS = ("seq", "action", "params", "t_start", "t_end", "pose")
 #: Keys only the record of an action cut short by the e-stop has.
 ABORTED_KEYS = ("aborted", "ran")
+#: Where the pose came from, for backends that say (the MAVLink backend: ``measured`` or
+#: ``dead-reckoned``, docs/mavlink.md); absent for the simulator.
+SOURCE_KEYS = ("pose_source",)
 
 
 def trace_record(
-    seq: int, command: Command, t_start: float, t_end: float, pose: Pose, *, aborted: bool = False
+    seq: int,
+    command: Command,
+    t_start: float,
+    t_end: float,
+    pose: Pose,
+    *,
+    aborted: bool = False,
+    pose_source: str | None = None,
 ) -> dict[str, Any]:
     """The trace object of one executed action (``aborted``: the e-stop cut it short)."""
     rec: dict[str, Any] = {
@@ -44,6 +54,8 @@ def trace_record(
     if aborted:
         rec["aborted"] = True
         rec["ran"] = float(t_end) - float(t_start)
+    if pose_source is not None:
+        rec["pose_source"] = pose_source
     return rec
 
 
@@ -58,9 +70,17 @@ class TraceWriter:
         self.count = 0
 
     def write(
-        self, seq: int, command: Command, t_start: float, t_end: float, pose: Pose, *, aborted: bool = False
+        self,
+        seq: int,
+        command: Command,
+        t_start: float,
+        t_end: float,
+        pose: Pose,
+        *,
+        aborted: bool = False,
+        pose_source: str | None = None,
     ) -> None:
-        rec = trace_record(seq, command, t_start, t_end, pose, aborted=aborted)
+        rec = trace_record(seq, command, t_start, t_end, pose, aborted=aborted, pose_source=pose_source)
         if self._out is not None:
             self._out.write(rec)
         if self._keep:
@@ -97,6 +117,7 @@ def iter_trace(path: str | Path) -> Iterator[dict[str, Any]]:
                 rec = json.loads(line)
             except json.JSONDecodeError as exc:
                 raise DataFileError(f"not JSON: {exc.msg}", path=str(p), line=n) from None
-            if not isinstance(rec, dict) or not set(TRACE_KEYS) <= set(rec) <= set(TRACE_KEYS + ABORTED_KEYS):
+            allowed = set(TRACE_KEYS + ABORTED_KEYS + SOURCE_KEYS)
+            if not isinstance(rec, dict) or not set(TRACE_KEYS) <= set(rec) <= allowed:
                 raise DataFileError(f"expected an object with keys {', '.join(TRACE_KEYS)}", path=str(p), line=n)
             yield rec

@@ -119,9 +119,10 @@ def watch(
                 writer.write(image)
                 if on_tail is not None:
                     on_tail(i, n)
-    except KeyboardInterrupt:
-        # Ctrl-C is an operator's e-stop: stop the robot at once, keep the journal, then quit.
-        stream.estop(front.t, "interrupted (Ctrl-C)")
+    except KeyboardInterrupt as exc:
+        # Ctrl-C (or SIGTERM, SIGHUP: the CLI raises it) is an operator's e-stop: stop the robot
+        # at once, keep the journal, then quit.
+        stream.estop(front.t, f"interrupted ({exc or 'Ctrl-C'})")
         raise
     finally:
         src.close()

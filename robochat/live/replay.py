@@ -79,6 +79,10 @@ def replay(
                 if jr is not None:
                     jr.write({"type": "end", "t": item.t, "frames": frames})
         stream.finish(t_end)
+    except KeyboardInterrupt as exc:
+        # Ctrl-C, SIGTERM or SIGHUP (the CLI raises it): the operator's e-stop, as in watch.
+        stream.estop(t_end, f"interrupted ({exc or 'Ctrl-C'})")
+        raise
     finally:
         session.close()
         if jr is not None:

@@ -21,6 +21,7 @@ def vehicle() -> Iterator[Callable[..., Any]]:
     def make(**kw: object) -> VehicleSimulator:
         kw.setdefault("speedup", SPEEDUP)
         kw.setdefault("ready_after", 0.5)
+        kw.setdefault("align_after", 0.6)  # the cold boot is its own test
         sim = VehicleSimulator(SimConfig(**kw)).start()  # type: ignore[arg-type]
         made.append(sim)
         return sim

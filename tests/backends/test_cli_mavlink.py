@@ -36,6 +36,7 @@ def test_run_the_square_on_the_simulated_vehicle(vehicle, tmp_path: Path, capsys
     assert main(argv) == 0, capsys.readouterr().err
     records = read_trace(trace)
     assert [rec["action"] for rec in records] == ["TURN_LEFT", "MOVE_FORWARD"] * 4
+    assert {rec["pose_source"] for rec in records} == {"measured"}  # LOCAL_POSITION_NED
     for rec, (x, y, h) in zip(records[1::2], [(0, 1, 90), (-1, 1, 180), (-1, 0, 270), (0, 0, 0)], strict=True):
         p = rec["pose"]  # each side 1 m along the planned heading, each turn to within the tolerance
         assert math.hypot(p["x"] - x, p["y"] - y) < 0.3

@@ -82,23 +82,25 @@ def test_a_vehicle_someone_else_armed_is_refused_unless_taken_over(vehicle, back
     with pytest.raises(VehicleError, match="already armed by someone else.*take_over=1"):
         backend(sim.tcp_url).connect()
     assert sim.snapshot().armed  # we did not touch it
-    b = backend(sim.tcp_url, take_over=True)
+    b = backend(sim.tcp_url, take_over=True, allow_no_failsafe=True)
     r = Session(b).run("0 POINT 5 DURATION HOVER EXECUTE")
     assert r.ok, r.error
     b.close()
     assert not sim.snapshot().armed  # taken over: ours to disarm
 
 
-def test_the_square_without_a_position_estimate(vehicle, backend) -> None:
+def test_the_square_without_a_position_estimate(vehicle, backend, tmp_path: Path) -> None:
     sim = vehicle(position_after=math.inf)  # a BlueROV2 without DVL or GPS
     b = backend(sim.tcp_url)
-    with Session(b) as s:
+    trace = tmp_path / "t.jsonl"
+    with Session(b, trace=trace) as s:
         r = s.run(SQUARE)
         assert r.ok, r.error
         truth = _truth(sim, b._frame)
     d, h = _closure(truth)  # where the vehicle really is: timed moves, closed-loop turns
     assert d < 0.5 and h < 10
     assert math.hypot(truth.x - r.pose.x, truth.y - r.pose.y) < 0.3  # dead reckoning
+    assert {rec["pose_source"] for rec in read_trace(trace)} == {"dead-reckoned"}  # and the trace says so
 
 
 def test_depth_changes_close_on_measured_depth(vehicle, backend) -> None:
@@ -224,7 +226,7 @@ def test_the_vehicle_disarming_itself_fails_the_program(vehicle, backend) -> Non
     b = backend(sim.tcp_url)
     with Session(b) as s:
         ex = s.run_async("3 0 DURATION HOVER EXECUTE")
-        assert sim.wait_for(lambda v: b._we_armed and b._link.tel.armed, 5.0)  # armed, and the backend sees it
+        assert sim.wait_for(lambda v: b.arm_state.value == "armed" and b._link.tel.armed, 5.0)  # the backend sees it
         with sim.lock:
             sim._disarm("Lost manual control")
         r = ex.wait(5.0)
@@ -236,7 +238,7 @@ def test_stop_from_another_thread_while_connecting_does_not_hang(vehicle, backen
     b = backend(sim.tcp_url, ready_timeout=30.0)
     threading.Timer(0.5, b.stop).start()
     t0 = time.monotonic()
-    with pytest.raises(ExecutionError, match="cancelled by stop"):
+    with pytest.raises(ExecutionError, match="connecting to the vehicle stopped by the emergency stop"):
         b.connect()
     assert time.monotonic() - t0 < 5
 
