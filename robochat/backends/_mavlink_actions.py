@@ -99,14 +99,16 @@ def _turn(b: MavlinkBackend, cmd: Command) -> None:
 
 # -- moves ----------------------------------------------------------------------------------
 def _move(b: MavlinkBackend, cmd: Command) -> None:
-    speed = cmd.params.get("speed", abs(cmd.distance) / cmd.duration if cmd.duration else 0.0)
-    speed = math.copysign(min(abs(speed), b.settings.max_speed()), cmd.distance or 1.0)
-    if cmd.duration <= 0 or speed == 0:
+    # drive_*: the diver's distance and time (a profile's [dynamics] plans the vehicle's own).
+    distance, duration = cmd.drive_distance, cmd.drive_time
+    speed = cmd.params.get("speed", abs(distance) / duration if duration else 0.0)
+    speed = math.copysign(min(abs(speed), b.settings.max_speed()), distance or 1.0)
+    if duration <= 0 or speed == 0:
         return
     if b.settings.use_position and b._link.local() is not None:
-        _servo(b, cmd, cmd.distance, speed, cmd.duration)
+        _servo(b, cmd, distance, speed, duration)
     else:
-        _timed(b, cmd, speed, cmd.duration)
+        _timed(b, cmd, speed, duration)
 
 
 def _timed(b: MavlinkBackend, cmd: Command, speed: float, duration: float) -> None:
@@ -167,12 +169,13 @@ def _depth(b: MavlinkBackend, cmd: Command) -> None:
     1.1 m, ref "Depth"); done when the measured depth is within depth_tolerance for 0.5 s."""
     link, st = b._link, b.settings
     start = b.pose.depth
+    duration = cmd.drive_time  # the diver's (a profile's [dynamics] plans the settling too)
     if cmd.target_depth is not None:
         final = cmd.target_depth
-        speed = abs(final - start) / cmd.duration if cmd.duration > 0 else 0.3
+        speed = abs(final - start) / duration if duration > 0 else 0.3
     else:
-        final = max(0.0, start + cmd.vertical)
-        speed = abs(cmd.vertical) / cmd.duration if cmd.duration > 0 else 0.3
+        final = max(0.0, start + cmd.drive_distance)
+        speed = abs(cmd.drive_distance) / duration if duration > 0 else 0.3
     speed = max(0.05, min(speed, 1.0))
     travel = abs(final - start) / speed
     t0 = link.clock.now()

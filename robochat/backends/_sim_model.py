@@ -11,7 +11,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mav
 
 from robochat.backends.frame import DEPTH_ONLY
 
-__all__ = ["DEPTH_ONLY", "MODES", "SimConfig", "State", "default_params", "interp"]
+__all__ = ["DEPTH_ONLY", "MODES", "SimConfig", "State", "default_params", "interp", "surge_accel"]
 
 MODES = {0: "STABILIZE", 1: "ACRO", 2: "ALT_HOLD", 3: "AUTO", 4: "GUIDED", 7: "CIRCLE", 9: "SURFACE",
          16: "POSHOLD", 19: "MANUAL", 21: "SURFTRAK"}  # fmt: skip
@@ -27,6 +27,18 @@ YAW = ((0, 0.0), (100, 0.0), (200, 8.2), (400, 24.9), (600, 41.4), (800, 57.4), 
 CLIMB = ((0, 0.0), (100, 0.0), (250, 0.34), (500, 0.90))  # |z - 500| above the dead band
 DIVE = ((0, 0.0), (100, 0.0), (250, 0.37), (500, 0.98))
 EKF_UNINITIALISED, EKF_ALIGNED, EKF_WITH_POSITION = 0x400, 0xA7, 0x33F
+# Surge against linear and quadratic drag, du/dt = F - c u - u|u| / L, the thrust F set for the
+# stick's steady speed: the same numbers as the bluerov2 profile's [dynamics] (fitted there to the
+# measured times to 90 % of speed and coasting distances, ref "Moving", "More dynamics").
+DRAG_LENGTH, LINEAR_DRAG = 0.285, 0.33  # m, 1/s
+
+
+def surge_accel(u: float, steady: float) -> float:
+    """m/s^2 of surge at speed ``u`` with thrust for a ``steady`` speed (both signed, m/s)."""
+    thrust = LINEAR_DRAG * steady + steady * abs(steady) / DRAG_LENGTH
+    return thrust - LINEAR_DRAG * u - u * abs(u) / DRAG_LENGTH
+
+
 DEFAULT_RATES = {"ATTITUDE": 10.0, "VFR_HUD": 10.0, "GLOBAL_POSITION_INT": 3.0, "SYSTEM_TIME": 3.0,
                  "SYS_STATUS": 2.0, "HEARTBEAT": 1.0, "LOCAL_POSITION_NED": 3.0}  # fmt: skip
 

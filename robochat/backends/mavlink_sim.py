@@ -17,8 +17,9 @@ convention below is the real firmware's, as recorded in ``../shared/reference/ar
   are reported every 30 s ("PreArm: ..."); "Arming motors" / "Disarming motors"; force-disarm
   param2 = 21196; arming sends no immediate HEARTBEAT (ref "Identity", "Stop latency");
 * MANUAL_CONTROL obeyed only from system 255: x, y, r in -1000..1000, z in 0..1000 with 500
-  neutral; speeds, yaw rates and lags from ref "Moving" and "Heading and turning" (a first-order
-  lag, faster to speed up than to coast down; an ESC dead band below |x| = 125);
+  neutral; speeds, yaw rates and lags from ref "Moving" and "Heading and turning" (surge
+  against linear and quadratic drag, as the bluerov2 profile's dynamics; yaw a first-order lag; an
+  ESC dead band below |x| = 125);
 * ALT_HOLD holds depth; SET_POSITION_TARGET_GLOBAL_INT (type_mask 0x0DFB, alt = -depth) sets
   the depth target, at most 1.1 m from the depth at that moment; z outside 400..600 climbs or
   descends at the measured rates; SURFACE rises and switches itself to ALT_HOLD at the top
@@ -83,6 +84,7 @@ from robochat.backends._sim_model import (
     State,
     default_params,
     interp,
+    surge_accel,
 )  # fmt: skip
 
 __all__ = ["ALT_HOLD", "FORCE_DISARM", "MANUAL", "MODES", "SURFACE", "SimConfig", "VehicleSimulator"]
@@ -406,10 +408,9 @@ class VehicleSimulator:
         surge = interp(SURGE, x) * (SURGE_REVERSE if x < 0 else 1.0)
         sway = interp(SURGE, y) * SWAY
         yaw_rate = interp(YAW, r)
-        # Faster to speed up than to coast down: 90 % of speed in 1.84 s at x = 200, 0.39 s at
-        # x = 1000; 0.4-0.8 m of coasting after x returns to 0 (ref "Moving").
-        tau_u = 1.1 if abs(surge) < abs(s.u) else 0.8 - 0.63 * min(1.0, max(0.0, (abs(x) - 200) / 800))
-        s.u += (surge - s.u) * min(1.0, dt / tau_u)
+        # Drag: 90 % of speed in 1.84 s at x = 200, 0.39 s at x = 1000; 0.4-0.8 m of coasting
+        # after x returns to 0 (ref "Moving"; _sim_model.surge_accel).
+        s.u += surge_accel(s.u, surge) * dt
         s.v += (sway - s.v) * min(1.0, dt / (1.1 if abs(sway) < abs(s.v) else 0.5))
         s.rate += (yaw_rate - s.rate) * min(1.0, dt / (0.5 if abs(yaw_rate) >= abs(s.rate) else 0.55))
         s.w += (self._climb_target(z) - s.w) * min(1.0, dt / 0.3)

@@ -48,7 +48,10 @@ def _plans(path: str, profile: Profile) -> tuple[Script, str, list[Plan]]:
     name = shown_name(path)
     text = read_program(path)
     script = parse(text, profile=profile, filename=name)
-    return script, text, plan_script(script, profile=profile, source=text, filename=name)
+    plans = plan_script(script, profile=profile, source=text, filename=name)
+    for warning in (w for p in plans for w in p.warnings):
+        print(f"warning: {name}: {warning}", file=sys.stderr)
+    return script, text, plans
 
 
 def _plan_json(name: str, plans: list[Plan]) -> dict[str, Any]:

@@ -12,9 +12,9 @@ from robochat.cli._output import STDIN, error_json, exit_code, print_json, read_
 from robochat.errors import PositionalError, RoboChatError
 from robochat.fileio import write_text_atomic
 from robochat.interpreter.script import plan_script
-from robochat.language import default_profile, load_profile, parse
+from robochat.language import default_profile, parse
 from robochat.language.format import format_source
-from robochat.language.profile import Profile
+from robochat.language.profile import Profile, resolve_profile
 
 __all__ = ["add_json_option", "add_profile_option", "profile_from_args", "register"]
 
@@ -24,12 +24,13 @@ def add_json_option(p: argparse.ArgumentParser) -> None:
 
 
 def add_profile_option(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--profile", metavar="PROFILE.toml", help="robot profile (default: the shipped one)")
+    p.add_argument("--profile", metavar="PROFILE",
+                   help="robot profile: a TOML file, or shipped: aqua-sim (default), bluerov2")  # fmt: skip
 
 
 def profile_from_args(args: argparse.Namespace) -> Profile:
     path = getattr(args, "profile", None)
-    return load_profile(path) if path else default_profile()
+    return resolve_profile(path) if path else default_profile()
 
 
 def _check_one(path: str, profile: Profile) -> tuple[int, dict[str, Any], str]:
@@ -45,6 +46,8 @@ def _check_one(path: str, profile: Profile) -> tuple[int, dict[str, Any], str]:
     except RoboChatError as err:
         shown = str(err) if str(err).startswith(name) else f"{name}: {err}"
         return exit_code(err), {"file": name, "ok": False, "error": error_json(err)}, shown
+    for warning in (w for p in plans for w in p.warnings):
+        print(f"warning: {name}: {warning}", file=sys.stderr)
     n = len(plans)
     actions, duration = sum(len(p) for p in plans), sum(p.duration for p in plans)
     report = {"file": name, "ok": True, "programs": n, "actions": actions, "duration": duration}

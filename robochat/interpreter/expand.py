@@ -16,6 +16,7 @@ from operator import itemgetter
 from typing import Any, overload
 
 from robochat.errors import EnvelopeError, RoboChatSemanticError
+from robochat.interpreter import dynamics as _dyn
 from robochat.interpreter.expansion import Expansion
 from robochat.interpreter.model import Command, Pose, advance, cos_sin
 from robochat.language.nodes import Action, MacroDef, Pos, Repeat, Reset, RunMacro, SetParam, Stmt
@@ -89,6 +90,8 @@ class Expander:
     ) -> None:
         self.profile = profile
         self.env = profile.envelope
+        self.dynamics = profile.dynamics
+        self.warnings: list[str] = []
         self.defaults = profile.defaults()
         self.macros = dict(macros)
         self.params = dict(params)
@@ -296,7 +299,9 @@ class Expander:
             get = lambda p: (p[one],)  # noqa: E731
         else:
             get = itemgetter(*reads)
-        info = (spec, get, spec.motion in ("goto_depth", "surface"))
+        # With dynamics a vertical move's time depends on where it starts (the surface stops it).
+        depth_motions = ("goto_depth", "surface", "ascend", "descend") if self.dynamics else ("goto_depth", "surface")
+        info = (spec, get, spec.motion in depth_motions)
         self._infos[st.name] = info
         return info
 
@@ -355,6 +360,8 @@ class Expander:
         self, spec: ActionSpec, values: tuple[float, ...], depth: float, st: Action, site: tuple[Pos, str] | None
     ) -> Command:
         params = {r.lower(): float(v) for r, v in zip(spec.reads, values, strict=True)}
+        if self.dynamics is not None:
+            return self._dynamic(spec, values, params, depth, st, site)
         motion = spec.motion
         env = self.env
         dur = self._param(spec, values, "DURATION") if "DURATION" in spec.reads else 0.0
@@ -363,12 +370,7 @@ class Expander:
             speed = self._param(spec, values, "SPEED")
             dur = self._param(spec, values, "DURATION")
             if exceeds(speed, env.max_speed):
-                where_ = self.set_at.get("SPEED")
-                set_at = f" (SPEED set at {where(where_)})" if where_ is not None else ""
-                raise self.envelope_error(
-                    f"{st.name} would move at {speed:g} m/s{set_at}; limit max_speed = {env.max_speed:g} m/s",
-                    "max_speed", speed, st.pos, st.name, site,
-                )  # fmt: skip
+                raise self._speed_error(st.name, speed, env.max_speed, "max_speed", st, site)
             signed = speed * dur
             if motion == "forward":
                 kw["distance"] = signed
@@ -385,17 +387,91 @@ class Expander:
                 dur = angle / env.turn_rate if env.turn_rate > 0 else 0.0
             kw["turn"] = angle if motion == "turn_left" else -angle
         elif motion in ("goto_depth", "surface"):
-            target = self._param(spec, values, "DEPTH") if motion == "goto_depth" else 0.0
-            if exceeds(target, env.max_depth):
-                raise self.envelope_error(
-                    f"{st.name} to {target:g} m; limit max_depth = {env.max_depth:g} m",
-                    "max_depth", target, st.pos, st.name, site,
-                )  # fmt: skip
+            target = self._target(spec, values, st, site)
             dur = abs(target - depth) / env.vertical_speed if env.vertical_speed > 0 else 0.0
             kw["target_depth"] = target
         elif motion == "hover":
             dur = self._param(spec, values, "DURATION")
         return Command(spec.name, motion, params, float(dur), **kw)
+
+
+    def _target(self, spec: ActionSpec, values: tuple[float, ...], st: Action, site: tuple[Pos, str] | None) -> float:
+        """The depth a goto_depth (DEPTH) or surface (0) goes to, within the envelope."""
+        target = self._param(spec, values, "DEPTH") if spec.motion == "goto_depth" else 0.0
+        if exceeds(target, self.env.max_depth):
+            raise self.envelope_error(
+                f"{st.name} to {target:g} m; limit max_depth = {self.env.max_depth:g} m",
+                "max_depth", target, st.pos, st.name, site,
+            )  # fmt: skip
+        return target
+
+    def _speed_error(self, name: str, speed: float, limit: float, key: str, st: Action,
+                     site: tuple[Pos, str] | None) -> EnvelopeError:  # fmt: skip
+        where_ = self.set_at.get("SPEED")
+        set_at = f" (SPEED set at {where(where_)})" if where_ is not None else ""
+        what = f"beyond the vehicle's top speed ({key} = {limit:g} m/s)" if key.startswith("dynamics") else (
+            f"limit {key} = {limit:g} m/s")  # fmt: skip
+        return self.envelope_error(
+            f"{name} would move at {speed:g} m/s{set_at}; {what}",
+            key.rsplit(".", 1)[-1], speed, st.pos, name, site,
+        )  # fmt: skip
+
+    def _dynamic(
+        self,
+        spec: ActionSpec,
+        values: tuple[float, ...],
+        params: dict[str, float],
+        depth: float,
+        st: Action,
+        site: tuple[Pos, str] | None,
+    ) -> Command:
+        """The command of one action on a vehicle with dynamics (see :mod:`robochat.interpreter.dynamics`)."""
+        dyn, env, motion = self.dynamics, self.env, spec.motion
+        assert dyn is not None
+        dur = self._param(spec, values, "DURATION") if "DURATION" in spec.reads else 0.0
+        if motion in _SPEED_MOTIONS:
+            speed = self._param(spec, values, "SPEED")
+            dur = self._param(spec, values, "DURATION")
+            vertical = motion in ("ascend", "descend")
+            top, key = (dyn.vertical_top_speed, "dynamics.vertical_top_speed") if vertical else (
+                dyn.top_speed, "dynamics.top_speed")  # fmt: skip
+            v = speed
+            if exceeds(speed, top):
+                if dyn.over_limit == "refuse":
+                    raise self._speed_error(st.name, speed, top, key, st, site)
+                v = top
+                self.warnings.append(
+                    f"{st.name} at {speed:g} m/s is beyond the vehicle's top speed ({key} = {top:g} m/s): "
+                    f"clamped to {top:g} m/s over the same {speed * dur:g} m"
+                    + (f" (at {where(self.set_at['SPEED'])})" if "SPEED" in self.set_at else "")
+                )
+            if exceeds(v, env.max_speed):
+                raise self._speed_error(st.name, speed, env.max_speed, "max_speed", st, site)
+            reach = speed * dur
+            drive = reach / v if v > 0 else 0.0
+            if vertical:
+                signed = -reach if motion == "ascend" else reach
+                change = max(0.0, depth + signed) - depth
+                return Command(spec.name, motion, params, _dyn.depth_time(change, v, dyn), vertical=signed,
+                               command_time=drive, command_distance=signed)  # fmt: skip
+            signed = reach if motion == "forward" else -reach
+            return Command(spec.name, motion, params, _dyn.move_time(reach, v, dyn),
+                           distance=_dyn.move_covered(signed, dyn), command_time=drive,
+                           command_distance=signed)  # fmt: skip
+        if motion in ("turn_left", "turn_right"):
+            angle = self._param(spec, values, "ANGLE")
+            turn = angle if motion == "turn_left" else -angle
+            return Command(spec.name, motion, params, _dyn.turn_time(angle, dyn), turn=turn, command_time=dur)
+        if motion in ("goto_depth", "surface"):
+            target = self._target(spec, values, st, site)
+            change = target - depth
+            drive = abs(change) / env.vertical_speed
+            speed = dyn.surface_speed if motion == "surface" else env.vertical_speed
+            return Command(spec.name, motion, params, _dyn.depth_time(change, speed, dyn), target_depth=target,
+                           command_time=drive)  # fmt: skip
+        if motion == "hover":
+            dur = self._param(spec, values, "DURATION")
+        return Command(spec.name, motion, params, float(dur))
 
 
 def where(pos: Pos) -> str:

@@ -46,6 +46,13 @@ class Command:
     depth is interpolated from where the action starts). A real backend may ignore them and use
     ``name`` and ``params`` instead.
 
+    With a profile's ``[dynamics]``, ``duration`` and the motion fields are what the vehicle is
+    predicted to do (speeding up, settling, stopping short) and ``command_time`` /
+    ``command_distance`` what a real backend commands: the diver's SPEED x DURATION metres (or
+    vertical metres) over DURATION seconds, the time longer if the speed was clamped. None: the
+    same as ``duration`` / the motion field. Backends read them through :attr:`drive_time` and
+    :attr:`drive_distance`.
+
     Identical commands are shared between the actions of a plan (a REPEAT body yields the same
     objects each iteration), so compare them by value, not identity.
     """
@@ -58,8 +65,22 @@ class Command:
     turn: float = 0.0
     vertical: float = 0.0
     target_depth: float | None = None
+    command_time: float | None = None
+    command_distance: float | None = None
 
     __hash__ = None  # type: ignore[assignment]  # params is a dict
+
+    @property
+    def drive_time(self) -> float:
+        """Seconds a real backend commands the motion over (the diver's DURATION)."""
+        return self.duration if self.command_time is None else self.command_time
+
+    @property
+    def drive_distance(self) -> float:
+        """Metres a real backend commands (along the heading for moves, down for vertical motions)."""
+        if self.command_distance is not None:
+            return self.command_distance
+        return self.distance or self.vertical
 
     @property
     def moves(self) -> bool:

@@ -19,6 +19,11 @@ Durations (seconds) the planner gives each motion:
 
 A motion that needs a parameter its action does not read (a profile may declare a forward
 motion reading only SPEED) uses that parameter's profile default.
+
+A profile with ``[dynamics]`` (the shipped ``bluerov2``) plans what the vehicle really does
+instead: moves speed up, settle and stop a little short, turns run at the vehicle's turn rate,
+depth changes settle, and a SPEED beyond the vehicle's top speed is refused (or clamped, with a
+warning in :attr:`Plan.warnings`); see :mod:`robochat.interpreter.dynamics`.
 """
 
 from __future__ import annotations
@@ -77,6 +82,8 @@ class Plan:
     distance: float
     max_depth: float
     profile: Profile = field(repr=False)
+    #: What the planner changed and the user must hear (a SPEED clamped to the vehicle's top speed).
+    warnings: tuple[str, ...] = ()
 
     def __len__(self) -> int:
         return len(self.commands)
@@ -169,6 +176,7 @@ def plan_program(
         distance=ex.distance,
         max_depth=ex.max_depth,
         profile=profile,
+        warnings=tuple(ex.warnings),
     )
 
 

@@ -23,14 +23,18 @@ __all__ = [
     "ACTION_MOTIONS",
     "KEYWORDS",
     "ActionSpec",
+    "Dynamics",
     "Envelope",
     "Limits",
     "OUT_OF_BAND",
     "EDITING",
     "ParamSpec",
     "Profile",
+    "SHIPPED_PROFILES",
     "default_profile",
     "load_profile",
+    "resolve_profile",
+    "shipped_profile",
 ]
 
 #: Structural words of the grammar (not from the profile).
@@ -81,6 +85,43 @@ class Envelope:
 
 
 @dataclass(frozen=True)
+class Dynamics:
+    """How the vehicle really moves, for a planner that tells the truth (``[dynamics]``).
+
+    A profile without it plans every motion as SPEED x DURATION, at once at full speed (the
+    simulator's model). With it, moves speed up against drag and end with the vehicle brought to
+    rest on its end point, turns run at the vehicle's turn rate, and depth changes settle; see
+    :mod:`robochat.interpreter.dynamics` for the equations. Units: m, s, deg.
+    """
+
+    #: Fastest forward/backward SPEED (m/s) the vehicle reaches.
+    top_speed: float
+    #: Fastest ascend/descend SPEED (m/s).
+    vertical_top_speed: float
+    #: m: the quadratic-drag length (mass / drag coefficient); sets the spin-up and coasting.
+    drag_length: float
+    #: 1/s: the linear drag, which brings coasting to an end.
+    linear_drag: float
+    #: s, after a move's distance is covered, to bring the vehicle to rest on its end point.
+    move_settle: float
+    #: m the vehicle stops short of a move's commanded end point (at most half the move).
+    move_shortfall: float
+    #: deg/s the vehicle turns at, whatever a turn's DURATION (a longer DURATION is waited out).
+    turn_rate: float
+    #: s lost reaching the turn rate.
+    turn_lag: float
+    #: s for the yaw rate to die out after a turn.
+    turn_settle: float
+    #: s for a depth change to settle once its target is reached.
+    depth_settle: float
+    #: m/s of a SURFACE (the vehicle's own surface mode).
+    surface_speed: float
+    #: A SPEED beyond the top speed: "refuse" (check fails at the token) or "clamp" (moved at
+    #: the top speed over the same distance, taking longer, with a warning).
+    over_limit: str = "refuse"
+
+
+@dataclass(frozen=True)
 class Profile:
     """A robot's vocabulary, limits and safety envelope."""
 
@@ -93,6 +134,8 @@ class Profile:
     path: str | None = None
     #: ``[backend.<name>]`` tables: settings of a backend (the backend validates each value).
     backends: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+    #: ``[dynamics]``: how the vehicle really moves; None plans SPEED x DURATION (the simulator's model).
+    dynamics: Dynamics | None = None
 
     def defaults(self) -> dict[str, float]:
         """Every parameter at its default value."""
@@ -217,6 +260,44 @@ def _backend_tables(data: Any, path: str) -> dict[str, dict[str, Any]]:
     return out
 
 
+#: Each [dynamics] number: (lowest, lowest excluded?, highest). All are required.
+_DYNAMICS_RULES: dict[str, tuple[float, bool, float]] = {
+    "top_speed": (0.0, True, 100.0),
+    "vertical_top_speed": (0.0, True, 100.0),
+    "drag_length": (0.0, True, 1000.0),
+    "linear_drag": (0.0, True, 100.0),
+    "move_settle": (0.0, False, 600.0),
+    "move_shortfall": (0.0, False, 100.0),
+    "turn_rate": (0.0, True, 3600.0),
+    "turn_lag": (0.0, False, 600.0),
+    "turn_settle": (0.0, False, 600.0),
+    "depth_settle": (0.0, False, 600.0),
+    "surface_speed": (0.0, True, 100.0),
+}
+_OVER_LIMIT = ("refuse", "clamp")
+
+
+def _dynamics(data: Mapping[str, Any], path: str) -> Dynamics | None:
+    if "dynamics" not in data:
+        return None
+    table = _table(data, "dynamics", path)
+    unknown = set(table) - set(_DYNAMICS_RULES) - {"over_limit"}
+    if unknown:
+        known = ", ".join([*_DYNAMICS_RULES, "over_limit"])
+        raise DataFileError(f"[dynamics]: unknown keys {', '.join(sorted(unknown))}; known: {known}", path=path)
+    missing = [k for k in _DYNAMICS_RULES if k not in table]
+    if missing:
+        raise DataFileError(f"[dynamics]: missing {', '.join(missing)} (all are needed)", path=path)
+    values = {
+        k: float(_limit(table[k], f"dynamics.{k}", (False, low, open_low, high), path))
+        for k, (low, open_low, high) in _DYNAMICS_RULES.items()
+    }
+    over = _text(table, "over_limit", "dynamics", path, "refuse")
+    if over not in _OVER_LIMIT:
+        raise DataFileError(f"dynamics.over_limit must be one of {', '.join(_OVER_LIMIT)}, got {over!r}", path=path)
+    return Dynamics(**values, over_limit=over)
+
+
 def _from_dict(data: Mapping[str, Any], path: str) -> Profile:
     head = _table(data, "profile", path)
     params: dict[str, ParamSpec] = {}
@@ -286,6 +367,7 @@ def _from_dict(data: Mapping[str, Any], path: str) -> Profile:
         description=_text(head, "description", "profile", path),
         path=path,
         backends=_backend_tables(data.get("backend", {}), path),
+        dynamics=_dynamics(data, path),
     )
 
 
@@ -300,7 +382,28 @@ def load_profile(path: str | Path) -> Profile:
     return _from_dict(data, str(p))
 
 
+#: Profiles shipped in the package, by name (``--profile NAME``): file names in ``robochat/data``.
+SHIPPED_PROFILES: Mapping[str, str] = {"aqua-sim": "profile.toml", "bluerov2": "bluerov2.toml"}
+
+
 @cache
 def default_profile() -> Profile:
     """The profile shipped in the package (``robochat/data/profile.toml``), loaded once."""
     return load_profile(data_file("profile.toml"))
+
+
+@cache
+def shipped_profile(name: str) -> Profile:
+    """A profile shipped in the package by name (see :data:`SHIPPED_PROFILES`), loaded once."""
+    file = SHIPPED_PROFILES.get(name)
+    if file is None:
+        raise DataFileError(f"no shipped profile {name!r}; shipped: {', '.join(SHIPPED_PROFILES)}", path=name)
+    return default_profile() if name == "aqua-sim" else load_profile(data_file(file))
+
+
+def resolve_profile(spec: str) -> Profile:
+    """``--profile``: a shipped profile's name (``bluerov2``) unless a file of that name exists,
+    otherwise a TOML file's path."""
+    if spec in SHIPPED_PROFILES and not Path(spec).is_file():
+        return shipped_profile(spec)
+    return load_profile(spec)
