@@ -19,6 +19,9 @@ from robochat.cli.backends import add_backend_arguments, close_backend, open_bac
 from robochat.cli.language import add_json_option, add_profile_option, profile_from_args
 from robochat.errors import InputError, SourceError
 
+# robochat.vision.tracking.DETECTORS, spelt out: the parser must not load OpenCV.
+DETECTORS = ("tracking", "fast", "classic", "aruco3")
+
 __all__ = ["register"]
 
 
@@ -278,7 +281,10 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--timeout", type=positive("seconds"), default=0.5,
                    help="seconds without both gesture cards that end a gesture")  # fmt: skip
     p.add_argument(
-        "--detector", choices=("fast", "classic", "aruco3"), default="fast", help="marker detector mode (default fast)"
+        "--detector",
+        choices=DETECTORS,
+        default="tracking",
+        help="marker detector: tracking between full searches (default), or one mode on every whole frame",
     )
     add_quiet_option(p, "print only the summary")
     p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None, help="progress on stderr")

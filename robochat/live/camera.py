@@ -26,9 +26,9 @@ from robochat.live.journal import Journal
 from robochat.live.stream import TokenStream
 from robochat.vision.deck import Deck, default_deck, load_deck
 from robochat.vision.frontend import FrontEnd
-from robochat.vision.markers import MarkerDetector
 from robochat.vision.sources import Source, open_source
 from robochat.vision.streams import Backoff, LiveSource
+from robochat.vision.tracking import make_detector
 
 __all__ = ["Progress", "watch"]
 
@@ -52,7 +52,7 @@ def watch(
     hold: float = 0.3,
     release: float = 0.25,
     timeout: float = 0.5,
-    detector_mode: str = "fast",
+    detector_mode: str = "tracking",
     threaded: bool = True,
     reconnect: float | None = None,
     on_tail: Callable[[int, int], None] | None = None,
@@ -91,7 +91,7 @@ def watch(
     recognize = chooser.recognize if chooser is not None else Recognizer(db).recognize
     front = FrontEnd(
         dk, stream, recognize, vocab.tokens_for,
-        detector=MarkerDetector(dk.dictionary, mode=detector_mode),  # type: ignore[arg-type]
+        detector=make_detector(dk.dictionary, detector_mode),
         frame_interval=src.frame_interval, hold=hold, release=release, timeout=timeout, threaded=threaded,
     )  # fmt: skip
     total = getattr(src, "frame_count", None)

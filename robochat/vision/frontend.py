@@ -30,7 +30,7 @@ from robochat.gestures.recognizer import Recognition
 from robochat.vision.capture import CapturedGesture, GestureCapture, RecognitionWorker
 from robochat.vision.cards import CardDebouncer, CountedCard
 from robochat.vision.deck import Deck
-from robochat.vision.markers import Detections, MarkerDetector
+from robochat.vision.markers import Detections, Detector, MarkerDetector
 
 __all__ = ["FrameInfo", "FrontEnd", "Recognize", "TokenSink", "TokensFor"]
 
@@ -95,7 +95,7 @@ class FrontEnd:
         recognize: Recognize,
         tokens_for: TokensFor,
         *,
-        detector: MarkerDetector | None = None,
+        detector: Detector | None = None,
         frame_interval: float | None = None,
         hold: float = 0.3,
         release: float = 0.25,
@@ -104,7 +104,7 @@ class FrontEnd:
     ) -> None:
         self.deck = deck
         self.stream = stream
-        self.detector = detector or MarkerDetector(deck.dictionary)
+        self.detector: Detector = detector or MarkerDetector(deck.dictionary)
         self.cards = CardDebouncer(deck.cards, hold=hold, release=release, frame_interval=frame_interval)
         self.capture = GestureCapture(deck.origin, deck.free, timeout=timeout)
         self._recognize = recognize

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cache
-from typing import Literal
+from typing import Literal, Protocol
 
 import cv2
 import numpy as np
@@ -25,6 +25,7 @@ __all__ = [
     "DEFAULT_DICTIONARY",
     "MODES",
     "Detections",
+    "Detector",
     "Marker",
     "MarkerDetector",
     "dictionary_names",
@@ -82,6 +83,17 @@ class Detections:
 
     def __bool__(self) -> bool:
         return bool(self.markers)
+
+
+class Detector(Protocol):
+    """What the frame loop detects markers with: :class:`MarkerDetector`, or one that keeps
+    state between frames (:class:`~robochat.vision.tracking.TrackingDetector`)."""
+
+    dictionary: str
+
+    def detect(self, image: np.ndarray, t: float = 0.0) -> Detections:
+        """Markers in ``image`` (H, W) grey or (H, W, 3) BGR uint8 at source time ``t`` (s)."""
+        ...
 
 
 def dictionary_names() -> tuple[str, ...]:
