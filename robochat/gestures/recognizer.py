@@ -4,30 +4,28 @@ Every reference is matched in each of its admissible variants, all candidates in
 ICP run (:func:`robochat.gestures.matching.icp.match_batch`). The best variant per reference, the best
 reference per gesture, the best gesture and the runner-up decide; the match is accepted only
 under the acceptance threshold. "No gesture" is a falsy :class:`Recognition` carrying the
-reason and the scores, never an exception.
+reason, the scores and a :class:`~robochat.gestures.result.Verdict`, never an exception
+(the results live in :mod:`robochat.gestures.result`; re-exported here).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Iterator, Mapping, Sequence
-from dataclasses import dataclass, field, replace
-from typing import TYPE_CHECKING
+from dataclasses import dataclass, replace
 
 import numpy as np
 
-from robochat.gestures.acceptance import DEPTH, evidence, judge, passes_ratio
+from robochat.gestures.acceptance import DEPTH, AcceptanceModel, evidence, judge, passes_ratio
 from robochat.gestures.config import ConfigError, ICPConfig
 from robochat.gestures.database import GestureDatabase
-from robochat.gestures.features import Features, measure
+from robochat.gestures.features import measure
 from robochat.gestures.matching.candidates import MatchBatch, window_cost
 from robochat.gestures.matching.icp import match_batch, match_windows
 from robochat.gestures.observation import Observation
 from robochat.gestures.prepare.preprocess import Prepared, Rejected, prepare, prepare_windows
+from robochat.gestures.result import Candidate, Recognition, Refusal, verdict_of
 from robochat.gestures.variants import stack_variants
-
-if TYPE_CHECKING:  # pragma: no cover - the vocabulary module imports this one
-    from robochat.gestures.vocabulary import Vocabulary
 
 __all__ = ["Candidate", "Recognition", "Recognizer"]
 
@@ -55,98 +53,8 @@ def _stretch(a: np.ndarray) -> float:
     return math.sqrt((e + f) / small) if small > 0 else math.inf
 
 
-@dataclass(frozen=True)
-class Recognition:
-    """The outcome of recognising one observation. Falsy when no gesture was accepted.
-
-    ``gesture`` is the accepted gesture (None when rejected); ``best`` the best-matching
-    gesture even when rejected; ``error`` its symmetric error; ``runner_up`` and
-    ``runner_up_error`` the best other gesture; ``scores`` the best error per gesture;
-    ``variant`` the matched variant of ``reference`` (its source sample id); ``reason``
-    says why it was rejected (empty when accepted); ``gap`` the cost of the worst-covered
-    reference point (a part of the gesture the drawing lacks); ``evidence`` what the
-    database's acceptance model weighed for ``best`` (:mod:`robochat.gestures.acceptance`,
-    with its ``score`` and ``cut``; empty when a threshold decided); ``passed_over`` the
-    gestures that matched better but were refused by their acceptance models (``best`` is then
-    the next one, and ``runner_up`` the best gesture after it that was not passed over).
-    """
-
-    gesture: str | None
-    best: str | None = None
-    error: float = math.inf
-    runner_up: str | None = None
-    runner_up_error: float = math.inf
-    variant: str | None = None
-    reference: str | None = None
-    scores: dict[str, float] = field(default_factory=dict)
-    features: Features | None = None
-    reason: str = ""
-    gap: float = math.inf
-    evidence: dict[str, float] = field(default_factory=dict)
-    passed_over: tuple[str, ...] = ()
-
-    def __bool__(self) -> bool:
-        return self.gesture is not None
-
-    def to_json(self) -> dict[str, object]:
-        def num(v: float) -> float | None:
-            return round(v, 6) if math.isfinite(v) else None
-
-        return {
-            "gesture": self.gesture,
-            "best": self.best,
-            "error": num(self.error),
-            "runner_up": self.runner_up,
-            "runner_up_error": num(self.runner_up_error),
-            "variant": self.variant,
-            "reference": self.reference,
-            "scores": {k: num(v) for k, v in self.scores.items()},
-            "features": self.features.to_json() if self.features else None,
-            "reason": self.reason,
-            "gap": num(self.gap),
-            "evidence": {k: num(v) for k, v in self.evidence.items()},
-            "passed_over": list(self.passed_over),
-        }
-
-    def tokens(self, vocabulary: Vocabulary | None = None) -> tuple[str, ...]:
-        """The RoboChat tokens this recognition emits under ``vocabulary`` (default: the shipped
-        ``gestures/vocabulary.toml``), e.g. ``("9", "0", "ANGLE", "TURN_LEFT")``; empty when
-        rejected or when the vocabulary does not map the gesture."""
-        if vocabulary is None:
-            from robochat.gestures.vocabulary import default_vocabulary
-
-            vocabulary = default_vocabulary()
-        return vocabulary.tokens_for(self)
-
-
-@dataclass(frozen=True)
-class Candidate:
-    """One gesture as the decision weighs it: its best match's ``error`` (``index``: the
-    candidate), whether it passes the ratio test against ``rival`` (the best other gesture
-    still in the running, in a window that cuts no more of the drawing and holds this one's),
-    the ``runner_up`` still in the running, its ``evidence``
-    (:func:`robochat.gestures.acceptance.evidence`) and its ``rank`` in order of error."""
-
-    gesture: str
-    error: float
-    passes_ratio: bool
-    evidence: dict[str, float]
-    rival: str | None
-    rival_error: float
-    runner_up: str | None
-    runner_up_error: float
-    rank: int
-    index: int
-
-    def to_json(self) -> dict[str, object]:
-        return {
-            "gesture": self.gesture,
-            "error": self.error,
-            "passes_ratio": self.passes_ratio,
-            # What another ratio test would need (calibrate.decide); None: no rival.
-            "rival_error": self.rival_error if math.isfinite(self.rival_error) else None,
-            "evidence": dict(self.evidence),
-        }
+#: The decision's word for a refusal (:func:`robochat.gestures.acceptance.judge`), as a value.
+_REFUSALS = {"threshold": Refusal.THRESHOLD, "ratio": Refusal.RATIO, "refused": Refusal.MODEL}
 
 
 @dataclass(frozen=True, eq=False)
@@ -237,7 +145,7 @@ class Recognizer:
         """Recognise one observation; a falsy result says why nothing was accepted."""
         prep = self.prepare(obs)
         if isinstance(prep, Rejected):
-            return Recognition(gesture=None, reason=prep.reason)
+            return Recognition(gesture=None, reason=prep.reason, refusal=Refusal.NO_MATCH)
         return self.recognize_prepared(prep)
 
     def recognize_prepared(self, windows: Prepared | Sequence[Prepared]) -> Recognition:
@@ -255,7 +163,7 @@ class Recognizer:
         """:meth:`recognize` and :meth:`candidates` of one observation, from one matching."""
         prep = self.prepare(obs)
         if isinstance(prep, Rejected):
-            return Recognition(gesture=None, reason=prep.reason), ()
+            return Recognition(gesture=None, reason=prep.reason, refusal=Refusal.NO_MATCH), ()
         m = self._match(prep)
         if isinstance(m, Recognition):
             return m, ()
@@ -270,10 +178,12 @@ class Recognizer:
         ratio = model.ratio(self.max_ratio) if model is not None else self.max_ratio
         passed_over: list[str] = []
         notes: list[str] = []
+        margin = -math.inf  # the nearest to acceptance of the candidates weighed (the verdict's)
         for cand in self._walk(m, depth, evidence_for=model.models if model is not None else {}, ratio=ratio):
             g, error = cand.gesture, cand.error
             limit = db.threshold_for(g) if self._own_thresholds else self.threshold
             verdict, score = judge(g, error, cand.passes_ratio, cand.evidence, model, limit)
+            margin = max(margin, self._margin(cand, model, limit))
             ev = dict(cand.evidence)
             if score is not None and model is not None:
                 ev.update(score=score, cut=model.models[g].cut)
@@ -285,8 +195,24 @@ class Recognizer:
                 continue
             if passed_over and reason:
                 reason = "; ".join([*notes, reason])
-            return self._result(m, cand, None if reason else g, reason, ev, passed_over)
+            refusal = _REFUSALS.get(verdict) if reason else None
+            return self._result(m, cand, None if reason else g, reason, ev, passed_over, refusal, margin)
         raise AssertionError("unreachable: the walk yields the best candidate first")  # pragma: no cover
+
+    @staticmethod
+    def _margin(cand: Candidate, model: AcceptanceModel | None, limit: float) -> float:
+        """How far ``cand`` is from acceptance, the ratio test aside: its model's score minus
+        the cut, or ln(threshold / error) for a gesture without a model (> 0: accepted)."""
+        gm = model.models.get(cand.gesture) if model is not None else None
+        if gm is not None and cand.evidence:
+            return gm.score(cand.evidence) - gm.cut
+        if cand.error <= 0:
+            return math.inf
+        return math.log(limit / cand.error) if limit > 0 else -math.inf
+
+    def _thresholds(self) -> dict[str, float]:
+        db = self.database
+        return {g: db.threshold_for(g) if self._own_thresholds else self.threshold for g in db.gestures}
 
     def _reason(self, verdict: str, cand: Candidate, limit: float, ev: Mapping[str, float], ratio: float) -> str:
         """Why ``cand`` was not accepted (empty when it was); formatted only when it was not."""
@@ -345,7 +271,9 @@ class Recognizer:
             scores.setdefault(g, math.inf)
         b = _first_least(err)
         if not math.isfinite(float(err[b])):
-            return Recognition(gesture=None, scores=scores, reason="no reference could be matched")
+            return Recognition(
+                gesture=None, scores=scores, reason="no reference could be matched", refusal=Refusal.NO_MATCH
+            )
         first = db.references[self._ref_idx[b % c0]].gesture
         order = tuple(g for g, _e in sorted(scores.items(), key=lambda kv: kv[1]))
         ranked = (first, *(g for g in order if g != first and math.isfinite(scores[g])))
@@ -428,6 +356,8 @@ class Recognizer:
         reason: str,
         ev: dict[str, float],
         passed_over: Sequence[str],
+        refusal: Refusal | None = None,
+        margin: float = math.nan,
     ) -> Recognition:
         wins, got, c = m.wins, m.got, cand.index
         db = self.database
@@ -461,4 +391,8 @@ class Recognizer:
             gap=float(got.gap[c]) if got.gap is not None else math.inf,
             evidence=ev,
             passed_over=tuple(passed_over),
+            verdict=verdict_of(gesture, m.scores, self._thresholds(), margin),
+            refusal=refusal,
+            rival=cand.rival,
+            margin=margin,
         )

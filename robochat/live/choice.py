@@ -21,13 +21,13 @@ runner-up's angle, size and duration) for its tokens.
 
 from __future__ import annotations
 
-import copy
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, fields, replace
 
 from robochat.gestures import GestureDatabase, Recognition, Recognizer, Vocabulary
 from robochat.gestures.observation import Observation
+from robochat.gestures.result import Refusal, Verdict
 from robochat.language import Composer
 
 __all__ = ["GRAMMAR_MARGIN", "Candidates", "Choice", "GrammarChoice", "fits"]
@@ -77,14 +77,7 @@ class Choice:
 
 def fits(composer: Composer, words: Sequence[str]) -> bool:
     """Whether the composer would accept all of ``words`` now (it is left as it was)."""
-    if not words:
-        return False
-    trial = copy.copy(composer)
-    # The composer's states are immutable (its parser is copied before every feed): a copy of
-    # its stack, without its own macro table to update on EXECUTE, can be fed freely.
-    trial._stack = list(composer._stack)  # noqa: SLF001
-    trial._own = None  # noqa: SLF001
-    return all(fb.accepted for fb in trial.feed_all([w.upper() for w in words]))
+    return composer.would_accept(words)
 
 
 class GrammarChoice:
@@ -139,12 +132,12 @@ class GrammarChoice:
             return Choice(best, best_tokens, "best", weighed)
         # Refused: were the best and the runner-up both good, only too close to tell apart?
         close = (
-            best.best is not None and alt is not None and bool(alt)
-            and best.error <= self.database.threshold_for(best.best) and "not clearly better" in best.reason
+            best.best is not None and alt is not None and bool(alt) and best.refusal is Refusal.RATIO
+            and best.error <= self.database.threshold_for(best.best)
         )  # fmt: skip
         if not close or alt is None:
             return Choice(None, (), "none", (), best.reason)
-        top = replace(best, gesture=best.best, reason="")
+        top = replace(best, gesture=best.best, reason="", verdict=Verdict.ACCEPTED, refusal=None)
         top_tokens = self.tokens(top)
         alt_tokens = self.tokens(alt)
         f1, f2 = fits(composer, top_tokens), fits(composer, alt_tokens)

@@ -10,7 +10,8 @@ RESUME (:class:`LiveEvent` and its subclasses).
 
 Every event has the source time ``t`` (s) and ``kind``. :func:`describe` is the line the CLI
 prints and :func:`to_json` the journal record (``{"type": ..., "t": ..., ...}``, where
-``type`` is :func:`topic`: card, gesture, token, program, action, estop or resume). The same
+``type`` is :func:`topic`: card, gesture, token, hole, held, which, program, action, estop or
+resume). The same
 events are offered to a backend that has a ``feedback(event)`` method, so a robot can turn
 them into lights or sounds.
 """
@@ -18,6 +19,7 @@ them into lights or sounds.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from enum import Enum
 from typing import Any, ClassVar
 
 import numpy as np
@@ -38,6 +40,9 @@ __all__ = [
     "CardEvent",
     "EStopEvent",
     "GestureEvent",
+    "HeldEvent",
+    "HoleEvent",
+    "HoleStatus",
     "LiveEvent",
     "PROGRAM_NEWS",
     "ProgramNews",
@@ -137,6 +142,7 @@ class GestureEvent(LiveEvent):
     reason: str = ""
     recognition: dict[str, Any] = field(default_factory=dict)
     observation: Observation | None = None
+    verdict: str = ""  # robochat.gestures.result.Verdict's value: accepted, unsure, not_a_gesture
     kind: ClassVar[str] = "gesture"
 
     def describe(self) -> str:
@@ -153,14 +159,77 @@ class GestureEvent(LiveEvent):
             return f"{self.t:8.2f} s  gesture {self.gesture} ({what}) -> {' '.join(self.tokens) or '(nothing)'}"
         best = self.recognition.get("best")
         near = f"; closest: {best}" if best else ""
-        return f"{self.t:8.2f} s  gesture REJECTED ({span}): {self.reason}{near}"
+        if self.verdict == "not_a_gesture":
+            return f"{self.t:8.2f} s  NOT A GESTURE ({span}), ignored: {self.reason}{near}"
+        return f"{self.t:8.2f} s  gesture NOT UNDERSTOOD ({span}): {self.reason}{near}; draw it again"
 
     def to_json(self) -> dict[str, Any]:
         return {
             **super().to_json(), "t_start": float(self.t_start), "gesture": self.gesture,
             "tokens": list(self.tokens), "reason": self.reason, "recognition": self.recognition,
             "observation": observation_to_json(self.observation) if self.observation is not None else None,
+            **({"verdict": self.verdict} if self.verdict else {}),
         }  # fmt: skip
+
+
+class HoleStatus(Enum):
+    """What happened to the hole a gesture the robot could not take left in the program."""
+
+    OPENED = "opened"
+    """A gesture was not understood (or its tokens did not fit): nothing after it runs until
+    the diver resolves it; cards shown meanwhile are held."""
+    FILLED = "filled"
+    """The next accepted gesture took its place (an hourglass: deleting the token before it);
+    the held cards follow it."""
+    REMOVED = "removed"
+    """The DELETE card took it out; the held cards follow what came before it."""
+    CLEARED = "cleared"
+    """CLEAR discarded the unfinished program, the hole and the held cards."""
+
+
+@dataclass(frozen=True)
+class HoleEvent(LiveEvent):
+    """A hole in the program (issue 21): where a gesture the robot could not take was drawn.
+
+    ``after`` the program's tokens before it; ``gesture`` the closest gesture (None: unknown);
+    ``candidates`` the gestures it may be (a "which one?"); ``held`` the cards waiting on it;
+    ``reason`` what happened and what resolves it."""
+
+    status: HoleStatus = HoleStatus.OPENED
+    after: tuple[str, ...] = ()
+    gesture: str | None = None
+    candidates: tuple[str, ...] = ()
+    held: tuple[str, ...] = ()
+    reason: str = ""
+    kind: ClassVar[str] = "hole"
+
+    def describe(self) -> str:
+        where = f"after [{' '.join(self.after)}]" if self.after else "at the start"
+        held = f"; held: {' '.join(self.held)}" if self.held else ""
+        return f"{self.t:8.2f} s  HOLE {self.status.value.upper()} {where}: {self.reason}{held}"
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            **super().to_json(), "status": self.status.value, "after": list(self.after), "gesture": self.gesture,
+            "candidates": list(self.candidates), "held": list(self.held), "reason": self.reason,
+        }  # fmt: skip
+
+
+@dataclass(frozen=True)
+class HeldEvent(LiveEvent):
+    """A card shown while a hole is open: held (neither dropped nor appended) until the hole is
+    resolved, then fed in order. ``held`` all the cards waiting, this one last."""
+
+    token: str = ""
+    held: tuple[str, ...] = ()
+    reason: str = ""
+    kind: ClassVar[str] = "held"
+
+    def describe(self) -> str:
+        return f"{self.t:8.2f} s  HELD {self.token}: {self.reason}"
+
+    def to_json(self) -> dict[str, Any]:
+        return {**super().to_json(), "token": self.token, "held": list(self.held), "reason": self.reason}
 
 
 def _program_line(t: float, status: str, program: int, text: str, message: str) -> str:

@@ -2,8 +2,9 @@
 
 The first record describes the session (``{"type": "session", "version": 1, ...}``); then
 come, in source-time order, the inputs (``card``: a counted card; ``gesture``: a captured
-gesture with its full observation) and what they caused (``token``, ``program``, ``action``,
-``estop``, ``resume``); the last is ``{"type": "end", "t": ...}`` when the source ended.
+gesture with its full observation) and what they caused (``token``, ``hole``, ``held``,
+``which``, ``program``, ``action``, ``estop``, ``resume``); the last is
+``{"type": "end", "t": ...}`` when the source ended.
 Each line is flushed on its own, so a crash loses nothing before it.
 
 :func:`replay` re-runs a session from its inputs alone: cards as they were counted, gestures
@@ -92,8 +93,13 @@ _FIELDS: dict[str, dict[str, Check]] = {
     "card": {"token": _text, "marker": _marker, "since": _time},
     "gesture": {
         "t_start": _time, "gesture": _maybe(_text), "tokens": _words, "reason": _text,
-        "recognition": lambda v: isinstance(v, dict), "observation": _maybe(_observation),
+        "recognition": lambda v: isinstance(v, dict), "observation": _maybe(_observation), "verdict": _text,
     },
+    "hole": {
+        "status": _text, "after": _words, "gesture": _maybe(_text), "candidates": _words, "held": _words,
+        "reason": _text,
+    },
+    "held": {"token": _text, "held": _words, "reason": _text},
     "end": {"frames": _count},
     "token": {
         "token": _text, "source": _text, "accepted": lambda v: isinstance(v, bool), "reason": _text,

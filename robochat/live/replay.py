@@ -53,7 +53,7 @@ def replay(
     if on_event is not None:
         stream.subscribe(on_event)
     if jr is not None:
-        info = {k: v for k, v in head.items() if k not in ("type", "version", "grammar")}
+        info = {k: v for k, v in head.items() if k not in ("type", "version", "grammar", "replay_of")}
         jr.header(**info, grammar=use_grammar, replay_of=str(path))
         stream.subscribe(jr.event, first=True)
     started = time.perf_counter()

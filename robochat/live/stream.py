@@ -7,6 +7,17 @@ loop of :mod:`robochat.vision.frontend`, or a journal being replayed) and does t
   releases the latch; every other token goes to the live :class:`~robochat.language.Composer`.
 * A gesture's tokens (e.g. ``9 0 ANGLE TURN_LEFT``) are all or nothing: if one is rejected,
   those already accepted are taken back, and the program is as before the gesture.
+* A gesture the robot could not take (issue 21) never silently changes the program. Its
+  :class:`~robochat.gestures.result.Verdict` decides. NOT_A_GESTURE (a stray movement far from
+  every gesture) is ignored, and the diver told so. UNSURE (or a "which one?", or accepted
+  tokens the composer refused) opens a *hole* at that place. The gesture drawn right after it
+  is its redraw and takes its place (an hourglass there deletes the token before it); the
+  DELETE card leaves it out; CLEAR discards it with the unfinished program. Every other card
+  shown while it is open (EXECUTE included) is *held*: neither dropped nor appended, fed in
+  order once the hole is resolved. Gestures after held tokens are held too (they may belong
+  after them), a refused one as a hole of its own; a held token that no longer fits where it
+  lands opens a hole that only the DELETE card or CLEAR resolve. So EXECUTE never runs a
+  program with an unresolved refusal.
 * An accepted EXECUTE hands the program to the robot at that source time. With an instant
   backend (the simulator) the program is clocked by the source: :meth:`advance` moves it, so
   an ESTOP at 12.0 s cuts a program that began at 10.0 s at exactly 12.0 s, on every run.
@@ -23,10 +34,12 @@ import math
 import re
 from collections import deque
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 
 from robochat.errors import RoboChatError
 from robochat.gestures.observation import Observation
 from robochat.gestures.recognizer import Recognition
+from robochat.gestures.result import Verdict
 from robochat.interpreter import (
     ActionFinished,
     Event,
@@ -45,6 +58,9 @@ from robochat.live.feedback import (
     EStopEvent,
     FeedbackEvent,
     GestureEvent,
+    HeldEvent,
+    HoleEvent,
+    HoleStatus,
     ProgramQueued,
     ProgramRefused,
     ResumeEvent,
@@ -53,7 +69,7 @@ from robochat.live.feedback import (
     topic,
 )
 
-__all__ = ["TokenStream"]
+__all__ = ["Hole", "TokenStream"]
 
 Subscriber = Callable[[FeedbackEvent], None]
 _log = logging.getLogger(__name__)
@@ -71,6 +87,39 @@ def _guarded(fn: Subscriber) -> Subscriber:
             _log.exception("backend feedback(%s) failed", ev.kind)
 
     return call
+
+
+@dataclass(frozen=True)
+class Hole:
+    """An open refusal: the program's tokens before it, the closest gesture, the candidates;
+    ``misfit`` the held tokens that did not fit once an earlier hole was resolved (empty: the
+    hole of a gesture, which the next accepted gesture fills)."""
+
+    t: float
+    after: tuple[str, ...]
+    gesture: str | None
+    candidates: tuple[str, ...]
+    reason: str
+    misfit: tuple[str, ...] = ()
+
+    def what(self) -> str:
+        if self.misfit:
+            return f"{' '.join(self.misfit)} does not fit"
+        if len(self.candidates) > 1:
+            return " or ".join(self.candidates) + "?"
+        return f"closest: {self.gesture}" if self.gesture else "not understood"
+
+
+@dataclass(frozen=True)
+class _Unit:
+    """Tokens held while a hole is open: a card's, or an accepted gesture's (all or nothing)."""
+
+    words: tuple[str, ...]
+    source: str
+    gesture: str | None
+
+
+_RESOLVE = "draw the gesture again, show the DELETE card to leave it out, or CLEAR"
 
 
 class TokenStream:
@@ -99,6 +148,8 @@ class TokenStream:
         self.events: list[FeedbackEvent] = []
         self._queue: deque[tuple[float, Program]] = deque()
         self._current: Execution | None = None
+        self._hole: Hole | None = None
+        self._held: list[_Unit] = []
 
     def of(self, kind: str) -> list[FeedbackEvent]:
         """The events so far of one journal ``type`` (card, gesture, token, program, action, ...)."""
@@ -127,6 +178,8 @@ class TokenStream:
             self.estop(t, "ESTOP card")
         elif word == "RESUME":
             self._emit(ResumeEvent(t=t, released=self.session.release()))
+        elif self._hole is not None:
+            self._while_open(t, word)
         else:
             self._feed(t, [word], "card")
 
@@ -150,22 +203,31 @@ class TokenStream:
             tokens = choice.tokens
         rec = recognition.to_json()
         ok = bool(recognition) if choice is None else choice.recognition is not None
+        ask = choice is not None and choice.action == "ask"
+        verdict = Verdict.ACCEPTED if ok else (Verdict.UNSURE if ask else recognition.verdict or Verdict.UNSURE)
         reason = "" if ok else (recognition.reason or "no gesture")
         if choice is not None:
             rec["choice"] = choice.to_json()
-            if not ok and choice.action == "ask":
+            if ask:
                 reason = choice.reason
         self._emit(
             GestureEvent(
                 t=t, t_start=t_start, gesture=recognition.gesture if ok else None, tokens=tuple(tokens) if ok else (),
-                reason=str(reason), recognition=rec, observation=observation,
+                reason=str(reason), recognition=rec, observation=observation, verdict=verdict.value,
             )
         )  # fmt: skip
-        if choice is not None and choice.action == "ask":
+        if ask and choice is not None:
             self._emit(WhichEvent(t=t, candidates=tuple(c[0] for c in choice.candidates),
                                   tokens=tuple(c[1] for c in choice.candidates), reason=choice.reason))  # fmt: skip
         if ok and tokens:
-            self._feed(t, [w.upper() for w in tokens], "gesture")
+            self._take_gesture(t, [w.upper() for w in tokens], recognition.gesture)
+        elif verdict is Verdict.UNSURE:
+            hole = self._hole
+            if hole is not None and (hole.misfit or self._held):
+                self._hold(t, _Unit((), "gesture", recognition.best))  # its own hole, in its place
+                return
+            cands = tuple(c[0] for c in choice.candidates) if ask and choice is not None else ()
+            self._open(t, recognition.best, cands, f"the gesture was not understood: {_RESOLVE}")
 
     def estop(self, t: float, reason: str = "ESTOP card") -> None:
         """The emergency stop at source time ``t``: at once, whatever the composer holds."""
@@ -214,8 +276,95 @@ class TokenStream:
                 self._robot_result(cur)
             self.advance(self.t)
 
+    # -- holes (module docstring) -------------------------------------------------------------
+    @property
+    def hole(self) -> Hole | None:
+        """The open refusal (None: the program has none)."""
+        return self._hole
+
+    @property
+    def held(self) -> tuple[str, ...]:
+        """The tokens waiting for the hole to be resolved, in the order shown."""
+        return tuple(w for unit in self._held for w in (unit.words or ("?",)))
+
+    def _open(self, t: float, gesture: str | None, candidates: tuple[str, ...], reason: str,
+              misfit: tuple[str, ...] = ()) -> None:  # fmt: skip
+        if self._hole is not None:
+            return  # one hole at a time: the gesture event already told the diver
+        self._hole = Hole(t, self.composer.pending, gesture, candidates, reason, misfit)
+        self._emit(HoleEvent(t=t, status=HoleStatus.OPENED, after=self._hole.after, gesture=gesture,
+                             candidates=candidates, reason=f"{self._hole.what()}; {reason}"))  # fmt: skip
+
+    def _take_gesture(self, t: float, words: list[str], gesture: str | None) -> None:
+        hole = self._hole
+        if hole is not None and (hole.misfit or self._held):
+            # After held tokens a gesture may belong after them, not in the hole: held too.
+            self._hold(t, _Unit(tuple(words), "gesture", gesture))
+            return
+        # The gesture right after the refusal is its redraw and takes the hole's place, the
+        # hourglass too (a refused DELETE drawn again must delete); the DELETE card leaves it out.
+        if hole is not None and words == ["CLEAR"]:
+            self._clear(t, "gesture")
+        elif self._feed(t, words, "gesture"):
+            if hole is not None:
+                self._resolve(t, HoleStatus.FILLED, f"filled by {gesture} ({' '.join(words)})")
+        elif hole is None:
+            self._open(t, gesture, (), f"its tokens do not fit the program: {_RESOLVE}")
+
+    def _while_open(self, t: float, word: str) -> None:
+        """A card while a hole is open: DELETE and CLEAR resolve it, any other is held."""
+        if word == "DELETE":
+            self._resolve(t, HoleStatus.REMOVED, "the DELETE card left it out")
+        elif word == "CLEAR":
+            self._clear(t, "card")
+        else:
+            self._hold(t, _Unit((word,), "card", None))
+
+    def _hold(self, t: float, unit: _Unit) -> None:
+        hole = self._hole
+        assert hole is not None
+        self._held.append(unit)
+        if unit.words == ("EXECUTE",):
+            what = "EXECUTE waits: the program has a token the robot could not take"
+        elif unit.words:
+            what = f"waits for the hole after [{' '.join(hole.after)}] ({hole.what()})"
+        else:
+            what = "a gesture not understood after held tokens: it leaves a hole of its own there"
+        self._emit(HeldEvent(t=t, token=" ".join(unit.words) or "?", held=self.held, reason=f"{what}; {_RESOLVE}"))
+
+    def _clear(self, t: float, source: str) -> None:
+        hole = self._hole
+        assert hole is not None
+        dropped, self._held, self._hole = self.held, [], None
+        self._emit(HoleEvent(t=t, status=HoleStatus.CLEARED, after=hole.after, gesture=hole.gesture,
+                             candidates=hole.candidates, held=dropped,
+                             reason="CLEAR discarded the program, the hole and the held tokens"))  # fmt: skip
+        self._feed(t, ["CLEAR"], source)
+
+    def _resolve(self, t: float, status: HoleStatus, reason: str) -> None:
+        hole = self._hole
+        assert hole is not None
+        held, self._hole = self._held, None
+        self._held = []
+        self._emit(HoleEvent(t=t, status=status, after=hole.after, gesture=hole.gesture,
+                             candidates=hole.candidates, held=tuple(w for u in held for w in u.words),
+                             reason=reason))  # fmt: skip
+        for k, unit in enumerate(held):
+            if not unit.words:  # a gesture refused while tokens were held: its hole opens here
+                self._open(t, unit.gesture, (), f"the gesture was not understood: {_RESOLVE}")
+                self._held = list(held[k + 1 :])
+                return
+            if not self._feed(t, list(unit.words), "held"):
+                # It no longer fits where it now lands: it and what follows wait for the diver,
+                # who leaves it out (DELETE card) or starts again (CLEAR); no gesture fills it.
+                self._open(t, unit.gesture, (), f"the held {' '.join(unit.words)} does not fit here: show the"
+                           " DELETE card to leave it out, or CLEAR", misfit=unit.words)  # fmt: skip
+                self._held = list(held[k + 1 :])
+                return
+
     # -- composing ---------------------------------------------------------------------------
-    def _feed(self, t: float, words: list[str], source: str) -> None:
+    def _feed(self, t: float, words: list[str], source: str) -> bool:
+        """Offer ``words`` as one unit; whether all were accepted."""
         # A gesture is all or nothing: the composer takes all its tokens back if one is rejected.
         for word, fb in zip(words, self.composer.feed_all(words), strict=False):
             if not fb.accepted:
@@ -224,10 +373,11 @@ class TokenStream:
                     TokenEvent(t=t, token=what, source=source, accepted=False, reason=self._explain(fb.reason),
                                expected=tuple(fb.expected), pending=self.composer.pending)
                 )  # fmt: skip
-                return
+                return False
             self._emit(TokenEvent(t=t, token=word, source=source, accepted=True, reason=fb.reason, pending=fb.pending))
             if fb.program is not None:
                 self._execute(t, fb.program)
+        return True
 
     def _explain(self, reason: str) -> str:
         """Say so when a macro is unknown only because the program defining it has not run yet:

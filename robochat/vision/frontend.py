@@ -27,6 +27,7 @@ import numpy as np
 
 from robochat.gestures.observation import Observation
 from robochat.gestures.recognizer import Recognition
+from robochat.gestures.result import Refusal, Verdict
 from robochat.vision.capture import CapturedGesture, GestureCapture, RecognitionWorker
 from robochat.vision.cards import CardDebouncer, CountedCard
 from robochat.vision.deck import Deck
@@ -197,6 +198,9 @@ class FrontEnd:
         try:
             rec = item.future.result()
         except Exception as exc:  # noqa: BLE001 - a recognizer crash must not end the dive
-            rec = Recognition(gesture=None, reason=f"the recognizer failed: {exc}")
+            # Unsure, not "no gesture": the diver drew something, and it must not silently vanish.
+            rec = Recognition(
+                gesture=None, reason=f"the recognizer failed: {exc}", verdict=Verdict.UNSURE, refusal=Refusal.NO_MATCH
+            )
         tokens = tuple(self._tokens_for(rec)) if rec else ()
         self.stream.gesture(g.t_end, g.t_start, g.observation, rec, tokens)

@@ -11,6 +11,7 @@ import pytest
 
 from robochat.gestures import Recognition, default_database, default_vocabulary
 from robochat.gestures.observation import Observation
+from robochat.gestures.result import Refusal, Verdict
 from robochat.gestures.sim.simulate import SimulatedDiver, simulate
 from robochat.interpreter import Session
 from robochat.language import Composer, parse_program
@@ -28,6 +29,11 @@ def chooser() -> GrammarChoice:
 
 
 def rec(gesture: str | None, best: str, error: float, reason: str = "") -> Recognition:
+    """A recognition; a rejected one with a reason was refused by the ratio test (the decision
+    says so as a value: the reason is for people)."""
+    if gesture is None and reason:
+        return Recognition(gesture=None, best=best, error=error, reason=reason, verdict=Verdict.UNSURE,
+                           refusal=Refusal.RATIO, rival="five")  # fmt: skip
     return Recognition(gesture=gesture, best=best, error=error, reason=reason)
 
 

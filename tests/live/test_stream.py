@@ -68,9 +68,13 @@ def test_a_gesture_is_all_or_nothing() -> None:
     assert stream.composer.pending == before
     rejected = [e for e in stream.events if e.kind == "token" and not e.accepted]
     assert len(rejected) == 1 and "END" in rejected[0].token and rejected[0].reason
-    stream.gesture(8.0, 7.5, OBS, Recognition(None, reason="no match"), ())
+    # Tokens the robot could not take leave a hole (issue 21): EXECUTE waits until it is resolved.
+    assert stream.hole is not None and stream.hole.after == before
+    stream.gesture(8.0, 7.5, OBS, Recognition(None, reason="no match"), ())  # not a gesture: ignored
     assert stream.composer.pending == before
     feed(stream, "EXECUTE", t0=9.0)
+    assert stream.programs == [] and stream.held == ("EXECUTE",)
+    feed(stream, "DELETE", t0=10.0)  # leaves the gesture out; the held EXECUTE follows
     assert stream.programs == [parse_program("3 DURATION 9 0 ANGLE TURN_LEFT EXECUTE")]
 
 

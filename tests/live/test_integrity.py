@@ -1,0 +1,330 @@
+"""Program integrity (issue 21): a gesture the robot could not take never silently changes the
+program. Unsure gestures leave a hole, cards meanwhile are held, EXECUTE never runs a program
+with an unresolved refusal; stray movements are ignored."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from robochat.gestures.observation import Observation
+from robochat.gestures.result import Recognition, Refusal, Verdict
+from robochat.interpreter import Session
+from robochat.language import Program, parse_program
+from robochat.live.feedback import HoleStatus, to_json
+from robochat.live.stream import TokenStream
+
+OBS = Observation(points=np.zeros((0, 4)))
+T = [0.0]
+
+
+def stream() -> TokenStream:
+    T[0] = 0.0
+    return TokenStream(Session())
+
+
+def cards(s: TokenStream, text: str) -> None:
+    for w in text.split():
+        T[0] += 1.0
+        s.card(T[0], w)
+
+
+def accepted(s: TokenStream, gesture: str, tokens: str) -> None:
+    T[0] += 1.0
+    s.gesture(T[0], T[0] - 0.5, OBS, Recognition(gesture, best=gesture), tuple(tokens.split()))
+
+
+def unsure(s: TokenStream, best: str = "two") -> None:
+    T[0] += 1.0
+    rec = Recognition(None, best=best, reason="refused by its acceptance model", verdict=Verdict.UNSURE,
+                      refusal=Refusal.MODEL)  # fmt: skip
+    s.gesture(T[0], T[0] - 0.5, OBS, rec, ())
+
+
+def stray(s: TokenStream) -> None:
+    T[0] += 1.0
+    rec = Recognition(None, best="five", reason="far from everything", verdict=Verdict.NOT_A_GESTURE,
+                      refusal=Refusal.MODEL)  # fmt: skip
+    s.gesture(T[0], T[0] - 0.5, OBS, rec, ())
+
+
+def ran(s: TokenStream) -> list[Program]:
+    s.finish(T[0] + 1000.0)
+    return list(s.programs)
+
+
+FIG1 = "4 REPEAT 9 0 ANGLE 2 DURATION TURN_LEFT MOVE_FORWARD END EXECUTE"
+
+
+# -- the issue's journal example (both ran a program the diver never composed before) ---------
+def test_a_refused_two_before_duration_runs_nothing() -> None:
+    s = stream()
+    cards(s, "4 REPEAT 9 0 ANGLE")
+    unsure(s)
+    cards(s, "DURATION TURN_LEFT MOVE_FORWARD END EXECUTE")
+    assert ran(s) == []
+    assert s.held == ("DURATION", "TURN_LEFT", "MOVE_FORWARD", "END", "EXECUTE")
+    held = [e for e in s.events if e.kind == "held"]
+    assert "EXECUTE" in held[-1].reason and "DELETE" in held[-1].reason  # why, and what resolves it
+
+
+def test_a_refused_two_before_repeat_runs_nothing() -> None:
+    s = stream()
+    unsure(s)
+    cards(s, "REPEAT HOVER MOVE_FORWARD END EXECUTE")
+    assert ran(s) == []
+
+
+def test_the_two_redrawn_at_once_fills_the_hole() -> None:
+    s = stream()
+    cards(s, "4 REPEAT 9 0 ANGLE")
+    unsure(s)
+    accepted(s, "two", "2")  # the diver, told "not understood", redraws the 2
+    cards(s, "DURATION TURN_LEFT MOVE_FORWARD END EXECUTE")
+    assert ran(s) == [parse_program(FIG1)]
+    holes = [e for e in s.events if e.kind == "hole"]
+    assert [h.status for h in holes] == [HoleStatus.OPENED, HoleStatus.FILLED]
+    assert holes[0].after == ("4", "REPEAT", "9", "0", "ANGLE")
+
+
+def test_a_gesture_after_held_cards_is_held_not_put_in_the_hole() -> None:
+    # "2 5 DURATION": the 2 refused, then cards, then the 5: the 5 belongs after the cards.
+    s = stream()
+    cards(s, "HOVER")
+    unsure(s)
+    cards(s, "MOVE_FORWARD")
+    accepted(s, "five", "5")
+    cards(s, "DURATION HOVER EXECUTE")
+    assert ran(s) == [] and s.held == ("MOVE_FORWARD", "5", "DURATION", "HOVER", "EXECUTE")
+    cards(s, "DELETE")  # leave the refused gesture out: the rest follows in order
+    assert ran(s) == [parse_program("HOVER MOVE_FORWARD 5 DURATION HOVER EXECUTE")]
+
+
+def test_a_gesture_refused_after_held_cards_keeps_its_own_place() -> None:
+    s = stream()
+    cards(s, "HOVER")
+    unsure(s)
+    cards(s, "MOVE_FORWARD")
+    unsure(s, "half_arrow")
+    cards(s, "EXECUTE")
+    cards(s, "DELETE")  # the first hole goes; the second opens where it was drawn
+    assert ran(s) == [] and s.hole is not None and s.hole.after == ("HOVER", "MOVE_FORWARD")
+    assert s.held == ("EXECUTE",)
+
+
+def test_a_redraw_right_away_runs_the_program_meant() -> None:
+    s = stream()
+    unsure(s, "five")
+    accepted(s, "two", "2")
+    cards(s, "REPEAT HOVER END EXECUTE")
+    assert ran(s) == [parse_program("2 REPEAT HOVER END EXECUTE")]
+
+
+def test_delete_removes_the_hole_and_clear_discards_everything() -> None:
+    s = stream()
+    cards(s, "HOVER")
+    unsure(s)
+    cards(s, "MOVE_FORWARD EXECUTE")
+    assert ran(s) == []
+    cards(s, "DELETE")  # the diver meant nothing there: the held cards follow
+    assert ran(s) == [parse_program("HOVER MOVE_FORWARD EXECUTE")]
+    s2 = stream()
+    cards(s2, "HOVER")
+    unsure(s2)
+    cards(s2, "MOVE_FORWARD EXECUTE CLEAR TURN_LEFT EXECUTE")
+    assert ran(s2) == [parse_program("TURN_LEFT EXECUTE")]
+    assert [e.status for e in s2.events if e.kind == "hole"] == [HoleStatus.OPENED, HoleStatus.CLEARED]
+
+
+def test_a_redrawn_hourglass_deletes_as_the_diver_meant() -> None:
+    # The DELETE hourglass corrects a card; refused, then drawn again: it must delete TURN_RIGHT.
+    s = stream()
+    cards(s, "3 REPEAT MOVE_FORWARD TURN_RIGHT")
+    unsure(s, "hourglass")
+    accepted(s, "hourglass", "DELETE")
+    cards(s, "HOVER END EXECUTE")
+    assert ran(s) == [parse_program("3 REPEAT MOVE_FORWARD HOVER END EXECUTE")]
+
+
+def test_a_held_card_that_no_longer_fits_opens_a_hole_of_its_own() -> None:
+    s = stream()
+    cards(s, "4 REPEAT 9 0 ANGLE")
+    unsure(s)
+    cards(s, "DURATION TURN_LEFT END EXECUTE")
+    cards(s, "DELETE")  # without the 2, DURATION cannot follow ANGLE: nothing after it runs
+    assert ran(s) == [] and s.hole is not None and s.held == ("TURN_LEFT", "END", "EXECUTE")
+
+
+def test_accepted_tokens_that_do_not_fit_leave_a_hole() -> None:
+    s = stream()
+    cards(s, "3 REPEAT")
+    accepted(s, "hourglass", "DELETE")  # fine: deletes REPEAT
+    cards(s, "REPEAT HOVER")
+    accepted(s, "two", "2 END")  # "2 END" cannot follow an action
+    cards(s, "END EXECUTE")
+    assert ran(s) == [] and s.hole is not None
+
+
+def test_a_stray_movement_is_ignored_and_the_diver_told() -> None:
+    s = stream()
+    cards(s, "2 DURATION HOVER")
+    stray(s)
+    cards(s, "MOVE_FORWARD EXECUTE")
+    assert ran(s) == [parse_program("2 DURATION HOVER MOVE_FORWARD EXECUTE")]
+    g = [e for e in s.events if e.kind == "gesture"][0]
+    assert g.verdict == "not_a_gesture" and "NOT A GESTURE" in g.describe() and to_json(g)["verdict"] == g.verdict
+
+
+def test_an_unsure_gesture_while_a_hole_is_open_keeps_the_one_hole() -> None:
+    s = stream()
+    unsure(s)
+    unsure(s)
+    stray(s)
+    assert [e.status for e in s.events if e.kind == "hole"] == [HoleStatus.OPENED]
+    accepted(s, "five", "5")
+    cards(s, "DURATION HOVER EXECUTE")
+    assert ran(s) == [parse_program("5 DURATION HOVER EXECUTE")]
+
+
+def test_estop_and_resume_are_never_held() -> None:
+    s = stream()
+    cards(s, "HOVER")
+    unsure(s)
+    cards(s, "ESTOP RESUME")
+    assert s.held == () and [e.kind for e in s.events if e.kind != "card"][-2:] == ["estop", "resume"]
+
+
+# -- the property: whatever the diver does, what runs is what the diver composed ----------------
+CARDS = ("2", "3", "DURATION", "SPEED", "HOVER", "MOVE_FORWARD", "TURN_LEFT", "REPEAT", "END", "EXECUTE", "DELETE")
+GESTURES = {
+    "two": "2",
+    "five": "5",
+    "hourglass": "DELETE",
+    "half_arrow": "9 0 ANGLE TURN_LEFT",
+    "triangle": "MOVE_FORWARD",
+}
+unit = st.one_of(
+    st.sampled_from(CARDS).map(lambda w: ("card", w)), st.sampled_from(sorted(GESTURES)).map(lambda g: ("g", g))
+)
+# What the diver does with a gesture: 0 drawn fine; 1-2 refused that many times, then redrawn
+# at once; 3 refused, then k cards (held) and the DELETE card; 4 refused, k cards and CLEAR;
+# 5 refused and the diver carries on (at least one card: a gesture drawn right after a refusal
+# is its redraw). Stray movements anywhere.
+fate = st.tuples(st.integers(0, 5), st.integers(0, 2), st.booleans())
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.tuples(unit, fate), max_size=14))
+def test_nothing_runs_that_the_diver_did_not_compose(plan: list[tuple[tuple[str, str], tuple[int, int, bool]]]) -> None:
+    s = stream()
+    composed: list[str] = []  # what the diver composed, as cards (the reference)
+    unresolved = False  # a refusal left open: from there on, only the prefix may run
+    for (kind, what), (how, k, noise) in plan:
+        if noise:
+            stray(s)
+        if kind == "card":
+            cards(s, what)
+            composed.append(what)
+            continue
+        words = GESTURES[what]
+        if unresolved:
+            (accepted(s, what, words) if how == 0 else unsure(s, what))
+            continue
+        shown = ["HOVER", "MOVE_FORWARD"][: max(k, 1) if how == 5 else k]
+        if how == 0 or how in (1, 2):
+            for _ in range(how):
+                unsure(s, what)
+            accepted(s, what, words)
+            if s.hole is not None:  # its tokens do not fit: the diver leaves them out
+                cards(s, "DELETE")
+            else:
+                composed.extend(words.split())
+            cards(s, " ".join(shown))
+            composed.extend(shown)
+        elif how == 3:
+            unsure(s, what)
+            cards(s, " ".join(shown) + " DELETE")
+            composed.extend(shown)
+        elif how == 4:
+            unsure(s, what)
+            cards(s, " ".join(shown) + " CLEAR")
+            composed.extend([*shown, "CLEAR"])
+        else:
+            unsure(s, what)
+            cards(s, " ".join(shown))
+            composed.extend(shown)
+        unresolved = s.hole is not None
+    got = ran(s)
+    ref = TokenStream(Session())
+    for i, w in enumerate(composed):
+        ref.card(float(i), w)
+    ref.finish(10_000.0)
+    want = list(ref.programs)
+    # Never a program the diver did not compose: what ran is what the composition runs, or the
+    # part of it before a refusal left open.
+    assert got == want[: len(got)]
+    if not unresolved:
+        assert got == want
+
+
+# -- with the shipped recogniser: the verdict, the journal and replay ---------------------------
+def _noise(seed: int, kind: str) -> Observation:
+    from robochat.gestures.sim.families import draw_family_noise, family_traits
+
+    rng = np.random.default_rng(seed)
+    tr = family_traits("rushed", rng)
+    for k in FAMILY_NOISE_ORDER:
+        obs = draw_family_noise(k, tr, rng)
+        if k == kind:
+            return obs
+    raise AssertionError(kind)
+
+
+FAMILY_NOISE_ORDER = ("zigzag", "wave", "loop", "arc")
+
+
+def test_the_recogniser_gives_a_verdict_from_its_own_decision(shipped_database) -> None:
+    from robochat.gestures import Recognizer
+
+    rec = Recognizer(shipped_database)
+    unsure_one = rec.recognize(_noise(0, "zigzag"))  # a zigzag close enough to look like a gesture
+    far_one = rec.recognize(_noise(0, "loop"))  # a loop far from every gesture
+    assert not unsure_one and unsure_one.verdict is Verdict.UNSURE and unsure_one.refusal is not None
+    assert not far_one and far_one.verdict is Verdict.NOT_A_GESTURE and far_one.margin < 0
+    assert rec.recognize(Observation(points=np.zeros((0, 4)))).verdict is Verdict.NOT_A_GESTURE
+    js = unsure_one.to_json()
+    assert js["verdict"] == "unsure" and js["refusal"] == unsure_one.refusal.value and "margin" in js
+
+
+def test_replay_reproduces_holes_and_held_cards(tmp_path, shipped_database) -> None:
+    from robochat.live.feedback import CardEvent, GestureEvent
+    from robochat.live.journal import Journal, read_journal
+    from robochat.live.replay import replay
+
+    src = tmp_path / "dive.jsonl"
+    with Journal(src) as jr:  # a journal as an older RoboChat wrote it: inputs only, no verdicts
+        jr.header(source="test")
+        t = 0.0
+        for w in "2 DURATION HOVER".split():
+            t += 1.0
+            jr.event(CardEvent(t=t, token=w, since=t))
+        obs = _noise(0, "zigzag")
+        obs = Observation(points=obs.points + np.array([t + 0.5, 0, 0, 0]), side=obs.side)
+        t = float(obs.points[:, 0].max())
+        jr.event(GestureEvent(t=t, t_start=t - 1.0, observation=obs))
+        for w in ("MOVE_FORWARD", "EXECUTE"):
+            t += 1.0
+            jr.event(CardEvent(t=t, token=w, since=t))
+        jr.write({"type": "end", "t": t + 1.0, "frames": 0})
+    out1, out2 = tmp_path / "r1.jsonl", tmp_path / "r2.jsonl"
+    res = replay(src, database=shipped_database, journal=out1)
+    assert res.programs == ()  # the zigzag left a hole: EXECUTE is held, nothing ran
+    kinds = [r["type"] for r in read_journal(out1)]
+    assert "hole" in kinds and kinds.count("held") == 2
+    replay(out1, database=shipped_database, journal=out2)
+
+    def told(path):
+        return [{k: v for k, v in r.items() if k != "replay_of"} for r in read_journal(path) if r["type"] != "session"]
+
+    assert told(out1) == told(out2)
