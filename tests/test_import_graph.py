@@ -157,10 +157,9 @@ def test_the_gesture_runtime_never_imports_training_sim_data_or_evaluation() -> 
 
 
 def test_gestures_has_no_import_circles() -> None:
-    # recognizer <-> vocabulary (through Recognition.tokens()) is the one left; issue 23 cuts it
-    # once Recognition lives in gestures/result.py.
-    known = [["robochat.gestures.recognizer", "robochat.gestures.vocabulary"]]
-    assert circles(module_graph(), "robochat.gestures") == known
+    # recognizer <-> vocabulary (through Recognition.tokens()) was cut when Recognition moved to
+    # gestures/result.py (issue 21) and the vocabulary came to read it through a protocol.
+    assert circles(module_graph(), "robochat.gestures") == []
 
 
 def test_a_circle_is_found(tmp_path: Path) -> None:

@@ -32,14 +32,29 @@ import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 from robochat.errors import DataFileError, SourceError
 from robochat.fileio import finite_number
 from robochat.gestures.features import Features
-from robochat.gestures.recognizer import Recognition
 
 __all__ = ["SCHEMA", "Parameter", "Vocabulary", "default_vocabulary", "load_vocabulary", "number_tokens"]
+
+
+
+class Recognised(Protocol):
+    """What :meth:`Vocabulary.tokens_for` reads of a recognition
+    (:class:`robochat.gestures.result.Recognition`, which imports this module for its
+    ``tokens()``: a protocol here keeps the two modules free of a circle)."""
+
+    @property
+    def gesture(self) -> str | None: ...
+
+    @property
+    def features(self) -> Features | None: ...
+
+    def __bool__(self) -> bool: ...
+
 
 SCHEMA = "robochat.vocabulary/1"
 FEATURES = ("size", "orientation", "duration")
@@ -108,7 +123,7 @@ class Vocabulary:
             return features.size if features.size_unit == "card" else features.size / self.card_side_px
         return float(getattr(features, name))
 
-    def tokens_for(self, recognition: Recognition) -> tuple[str, ...]:
+    def tokens_for(self, recognition: Recognised) -> tuple[str, ...]:
         """The RoboChat tokens a recognition emits; empty for a rejection or an unmapped gesture."""
         if not recognition or recognition.gesture is None or recognition.gesture not in self.gestures:
             return ()
