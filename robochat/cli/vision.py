@@ -221,7 +221,7 @@ def _cmd_record(args: argparse.Namespace) -> int:
     from robochat.vision.capture import GestureCapture
     from robochat.vision.deck import default_deck, load_deck
     from robochat.vision.markers import MarkerDetector
-    from robochat.vision.sources import open_source
+    from robochat.vision.streams import open_source
 
     deck = load_deck(args.deck) if args.deck else default_deck()
     src = open_source(args.source, fps=args.fps)
@@ -264,9 +264,11 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     """Add this part's subcommands."""
     p = sub.add_parser("watch", help="watch a video, image folder, camera or stream: cards and gestures -> robot")
     p.add_argument("source", metavar="SOURCE", help="a video file, a folder of images, a camera index (0), "
-                   "a stream URL (rtsp://, http://, udp://, file://) or a GStreamer pipeline")  # fmt: skip
+                   "RTP/H.264 over UDP (bluerov2 = udp://:5600, BlueOS's default), an SDP file, a stream URL "
+                   "(rtsp://, http://, file://) or a GStreamer pipeline")  # fmt: skip
     p.add_argument("--reconnect", type=non_negative("seconds"), default=60.0, metavar="S",
-                   help="retry a dropped live stream for S seconds (default 60; 0: end the session)")  # fmt: skip
+                   help="retry a network stream that is not up yet, or dropped, for S seconds "
+                   "(default 60; 0: one attempt, and the session ends with the stream)")  # fmt: skip
     p.add_argument("--deck", metavar="D", help="card deck TOML (default: the shipped deck)")
     p.add_argument("--db", metavar="DB", help="gesture database JSON (default: the shipped one)")
     add_backend_arguments(p)

@@ -26,8 +26,8 @@ from robochat.live.journal import Journal
 from robochat.live.stream import TokenStream
 from robochat.vision.deck import Deck, default_deck, load_deck
 from robochat.vision.frontend import FrontEnd
-from robochat.vision.sources import Source, open_source
-from robochat.vision.streams import Backoff, LiveSource
+from robochat.vision.sources import Source
+from robochat.vision.streams import Backoff, LiveSource, open_source
 from robochat.vision.tracking import make_detector
 
 __all__ = ["Progress", "watch"]

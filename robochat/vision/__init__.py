@@ -17,7 +17,7 @@ from robochat.vision.frontend import FrameInfo, FrontEnd, TokenSink
 from robochat.vision.markers import Detections, Marker, MarkerDetector
 from robochat.vision.printing import print_deck
 from robochat.vision.render import SceneRenderer, Script, Water, render_video
-from robochat.vision.sources import open_source
+from robochat.vision.streams import open_source
 
 __all__ = [
     "Deck",

@@ -3,18 +3,18 @@
 Every frame carries its source time ``t`` (s): for a video or an image folder the frame index
 divided by the frame rate (so a run is the same on any machine, however fast it is
 processed), for a camera or a network stream (:mod:`robochat.vision.streams`) the wall time
-since it opened. Everything downstream runs
-on this clock. A missing or unreadable source is a :class:`SourceError` (exit code 2).
+since it opened, for a recorded ROS 2 bag (:mod:`robochat.vision.rosbag`) the recording's
+stamps. Everything downstream runs on this clock. A missing or unreadable source is a
+:class:`SourceError` (exit code 2). :func:`robochat.vision.open_source` picks the source for a spec.
 """
 
 from __future__ import annotations
 
 import logging
 import os
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
 from urllib.parse import unquote, urlparse
 
 import cv2
@@ -22,13 +22,10 @@ import numpy as np
 
 from robochat.errors import SourceError
 
-if TYPE_CHECKING:
-    from robochat.vision.streams import Backoff, StreamGap
-
-__all__ = ["IMAGE_SUFFIXES", "Frame", "Source", "open_source", "read_image"]
+__all__ = ["IMAGE_SUFFIXES", "FolderSource", "Frame", "Source", "VideoSource", "quiet_opencv", "read_image"]
 
 
-def _quiet_opencv() -> None:
+def quiet_opencv() -> None:
     """Our SourceError says what went wrong; OpenCV's own warnings, and FFmpeg's lines about a
     refused connection, would only repeat it (``robochat -v``, debug logging, keeps FFmpeg's)."""
     try:
@@ -143,35 +140,18 @@ class FolderSource(Source):
             yield Frame(index, index / self.fps, self._read(p))
 
 
-def open_source(
-    spec: str | Path | int,
-    *,
-    fps: float | None = None,
-    backoff: Backoff | None = None,
-    on_gap: Callable[[StreamGap], None] | None = None,
-) -> Source:
-    """A video file, a folder of images (at ``fps``, default 15), a camera index, a stream URL
-    (``rtsp://``, ``http(s)://``, ``udp://`` ..., given to OpenCV untouched) or a GStreamer
-    pipeline. Live ones (cameras, network streams, pipelines) reconnect with ``backoff`` when
-    they drop and report each gap to ``on_gap`` (:mod:`robochat.vision.streams`); a
-    ``file://`` URL is a video file, on its frames' clock."""
-    from robochat.vision.streams import LiveSource, stream_kind
+def __getattr__(name: str) -> object:
+    """``robochat.vision.sources.open_source`` moved to :mod:`robochat.vision.streams` (it opens
+    live streams too, and this module is the one they build on); the old name still works."""
+    if name == "open_source":
+        import warnings
 
-    _quiet_opencv()
-    if isinstance(spec, int) or (isinstance(spec, str) and spec.strip().isdigit()):
-        return LiveSource(int(spec), backoff=backoff, on_gap=on_gap)
-    if isinstance(spec, str) and not Path(spec).exists():
-        kind = stream_kind(spec)
-        if kind == "url" and spec.strip().lower().startswith("file://"):
-            return VideoSource(spec.strip(), fps)
-        if kind is not None:
-            return LiveSource(spec.strip(), backoff=backoff, on_gap=on_gap)
-    path = Path(spec)
-    if path.is_dir():
-        return FolderSource(path, fps)
-    if not path.exists():
-        raise SourceError(
-            f"{path}: no such file or folder (expected a video, an image folder, a camera index, "
-            "a stream URL such as rtsp://host:8554/cam, or a GStreamer pipeline)"
+        warnings.warn(
+            "robochat.vision.sources.open_source moved: import it from robochat.vision (or robochat.vision.streams)",
+            DeprecationWarning,
+            stacklevel=2,
         )
-    return VideoSource(path, fps)
+        from robochat.vision.streams import open_source
+
+        return open_source
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

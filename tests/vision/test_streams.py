@@ -19,8 +19,7 @@ from robochat.cli import main
 from robochat.errors import SourceError
 from robochat.live.journal import read_journal
 from robochat.vision import sources, streams
-from robochat.vision.sources import open_source
-from robochat.vision.streams import Backoff, LiveSource, stream_kind
+from robochat.vision.streams import Backoff, LiveSource, open_source, stream_kind
 
 if not cv2.videoio_registry.hasBackend(cv2.CAP_FFMPEG):  # pragma: no cover
     pytest.skip("this OpenCV build has no FFmpeg backend to read network streams", allow_module_level=True)
@@ -91,7 +90,6 @@ QUICK = Backoff(first=0.05, factor=2.0, longest=0.2, give_up=0.6)
     "spec",
     [
         "rtsp://192.168.2.2:8554/cam",
-        "udp://0.0.0.0:5600",
         "https://rov.local/stream.mjpg",
         "udpsrc port=5600 ! application/x-rtp,encoding-name=H264 ! rtph264depay ! avdec_h264 ! videoconvert ! appsink",
         "v4l2src device=/dev/video0 ! videoconvert ! appsink",
@@ -209,5 +207,35 @@ def test_reconnect_must_be_seconds(capsys: pytest.CaptureFixture[str]) -> None:
         assert "--reconnect" in capsys.readouterr().err
 
 
-def test_sources_module_keeps_its_names() -> None:
-    assert sources.open_source is open_source
+def test_open_source_lives_in_streams_and_its_old_home_still_answers() -> None:
+    import robochat.vision
+
+    assert robochat.vision.open_source is open_source and open_source.__module__ == "robochat.vision.streams"
+    with pytest.deprecated_call(match="moved"):
+        assert sources.open_source is open_source
+    with pytest.raises(AttributeError):
+        sources.no_such_name  # noqa: B018
+
+
+def test_udp_and_rtp_urls_reach_ffmpeg_as_a_session_description(monkeypatch: pytest.MonkeyPatch) -> None:
+    seen: list[tuple[object, ...]] = []
+
+    class Refused:
+        def __init__(self, *args: object) -> None:
+            seen.append(args)
+            if args:
+                seen.append((Path(str(args[0])).read_text(),))
+
+        def isOpened(self) -> bool:  # noqa: N802 - OpenCV's API
+            return False
+
+        def release(self) -> None:
+            pass
+
+    monkeypatch.setattr(streams.cv2, "VideoCapture", Refused)
+    with pytest.raises(SourceError, match="no RTP/H.264 stream arrived on UDP port 5600") as exc:
+        open_source("udp://0.0.0.0:5600", backoff=Backoff(give_up=0))
+    assert str(exc.value).startswith("udp://0.0.0.0:5600: ")
+    assert str(seen[0][0]).endswith(".sdp") and seen[0][1] == cv2.CAP_FFMPEG
+    assert "m=video 5600 RTP/AVP 96" in str(seen[1][0])
+    assert not Path(str(seen[0][0])).exists()  # the description is removed with the source
