@@ -81,6 +81,8 @@ def _cmd_watch(args: argparse.Namespace) -> int:
                 reconnect=args.reconnect,
                 grammar=args.grammar,
             )  # fmt: skip
+        except KeyboardInterrupt as exc:
+            return _interrupted(exc)
         finally:
             progress.close()
             close_backend(backend)
@@ -100,12 +102,22 @@ def _cmd_watch(args: argparse.Namespace) -> int:
 
 
 def _session_status(res: Any) -> int:
-    """1 when a program of the session failed or was e-stopped (each said on stderr), else 0."""
+    """1 when a program of the session failed or was e-stopped, or the e-stop was triggered at
+    all (each said on stderr), else 0: the same as ``run`` after an e-stop."""
     bad = res.failures()
     for ev in bad:
         what = "failed" if ev.status == "failed" else "was e-stopped"
         print(f"error: program {ev.program} {what} at {ev.t:.2f} s", file=sys.stderr)
-    return 1 if bad else 0
+    stops = res.of("estop")
+    if stops and not bad:
+        print(f"error: emergency stop at {stops[0].t:.2f} s ({stops[0].reason})", file=sys.stderr)
+    return 1 if bad or stops else 0
+
+
+def _interrupted(exc: KeyboardInterrupt) -> int:
+    """Ctrl-C, SIGTERM or SIGHUP during a session: the library has e-stopped the robot; exit 1, as ``run``."""
+    print(f"error: emergency stop (interrupted ({exc or 'Ctrl-C'})): the session was stopped", file=sys.stderr)
+    return 1
 
 
 def _cmd_replay(args: argparse.Namespace) -> int:
@@ -123,6 +135,8 @@ def _cmd_replay(args: argparse.Namespace) -> int:
                 args.journal_file, database=args.db, backend=backend, profile=profile,
                 trace=args.trace, journal=args.journal, on_event=_printer(args.quiet), grammar=args.grammar,
             )  # fmt: skip
+        except KeyboardInterrupt as exc:
+            return _interrupted(exc)
         finally:
             close_backend(backend)
     print(_summary(res))
@@ -194,6 +208,8 @@ def _cmd_demo(args: argparse.Namespace) -> int:
         try:
             res = run_demo(args.out, seed=args.seed, database=args.db, on_event=_printer(args.quiet), progress=progress,
                            backend=backend)  # fmt: skip
+        except KeyboardInterrupt as exc:
+            return _interrupted(exc)
         finally:
             close_backend(backend)
     for bar in bars.values():
@@ -208,6 +224,8 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     ):  # fmt: skip
         print(f"  {name:14s} {what}")
     print(f"finished in {time.perf_counter() - t0:.1f} s")
+    if _session_status(res.session):
+        return 1
     if not res.ok:
         got = " | ".join(str(p) for p in res.session.programs) or "no program"
         print(f"error: the demo did not yield the Fig. 1 program and the square path (got: {got})", file=sys.stderr)

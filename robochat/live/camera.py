@@ -71,7 +71,8 @@ def watch(
     session = make_session(backend, profile=prof, trace=trace)
     # Grammar-aware choice (.choice): the composer's state decides between close candidates.
     chooser = GrammarChoice(db, vocab) if grammar else None
-    stream = TokenStream(session, chooser=chooser)
+    # A file is paced in real time for a real-time robot: the cards reach it when the diver showed them.
+    stream = TokenStream(session, chooser=chooser, pace=not src.live)
     jr = Journal(journal) if journal else None
     annotator = Annotator(dk) if annotate else None
     writer: cv2.VideoWriter | None = None

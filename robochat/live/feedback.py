@@ -49,6 +49,7 @@ __all__ = [
     "ProgramQueued",
     "ProgramRefused",
     "ResumeEvent",
+    "RobotActionEvent",
     "TokenEvent",
     "describe",
     "WhichEvent",
@@ -297,6 +298,29 @@ class ResumeEvent(LiveEvent):
 
     def to_json(self) -> dict[str, Any]:
         return {**super().to_json(), "released": self.released}
+
+
+@dataclass(frozen=True)
+class RobotActionEvent(LiveEvent):
+    """A real-time robot finished an action: ``t`` is the source time it was told at, ``action``
+    the interpreter's event on the robot's clock (wall-clock seconds of the session; vehicle
+    seconds under a SITL speed-up). Journalled as an ``action`` record with ``robot_t`` and
+    ``robot_t_start`` beside the source's ``t``."""
+
+    action: ActionFinished | None = None
+    kind: ClassVar[str] = "action"
+
+    def describe(self) -> str:
+        a = self.action
+        if a is None:
+            return f"{self.t:8.2f} s  action"
+        return f"{describe(a)}  (source {self.t:.2f} s)"
+
+    def to_json(self) -> dict[str, Any]:
+        a = self.action
+        if a is None:
+            return super().to_json()
+        return {**to_json(a), "t": float(self.t), "robot_t": float(a.t), "robot_t_start": float(a.t_start)}
 
 
 #: What a live session emits: its own events and the interpreter's program and action events.

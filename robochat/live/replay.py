@@ -48,7 +48,7 @@ def replay(
     chooser = GrammarChoice(db, vocab) if use_grammar else None
     recognize = chooser.recognize if chooser is not None else Recognizer(db).recognize
     session = make_session(backend, profile=profile, trace=trace)
-    stream = TokenStream(session, chooser=chooser)
+    stream = TokenStream(session, chooser=chooser, pace=True)  # a real-time robot gets the diver's timing
     jr = Journal(journal) if journal else None
     if on_event is not None:
         stream.subscribe(on_event)

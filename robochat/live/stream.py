@@ -22,6 +22,12 @@ loop of :mod:`robochat.vision.frontend`, or a journal being replayed) and does t
   backend (the simulator) the program is clocked by the source: :meth:`advance` moves it, so
   an ESTOP at 12.0 s cuts a program that began at 10.0 s at exactly 12.0 s, on every run.
   A program shown while another runs waits its turn; an e-stop drops the waiting ones.
+* With a real-time backend (a vehicle) the program runs on the robot's own thread and clock:
+  each finished action is told on the source's thread as a
+  :class:`~robochat.live.feedback.RobotActionEvent` (the robot's time and the source's), and
+  with ``pace=True`` (a video file, a journal) :meth:`advance` waits for the wall clock (÷ the
+  backend's ``time_scale``, a SITL speed-up) to reach each source time, so a card shown 4.6 s
+  after EXECUTE reaches the robot 4.6 s after its program began.
 
 Every event goes to ``on_event`` subscribers (the CLI's printer, the journal, the backend's
 optional ``feedback(event)``).
@@ -32,6 +38,7 @@ from __future__ import annotations
 import logging
 import math
 import re
+import time
 from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -64,6 +71,7 @@ from robochat.live.feedback import (
     ProgramQueued,
     ProgramRefused,
     ResumeEvent,
+    RobotActionEvent,
     TokenEvent,
     WhichEvent,
     topic,
@@ -132,6 +140,7 @@ class TokenStream:
         composer: Composer | None = None,
         subscribers: Sequence[Subscriber] = (),
         chooser: GrammarChoice | None = None,
+        pace: bool = False,
     ) -> None:
         self.session = session
         # A :class:`~.choice.GrammarChoice`: gestures are decided against the composer's state.
@@ -150,6 +159,13 @@ class TokenStream:
         self._current: Execution | None = None
         self._hole: Hole | None = None
         self._held: list[_Unit] = []
+        # A real-time robot's finished actions, from its thread, told on ours (see the module docstring).
+        self._inbox: deque[ActionFinished] = deque()
+        self._told: set[int] = set()  # real-time programs whose end has been told
+        self.pace = pace and not self.stepped
+        self._wall0: float | None = None
+        if not self.stepped:
+            session.subscribe(self._from_robot)
 
     def of(self, kind: str) -> list[FeedbackEvent]:
         """The events so far of one journal ``type`` (card, gesture, token, program, action, ...)."""
@@ -239,22 +255,27 @@ class TokenStream:
             self._robot(cur.emergency_stop(t, reason))
         else:
             self.session.estop.trigger(reason, at=t)
-            if cur is not None and not cur.done:
+            if cur is not None and not self.stepped:
                 cur.wait(5.0)
-                self._robot_result(cur)
+                self._tell(cur)
 
     def advance(self, t: float) -> None:
         """Move the robot on to source time ``t`` (never backwards)."""
         t = max(float(t), self.t)
+        if self.pace:
+            self._pace(t)
         self.t = t
         while True:
             cur = self._current
             if cur is not None and not cur.done:
                 if not self.stepped:
+                    self._drain()
                     return
                 self._robot(cur.advance(t))
                 if not cur.done:
                     return
+            if cur is not None and not self.stepped:
+                self._tell(cur)  # a real-time program that ended since: say so, once
             if not self._queue:
                 return
             t_exec, program = self._queue.popleft()
@@ -272,8 +293,11 @@ class TokenStream:
                 if self.stepped:
                     self.advance(cur.t0 + cur.plan.duration)
                     continue
-                cur.wait()
-                self._robot_result(cur)
+                while cur.wait(0.05) is None:  # short waits: its actions are told as they end
+                    if self.pace:  # the source has ended, its clock goes on: the diver's time
+                        self.t = max(self.t, self._source_now())
+                    self._drain()
+                self._tell(cur)
             self.advance(self.t)
 
     # -- holes (module docstring) -------------------------------------------------------------
@@ -426,6 +450,41 @@ class TokenStream:
         for ev in events:
             if isinstance(ev, _PASSED_ON):
                 self._emit(ev)
+
+    def _from_robot(self, ev: Event) -> None:
+        # On the robot's thread: only queue (the subscribers run on the source's thread).
+        if isinstance(ev, ActionFinished):
+            self._inbox.append(ev)
+
+    def _drain(self) -> None:
+        while self._inbox:
+            self._emit(RobotActionEvent(t=self.t, action=self._inbox.popleft()))
+
+    def _tell(self, ex: Execution) -> None:
+        """A real-time program's actions and end, each told once, when it has ended."""
+        self._drain()
+        if ex.outcome is not None and ex.program not in self._told:
+            self._told.add(ex.program)
+            self._robot_result(ex)
+
+    def _scale(self) -> float:
+        scale = getattr(self.session.backend, "time_scale", 1.0)
+        return float(scale) if isinstance(scale, int | float) and math.isfinite(scale) and scale > 0 else 1.0
+
+    def _source_now(self) -> float:
+        """The source time the wall clock is at (paced streams, once started)."""
+        return (time.monotonic() - self._wall0) * self._scale() if self._wall0 is not None else self.t
+
+    def _pace(self, t: float) -> None:
+        """Wait until the wall clock reaches source time ``t`` (the first call sets the origin)."""
+        scale = self._scale()
+        if self._wall0 is None:
+            self._wall0 = time.monotonic() - t / scale
+        end = self._wall0 + t / scale
+        while (left := end - time.monotonic()) > 0:
+            time.sleep(min(left, 0.05))
+            self.t = max(self.t, min(t, self._source_now()))
+            self._drain()
 
     def _robot_result(self, ex: Execution) -> None:
         """How a real-time program ended, stamped with the source time we learnt it (its own

@@ -1,0 +1,44 @@
+"""replay (as watch) on the MAVLink backend against the project's vehicle simulator: actions
+told as they end, the journal paced on the vehicle's clock, exit 1 after the ESTOP card."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from robochat.cli import main
+from robochat.interpreter.trace import read_trace
+
+DELAY = 2.5  # vehicle seconds from EXECUTE to the ESTOP card
+
+
+def test_an_estop_card_cuts_the_vehicles_program_when_the_diver_showed_it(
+    vehicle, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    sim = vehicle(speedup=2.0)  # slow enough that wall-clock jitter is small on the vehicle's clock
+    recs: list[dict[str, object]] = [{"type": "session", "version": 1}]
+    t = 0.5
+    for tok in ["0", "POINT", "2", "SPEED", "1", "DURATION", "MOVE_FORWARD", "TURN_LEFT", "6", "DURATION",
+                "MOVE_FORWARD", "EXECUTE"]:  # fmt: skip
+        recs.append({"type": "card", "t": t, "token": tok, "marker": 1, "since": t})
+        t += 0.05
+    t_exec = t - 0.05
+    recs.append({"type": "card", "t": t_exec + DELAY, "token": "ESTOP", "marker": 2, "since": t_exec + DELAY})
+    recs.append({"type": "end", "t": t_exec + DELAY + 0.5, "frames": 1})
+    (tmp_path / "j.jsonl").write_text("".join(json.dumps(r) + "\n" for r in recs))
+    argv = ["replay", str(tmp_path / "j.jsonl"), "--backend", "mavlink", "--connect", sim.tcp_url,
+            "--trace", str(tmp_path / "t.jsonl")]  # fmt: skip
+    assert main(argv) == 1  # as run after an e-stop
+    out = capsys.readouterr()
+    assert "EMERGENCY STOP (ESTOP card)" in out.out
+    trace = read_trace(tmp_path / "t.jsonl")
+    assert trace[-1].get("aborted") is True
+    # The cut, in vehicle seconds after the program began: never before the card, and not the
+    # instant cut of an unpaced journal (about 0.1 s); generous above for a loaded machine.
+    ran = trace[-1]["t_end"] - trace[0]["t_start"]
+    assert DELAY - 0.3 <= ran <= DELAY + 2.0
+    if len(trace) > 1:  # an action that ended before the card was told with both clocks
+        assert "(source " in out.out
+    assert not sim.snapshot().armed
