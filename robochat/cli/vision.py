@@ -78,7 +78,7 @@ def _cmd_watch(args: argparse.Namespace) -> int:
                 args.source, deck=args.deck, database=args.db, backend=backend, profile=profile,
                 annotate=args.annotate, trace=args.trace, journal=args.journal, on_event=_printer(args.quiet),
                 progress=progress, fps=args.fps, hold=args.hold, timeout=args.timeout, detector_mode=args.detector,
-                reconnect=args.reconnect,
+                reconnect=args.reconnect, topic=args.topic,
                 grammar=args.grammar,
             )  # fmt: skip
         except KeyboardInterrupt as exc:
@@ -287,6 +287,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--reconnect", type=non_negative("seconds"), default=60.0, metavar="S",
                    help="retry a network stream that is not up yet, or dropped, for S seconds "
                    "(default 60; 0: one attempt, and the session ends with the stream)")  # fmt: skip
+    p.add_argument("--topic", metavar="T", help="the image topic of a recorded ROS 2 bag (sensor_msgs Image or "
+                   "CompressedImage; needs the rosbag extra)")  # fmt: skip
     p.add_argument("--deck", metavar="D", help="card deck TOML (default: the shipped deck)")
     p.add_argument("--db", metavar="DB", help="gesture database JSON (default: the shipped one)")
     add_backend_arguments(p)

@@ -57,13 +57,15 @@ def watch(
     reconnect: float | None = None,
     on_tail: Callable[[int, int], None] | None = None,
     grammar: bool = True,
+    topic: str | None = None,
 ) -> SessionResult:
     """Run a source through the whole pipeline; see the module docstring. ``reconnect``: how
     long (s) a dropped live stream is retried (default 60, 0: the session ends with it).
-    ``on_tail(i, n)``: progress of the annotated video's frames after the source ended."""
+    ``on_tail(i, n)``: progress of the annotated video's frames after the source ended.
+    ``topic``: the image topic of a recorded ROS 2 bag."""
     prof = profile or default_profile()
     backoff = Backoff(give_up=reconnect) if reconnect is not None else None
-    src = source if isinstance(source, Source) else open_source(source, fps=fps, backoff=backoff)
+    src = source if isinstance(source, Source) else open_source(source, fps=fps, backoff=backoff, topic=topic)
     jit.kernel()  # start compiling the gesture kernels now: the first gesture is seconds away
     dk = deck if isinstance(deck, Deck) else (load_deck(deck, profile=prof) if deck else default_deck())
     db = load_database(database)
