@@ -28,6 +28,7 @@ from robochat.interpreter.plan import Plan, PlannedAction, plan_program
 from robochat.interpreter.recording import Call, FailingBackend, RecordingBackend
 from robochat.interpreter.script import plan_script
 from robochat.interpreter.session import Session
+from robochat.interpreter.signals import SIGNALS, Signal, SignalEvent
 from robochat.interpreter.sim import SimRobot
 from robochat.interpreter.state import DiveState
 from robochat.interpreter.trace import TRACE_KEYS, TraceWriter, read_trace, trace_record
@@ -55,7 +56,10 @@ __all__ = [
     "ProgramStarted",
     "RecordingBackend",
     "RunResult",
+    "SIGNALS",
     "Session",
+    "Signal",
+    "SignalEvent",
     "SimRobot",
     "TRACE_KEYS",
     "TraceWriter",

@@ -28,6 +28,7 @@ import threading
 import time
 
 from robochat.interpreter.model import ORIGIN, Command, Pose, advance
+from robochat.interpreter.signals import SignalEvent
 
 __all__ = ["SimRobot"]
 
@@ -43,6 +44,7 @@ class SimRobot:
         self.pose = Pose(*pose)
         self.time = 0.0
         self.performed = 0
+        self.signals: list[SignalEvent] = []
         self._halt = threading.Event()
 
     @property
@@ -93,6 +95,12 @@ class SimRobot:
 
     def resume(self) -> None:
         self._halt.clear()
+
+    def feedback(self, event: object) -> None:
+        """Keep the robot's signals to the diver (:attr:`signals`, in order); the live session
+        also writes them into the trace and the journal. Instant: nothing to wait for."""
+        if isinstance(event, SignalEvent):
+            self.signals.append(event)
 
     def connect(self) -> None:
         """Nothing to open: a simulator."""

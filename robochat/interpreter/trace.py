@@ -9,6 +9,10 @@ Metres, degrees, seconds; ``params`` holds exactly the parameters the action rea
 was cut). The action an e-stop cut short also has ``"aborted": true`` and ``"ran"``, the
 seconds it ran (``t_end - t_start``). ``seq`` counts the actions of the session from 1, so a file with several programs
 stays one sequence.
+
+Between the actions, a live session writes the robot's signals to the diver (issue 21), records
+without ``seq``: ``{"signal": "accepted", "t": 3.0, "detail": "HOVER"}`` (source time); a
+reader of actions skips records without ``"action"``.
 """
 
 from __future__ import annotations
@@ -87,6 +91,12 @@ class TraceWriter:
             self.records.append(rec)
         self.count += 1
 
+    def note(self, record: dict[str, Any]) -> None:
+        """A record that is not an action (a signal to the diver: ``{"signal": ..., "t": ...}``):
+        written to the file between the actions, not kept in :attr:`records` nor counted."""
+        if self._out is not None:
+            self._out.write(record)
+
     def close(self) -> None:
         if self._out is not None:
             self._out.close()
@@ -98,12 +108,17 @@ class TraceWriter:
         self.close()
 
 
-def read_trace(path: str | Path) -> list[dict[str, Any]]:
-    """Read a trace file back; a malformed line is reported with its line number."""
-    return list(iter_trace(path))
+#: The keys of a signal record (module docstring).
+SIGNAL_KEYS = ("type", "t", "signal", "detail")
 
 
-def iter_trace(path: str | Path) -> Iterator[dict[str, Any]]:
+def read_trace(path: str | Path, *, signals: bool = False) -> list[dict[str, Any]]:
+    """Read a trace file back: its actions, and with ``signals`` its signal records too, in
+    file order; a malformed line is reported with its line number."""
+    return list(iter_trace(path, signals=signals))
+
+
+def iter_trace(path: str | Path, *, signals: bool = False) -> Iterator[dict[str, Any]]:
     p = Path(path)
     try:
         fh = p.open(encoding="utf-8")
@@ -117,6 +132,13 @@ def iter_trace(path: str | Path) -> Iterator[dict[str, Any]]:
                 rec = json.loads(line)
             except json.JSONDecodeError as exc:
                 raise DataFileError(f"not JSON: {exc.msg}", path=str(p), line=n) from None
+            if isinstance(rec, dict) and "signal" in rec:
+                ok = set(rec) == set(SIGNAL_KEYS) and isinstance(rec["signal"], str) and isinstance(rec["detail"], str)
+                if not ok or not isinstance(rec["t"], int | float) or isinstance(rec["t"], bool):
+                    raise DataFileError(f"expected a signal with keys {', '.join(SIGNAL_KEYS)}", path=str(p), line=n)
+                if signals:
+                    yield rec
+                continue
             allowed = set(TRACE_KEYS + ABORTED_KEYS + SOURCE_KEYS)
             if not isinstance(rec, dict) or not set(TRACE_KEYS) <= set(rec) <= allowed:
                 raise DataFileError(f"expected an object with keys {', '.join(TRACE_KEYS)}", path=str(p), line=n)

@@ -3,7 +3,7 @@
 The first record describes the session (``{"type": "session", "version": 1, ...}``); then
 come, in source-time order, the inputs (``card``: a counted card; ``gesture``: a captured
 gesture with its full observation) and what they caused (``token``, ``hole``, ``held``,
-``which``, ``program``, ``action``, ``estop``, ``resume``); the last is
+``which``, ``signal``, ``program``, ``action``, ``estop``, ``resume``); the last is
 ``{"type": "end", "t": ...}`` when the source ended.
 Each line is flushed on its own, so a crash loses nothing before it.
 
@@ -100,6 +100,7 @@ _FIELDS: dict[str, dict[str, Check]] = {
         "reason": _text,
     },
     "held": {"token": _text, "held": _words, "reason": _text},
+    "signal": {"signal": _text, "detail": _text},
     "end": {"frames": _count},
     "token": {
         "token": _text, "source": _text, "accepted": lambda v: isinstance(v, bool), "reason": _text,

@@ -56,6 +56,8 @@ from robochat.interpreter import (
     ProgramFinished,
     ProgramStarted,
     Session,
+    Signal,
+    SignalEvent,
 )
 from robochat.language import Composer, Program, render_text
 from robochat.language.nodes import MacroDef
@@ -127,6 +129,24 @@ class _Unit:
     gesture: str | None
 
 
+def _answer(ev: FeedbackEvent) -> tuple[Signal, str] | None:
+    """The signal an event of the robot or the e-stop is answered with (the composer's are
+    signalled where they are decided)."""
+    if isinstance(ev, ProgramStarted):
+        return Signal.RUNNING, f"{ev.n_actions} actions, {ev.duration:g} s"
+    if isinstance(ev, ProgramFinished):
+        return Signal.FINISHED, f"{ev.n_actions} actions done"
+    if isinstance(ev, ProgramFailed):
+        return Signal.FINISHED, f"failed: {ev.error}"
+    if isinstance(ev, ProgramRefused):
+        return Signal.NOT_UNDERSTOOD, f"program refused: {ev.message}"
+    if isinstance(ev, EStopEvent):
+        return Signal.ESTOPPED, ev.reason
+    if isinstance(ev, ResumeEvent):
+        return Signal.ACCEPTED, "RESUME: e-stop released" if ev.released else "RESUME: nothing to release"
+    return None
+
+
 _RESOLVE = "draw the gesture again, show the DELETE card to leave it out, or CLEAR"
 
 
@@ -151,6 +171,17 @@ class TokenStream:
         fb = getattr(session.backend, "feedback", None)
         if callable(fb):
             self._subs.append(_guarded(fb))
+        trace = session.trace
+        if trace is not None:  # the robot's answers go into the trace, between its actions
+
+            def note(ev: FeedbackEvent) -> None:
+                if isinstance(ev, SignalEvent):
+                    try:
+                        trace.note(ev.to_json())
+                    except (OSError, ValueError) as exc:  # the next action's record reports it
+                        _log.warning("the trace: cannot write the signal %s (%s)", ev.signal.value, exc)
+
+            self._subs.append(note)
         self.stepped = getattr(session.backend, "clock", "real") == "simulated"
         self.t = 0.0
         self.programs: list[Program] = []
@@ -183,6 +214,13 @@ class TokenStream:
         self.events.append(ev)
         for fn in self._subs:
             fn(ev)
+        answer = _answer(ev)
+        if answer is not None:
+            self._signal(ev.t, *answer)
+
+    def _signal(self, t: float, signal: Signal, detail: str = "") -> None:
+        """Tell the diver (docs/dialogue.md): one :class:`SignalEvent` to every subscriber."""
+        self._emit(SignalEvent(t=t, signal=signal, detail=detail))
 
     # -- inputs ------------------------------------------------------------------------------
     def card(self, t: float, token: str, marker: int = -1, since: float | None = None) -> None:
@@ -244,6 +282,13 @@ class TokenStream:
                 return
             cands = tuple(c[0] for c in choice.candidates) if ask and choice is not None else ()
             self._open(t, recognition.best, cands, f"the gesture was not understood: {_RESOLVE}")
+            if ask:
+                self._signal(t, Signal.WHICH_ONE, " or ".join(cands) + "? draw it again")
+            else:
+                self._signal(t, Signal.NOT_UNDERSTOOD, "draw it again" + (f" (closest: {recognition.best})"
+                                                                         if recognition.best else ""))  # fmt: skip
+        elif verdict is Verdict.NOT_A_GESTURE:
+            self._signal(t, Signal.NOT_UNDERSTOOD, "not a gesture: ignored")
 
     def estop(self, t: float, reason: str = "ESTOP card") -> None:
         """The emergency stop at source time ``t``: at once, whatever the composer holds."""
@@ -339,6 +384,7 @@ class TokenStream:
         """A card while a hole is open: DELETE and CLEAR resolve it, any other is held."""
         if word == "DELETE":
             self._resolve(t, HoleStatus.REMOVED, "the DELETE card left it out")
+            self._signal(t, Signal.ACCEPTED, "DELETE: the hole is gone")
         elif word == "CLEAR":
             self._clear(t, "card")
         else:
@@ -355,6 +401,7 @@ class TokenStream:
         else:
             what = "a gesture not understood after held tokens: it leaves a hole of its own there"
         self._emit(HeldEvent(t=t, token=" ".join(unit.words) or "?", held=self.held, reason=f"{what}; {_RESOLVE}"))
+        self._signal(t, Signal.HELD, what)
 
     def _clear(self, t: float, source: str) -> None:
         hole = self._hole
@@ -378,30 +425,42 @@ class TokenStream:
                 self._open(t, unit.gesture, (), f"the gesture was not understood: {_RESOLVE}")
                 self._held = list(held[k + 1 :])
                 return
-            if not self._feed(t, list(unit.words), "held"):
+            if not self._feed(t, list(unit.words), "held", signal=False):
                 # It no longer fits where it now lands: it and what follows wait for the diver,
                 # who leaves it out (DELETE card) or starts again (CLEAR); no gesture fills it.
                 self._open(t, unit.gesture, (), f"the held {' '.join(unit.words)} does not fit here: show the"
                            " DELETE card to leave it out, or CLEAR", misfit=unit.words)  # fmt: skip
                 self._held = list(held[k + 1 :])
+                self._signal(t, Signal.NOT_UNDERSTOOD, f"the held {' '.join(unit.words)} does not fit")
                 return
 
     # -- composing ---------------------------------------------------------------------------
-    def _feed(self, t: float, words: list[str], source: str) -> bool:
-        """Offer ``words`` as one unit; whether all were accepted."""
+    def _feed(self, t: float, words: list[str], source: str, *, signal: bool = True) -> bool:
+        """Offer ``words`` as one unit; whether all were accepted (``signal``: answer the diver)."""
         # A gesture is all or nothing: the composer takes all its tokens back if one is rejected.
+        # Programs handed back on an EXECUTE are run once the unit's answer is out.
+        handed: list[Program] = []
+        ok = True
         for word, fb in zip(words, self.composer.feed_all(words), strict=False):
             if not fb.accepted:
                 what = f"{word} (from the gesture {' '.join(words)})" if source == "gesture" else word
+                reason = self._explain(fb.reason)
                 self._emit(
-                    TokenEvent(t=t, token=what, source=source, accepted=False, reason=self._explain(fb.reason),
+                    TokenEvent(t=t, token=what, source=source, accepted=False, reason=reason,
                                expected=tuple(fb.expected), pending=self.composer.pending)
                 )  # fmt: skip
-                return False
+                if signal:
+                    self._signal(t, Signal.NOT_UNDERSTOOD, f"{what}: {reason}")
+                ok = False
+                break
             self._emit(TokenEvent(t=t, token=word, source=source, accepted=True, reason=fb.reason, pending=fb.pending))
             if fb.program is not None:
-                self._execute(t, fb.program)
-        return True
+                handed.append(fb.program)
+        if ok and signal and not handed:
+            self._signal(t, Signal.ACCEPTED, " ".join(words))
+        for program in handed:
+            self._execute(t, program)
+        return ok
 
     def _explain(self, reason: str) -> str:
         """Say so when a macro is unknown only because the program defining it has not run yet:
@@ -419,6 +478,7 @@ class TokenStream:
         return reason
 
     def _execute(self, t: float, program: Program) -> None:
+        self._signal(t, Signal.READY, render_text(program))
         self.programs.append(program)
         cur = self._current
         if cur is not None and not cur.done:

@@ -8,6 +8,7 @@ import cv2
 import numpy as np
 
 from robochat.cli import main
+from robochat.interpreter import read_trace
 from robochat.live.camera import watch
 from robochat.live.demo import fig1_script, run_demo
 
@@ -19,7 +20,9 @@ def test_replay_cli_with_another_database(scenes, shipped_database, tmp_path: Pa
     shipped_database.save(db)
     assert main(["replay", str(tmp_path / "j.jsonl"), "--db", str(db), "--trace", str(tmp_path / "t.jsonl")]) == 0
     assert "gesture two" in capsys.readouterr().out
-    assert len((tmp_path / "t.jsonl").read_text().splitlines()) == 8
+    assert len(read_trace(tmp_path / "t.jsonl")) == 8  # the actions; the signals are between them
+    assert {r["signal"] for r in read_trace(tmp_path / "t.jsonl", signals=True) if "signal" in r} >= {
+        "accepted", "ready", "running", "finished"}  # fmt: skip
     bad = '{"type": "session", "version": 1}\n{"type": "card", "t": 1, "token": "STOP"}\nnot json\n{}\n'
     (tmp_path / "bad.jsonl").write_text(bad)
     assert main(["replay", str(tmp_path / "bad.jsonl"), "--db", str(db)]) == 1

@@ -192,7 +192,7 @@ def test_estop_and_resume_are_never_held() -> None:
     cards(s, "HOVER")
     unsure(s)
     cards(s, "ESTOP RESUME")
-    assert s.held == () and [e.kind for e in s.events if e.kind != "card"][-2:] == ["estop", "resume"]
+    assert s.held == () and [e.kind for e in s.events if e.kind in ("estop", "resume")] == ["estop", "resume"]
 
 
 # -- the property: whatever the diver does, what runs is what the diver composed ----------------

@@ -1,0 +1,88 @@
+"""The robot's answers to the diver (issue 21): one signal per decision, to every backend."""
+
+from __future__ import annotations
+
+import io
+
+import numpy as np
+
+from robochat.gestures.observation import Observation
+from robochat.gestures.result import Recognition, Refusal, Verdict
+from robochat.interpreter import SIGNALS, Session, Signal, SignalEvent, SimRobot, TraceWriter, read_trace
+from robochat.live.journal import Journal, read_journal
+from robochat.live.stream import TokenStream
+
+OBS = Observation(points=np.zeros((0, 4)))
+
+
+def signals(stream: TokenStream) -> list[Signal]:
+    return [e.signal for e in stream.events if isinstance(e, SignalEvent)]
+
+
+def cards(stream: TokenStream, text: str, t: float) -> float:
+    for w in text.split():
+        t += 1.0
+        stream.card(t, w)
+    return t
+
+
+def test_every_signal_is_documented() -> None:
+    import ast
+    import inspect
+
+    body = ast.parse(inspect.getsource(Signal)).body[0].body  # type: ignore[attr-defined]
+    documented = {
+        a.targets[0].id
+        for a, d in zip(body, body[1:], strict=False)
+        if isinstance(a, ast.Assign) and isinstance(d, ast.Expr) and isinstance(d.value, ast.Constant)
+    }
+    assert len(SIGNALS) == 8 and documented == {s.name for s in SIGNALS}
+
+
+def test_a_program_is_answered_token_by_token_then_ready_running_finished() -> None:
+    robot = SimRobot()
+    s = TokenStream(Session(robot))
+    t = cards(s, "2 DURATION HOVER EXECUTE", 0.0)
+    s.finish(t + 10)
+    assert signals(s) == [Signal.ACCEPTED] * 3 + [Signal.READY, Signal.RUNNING, Signal.FINISHED]
+    assert [e.signal for e in robot.signals] == signals(s)  # the backend got each of them
+
+
+def test_a_refused_gesture_is_answered_not_understood_and_the_cards_held() -> None:
+    s = TokenStream(Session())
+    t = cards(s, "4 REPEAT", 0.0)
+    rec = Recognition(None, best="two", verdict=Verdict.UNSURE, refusal=Refusal.MODEL)
+    s.gesture(t + 1, t + 0.5, OBS, rec, ())
+    cards(s, "HOVER END EXECUTE", t + 1)
+    assert signals(s) == [Signal.ACCEPTED] * 2 + [Signal.NOT_UNDERSTOOD] + [Signal.HELD] * 3
+    stray = Recognition(None, best="five", verdict=Verdict.NOT_A_GESTURE)
+    s.gesture(t + 9, t + 8, OBS, stray, ())
+    last = [e for e in s.events if isinstance(e, SignalEvent)][-1]
+    assert last.signal is Signal.NOT_UNDERSTOOD and "ignored" in last.detail
+
+
+def test_a_rejected_card_and_the_estop_are_answered() -> None:
+    s = TokenStream(Session())
+    t = cards(s, "END ESTOP", 0.0)
+    assert signals(s) == [Signal.NOT_UNDERSTOOD, Signal.ESTOPPED]
+    cards(s, "RESUME", t)
+    assert signals(s)[-1] is Signal.ACCEPTED
+
+
+def test_signals_go_into_the_trace_between_the_actions_and_into_the_journal(tmp_path) -> None:
+    trace = tmp_path / "t.jsonl"
+    s = TokenStream(Session(trace=TraceWriter(trace)))
+    out = io.StringIO()
+    jr = Journal(out)
+    jr.header(source="test")
+    s.subscribe(jr.event, first=True)
+    t = cards(s, "HOVER EXECUTE", 0.0)
+    s.finish(t + 10)
+    s.session.close()
+    with_signals = read_trace(trace, signals=True)
+    assert [r.get("signal", r.get("action")) for r in with_signals] == ["accepted", "ready", "running", "HOVER",
+                                                                          "finished"]  # fmt: skip
+    assert [r["action"] for r in read_trace(trace)] == ["HOVER"]  # readers of actions see only them
+    (tmp_path / "j.jsonl").write_text(out.getvalue())
+    recs = read_journal(tmp_path / "j.jsonl")
+    assert [r["signal"] for r in recs if r["type"] == "signal"] == ["accepted", "ready", "running", "finished"]
