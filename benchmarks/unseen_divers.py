@@ -12,7 +12,7 @@ Test sets (none of them trains or calibrates anything):
   rectangles as ``triangle`` and ``square``, their 14 other classes as non-gestures).
 
 Each row: accepted and correct, rejected, accepted as another gesture, non-gestures accepted.
-Then the operating curve: the database's own calibration (``meta["calibration"]["curve"]``,
+Then the operating curve: the database's own calibration (``curve`` in its sidecar,
 held-out scores of the training folds) and, for the same thresholds, what the test sets get.
 """
 
@@ -32,6 +32,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _machine import machine  # noqa: E402
 from _report import add_write_option, invocation, markdown_table, write_section  # noqa: E402
 
+from robochat._resources import shared_file  # noqa: E402
 from robochat.errors import SourceError  # noqa: E402
 from robochat.gestures import default_database, iter_dataset  # noqa: E402
 from robochat.gestures.acceptance import AcceptanceModel  # noqa: E402
@@ -41,6 +42,7 @@ from robochat.gestures.sim.simulate import generate_dataset  # noqa: E402
 from robochat.gestures.training.budget import shifted  # noqa: E402
 from robochat.gestures.training.calibrate import Scored, decide, score_samples, summarise_decisions, summarise_scores  # noqa: E402
 from robochat.gestures.training.corpus import PEN_TEST_SUBJECTS, load_pen  # noqa: E402
+from robochat.gestures.training.sidecar import with_curves  # noqa: E402
 
 
 def test_scores(db: GestureDatabase, pen: bool = True) -> list[Scored]:
@@ -197,7 +199,9 @@ def main(argv: list[str] | None = None) -> int:
         "(docs/gestures.md), else by the thresholds; the last column is the same database "
         "deciding by its thresholds alone."
     )
-    calibration = db.meta.get("calibration") or {}
+    # the curves are kept beside the database (not loaded by a dive): training/sidecar.py
+    db_path = args.db or shared_file("gestures", "default_db.json")
+    calibration = with_curves(db, db_path).meta.get("calibration") or {}
     chosen = calibration.get("cost")
     if model is not None and calibration.get("acceptance_curve"):
         body += "\n\n" + _curve_table(calibration["acceptance_curve"], scores, pops, chosen, thr)

@@ -106,6 +106,7 @@ def test_progress_is_silent_off_a_terminal_and_drawn_when_asked() -> None:
     assert "training: 00:00" in timer.getvalue()
 
 
+@pytest.mark.slow
 def test_commands_print_no_progress_when_not_on_a_terminal(tmp_path: Path, capsys) -> None:
     from robochat.gestures.sim.simulate import generate_dataset
 

@@ -10,6 +10,7 @@ import pytest
 from robochat.cli import main
 
 
+@pytest.mark.slow
 def test_the_readme_custom_backend_runs_a_program(
     repo_root: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:

@@ -16,6 +16,7 @@ from datetime import timedelta
 from pathlib import Path
 from typing import Any
 
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -63,6 +64,7 @@ def _positioned_text(err: PositionalError, text: str) -> None:
     assert err.describe()
 
 
+@pytest.mark.slow
 @fast(2500)
 @given(STREAMS)
 def test_random_token_streams_into_the_parser(words: list[str]) -> None:
@@ -72,6 +74,7 @@ def test_random_token_streams_into_the_parser(words: list[str]) -> None:
         _positioned_stream(err, len(words))
 
 
+@pytest.mark.slow
 @fast(2000)
 @given(STREAMS)
 def test_random_text_into_the_parser_and_checker(words: list[str]) -> None:
@@ -83,6 +86,7 @@ def test_random_text_into_the_parser_and_checker(words: list[str]) -> None:
         _positioned_text(err, text)
 
 
+@pytest.mark.slow
 @fast(1000)
 @given(st.lists(WORDS, max_size=20))
 def test_the_composer_never_raises_and_positions_every_rejection(words: list[str]) -> None:
@@ -113,6 +117,7 @@ def _mutate(draw: st.DrawFn, tokens: list[str]) -> list[str]:
     return out
 
 
+@pytest.mark.slow
 @fast(900)
 @given(st.data())
 def test_mutated_valid_programs_into_parser_checker_and_planner(data: st.DataObject) -> None:
@@ -129,6 +134,7 @@ def test_mutated_valid_programs_into_parser_checker_and_planner(data: st.DataObj
         _positioned_stream(err, len(tokens))
 
 
+@pytest.mark.slow
 @fast(300)
 @given(programs(max_repeat=3, max_len=5), st.integers(1, 60), st.integers(1, 8))
 def test_the_planner_under_small_envelopes(program: Any, max_actions: int, max_nesting: int) -> None:
@@ -194,6 +200,7 @@ def _changed(data: Any, changes: list[tuple[tuple[Any, ...], Any]]) -> Any:
 PROFILE_PATHS = _paths(SHIPPED_PROFILE)
 
 
+@pytest.mark.slow
 @fast(1800)
 @given(st.lists(st.tuples(st.sampled_from(PROFILE_PATHS), VALUES), min_size=1, max_size=3))
 def test_random_profiles_load_or_are_refused_with_a_data_file_error(changes: list) -> None:  # type: ignore[type-arg]
@@ -235,6 +242,7 @@ SMALL_DB: dict[str, Any] = {
 DB_PATHS = _paths(SMALL_DB)
 
 
+@pytest.mark.slow
 @fast(1200)
 @given(st.lists(st.tuples(st.sampled_from(DB_PATHS), VALUES), min_size=1, max_size=3), st.booleans())
 def test_random_databases_load_or_are_refused_with_a_data_file_error(changes: list, scale: bool) -> None:  # type: ignore[type-arg]
@@ -270,6 +278,7 @@ JOURNAL = [
 JOURNAL_PATHS = [p for p in _paths(JOURNAL) if len(p) > 1 and p[1] != "type"]
 
 
+@pytest.mark.slow
 @fast(1200)
 @given(st.lists(st.tuples(st.sampled_from(JOURNAL_PATHS), VALUES), min_size=1, max_size=3))
 def test_random_journal_records_read_or_are_refused_at_their_line(tmp_path_factory: Any, changes: list) -> None:  # type: ignore[type-arg]

@@ -34,6 +34,7 @@ def _python(code: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120)
 
 
+@pytest.mark.slow
 def test_import_robochat_is_cheap_and_loads_parts_on_first_use() -> None:
     code = (
         "import sys, robochat\n"

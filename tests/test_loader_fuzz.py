@@ -12,6 +12,7 @@ from datetime import timedelta
 from pathlib import Path
 from typing import Any
 
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -68,6 +69,7 @@ toml_values = st.recursive(
 )
 
 
+@pytest.mark.slow
 @_fuzz(300)
 @given(st.lists(st.tuples(st.sampled_from(VALUE_LINES), toml_values), min_size=1, max_size=4))
 def test_a_profile_with_random_values_loads_valid_or_is_a_data_file_error(tmp_path: Path, edits: list) -> None:
@@ -112,6 +114,7 @@ records = st.builds(
 )
 
 
+@pytest.mark.slow
 @_fuzz(300)
 @given(st.lists(records, max_size=5))
 def test_a_journal_of_random_records_reads_or_is_a_data_file_error(tmp_path: Path, recs: list) -> None:
@@ -136,6 +139,7 @@ DB_PATHS = ["threshold", "max_ratio", "thresholds", "gestures", "handed", "decis
 ]
 
 
+@pytest.mark.slow
 @_fuzz(100)
 @given(st.lists(st.tuples(st.sampled_from(DB_PATHS), json_values), min_size=1, max_size=3))
 def test_a_gesture_database_with_random_fields_loads_or_is_a_data_file_error(tmp_path: Path, edits: list) -> None:

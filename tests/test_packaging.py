@@ -63,6 +63,7 @@ def test_the_readme_links_are_made_absolute() -> None:
         assert count == (1 if name == "pyproject.toml" else 0), name
 
 
+@pytest.mark.slow
 def test_the_wheel_ships_the_data_and_a_pypi_readme(tmp_path: Path) -> None:
     pytest.importorskip("hatchling")
     from hatchling.builders.wheel import WheelBuilder

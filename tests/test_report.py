@@ -76,6 +76,7 @@ def test_every_run_of_the_report_is_a_benchmark_that_writes_its_section() -> Non
     )
 
 
+@pytest.mark.slow
 def test_report_lists_its_runs_and_refuses_unknown_names() -> None:
     out = subprocess.run([sys.executable, str(BENCH / "report.py"), "--quick", "--list"], capture_output=True,
                          text=True, check=True).stdout  # fmt: skip

@@ -34,7 +34,7 @@ Method = Literal["fast", "paper"]
 
 # Weight of the i <-> i residual added to the fast method's symmetric error, for whole drawings
 # (no trimming windows): it separates shapes that nearest points merge (a square bracket and a
-# curly brace). Measurements: docs/history.md, "Gestures: what was measured and tried".
+# curly brace). Measurements: docs/dev/decisions.md, "Matching".
 ALIGNED_WEIGHT = 0.15
 # Weight of the i <-> i tangent-direction term (1 - cos, averaged), likewise for whole
 # drawings: it tells corners from curves.

@@ -27,6 +27,7 @@ def _robochat(*args: str, **kw) -> subprocess.Popen:
                             stderr=subprocess.PIPE, text=True, **kw)  # fmt: skip
 
 
+@pytest.mark.slow
 def test_run_the_square_on_the_simulated_vehicle(vehicle, tmp_path: Path, capsys) -> None:
     """The maintainers' check, in-process: the measured square closes within 0.5 m and 10 deg."""
     sim = vehicle()
@@ -49,6 +50,7 @@ def test_run_the_square_on_the_simulated_vehicle(vehicle, tmp_path: Path, capsys
     assert not s.armed  # the command disarmed what it armed before exiting
 
 
+@pytest.mark.slow
 def test_sigint_mid_action_disarms_within_a_second_and_exits_1(vehicle, tmp_path: Path) -> None:
     sim = vehicle()
     prog = tmp_path / "long.rc"

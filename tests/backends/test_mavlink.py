@@ -89,6 +89,7 @@ def test_a_vehicle_someone_else_armed_is_refused_unless_taken_over(vehicle, back
     assert not sim.snapshot().armed  # taken over: ours to disarm
 
 
+@pytest.mark.slow
 def test_the_square_without_a_position_estimate(vehicle, backend, tmp_path: Path) -> None:
     sim = vehicle(position_after=math.inf)  # a BlueROV2 without DVL or GPS
     b = backend(sim.tcp_url)
@@ -103,6 +104,7 @@ def test_the_square_without_a_position_estimate(vehicle, backend, tmp_path: Path
     assert {rec["pose_source"] for rec in read_trace(trace)} == {"dead-reckoned"}  # and the trace says so
 
 
+@pytest.mark.slow
 def test_depth_changes_close_on_measured_depth(vehicle, backend) -> None:
     sim = vehicle()
     b = backend(sim.tcp_url)
@@ -168,6 +170,7 @@ def test_stop_forces_the_disarm_when_it_must(vehicle, backend) -> None:
     s.close()
 
 
+@pytest.mark.slow
 def test_link_loss_fails_the_program_and_neutral_follows_the_link_back(vehicle, backend, tmp_path: Path) -> None:
     sim = vehicle()
     b = backend(sim.tcp_url, link_timeout=1.0, stop_timeout=0.3)

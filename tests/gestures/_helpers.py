@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
 from robochat.gestures import Observation
+from robochat.gestures.acceptance import BASE_FEATURES, GestureModel
+from robochat.gestures.evaluation.scoring import Guess, Record
 from robochat.gestures.shapes import GESTURE_PATHS
 
 
@@ -46,3 +49,14 @@ def move(
     p[:, 3] = scale * (s * x + c * y) + dy
     p[:, 0] = p[:, 0] + dt
     return Observation(points=p, side={k: v * scale for k, v in obs.side.items()})
+
+
+def gesture_model(features: tuple[str, ...] = BASE_FEATURES, cut: float = 0.0, bias: float = 0.0) -> GestureModel:
+    """A model that weighs only the error (weight -1), standardised as it comes, with this cut."""
+    k = len(features)
+    return GestureModel(features, (0.0,) * k, (1.0,) * k, (-1.0,) + (0.0,) * (k - 1), bias, cut)
+
+
+def record(truth: str, guess: str | None, ranking: Sequence[tuple[str, float]], user: str = "u") -> Record:
+    """A tested sample: its truth, the guess (None: rejected) and the ranking of errors."""
+    return Record(user, truth, f"{user}/{truth}/x.csv", Guess(guess, tuple(ranking)), 1.0)

@@ -21,29 +21,13 @@ from robochat.gestures.acceptance import (
     GestureModel,
     _logistic,
     evidence,
-    features_for,
     fit_gesture_model,
 )
-from robochat.gestures.observation import iter_dataset
-from robochat.gestures.sim.simulate import generate_dataset, simulate
-from robochat.gestures.training import train_database
-from robochat.gestures.training.calibrate import decide, fit_acceptance, held_out_scores, score_samples
+from robochat.gestures.sim.simulate import simulate
 from robochat.gestures.training.enrol import MARGIN, MAX_RAISE, _adapt_cuts, _error_units, _raised
 from robochat.gestures.variants import VARIANTS
 
-
-@pytest.fixture(scope="module")
-def small(tmp_path_factory: pytest.TempPathFactory) -> tuple[GestureDatabase, list]:  # type: ignore[type-arg]
-    root = tmp_path_factory.mktemp("small")
-    generate_dataset(root, users=3, samples_per_gesture=3, noise_per_user=3, seed=5)
-    samples = list(iter_dataset(root))
-    return train_database(samples, per_gesture=1), samples
-
-
-def _model(features: tuple[str, ...] = BASE_FEATURES, cut: float = 0.0, bias: float = 0.0) -> GestureModel:
-    k = len(features)
-    return GestureModel(features, (0.0,) * k, (1.0,) * k, (-1.0,) + (0.0,) * (k - 1), bias, cut)
-
+from ._helpers import gesture_model
 
 # --- the model ---------------------------------------------------------------------------
 
@@ -77,6 +61,7 @@ def test_only_errors_means_accept_none_and_only_matches_accept_all() -> None:
     assert all(every.accepts({"log_error": float(v)}) for v in x[:, 0])
 
 
+@pytest.mark.slow
 @given(
     st.floats(allow_nan=True, allow_infinity=True),
     st.floats(allow_nan=True, allow_infinity=True),
@@ -87,11 +72,27 @@ def test_only_errors_means_accept_none_and_only_matches_accept_all() -> None:
 def test_evidence_is_always_finite(error: float, gap: float, runner: float, rev: bool, stretch: float) -> None:
     ev = evidence(error=error, gap=gap, runner_error=runner, reversed_variant=rev, stretch=stretch)
     assert set(ev) == set(EVIDENCE) and all(math.isfinite(v) for v in ev.values())
+    # Clamped logarithms: [log 1e-7, log 10], whatever came in (an exact match, nothing matched, nan).
+    low, high = math.log(1e-7), math.log(10.0)
+    assert all(low <= ev[k] <= high for k in ("log_error", "log_gap"))
+    assert ev["log_runner_ratio"] == pytest.approx(
+        ev["log_error"]
+        - evidence(error=runner, gap=0.0, runner_error=1.0, reversed_variant=False, stretch=1.0)["log_error"]
+    )
+    assert ev["reversed"] == float(rev) and ev["log_stretch"] >= 0.0  # a stretch below 1 counts as none
+    # In range, the evidence is the logarithm itself, and a worse match never has less of it.
+    if 1e-7 <= error <= 10.0:
+        assert ev["log_error"] == pytest.approx(math.log(error))
+        worse = evidence(
+            error=min(2 * error, 10.0), gap=gap, runner_error=runner, reversed_variant=rev, stretch=stretch
+        )
+        assert worse["log_error"] >= ev["log_error"]
 
 
 finite = st.floats(-1e6, 1e6, allow_nan=False)
 
 
+@pytest.mark.slow
 @settings(max_examples=60)
 @given(
     st.lists(st.sampled_from(EVIDENCE), min_size=1, max_size=5, unique=True),
@@ -129,7 +130,7 @@ def test_database_names_a_bad_acceptance_model(
     patch: dict,  # type: ignore[type-arg]
     message: str,
 ) -> None:
-    db = replace(small[0], acceptance=AcceptanceModel({"square": _model()}))
+    db = replace(small[0], acceptance=AcceptanceModel({"square": gesture_model()}))
     data = db.to_json()
     data["acceptance"]["models"]["square"].update(patch)
     p = tmp_path / "db.json"
@@ -145,7 +146,7 @@ def test_database_names_a_bad_ratio_test_of_its_model(
     tmp_path: Path,
     ratio: object,
 ) -> None:
-    data = replace(small[0], acceptance=AcceptanceModel({"square": _model()})).to_json()
+    data = replace(small[0], acceptance=AcceptanceModel({"square": gesture_model()})).to_json()
     data["acceptance"]["max_ratio"] = ratio
     p = tmp_path / "db.json"
     p.write_text(json.dumps(data))
@@ -158,7 +159,7 @@ def test_a_models_own_ratio_test_round_trips_and_decides(small: tuple[GestureDat
     # A database whose own ratio test refuses every match (max_ratio tiny), with a model that
     # accepts everything and brings a ratio test of 1 (none): the model's decides.
     db = replace(small[0], max_ratio=1e-9)
-    accept_all = AcceptanceModel({g: _model(cut=-math.inf) for g in db.gestures}, max_ratio=1.0)
+    accept_all = AcceptanceModel({g: gesture_model(cut=-math.inf) for g in db.gestures}, max_ratio=1.0)
     replace(db, acceptance=accept_all).save(tmp_path / "db.json")
     back = GestureDatabase.load(tmp_path / "db.json")
     assert back.acceptance is not None and back.acceptance.max_ratio == 1.0
@@ -169,13 +170,16 @@ def test_a_models_own_ratio_test_round_trips_and_decides(small: tuple[GestureDat
 
 
 def test_database_refuses_a_model_of_a_gesture_it_does_not_have(small: tuple[GestureDatabase, list]) -> None:  # type: ignore[type-arg]
-    data = replace(small[0], acceptance=AcceptanceModel({"octagon": _model()})).to_json()
+    data = replace(small[0], acceptance=AcceptanceModel({"octagon": gesture_model()})).to_json()
     with pytest.raises(DataFileError, match="octagon"):
         GestureDatabase.from_json(data)
 
 
 def test_database_round_trips_its_model(small: tuple[GestureDatabase, list], tmp_path: Path) -> None:  # type: ignore[type-arg]
-    db = replace(small[0], acceptance=AcceptanceModel({"square": _model(cut=-0.5), "triangle": _model(cut=math.inf)}))
+    db = replace(
+        small[0],
+        acceptance=AcceptanceModel({"square": gesture_model(cut=-0.5), "triangle": gesture_model(cut=math.inf)}),
+    )
     db.save(tmp_path / "db.json")
     back = GestureDatabase.load(tmp_path / "db.json")
     assert back.acceptance is not None and back.acceptance.models["triangle"].cut == math.inf
@@ -191,7 +195,7 @@ def test_a_refused_gesture_is_passed_over_for_the_next(small: tuple[GestureDatab
     plain = Recognizer(replace(db, max_ratio=math.inf)).recognize(obs)
     assert plain.gesture == "square"
     second = sorted((e, g) for g, e in plain.scores.items() if g != "square")[0][1]
-    model = AcceptanceModel({"square": _model(cut=math.inf), second: _model(cut=-math.inf)})
+    model = AcceptanceModel({"square": gesture_model(cut=math.inf), second: gesture_model(cut=-math.inf)})
     got = Recognizer(replace(db, max_ratio=math.inf, acceptance=model)).recognize(obs)
     assert got.gesture == second and got.best == second and got.passed_over == ("square",)
     # The runner-up is the best gesture still in the running: not the one passed over.
@@ -203,7 +207,7 @@ def test_a_refused_gesture_is_passed_over_for_the_next(small: tuple[GestureDatab
 def test_refused_by_every_model_names_each(small: tuple[GestureDatabase, list]) -> None:  # type: ignore[type-arg]
     db = small[0]
     obs = simulate("triangle", np.random.default_rng(3)).observation
-    model = AcceptanceModel({g: _model(cut=math.inf) for g in db.gestures})
+    model = AcceptanceModel({g: gesture_model(cut=math.inf) for g in db.gestures})
     got = Recognizer(replace(db, max_ratio=math.inf, acceptance=model)).recognize(obs)
     assert not got and got.best is not None
     assert got.reason.count("refused by its acceptance model") == model.depth
@@ -211,50 +215,17 @@ def test_refused_by_every_model_names_each(small: tuple[GestureDatabase, list]) 
 
 
 def test_an_explicit_threshold_ignores_the_model(small: tuple[GestureDatabase, list]) -> None:  # type: ignore[type-arg]
-    db = replace(small[0], acceptance=AcceptanceModel({g: _model(cut=math.inf) for g in small[0].gestures}))
+    db = replace(small[0], acceptance=AcceptanceModel({g: gesture_model(cut=math.inf) for g in small[0].gestures}))
     obs = simulate("square", np.random.default_rng(2)).observation
     got = Recognizer(db, threshold=math.inf, max_ratio=math.inf).recognize(obs)
     assert got.gesture == "square" and got.evidence == {} and got.passed_over == ()
-
-
-def test_calibration_replays_the_recognisers_decision(small: tuple[GestureDatabase, list]) -> None:  # type: ignore[type-arg]
-    """decide() on recorded candidates is what Recognizer.recognize does, sample by sample."""
-    db, samples = small
-    scores = score_samples(db, samples)
-    model = fit_acceptance(scores, db.gestures, 2.0)
-    # Make the walk go past the first gesture sometimes: refuse what the fit accepts least.
-    models = dict(model.models)
-    models["half_arrow"] = replace(models["half_arrow"], cut=math.inf)
-    model = replace(model, models=models)
-    thr = {g: db.threshold_for(g) for g in db.gestures}
-    rec = Recognizer(replace(db, acceptance=model))
-    walked = 0
-    for s, sc in zip(samples, scores, strict=True):
-        r = rec.recognize(s.observation)
-        assert r.gesture == decide(sc, model, thr), s.path
-        walked += bool(r.passed_over)
-    assert walked > 0
-
-
-def test_held_out_scores_record_candidates(tmp_path: Path) -> None:
-    generate_dataset(tmp_path, users=3, samples_per_gesture=2, noise_per_user=2, seed=9)
-    samples = list(iter_dataset(tmp_path))
-    scores = held_out_scores(
-        samples, lambda s: s.user, lambda tr: train_database(tr, per_gesture=1), population=lambda s: "sim"
-    )
-    assert len(scores) == len(samples)
-    with_cands = [s for s in scores if s.candidates]
-    assert with_cands and all(s.candidates[0]["gesture"] == s.best for s in with_cands)
-    model = fit_acceptance(scores, ("triangle", "square", "hourglass", "half_arrow", "two", "five"))
-    assert set(model.models) == {"triangle", "square", "hourglass", "half_arrow", "two", "five"}
-    assert model.models["half_arrow"].features == features_for("half_arrow") != BASE_FEATURES
 
 
 # --- enrolment -----------------------------------------------------------------------------
 
 
 def test_enrolment_lowers_a_cut_by_at_most_the_raise_limit() -> None:
-    gm = replace(_model(cut=0.0), scale=(0.5, 1.0, 1.0))
+    gm = replace(gesture_model(cut=0.0), scale=(0.5, 1.0, 1.0))
     model = AcceptanceModel({"square": gm, "triangle": gm, "two": gm})
     adapted, report = _adapt_cuts(model, {"square": [-0.1, 3.0], "triangle": [-100.0], "two": [-0.1, -100.0]})
     assert adapted is not None
@@ -287,7 +258,7 @@ def test_enrolment_bounds_a_model_that_ignores_the_error_by_its_gap() -> None:
 
 
 def test_enrolment_leaves_a_model_alone_when_the_diver_passes() -> None:
-    model = AcceptanceModel({"square": _model(cut=0.0)})
+    model = AcceptanceModel({"square": gesture_model(cut=0.0)})
     adapted, _ = _adapt_cuts(model, {"square": [5.0, 6.0]})
     assert adapted is not None and adapted.models["square"].cut == 0.0
     assert _adapt_cuts(None, {"square": [1.0]}) == (None, {})
@@ -309,27 +280,6 @@ def test_a_worse_match_is_never_more_acceptable() -> None:
     assert m.score({**base, "log_error": -4.0}) <= m.score(base)
 
 
-def test_the_shipped_database_decides_by_its_acceptance_model() -> None:
-    from robochat.gestures import default_database
-
-    db = default_database()
-    assert db.acceptance is not None and set(db.acceptance.models) == set(db.gestures)
-    for g, m in db.acceptance.models.items():
-        assert m.features == features_for(g) and m.weights[m.features.index("log_error")] <= 0
-    curve = db.meta["calibration"]["acceptance_curve"]
-    assert any(p["cost"] == db.meta["calibration"]["cost"] for p in curve)
-    assert all(AcceptanceModel.from_json(p["acceptance"]).models for p in curve)
-    # Its cuts are the cost point's, moved by the budget's offsets, and the budget point it
-    # records spends no more than its budget on the nested rates.
-    cal = db.meta["calibration"]
-    at_cost = AcceptanceModel.from_json(next(p for p in curve if p["cost"] == cal["cost"])["acceptance"])
-    for g, m in db.acceptance.models.items():
-        assert m.cut == pytest.approx(at_cost.models[g].cut + cal["cut_offsets"].get(g, 0.0), abs=1e-8)
-    chosen = next(p for p in cal["budget_curve"] if p["budget"] == cal["budget"])
-    assert chosen["offsets"] == cal["cut_offsets"]
-    assert all(v["false_accepts"] <= cal["budget"] and v["wrong"] <= cal["budget"] for v in chosen["nested"].values())
-
-
 def test_recognize_cli_says_what_was_passed_over(
     small: tuple[GestureDatabase, list],  # type: ignore[type-arg]
     tmp_path: Path,
@@ -342,7 +292,7 @@ def test_recognize_cli_says_what_was_passed_over(
     obs = simulate("square", np.random.default_rng(2)).observation
     plain = Recognizer(replace(db, max_ratio=math.inf)).recognize(obs)
     second = sorted((e, g) for g, e in plain.scores.items() if g != "square")[0][1]
-    model = AcceptanceModel({"square": _model(cut=math.inf), second: _model(cut=-math.inf)})
+    model = AcceptanceModel({"square": gesture_model(cut=math.inf), second: gesture_model(cut=-math.inf)})
     replace(db, max_ratio=1e9, acceptance=model).save(tmp_path / "db.json")
     write_csv(obs, tmp_path / "square.csv")
     capsys.readouterr()
@@ -354,56 +304,6 @@ def test_recognize_cli_says_what_was_passed_over(
     )
     got = json.loads(capsys.readouterr().out)
     assert got["passed_over"] == ["square"] and got["evidence"]["cut"] is None  # -inf is not JSON
-
-
-@settings(max_examples=15, deadline=None)
-@given(
-    st.lists(st.floats(-3.0, 3.0), min_size=6, max_size=6),
-    st.integers(1, 3),
-    st.sampled_from([None, 0.3, 0.5, 0.8, 1.0]),
-)
-def test_any_models_are_replayed_exactly(  # type: ignore[type-arg]
-    small_scored: tuple, cuts: list[float], depth: int, ratio: float | None
-) -> None:
-    """Whatever the cuts, depth and the model's own ratio test, decide() on recorded candidates
-    equals the recogniser."""
-    db, samples, scores = small_scored
-    base = fit_acceptance(scores, db.gestures, 4.0)
-    model = AcceptanceModel(
-        {g: replace(m, cut=m.score(scores[0].candidates[0]["evidence"]) + c) if scores[0].candidates else m
-         for (g, m), c in zip(base.models.items(), cuts, strict=True)},
-        depth=depth,
-        max_ratio=ratio,
-    )  # fmt: skip
-    thr = {g: db.threshold_for(g) for g in db.gestures}
-    rec = Recognizer(replace(db, acceptance=model))
-    for s, sc in zip(samples, scores, strict=True):
-        recorded = replace(sc, candidates=tuple(c.to_json() for c in rec.candidates(s.observation, depth)))
-        assert rec.recognize(s.observation).gesture == decide(recorded, model, thr), s.path
-
-
-@pytest.fixture(scope="module")
-def small_scored(small: tuple[GestureDatabase, list]) -> tuple:  # type: ignore[type-arg]
-    db, samples = small
-    few = samples[::3]
-    return db, few, score_samples(db, few)
-
-
-def test_a_model_is_fitted_on_the_matches_the_walk_reaches() -> None:
-    from robochat.gestures.training.calibrate import Scored, _reached
-
-    ev = dict.fromkeys(EVIDENCE, 0.0)
-    first = {"gesture": "half_arrow", "error": 0.001, "passes_ratio": True, "evidence": ev}
-    second = {"gesture": "triangle", "error": 0.002, "passes_ratio": True, "evidence": ev}
-    s = Scored("triangle", "half_arrow", 0.001, True, candidates=(first, second))
-    assert _reached(s, None, 2) == [first]  # the first fit: best matches only
-    refuse = AcceptanceModel({"half_arrow": _model(features_for("half_arrow"), cut=math.inf)})
-    assert _reached(s, refuse, 2) == [first, second]  # the walk goes on past a refusal ...
-    assert _reached(s, refuse, 1) == [first]  # ... within its depth
-    accept = AcceptanceModel({"half_arrow": _model(features_for("half_arrow"), cut=-math.inf)})
-    assert _reached(s, accept, 2) == [first]
-    blocked = replace(s, candidates=({**first, "passes_ratio": False}, second))
-    assert _reached(blocked, refuse, 2) == []  # a ratio-test refusal ends the walk
 
 
 @given(
@@ -428,30 +328,3 @@ def test_orientation_in_closed_form_is_the_matrix_chain(
                 variant_name=name, ref_angle=ref, ref_mirrored=ref_mirrored, handed=True)  # fmt: skip
     assert abs((f.orientation - want + 180.0) % 360.0 - 180.0) < 1e-6
     assert (f.handedness == "right") == (float(np.linalg.det(chain)) < 0)
-
-
-def test_nested_decisions_judge_each_fold_by_a_fit_that_never_saw_it() -> None:
-    # Fold "a" alone holds non-gestures that match the square closely. Fitted on every fold,
-    # the model refuses close squares for their sake and accepts none of them; a fit on the
-    # other folds has never seen such a non-gesture and accepts them, which is what a new
-    # diver drawing like fold "a" would meet: the nested rates show it, the in-sample ones hide it.
-    from robochat.gestures.training.calibrate import Scored, nested_decisions, summarise_decisions
-
-    rng = np.random.default_rng(3)
-
-    def scored(truth: str, error: float, fold: str) -> Scored:
-        e = float(error * math.exp(rng.normal(0.0, 0.2)))
-        ev = {"log_error": math.log(e), "log_gap": math.log(e) + 1.0, "log_runner_ratio": float(rng.normal(-2.0, 0.3))}
-        ev.update({"reversed": 0.0, "log_stretch": 0.0})
-        cand = {"gesture": "square", "error": e, "passes_ratio": True, "evidence": ev}
-        return Scored(truth, "square", e, True, population="sim", fold=fold, candidates=(cand,))
-
-    scores = [scored("_noise", 1e-4, "a") for _ in range(12)]
-    for f in ("b", "c"):
-        scores += [scored("square", 1e-4, f) for _ in range(15)] + [scored("_noise", 1e-2, f) for _ in range(6)]
-    own = fit_acceptance(scores, ("square",), 8.0)
-    inside = summarise_decisions(scores, lambda s: decide(s, own, {}))
-    nested = nested_decisions(scores, ("square",), 8.0)
-    assert inside["sim"]["false_accepts"] == 0.0
-    assert nested["sim"]["false_accepts"] >= 12 / 24
-    assert nested["sim"]["n"] == inside["sim"]["n"] == 30

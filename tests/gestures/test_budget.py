@@ -72,6 +72,7 @@ def test_a_budget_outside_zero_to_one_is_an_error() -> None:
         budget_point([], G, 1.0)
 
 
+@pytest.mark.slow
 @settings(max_examples=15, deadline=None)
 @given(
     seed=st.integers(0, 2**16),

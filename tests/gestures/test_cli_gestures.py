@@ -23,6 +23,7 @@ def data(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     return {"root": root, "train": root / "train", "test": root / "test", "db": db}
 
 
+@pytest.mark.slow
 def test_train_writes_a_loadable_database(data: dict[str, Path], capsys: pytest.CaptureFixture[str]) -> None:
     from robochat.gestures import GestureDatabase
 
@@ -45,6 +46,7 @@ def test_recognize_json(data: dict[str, Path], capsys: pytest.CaptureFixture[str
     assert capsys.readouterr().out.strip()
 
 
+@pytest.mark.slow
 def test_eval_json_keys_and_report(data: dict[str, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     capsys.readouterr()
     args = ["gestures", "eval", "--db", str(data["db"]), str(data["test"]), "--json", "--report", str(tmp_path)]

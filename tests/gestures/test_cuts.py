@@ -213,6 +213,7 @@ def test_a_movement_or_some_way_separates_every_two_candidate_cuts(rel: np.ndarr
             assert fast[i:j].any() or arc[j] - arc[i] >= SLOWDOWN_ARC * total * (1 - 1e-12)
 
 
+@pytest.mark.slow
 @given(tracks, st.sampled_from([PAUSE_SPAN, STROKE_SPAN, 0.0, 1.0]))
 def test_speeds_pauses_and_rest_equal_the_reference(rel: np.ndarray, span: float) -> None:
     _same(cuts.card_speed(rel, span).tolist(), ref_card_speed(rel, span).tolist())

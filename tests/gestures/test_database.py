@@ -73,8 +73,3 @@ def test_not_json_is_a_data_file_error(tmp_path: Path) -> None:
         GestureDatabase.load(path)
 
 
-def test_k_medoids_gives_k_references_per_gesture() -> None:
-    data = {g: [move(gesture_observation(g), angle_deg=a) for a in (0, 40, 80, 120)] for g in ("square", "two")}
-    db = train_database(data, per_gesture=2)
-    assert [r.gesture for r in db.references].count("square") == 2
-    assert len({r.source for r in db.references}) == 4

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import io
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -12,19 +11,17 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from robochat.gestures.evaluation.evaluate import (
-    SUMMARY_KEYS,
     Classifier,
     Guess,
-    Progress,
-    Record,
     evaluate_dataset,
     protocol_splits,
     run_protocol,
     summarise,
-    threshold_sweep,
     write_report,
 )
 from robochat.gestures.observation import Observation, Sample
+
+from ._helpers import record
 
 _EMPTY = Observation(points=np.zeros((0, 4)))
 
@@ -92,30 +89,8 @@ def test_protocol_draws_different_training_sets_across_trials() -> None:
     assert len(trains) > 1
 
 
-def _rec(truth: str, guess: str | None, ranking: Sequence[tuple[str, float]], user: str = "u") -> Record:
-    return Record(user, truth, f"{user}/{truth}/x.csv", Guess(guess, tuple(ranking)), 1.0)
 
 
-def test_summary_definitions() -> None:
-    records = [
-        _rec("a", "a", [("a", 0.1), ("b", 0.5)]),  # right
-        _rec("a", "b", [("b", 0.1), ("a", 0.2)], user="v"),  # wrong, but in the top two
-        _rec("b", None, [("b", 0.9), ("a", 1.0)]),  # rejected, best would be right
-        _rec("b", None, [("a", 0.9), ("c", 1.0), ("b", 1.1)]),  # rejected, not in top two
-        _rec("_noise", "a", [("a", 0.1)]),  # a false accept
-        _rec("_noise", None, [("a", 0.8)]),
-    ]
-    s = summarise(records)
-    assert list(s.to_json()) == list(SUMMARY_KEYS)
-    assert (s.n, s.top1, s.top2, s.rejected, s.false_accepts) == (4, 0.25, 0.75, 0.5, 1)
-    assert s.per_user["v"]["top1"] == 0.0 and s.per_user["v"]["top2"] == 1.0
-    assert s.per_gesture["a"]["confused"] == {"b": 1}
-    assert s.per_gesture["b"]["runner_up"] == {"a": 2}
-    assert s.per_gesture["_noise"] == {"n": 2, "false_accepts": 1, "accepted_as": {"a": 1}}
-    sweep = threshold_sweep(records, np.array([0.0, 0.15, 0.95, 2.0]))
-    assert list(sweep["accuracy"]) == [0.0, 0.25, 0.5, 0.5]
-    assert list(sweep["rejected"]) == [1.0, 0.5, 0.0, 0.0]
-    assert list(sweep["false_accepts"]) == [0, 1, 2, 2]
 
 
 def test_run_protocol_tests_only_unseen_samples() -> None:
@@ -147,27 +122,19 @@ def test_run_protocol_tests_only_unseen_samples() -> None:
     assert trained == [1] * 4 + [3] * 4
 
 
-def test_progress_bar_writes_to_its_stream() -> None:
-    buf = io.StringIO()
-    bar = Progress(3, "work", stream=buf)
-    for _ in range(3):
-        bar.step()
-    bar.close()
-    assert "3/3" in buf.getvalue() and "work:" in buf.getvalue()
-    quiet = io.StringIO()
-    Progress(3, stream=quiet, enabled=False).step()
-    assert quiet.getvalue() == ""
 
 
+@pytest.mark.slow
 def test_report_figures(tmp_path: Path) -> None:
-    records = [_rec("a", "a", [("a", 0.1), ("b", 0.5)]), _rec("b", None, [("a", 0.9), ("b", 1.1)]),
-               _rec("_noise", None, [("a", 0.8)], user="v")]
+    records = [record("a", "a", [("a", 0.1), ("b", 0.5)]), record("b", None, [("a", 0.9), ("b", 1.1)]),
+               record("_noise", None, [("a", 0.8)], user="v")]
     files = write_report(summarise(records), tmp_path / "fig", threshold=0.5)
     assert {f.name for f in files} == {"accuracy.png", "runner_up.png", "max_correct_error.png", "threshold.png"}
     for f in files:
         assert f.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+@pytest.mark.slow
 def test_evaluate_a_trained_database_on_simulated_divers(tmp_path: Path) -> None:
     from robochat.gestures.observation import iter_dataset
     from robochat.gestures.sim.simulate import generate_dataset

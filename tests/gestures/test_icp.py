@@ -35,6 +35,7 @@ def _pose(cloud: np.ndarray, angle_deg: float, scale: float, shift: tuple[float,
     return out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("cfg", [FAST, PAPER], ids=["fast", "paper"])
 @given(angle=st.floats(-25, 25), scale=st.floats(0.8, 1.25), sx=st.floats(-0.2, 0.2), sy=st.floats(-0.2, 0.2))
 def test_icp_undoes_a_small_pose_error(cfg: ICPConfig, angle: float, scale: float, sx: float, sy: float) -> None:
@@ -151,6 +152,7 @@ def _similarity_and_refined(name: str, axis: float, factor: float) -> tuple[floa
 LEFT_AFTER_STRETCH = {"hourglass": 0.01, "square": 0.35}
 
 
+@pytest.mark.slow
 @given(axis=st.floats(0, 180), factor=st.floats(1.05, 1.2), name=st.sampled_from(sorted(LEFT_AFTER_STRETCH)))
 def test_bounded_stretch_absorbs_a_habitual_stretch(axis: float, factor: float, name: str) -> None:
     rigid, got = _similarity_and_refined(name, axis, factor)
@@ -159,6 +161,7 @@ def test_bounded_stretch_absorbs_a_habitual_stretch(axis: float, factor: float, 
     assert sv[0] / sv[1] <= FAST.resolved().max_stretch * (1 + 1e-9)  # type: ignore[operator]
 
 
+@pytest.mark.slow
 @given(axis=st.floats(0, 180), factor=st.floats(0.7, 1.4), name=st.sampled_from(sorted(GESTURE_PATHS)))
 def test_stretch_never_does_worse_than_the_similarity_nor_mirrors(axis: float, factor: float, name: str) -> None:
     # Nearest points slide along straight strokes and may see only part of a stretch along
@@ -181,6 +184,7 @@ def test_stretch_is_bounded_so_shapes_stay_apart() -> None:
     assert sv[0] / sv[1] <= 1.5 + 1e-9
 
 
+@pytest.mark.slow
 def test_compiled_match_gives_the_numpy_results(monkeypatch: pytest.MonkeyPatch) -> None:
     # robochat.gestures.matching._kernels (numba, optional) and the batched numpy code are two
     # implementations of one algorithm: same errors, poses and gaps to rounding.

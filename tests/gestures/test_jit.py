@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import math
 import threading
 from collections.abc import Iterator
 
@@ -59,10 +60,10 @@ def _in_thread(fn):  # type: ignore[no-untyped-def]
 
 
 def test_a_recognition_returns_on_the_numpy_path_while_the_kernel_compiles(
-    slow_compile: SlowCompile, shipped_database, caplog: pytest.LogCaptureFixture
+    slow_compile: SlowCompile, tiny_database, caplog: pytest.LogCaptureFixture
 ) -> None:
     obs = simulate("triangle", np.random.default_rng(5)).observation
-    rec = Recognizer(shipped_database)
+    rec = Recognizer(tiny_database, threshold=math.inf)
     with caplog.at_level(logging.WARNING, logger="robochat"):
         got = _in_thread(lambda: rec.recognize(obs))
         # It came back while the compiler was still busy: it never waited for it.
@@ -92,6 +93,7 @@ def test_a_recognition_returns_on_the_numpy_path_while_the_kernel_compiles(
             assert compiled.scores[g] == pytest.approx(e, rel=1e-9, abs=1e-12)
 
 
+@pytest.mark.slow
 def test_a_watch_with_a_gesture_finishes_while_the_kernel_still_compiles(
     slow_compile: SlowCompile, scenes, shipped_database
 ) -> None:
@@ -116,7 +118,7 @@ def test_warm_up_waits_and_reports(slow_compile: SlowCompile) -> None:
     assert report.to_json()["state"] == report.state and report.describe()
 
 
-def test_a_failing_compile_leaves_numpy_serving(monkeypatch: pytest.MonkeyPatch, shipped_database) -> None:
+def test_a_failing_compile_leaves_numpy_serving(monkeypatch: pytest.MonkeyPatch, tiny_database) -> None:
     def broken():  # type: ignore[no-untyped-def]
         raise RuntimeError("no LLVM here")
 
@@ -127,7 +129,8 @@ def test_a_failing_compile_leaves_numpy_serving(monkeypatch: pytest.MonkeyPatch,
         monkeypatch.setattr(jit, name, value)
     assert jit.warm_up(timeout=BOUND).state == "unavailable"
     assert jit.kernel() is None
-    assert Recognizer(shipped_database).recognize(simulate("square", np.random.default_rng(1)).observation)
+    got = Recognizer(tiny_database).recognize(simulate("square", np.random.default_rng(1), clean=True).observation)
+    assert got.gesture == "square", got.reason
 
 
 def test_the_warmup_command_reports_in_text_and_json(capsys: pytest.CaptureFixture[str]) -> None:
@@ -153,7 +156,7 @@ def test_a_second_first_call_of_kernels_match_waits_for_the_first(monkeypatch: p
         release.wait(BOUND)
 
     monkeypatch.setattr(_kernels, "njit", object())
-    monkeypatch.setattr(_kernels, "_match", slow_kernel)
+    monkeypatch.setattr(_kernels, "_match", slow_kernel, raising=False)  # absent without numba
     monkeypatch.setattr(_kernels, "_checked", False)
     monkeypatch.setattr(_kernels, "_compiled", None)
     out: dict[str, object] = {}

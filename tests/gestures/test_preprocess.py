@@ -7,11 +7,22 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from robochat.gestures import GESTURES, ICPConfig, Observation, Recognizer, default_database
+from robochat.gestures import GESTURES, GestureDatabase, ICPConfig, Observation, Recognizer
 from robochat.gestures.prepare.preprocess import GestureInputError, prepare, prepare_or_raise, prepare_windows
 from robochat.gestures.training import train_database
 
 from ._helpers import gesture_observation, move
+
+
+@pytest.fixture(scope="module")
+def sim_db() -> GestureDatabase:
+    """Trained here on clean simulated drawings, not the shipped database (a retrain of that
+    must not flip these tests)."""
+    from robochat.gestures.sim.simulate import simulate
+
+    rng = np.random.default_rng(700)
+    data = {g: [simulate(g, rng, clean=True).observation for _ in range(3)] for g in GESTURES}
+    return train_database(data, per_gesture=2)
 
 
 def test_origin_is_the_still_marker_whatever_its_id() -> None:
@@ -112,6 +123,7 @@ def test_time_going_backwards_is_rejected() -> None:
     assert "backwards" in got.reason
 
 
+@pytest.mark.slow
 def test_a_million_points_are_decimated_and_still_recognised() -> None:
     obs = gesture_observation("hourglass", points=500_000, duration=4.0)
     p = prepare(obs)
@@ -121,6 +133,7 @@ def test_a_million_points_are_decimated_and_still_recognised() -> None:
     assert Recognizer(db).recognize(obs).best == "hourglass"
 
 
+@pytest.mark.slow
 @given(angle=st.floats(0, 360), scale=st.floats(0.2, 5.0), dx=st.floats(-2000, 2000), dt=st.floats(-1e4, 1e4))
 def test_normalised_cloud_ignores_camera_motion_and_time_shift(
     angle: float, scale: float, dx: float, dt: float
@@ -221,7 +234,7 @@ def test_pauses_are_found_alike_at_any_frame_rate_and_across_lost_frames() -> No
     assert alike(at30, bounds(_timed(pieces, fps=30.0, keep=keep)))
 
 
-def test_a_long_approach_from_outside_is_cut_when_it_is_one_movement() -> None:
+def test_a_long_approach_from_outside_is_cut_when_it_is_one_movement(sim_db: GestureDatabase) -> None:
     # A half arrow (arc 280 px) after a 310 px approach from outside: the approach is 53 %
     # of the arc, more than MAX_CUT, but it is one movement into the first vertex's pause.
     half = [
@@ -235,7 +248,7 @@ def test_a_long_approach_from_outside_is_cut_when_it_is_one_movement() -> None:
     assert wins
     start = int(0.55 * 30)  # into the pause at the first vertex
     assert any(w.window[0] >= start for w in wins)
-    got = Recognizer(default_database()).recognize(_timed(one))
+    got = Recognizer(sim_db).recognize(_timed(one))
     assert got.gesture == "half_arrow", got.reason
     # The same approach in two movements (a stop on the way) is not one; past MAX_CUT it stays.
     two = [
@@ -249,6 +262,7 @@ def test_a_long_approach_from_outside_is_cut_when_it_is_one_movement() -> None:
     assert all(w.window[0] < int(0.9 * 30) for w in wins2)
 
 
+@pytest.mark.slow
 @given(
     st.lists(
         st.tuples(st.floats(0.0, 360.0), st.floats(80.0, 200.0), st.floats(0.7, 1.3), st.floats(0.0, 0.3)),
@@ -296,7 +310,7 @@ def _swept(moves: list[Reach], fps: float = 30.0) -> Observation:
     return Observation.from_tracks({0: org, 1: free})
 
 
-def test_an_approach_the_card_sweeps_through_is_cut_at_the_low_point() -> None:
+def test_an_approach_the_card_sweeps_through_is_cut_at_the_low_point(sim_db: GestureDatabase) -> None:
     # A half arrow after an approach from outside, drawn without a stop anywhere: the card
     # only slows where the approach turns into the shaft. That low point is a candidate start,
     # since what it drops reaches outside the drawing; the corners inside the drawing, which
@@ -312,13 +326,14 @@ def test_an_approach_the_card_sweeps_through_is_cut_at_the_low_point() -> None:
     assert not [r for r in pause_runs(rel) if 0 < r[0] and r[1] < len(rel) - 1]  # no stop inside
     vertex = int(round((0.3 + 0.5) * 30))  # where the approach meets the shaft, give or take
     assert any(abs(w.window[0] - vertex) <= 3 and w.trim_cost == 0.0 for w in wins)
-    got = Recognizer(default_database()).recognize(obs)
+    got = Recognizer(sim_db).recognize(obs)
     assert got.gesture == "half_arrow", got.reason
     # Without the approach nothing reaches outside: no window drops a corner of the drawing.
     alone = prepare_windows(_swept(shaft))
     assert alone and all(w.window[0] == 0 for w in alone)
 
 
+@pytest.mark.slow
 @given(st.lists(st.floats(0.0, 3.0, allow_nan=False), min_size=0, max_size=60), st.floats(0.1, 3.0))
 def test_stroke_dips_are_the_low_points_between_movements(speeds: list[float], moving: float) -> None:
     # One low point per boundary between two movements, each under STROKE_LOW x the moving
@@ -341,7 +356,8 @@ def test_stroke_dips_are_the_low_points_between_movements(speeds: list[float], m
         assert v[d] == v[left : right + 1].min()
 
 
-def test_a_slow_down_split_into_several_pauses_is_one_candidate() -> None:
+def test_a_slow_down_split_into_several_pauses_is_one_candidate(shipped_database: GestureDatabase) -> None:
+    # The shipped references: a database of clean drawings takes this barb for a five.
     # A half arrow, then a short lead-out whose card drifts to a halt in small nudges: each
     # nudge splits the stop into another pause, but none is a movement. The stops of that one
     # slow-down are one candidate end, so the pause at the last vertex is still a candidate.
@@ -365,5 +381,5 @@ def test_a_slow_down_split_into_several_pauses_is_one_candidate() -> None:
     assert wins
     last_vertex = int((0.3 + 0.5 + 0.3 + 0.3) * 30)  # the pause at the barb's end begins
     assert any(abs(w.window[1] - last_vertex) <= 3 for w in wins)
-    got = Recognizer(default_database()).recognize(obs)
+    got = Recognizer(shipped_database).recognize(obs)
     assert got.gesture == "half_arrow", got.reason

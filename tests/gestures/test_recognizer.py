@@ -9,16 +9,13 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from robochat._resources import shared_file
 from robochat.gestures import (
     GESTURES,
-    VARIANTS,
     GestureDatabase,
     ICPConfig,
     Observation,
     Recognition,
     Recognizer,
-    default_database,
 )
 from robochat.gestures.prepare.preprocess import prepare
 from robochat.gestures.sim import simulate
@@ -34,6 +31,7 @@ def clean_db() -> GestureDatabase:
     return train_database({g: [gesture_observation(g)] for g in GESTURES}, threshold=0.01)
 
 
+@pytest.mark.slow
 @given(
     gesture=st.sampled_from(GESTURES),
     angle=st.floats(0, 360),
@@ -53,6 +51,7 @@ def test_a_reference_moved_rigidly_scaled_or_time_shifted_is_itself(
     assert got.runner_up != gesture and got.runner_up_error > got.error
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("method", ["fast", "paper"])
 def test_both_methods_recognise_clean_references(method: str) -> None:
     cfg = ICPConfig(method=method)  # type: ignore[arg-type]
@@ -91,16 +90,32 @@ def _simulated(gesture: str, seed: int, **kw: object) -> simulate.Drawing:
     return simulate.simulate(gesture, np.random.default_rng(seed), **kw)  # type: ignore[arg-type]
 
 
-def test_square_and_hourglass_are_told_apart_by_time() -> None:
-    rec = Recognizer(default_database())
+@pytest.fixture(scope="module")
+def sim_db() -> GestureDatabase:
+    """Trained here on clean simulated drawings (seeds the tests never draw; the half arrow in
+    both hands), so that a retrain of the shipped database cannot flip these tests
+    (test_shipped_database.py tests that one)."""
+    hands = {"half_arrow": ("right", "left")}
+    data = {
+        g: [
+            _simulated(g, 500 + s, clean=True, **({"handedness": hands[g][s % 2]} if g in hands else {})).observation
+            for s in range(4)
+        ]
+        for g in GESTURES
+    }
+    return train_database(data, per_gesture=2)
+
+
+def test_square_and_hourglass_are_told_apart_by_time(sim_db: GestureDatabase) -> None:
+    rec = Recognizer(sim_db)
     for seed in range(6):
         for g in ("square", "hourglass"):
             got = rec.recognize(_simulated(g, seed, clean=True).observation)
             assert got.best == g, (seed, g, got.scores)
 
 
-def test_two_and_five_are_not_merged() -> None:
-    db = default_database()
+def test_two_and_five_are_not_merged(sim_db: GestureDatabase) -> None:
+    db = sim_db
     for g in ("two", "five"):
         for ref in db.by_gesture(g):
             assert not any(variant(v).mirror for v in ref.variants)
@@ -112,34 +127,13 @@ def test_two_and_five_are_not_merged() -> None:
             assert got.best == g, (seed, g, got.scores)
 
 
-def test_training_disables_the_variants_that_merge_two_and_five() -> None:
-    data = {g: [_simulated(g, s, clean=True).observation for s in range(3)] for g in ("two", "five", "square")}
-    # All eight variants as candidates: only the cross-check against the other gestures'
-    # samples can find that a mirrored two is a five.
-    db = train_database(data, learn_variants=False)
-    for g, other in (("two", "five"), ("five", "two")):
-        allowed = set(db.by_gesture(g)[0].variants)
-        assert allowed and all(not variant(v).mirror for v in allowed)
-        assert any(d.gesture == g and d.other == other and d.action == "disabled" for d in db.decisions)
-    assert {v for v in VARIANTS if variant(v).mirror} <= set(db.by_gesture("square")[0].variants)
-    assert "two" not in db.handed and "square" not in db.handed
 
 
-def test_variants_are_learnt_from_how_the_samples_were_drawn() -> None:
-    upright = {g: [gesture_observation(g)] for g in ("square", "two", "triangle")}
-    db = train_database(upright)
-    # One sample per gesture shows nothing: only the PCA sign ambiguity (rot180) is allowed.
-    assert all(set(r.variants) == {"identity", "rot180"} for r in db.references)
-    assert any(d.action == "unseen" and d.variant == "mirror" for d in db.decisions)
-    mirrored = {"square": [_simulated("square", s, clean=True, mirror=s % 2 == 1).observation for s in range(4)]}
-    mirrored["two"] = [gesture_observation("two")]
-    db = train_database(mirrored)
-    assert any(variant(v).mirror for v in db.by_gesture("square")[0].variants)
 
 
-def test_half_arrow_handedness_and_orientation() -> None:
-    rec = Recognizer(default_database())
-    assert "half_arrow" in default_database().handed
+def test_half_arrow_handedness_and_orientation(sim_db: GestureDatabase) -> None:
+    rec = Recognizer(sim_db)
+    assert "half_arrow" in sim_db.handed
     for seed in range(8):
         hand = "left" if seed % 2 else "right"
         d = _simulated("half_arrow", 200 + seed, clean=True, handedness=hand)
@@ -152,8 +146,8 @@ def test_half_arrow_handedness_and_orientation() -> None:
         assert abs(diff) < 10.0
 
 
-def test_features_size_in_card_units_and_duration() -> None:
-    rec = Recognizer(default_database())
+def test_features_size_in_card_units_and_duration(sim_db: GestureDatabase) -> None:
+    rec = Recognizer(sim_db)
     d = _simulated("square", 7, clean=True, size_px=240.0)
     got = rec.recognize(d.observation)
     assert got.features is not None
@@ -168,54 +162,21 @@ def test_features_size_in_card_units_and_duration() -> None:
     assert no_side.features is not None and no_side.features.size_unit == "px"
 
 
-def test_simulated_divers_are_recognised_by_the_default_database() -> None:
-    rec = Recognizer(default_database(), threshold=math.inf)
-    rng = np.random.default_rng(12345)
-    hits = total = 0
-    for _ in range(3):
-        diver = simulate.SimulatedDiver.random(rng)
-        for g in GESTURES:
-            for _ in range(3):
-                hits += rec.recognize(simulate.draw(g, rng, diver)).best == g
-                total += 1
-    # The full evaluation (benchmarks/gesture_accuracy.py) measures ~99 %; 54 samples here.
-    assert hits / total >= 0.85
-
-
-def test_default_database_loads_from_the_shared_folder() -> None:
-    path = shared_file("gestures", "default_db.json")
-    db = GestureDatabase.load(path)
-    assert set(db.gestures) == set(GESTURES)
-    assert db.config.method == "fast"
-    assert 0 < db.threshold < 1
-
-
 def test_config_with_other_preprocessing_is_refused(clean_db: GestureDatabase) -> None:
     with pytest.raises(ValueError, match="pre-processing"):
         Recognizer(clean_db, ICPConfig(points=64))
 
 
-def test_non_gestures_lower_the_threshold_of_the_gesture_they_resemble() -> None:
-    data: dict[str, list[Observation]] = {
-        g: [_simulated(g, s, clean=True).observation for s in range(3)] for g in ("square", "half_arrow", "two")
-    }
-    # A "non-gesture" that looks like a half arrow: it lowers half_arrow's threshold only.
-    data["_noise"] = [move(data["half_arrow"][1], angle_deg=30, scale=1.2)]
-    db = train_database(data)
-    assert "half_arrow" in db.thresholds
-    assert db.threshold_for("half_arrow") < db.threshold_for("square") == db.threshold
-    square = Recognizer(db).recognize(move(data["square"][0], angle_deg=50, scale=0.7))
-    assert square.gesture == "square"
 
 
-def test_a_rival_that_drops_more_of_the_drawing_does_not_veto_the_match() -> None:
+def test_a_rival_that_drops_more_of_the_drawing_does_not_veto_the_match(sim_db: GestureDatabase) -> None:
     # Two windows of one observation: the whole hourglass, and its first strokes, a perfect
     # half arrow, that a cut inside the drawing left (trim cost c). The half arrow's error,
     # raised by the cut, is 1.4 x the hourglass's: a close runner-up, but it explains less
     # of the drawing, so the ratio test (max_ratio 0.5) must not reject the hourglass.
     from dataclasses import replace
 
-    rec = Recognizer(default_database())
+    rec = Recognizer(sim_db, threshold=math.inf)
     opts = rec.config.prepare_options()
     hg = prepare(gesture_observation("hourglass"), opts)
     ha = prepare(gesture_observation("half_arrow"), opts)
@@ -229,16 +190,20 @@ def test_a_rival_that_drops_more_of_the_drawing_does_not_veto_the_match() -> Non
     assert got.runner_up_error == pytest.approx(1.4 * e_h, rel=1e-6)
 
 
-def test_a_rival_that_keeps_less_of_the_drawing_does_not_veto_the_match() -> None:
+def test_a_rival_that_keeps_less_of_the_drawing_does_not_veto_the_match(shipped_database: GestureDatabase) -> None:
     # A window inside the drawing (the last strokes of a two, cut where the card slowed, for
     # free) holds a half arrow whose error is close to the two's. It explains part of what the
     # two explains: no rival for the ratio test. A rival window as large as the two's is one.
-    # (The database's ratio test, max_ratio 0.5: the shipped model has none of its own.)
+    # (The database's ratio test, max_ratio 0.5; an acceptance model that takes every match
+    # that passes it, so that the ratio test alone decides.)
     from dataclasses import replace
 
-    db = default_database()
-    assert db.acceptance is not None
-    rec = Recognizer(replace(db, acceptance=replace(db.acceptance, max_ratio=None)))
+    from robochat.gestures.acceptance import AcceptanceModel, GestureModel
+
+    # The shipped references, whose two and half arrow are close enough for this case.
+    db = shipped_database
+    take_all = GestureModel(("log_error",), (0.0,), (1.0,), (-1.0,), 0.0, -math.inf)
+    rec = Recognizer(replace(db, acceptance=AcceptanceModel(dict.fromkeys(db.gestures, take_all))))
     opts = rec.config.prepare_options()
     two = prepare(gesture_observation("two"), opts)
     ha = prepare(polyline_observation([(0, 0), (1, 0), (0.76, 0.24)]), opts)
@@ -254,35 +219,11 @@ def test_a_rival_that_keeps_less_of_the_drawing_does_not_veto_the_match() -> Non
     assert not same and "not clearly better than half_arrow" in same.reason
 
 
-def _with_tail(obs: Observation, direction: tuple[float, float], length: float) -> Observation:
-    """``obs`` whose free card (marker 1) moves on from its last position by ``length`` px in
-    ``direction`` at 400 px/s: a lead-out too long for a trimming window to cut."""
-    p = obs.points
-    free, org = p[p[:, 1] == 1], p[p[:, 1] == 0]
-    k = int(length / 400.0 * 30) + 1
-    t = free[-1, 0] + np.arange(1, k + 1) / 30
-    d = np.asarray(direction) / np.hypot(*direction)
-    xy = free[-1, 2:4] + np.outer(np.arange(1, k + 1) * length / k, d)
-    free2 = np.vstack([free[:, [0, 2, 3]], np.column_stack([t, xy])])
-    org2 = np.vstack([org[:, [0, 2, 3]], np.column_stack([t, np.repeat(org[-1:, 2:4], k, axis=0)])])
-    return Observation.from_tracks({0: org2, 1: free2})
 
 
-def test_a_sample_unlike_its_gesture_never_becomes_a_reference() -> None:
-    # k-medoids spends a second medoid on an outlier when there is one: a half arrow with a
-    # lead-out longer than the arrow (no window can cut it) would become a reference that
-    # matches everything. Training picks medoids among the samples that look like the path.
-    data: dict[str, list[Observation]] = {
-        g: [_simulated(g, s, clean=True).observation for s in range(4)] for g in ("half_arrow", "triangle")
-    }
-    data["half_arrow"].append(_with_tail(_simulated("half_arrow", 9, clean=True).observation, (0.3, 1.0), 400.0))
-    db = train_database(data, per_gesture=2)
-    sources = {r.source for r in db.references if r.gesture == "half_arrow"}
-    assert len(sources) == 2
-    assert "half_arrow/4" not in sources
 
 
-def test_a_vocabulary_of_swipes_accepts_lines() -> None:
+def test_a_vocabulary_of_swipes_accepts_lines(tiny_database: GestureDatabase) -> None:
     # A straight line is degenerate input for the six diver gestures, but a vocabulary with
     # swipes (3DTCGS) has them as gestures: training then accepts lines. Swipes differ by
     # direction only, so they need the orientation-sensitive settings (no PCA rotation,
@@ -308,58 +249,8 @@ def test_a_vocabulary_of_swipes_accepts_lines() -> None:
         assert got.gesture == g, got.reason
     # The diver vocabulary still refuses a line.
     line = polyline_observation([(0, 0), (1, 0)])
-    assert "line" in Recognizer(default_database()).recognize(line).reason
+    assert "line" in Recognizer(tiny_database).recognize(line).reason
 
 
-def test_training_turns_orientation_sensitive_when_rotation_merges_two_gestures() -> None:
-    # An L drawn eastwards and the same L turned a quarter are one shape in the
-    # rotation-invariant frame: training notices (their references coincide) and trains in
-    # the image frame, where they differ.
-    rng = np.random.default_rng(1)
-
-    def drawn(path: list[tuple[int, int]]) -> Observation:
-        return polyline_observation(np.asarray(path, float) + rng.normal(0, 0.01, (len(path), 2)))
-
-    paths = {
-        "east": [(0, 0), (2, 0), (2, 1)],
-        "north": [(0, 0), (0, 2), (-1, 2)],
-        "zigzag": [(0, 0), (1, 1), (2, 0), (3, 1)],
-    }
-    db = train_database({g: [drawn(p) for _ in range(2)] for g, p in paths.items()})
-    assert db.config.rotate is False
-    assert set(db.meta["oriented"]["merged"]) == {"east", "north"}  # type: ignore[index]
-    rec = Recognizer(db)
-    assert [rec.recognize(drawn(p)).gesture for p in paths.values()] == list(paths)
-    # The diver vocabulary has no such pair: rotation invariance stays.
-    assert default_database().config.rotate is True
-    assert (
-        train_database(
-            {g: [drawn(p) for _ in range(2)] for g, p in paths.items()}, orientation="invariant"
-        ).config.rotate
-        is True
-    )
 
 
-def test_two_line_gestures_train_orientation_sensitive_however_their_references_fall() -> None:
-    # Two straight swipes can only differ by orientation. A swipe that starts with a small
-    # backward jerk (as one 3DTCGS left swipe does) is not within MERGE_FLOOR of the other
-    # swipe point by point, yet both are lines: training goes to the image frame anyway.
-    rng = np.random.default_rng(2)
-
-    def drawn(path: list[tuple[float, float]], wobble: float = 0.003) -> Observation:
-        pts = np.asarray(path, float)
-        return polyline_observation(pts + rng.normal(0, wobble, pts.shape))
-
-    data = {
-        "right": [drawn([(0, 0), (0.5, 0), (1, 0)])],
-        "left": [drawn([(1, 0), (1.15, 0), (0.5, 0), (0, 0)])],
-        "corner": [drawn([(0, 0), (1, 0), (1, 1)], 0.01)],
-    }
-    db = train_database(data)
-    assert db.config.rotate is False
-    assert db.meta["oriented"] == {"lines": ["left", "right"]}
-    rec = Recognizer(db)
-    assert rec.recognize(drawn([(0, 0), (1, 0)])).gesture == "right"
-    assert rec.recognize(drawn([(1, 0), (0, 0)])).gesture == "left"
-    # One line gesture among shapes is no reason: the invariant frame tells it from them.
-    assert train_database({"right": data["right"], "corner": data["corner"]}).config.rotate is True

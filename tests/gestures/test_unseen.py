@@ -2,14 +2,10 @@
 
 from __future__ import annotations
 
-import math
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import given
-from hypothesis import strategies as st
 
 from robochat.cli import main
 from robochat.gestures import GestureDatabase, Recognizer, write_csv
@@ -27,14 +23,6 @@ from robochat.gestures.sim.families import (
 )
 from robochat.gestures.sim.simulate import GESTURE_PATHS, generate_dataset
 from robochat.gestures.training import train_database
-from robochat.gestures.training.calibrate import (
-    Scored,
-    apply_thresholds,
-    choose_thresholds,
-    held_out_scores,
-    operating_curve,
-    summarise_scores,
-)
 from robochat.gestures.training.enrol import enrol, read_enrolment
 
 G = tuple(GESTURE_PATHS)
@@ -84,55 +72,14 @@ def test_family_traits_change_the_drawing() -> None:
 
 # --- calibration ------------------------------------------------------------------------
 
-scored = st.builds(
-    Scored,
-    truth=st.sampled_from(["triangle", "square", "_noise"]),
-    best=st.sampled_from(["triangle", "square"]),
-    error=st.floats(0.0001, 0.02),
-    passed=st.booleans(),
-    population=st.sampled_from(["sim", "pen"]),
-)
 
 
-def _objective(scores: list[Scored], thr: dict[str, float], cost: float) -> float:
-    s = summarise_scores(scores, thr)
-    return sum(
-        v["correct"] - cost * (v["wrong"] + (v["false_accepts"] if v["noise"] else 0.0)) for v in s.values() if v["n"]
-    ) + sum(-cost * v["false_accepts"] for v in s.values() if not v["n"] and v["noise"])
 
 
-@given(st.lists(scored, min_size=1, max_size=40), st.sampled_from([0.5, 2.0, 8.0]), st.floats(0.0001, 0.03))
-def test_chosen_thresholds_are_optimal_on_their_scores(scores: list[Scored], cost: float, other: float) -> None:
-    thr = choose_thresholds(scores, ("triangle", "square"), cost, floor=0.0)
-    best = _objective(scores, thr, cost)
-    for g in ("triangle", "square"):
-        assert best >= _objective(scores, {**thr, g: other}, cost) - 1e-9
 
 
-def test_operating_curve_trades_acceptance_for_errors() -> None:
-    rng = np.random.default_rng(1)
-    scores = [Scored("triangle", "triangle", float(e), True) for e in rng.lognormal(-7, 0.6, 200)]
-    scores += [Scored("_noise", "triangle", float(e), True) for e in rng.lognormal(-5.5, 0.6, 100)]
-    curve = operating_curve(scores, ("triangle",), costs=(0.5, 2, 8, 32))
-    fa = [p.false_accepts["sim"] for p in curve]
-    ok = [p.correct["sim"] for p in curve]
-    assert fa == sorted(fa, reverse=True) and ok == sorted(ok, reverse=True)
-    assert fa[-1] < fa[0] and curve[-1].thresholds["triangle"] < curve[0].thresholds["triangle"]
 
 
-def test_held_out_scores_never_score_a_fold_with_its_own_training(base: GestureDatabase) -> None:
-    samples = family_samples(("rhythm", "pauses"), divers=1, per_gesture=2, noise=1, seed=5)
-    seen: list[set[str]] = []
-
-    def train(train_samples: list) -> GestureDatabase:  # type: ignore[type-arg]
-        seen.append({s.user for s in train_samples})
-        return base
-
-    scores = held_out_scores(samples, lambda s: family_of(s.user), train, population=lambda s: "sim")
-    assert seen == [{"rhythm-01"}, {"pauses-01"}]  # folds in sorted order, the other one trained
-    assert {s.fold for s in scores} == {"pauses", "rhythm"} and len(scores) == len(samples)
-    db = apply_thresholds(base, {"triangle": 0.001}, cost=8.0)
-    assert db.threshold_for("triangle") == 0.001 and db.meta["calibration"]["cost"] == 8.0
 
 
 # --- enrolment --------------------------------------------------------------------------
@@ -217,6 +164,7 @@ def test_enrol_rejects_unusable_samples(base: GestureDatabase) -> None:
     from robochat.errors import InputError
     from robochat.gestures.observation import Observation
 
+    before = base.to_json()
     still = Observation.from_tracks(
         {
             0: np.array([[t, 10.0, 10.0] for t in range(10)], dtype=float),
@@ -227,7 +175,7 @@ def test_enrol_rejects_unusable_samples(base: GestureDatabase) -> None:
         enrol(base, [("square", "s.csv", still)])
     with pytest.raises(InputError, match="only non-gestures"):
         enrol(base, [("_noise", "s.csv", still)])
-    assert math.isfinite(replace(base).threshold)
+    assert base.to_json() == before  # a refused enrolment leaves the database as it was
 
 
 def test_training_the_default_says_when_the_pen_strokes_are_missing(
@@ -262,15 +210,3 @@ def test_training_the_default_refuses_a_scores_cache_without_rival_errors(
     monkeypatch.setattr(train_default, "load_pen", lambda subjects: [])
     assert train_default.main(["--scores", str(cache), "--out", str(tmp_path / "db.json")]) == 2
     assert "rivals' errors" in capsys.readouterr().err and not (tmp_path / "db.json").exists()
-
-
-def test_the_shipped_database_says_what_it_was_trained_on() -> None:
-    from robochat.gestures import default_database
-
-    meta = default_database().meta
-    # the shipped file predates issue 23, when the corpus module was robochat.gestures.wide
-    assert meta["trained_from"] in {"robochat.gestures.training.corpus", "robochat.gestures.wide"}
-    assert meta["pen"]["subjects"] == ["s01", "s02", "s03", "s04"] and "Wobbrock" in meta["pen"]["source"]
-    calib = meta["calibration"]
-    assert calib["cost"] in [p["cost"] for p in calib["curve"]]
-    assert set(calib["folds"]) >= {"classic", "s01", "rhythm"} and not set(calib["folds"]) & set(TEST_FAMILIES)

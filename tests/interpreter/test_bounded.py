@@ -118,6 +118,7 @@ print(r.status, s.params["DURATION"])
 """
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["failed", "estopped"])
 def test_a_stop_or_failure_ends_the_process_at_once_whatever_the_program(kind: str) -> None:
     # before the fix the session replayed 10**10 RESETs to find the parameters it keeps
@@ -171,6 +172,7 @@ def _reference(program: Program, macros: dict, params: dict, n: int) -> tuple[di
     return params, macros
 
 
+@pytest.mark.slow
 @settings(max_examples=150, deadline=2000)
 @given(programs(), st.integers(0, 60))
 def test_state_after_equals_expanding_up_to_that_action(program: Program, n: int) -> None:

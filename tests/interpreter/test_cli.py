@@ -40,6 +40,7 @@ def test_plan_refuses_an_envelope_violation_with_the_token(tmp_path: Path, capsy
     assert "max_depth" in err and f"{p}:2:11" in err and "^^^^^^^^^^" in err
 
 
+@pytest.mark.slow
 def test_run_writes_trace_and_plot(square: Path, tmp_path: Path, capsys) -> None:
     trace, plot = tmp_path / "t.jsonl", tmp_path / "p.png"
     assert main(["run", str(square), "--trace", str(trace), "--plot", str(plot)]) == 0
@@ -81,6 +82,7 @@ def test_user_backend_from_module_and_failure_exit_code(tmp_path: Path, square: 
     assert "serial link lost" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_sigint_triggers_the_estop_during_a_realtime_run(tmp_path: Path) -> None:
     p = tmp_path / "long.rc"
     p.write_text("1 0 0 REPEAT 0 POINT 5 DURATION HOVER END\n")  # 50 s unless stopped

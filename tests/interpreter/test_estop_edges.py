@@ -83,6 +83,7 @@ class Deaf:
 """
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals")
 def test_a_second_ctrl_c_gives_up_on_a_backend_that_ignores_stop(tmp_path: Path) -> None:
     (tmp_path / "deaf.py").write_text(DEAF)
@@ -124,6 +125,7 @@ def test_a_time_scale_that_means_nothing_is_a_usage_error(tmp_path: Path, argv: 
     assert "--time-scale" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_a_time_scale_is_honoured_with_the_realtime_simulator(tmp_path: Path) -> None:
     # 20 minutes of robot time at 1000 x: about a second; ignored, it would run for 20 minutes,
     # far past the generous hang guard (no speed asserted: the machine is noisy)

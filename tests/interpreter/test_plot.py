@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import pytest
+
 from robochat.interpreter import Session, SimRobot, TraceWriter
 from robochat.interpreter.plot import trace_figure
 
 
+@pytest.mark.slow
 def test_the_depth_panels_title_sits_just_above_its_own_action_labels() -> None:
     import matplotlib.pyplot as plt
 

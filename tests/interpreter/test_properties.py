@@ -12,6 +12,7 @@ from robochat.language.nodes import Script
 from robochat.testing import scripts
 
 
+@pytest.mark.slow
 @given(scripts())
 def test_plan_equals_what_the_recording_backend_performs(script: Script) -> None:
     import io
@@ -41,6 +42,7 @@ def test_plan_equals_what_the_recording_backend_performs(script: Script) -> None
         assert s.params == dict(plan.params_after)
 
 
+@pytest.mark.slow
 @given(scripts())
 def test_simulator_ends_where_the_plan_predicts(script: Script) -> None:
     sim = SimRobot()
@@ -55,6 +57,7 @@ def test_simulator_ends_where_the_plan_predicts(script: Script) -> None:
         assert sim.time == pytest.approx(s.time, abs=1e-9)
 
 
+@pytest.mark.slow
 @given(scripts())
 def test_trace_matches_plan_and_stepped_run(script: Script) -> None:
     import io

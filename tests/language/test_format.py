@@ -113,6 +113,7 @@ def _sources(draw: st.DrawFn) -> str:
     return out + draw(st.sampled_from(["", "\n", "# tail\n", "\n\n# tail\n\n"]))
 
 
+@pytest.mark.slow
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(_sources())
 def test_fmt_is_idempotent_and_keeps_tokens_and_comments(src: str) -> None:

@@ -20,6 +20,7 @@ def test_nesting_is_refused_when_parsed_even_inside_a_zero_repeat() -> None:
     assert (err.line, err.column) == (1, len("0 REPEAT " + "1 REPEAT " * 7) + 3)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("depth", [330, 5000])
 def test_deep_nesting_is_a_positioned_error_not_a_recursion_error(depth: int) -> None:
     text = "1 REPEAT " * depth + "STOP" + " END" * depth
@@ -55,6 +56,7 @@ def test_a_long_fraction_is_refused_too() -> None:
         parse("0." + "1" * 400 + " SPEED")
 
 
+@pytest.mark.slow
 def test_the_composer_rejects_the_digit_too_many_and_never_raises() -> None:
     c = Composer()
     fbs = [c.feed("5") for _ in range(5000)] + [c.feed("REPEAT")]

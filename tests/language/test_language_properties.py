@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -12,6 +13,7 @@ from robochat.testing import programs, scripts, words
 word_lists = st.lists(words(), max_size=25)
 
 
+@pytest.mark.slow
 @given(scripts())
 def test_render_parse_round_trip(script) -> None:  # type: ignore[no-untyped-def]
     assert parse_tokens(render(script)) == script
@@ -20,6 +22,7 @@ def test_render_parse_round_trip(script) -> None:  # type: ignore[no-untyped-def
     check_script(script)  # generated scripts are valid
 
 
+@pytest.mark.slow
 @given(st.lists(st.one_of(words(editing=True), st.text(max_size=6)), max_size=25))
 def test_any_token_sequence_raises_only_robochat_errors_pointing_inside(seq: list[str]) -> None:
     seq = [w for w in seq if w.strip() and not any(c.isspace() for c in w)]
@@ -68,6 +71,7 @@ def _pending_after(prefix: list[str]) -> list[str]:
     return out
 
 
+@pytest.mark.slow
 @given(scripts())
 def test_composer_accepts_every_valid_script_token_by_token(script) -> None:  # type: ignore[no-untyped-def]
     composer = Composer()
@@ -84,6 +88,7 @@ def _state(c: Composer) -> tuple[object, ...]:
     return (c.pending, c.expected(), dict(c.macros))
 
 
+@pytest.mark.slow
 @given(word_lists, words())
 def test_delete_after_any_accepted_token_restores_the_previous_state(prefix: list[str], extra: str) -> None:
     composer = Composer()
@@ -96,6 +101,7 @@ def test_delete_after_any_accepted_token_restores_the_previous_state(prefix: lis
     assert _state(composer) == before or fb.program is not None
 
 
+@pytest.mark.slow
 @given(st.lists(st.one_of(words(), st.just("DELETE")), max_size=30))
 def test_the_program_handed_back_is_the_pending_tokens_whatever_was_deleted(seq: list[str]) -> None:
     composer = Composer()
@@ -120,6 +126,7 @@ def test_a_rejected_token_changes_nothing(prefix: list[str], extra: str) -> None
         assert fb.reason and fb.error is not None
 
 
+@pytest.mark.slow
 @given(programs(), st.data())
 def test_a_token_taken_back_with_delete_leaves_no_trace(program, data) -> None:  # type: ignore[no-untyped-def]
     words_in = list(render(program))

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+import pytest
 from hypothesis import example, given
 from hypothesis import strategies as st
 
@@ -39,6 +40,7 @@ def test_the_banner_names_the_gesture_and_keeps_it_over_its_own_token() -> None:
 words = st.lists(st.sampled_from(["4", "REPEAT", "MOVE_FORWARD", "TURN_LEFT", "9", "0", "ANGLE", "END"]), max_size=40)
 
 
+@pytest.mark.slow
 @given(words, st.integers(120, 640), st.booleans())
 @example(["4", "4", "4", "4", "4", "REPEAT", "ANGLE"], 148, True)  # "4 4" and "4 4" reversed differ by 1 px
 def test_wrapped_lines_fit_and_lose_nothing_that_fits(ws: list[str], width: int, tail: bool) -> None:
@@ -74,6 +76,7 @@ def test_card_tags_sit_on_a_dark_ground_over_a_white_card() -> None:
     assert len(text) > 10
 
 
+@pytest.mark.slow
 def test_the_annotated_video_goes_on_until_the_robot_has_finished(scenes, shipped_database, tmp_path: Path) -> None:
     scene = scenes.get("fig1", fig1_script())
     res = watch(scene.path, database=shipped_database, annotate=tmp_path / "a.avi", trace=tmp_path / "t.jsonl")

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+import pytest
 
 from robochat.cli import main
 from robochat.interpreter import read_trace
@@ -13,6 +14,7 @@ from robochat.live.camera import watch
 from robochat.live.demo import fig1_script, run_demo
 
 
+@pytest.mark.slow
 def test_replay_cli_with_another_database(scenes, shipped_database, tmp_path: Path, capsys) -> None:
     scene = scenes.get("fig1", fig1_script())
     watch(scene.path, database=shipped_database, journal=tmp_path / "j.jsonl")
@@ -29,6 +31,7 @@ def test_replay_cli_with_another_database(scenes, shipped_database, tmp_path: Pa
     assert "bad.jsonl:3" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_demo_yields_fig1_and_writes_its_folder(shipped_database, tmp_path: Path) -> None:
     seen: dict[str, tuple[int, int | None]] = {}
     res = run_demo(tmp_path / "demo", size=(320, 240), database=shipped_database,

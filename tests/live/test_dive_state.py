@@ -121,6 +121,7 @@ def program_text(kind: str, k: int) -> str:
     }[kind]
 
 
+@pytest.mark.slow
 @given(programs)
 def test_the_composers_macros_are_always_the_sessions(seq: list[tuple[str, int]]) -> None:
     session = Session()

@@ -74,6 +74,7 @@ def test_journal_records_and_replay_reproduces_the_program(fig1, shipped_databas
     assert list(other.programs) != list(res.programs)
 
 
+@pytest.mark.slow
 def test_journal_lines_are_on_disk_while_the_session_runs(scenes, database, tmp_path) -> None:
     scene = scenes.get("fig1", fig1_script())
     journal = tmp_path / "j.jsonl"
@@ -88,6 +89,7 @@ def test_journal_lines_are_on_disk_while_the_session_runs(scenes, database, tmp_
     assert len(on_disk) == len(res.events) > 20 and all(on_disk)
 
 
+@pytest.mark.slow
 def test_estop_card_cuts_the_program_at_the_source_time(scenes, database, tmp_path) -> None:
     script = Script().cards("9 DURATION MOVE_FORWARD EXECUTE").pause(2.0).cards("ESTOP")
     scene = scenes.get("estop", script)
@@ -108,6 +110,7 @@ def test_estop_card_cuts_the_program_at_the_source_time(scenes, database, tmp_pa
     assert read_trace(tmp_path / "t2.jsonl") == trace and again.of("estop")[0].t == stop.t
 
 
+@pytest.mark.slow
 def test_delete_and_clear_from_cards(scenes, database) -> None:
     script = Script().cards("7 CLEAR 2 REPEAT 5 DELETE 9 0 ANGLE TURN_LEFT END EXECUTE")
     res = watch(scenes.get("editing", script).path, database=database)
@@ -115,12 +118,14 @@ def test_delete_and_clear_from_cards(scenes, database) -> None:
     assert res.pose.heading == pytest.approx(180.0)
 
 
+@pytest.mark.slow
 def test_repeated_card_must_leave_the_view_to_count_twice(scenes, database) -> None:
     script = Script().cards("4 4 DURATION HOVER EXECUTE")
     res = watch(scenes.get("four-four", script).path, database=database)
     assert list(res.programs) == [parse_program("4 4 DURATION HOVER EXECUTE")]
 
 
+@pytest.mark.slow
 def test_non_gesture_is_rejected_and_leaves_the_program_unchanged(scenes, shipped_database) -> None:
     script = Script().cards("3 DURATION").noise("spiral").cards("HOVER EXECUTE")
     scene = scenes.get("noise", script)
@@ -139,6 +144,7 @@ def test_corrupt_video_exits_2(tmp_path, capsys) -> None:
     assert main(["watch", str(tmp_path / "missing.avi")]) == 2
 
 
+@pytest.mark.slow
 def test_watch_cli_writes_annotated_video_trace_and_journal(scenes, database, tmp_path, capsys) -> None:
     scene = scenes.get("four-four", Script().cards("4 4 DURATION HOVER EXECUTE"))
     db = tmp_path / "db.json"
@@ -158,6 +164,7 @@ def test_watch_cli_writes_annotated_video_trace_and_journal(scenes, database, tm
     assert int(cap.get(cv2.CAP_PROP_FRAME_COUNT)) > scene.frames
 
 
+@pytest.mark.slow
 def test_image_folder_source(scenes, database, tmp_path: Path) -> None:
     import cv2
 
@@ -174,6 +181,7 @@ def test_image_folder_source(scenes, database, tmp_path: Path) -> None:
     assert list(res.programs) == [parse_program("4 4 DURATION HOVER EXECUTE")]
 
 
+@pytest.mark.slow
 def test_gesture_features_become_command_parameters(scenes, shipped_database) -> None:
     # A half arrow: its handedness picks TURN_LEFT or TURN_RIGHT, its direction the ANGLE (45 deg bins).
     # The shipped references decide by their thresholds here (a database without an acceptance

@@ -46,6 +46,7 @@ def test_replay_of_a_finished_program_exits_0(tmp_path: Path) -> None:
     assert main(["replay", str(j), "--quiet"]) == 0
 
 
+@pytest.mark.slow
 def test_replay_of_a_huge_program_stopped_ends_at_once(tmp_path: Path) -> None:
     words = ("1 0 0 REPEAT " * 5 + "RESET " + "END " * 5 + "5 DURATION MOVE_FORWARD MOVE_FORWARD EXECUTE").split()
     j = _journal(tmp_path / "j.jsonl", words, estop_at=1.0)
@@ -173,6 +174,7 @@ def _png_claiming(width: int, height: int) -> bytes:
     return b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr) + chunk(b"IDAT", zlib.compress(b"\0" * 8)) + chunk(b"IEND", b"")
 
 
+@pytest.mark.slow
 def test_an_image_claiming_ten_billion_pixels_is_a_source_error(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
     folder = tmp_path / "frames"
     folder.mkdir()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -27,6 +28,7 @@ showing = st.tuples(
 )
 
 
+@pytest.mark.slow
 @given(st.lists(showing, min_size=1, max_size=8))
 def test_one_token_per_sufficiently_long_showing(showings) -> None:
     frames: list[set[int]] = [set()]

@@ -31,6 +31,7 @@ def test_markers_on_a_missing_or_broken_image_exit_2(tmp_path: Path) -> None:
     assert main(["markers", str(tmp_path / "none.png")]) == 2
 
 
+@pytest.mark.slow
 def test_cards_pages_hold_every_card_readable_by_the_detector(tmp_path: Path, capsys) -> None:
     assert main(["cards", "--out", str(tmp_path / "cards.png")]) == 0
     pages = sorted(tmp_path.glob("cards-*.png"), key=lambda p: int(p.stem.split("-")[1]))

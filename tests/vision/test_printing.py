@@ -43,6 +43,7 @@ def _mediaboxes(pdf: bytes) -> list[tuple[float, float]]:
     return [(float(w), float(h)) for w, h in boxes]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("paper", "card_mm", "per_page"), [("a4", 70.0, 4), ("letter", 50.0, 6)])
 def test_the_pdf_is_vector_and_of_the_papers_size(tmp_path: Path, deck, paper: str, card_mm: float,
                                                   per_page: int) -> None:  # fmt: skip
@@ -82,6 +83,7 @@ def _red(img: np.ndarray) -> np.ndarray:
     return (rgb[..., 0] > 180) & (rgb[..., 1] < 80) & (rgb[..., 2] < 80)
 
 
+@pytest.mark.slow
 def test_the_estop_card_has_a_red_border_and_a_striped_band_and_no_other_card_has_red(deck) -> None:
     estop = np.asarray(card_image(34, "ESTOP", deck))
     red = _red(estop)
@@ -127,6 +129,7 @@ def test_the_largest_card_that_fits_is_accepted_and_one_more_mm_is_not() -> None
             card_layout(paper, most + 1)
 
 
+@pytest.mark.slow
 def test_the_cli_prints_the_layout(tmp_path: Path, capsys) -> None:
     assert main(["cards", "--out", str(tmp_path / "c.pdf"), "--paper", "LETTER", "--card-mm", "50"]) == 0
     out = capsys.readouterr().out

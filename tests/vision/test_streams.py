@@ -154,6 +154,7 @@ def test_an_http_mjpeg_stream_is_read_on_wall_time(server_factory: type[MjpegSer
     assert src.gaps == []  # give_up=0: the session simply ends with the stream
 
 
+@pytest.mark.slow
 def test_a_dropped_stream_reconnects_with_backoff_and_reports_the_gap(server_factory: type[MjpegServer]) -> None:
     slept: list[float] = []
 
@@ -182,6 +183,7 @@ def test_a_dropped_stream_reconnects_with_backoff_and_reports_the_gap(server_fac
     assert lost.seconds >= QUICK.give_up - 1e-6 and lost.t == lost.t_start == frames[-1].t
 
 
+@pytest.mark.slow
 def test_watch_journals_the_gap_and_the_journal_still_replays(
     server_factory: type[MjpegServer], tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

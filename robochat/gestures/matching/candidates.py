@@ -43,7 +43,7 @@ def window_cost(error: np.ndarray, cost: np.ndarray, cfg: ICPConfig) -> np.ndarr
     """The error of a candidate in a trimmed window (past IV-C): ``error`` (C,) raised by the
     window's ``cost`` (C,) (the arc share of what it cut inside the drawing, and how far
     its kept track ends are from rest): ``error * (1 + trim_weight * cost)``. Relative to the error: an
-    absolute term cost rejections on simulated divers (docs/history.md)."""
+    absolute term cost rejections on simulated divers (docs/dev/decisions.md)."""
     return error * (1.0 + cfg.trim_weight * cost)
 
 

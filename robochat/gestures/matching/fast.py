@@ -44,7 +44,7 @@ def _stretch(
     (mirrors are variants, not poses). The fit solves the 2x2 normal equations
     alpha S + beta conj(T) = sum conj(p) q, alpha T + beta S = sum p q (S = sum |p|^2,
     T = sum p^2, p the centred points) in closed form per candidate. The matches are nearest
-    points only (fits from the i <-> i pairs as well cost accuracy: docs/history.md).
+    points only (fits from the i <-> i pairs as well cost accuracy: docs/dev/decisions.md).
 
     Returns the points (C, N) complex, the maps (C, 2, 2) and
     shifts (C, 2) taking ``z0`` to them (x' = A x + b)."""

@@ -33,7 +33,7 @@ __all__ = ["BUDGET", "BUDGETS", "MAX_MOVES", "STEP", "BudgetPoint", "budget_poin
 
 #: The default budget: nested false accepts (and wrong gestures) per population at most this.
 BUDGET = 0.01
-#: The budgets the database records the operating curve at (``meta["calibration"]["budget_curve"]``).
+#: The budgets the database records the operating curve at (``budget_curve`` in the calibration sidecar).
 BUDGETS = (0.005, 0.01, 0.015, 0.02)
 #: The step a cut is lowered by, in score units (the logistic score's log-odds).
 STEP = 0.25

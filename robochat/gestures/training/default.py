@@ -16,15 +16,16 @@ whole training set). Steps, all deterministic:
 3. its per-gesture thresholds and its acceptance model (:mod:`robochat.gestures.acceptance`),
    both fitted on the held-out scores at error cost ``--cost``
    (:data:`robochat.gestures.training.calibrate.DEFAULT_COST`), and both operating curves recorded in
-   ``meta["calibration"]`` (``curve``, ``acceptance_curve``); each point of the acceptance
+   the calibration sidecar ``default_db.calibration.json`` (``curve``, ``acceptance_curve``:
+   :mod:`robochat.gestures.training.sidecar`); each point of the acceptance
    curve also says what models fitted without a fold do on it (``nested``,
    :func:`robochat.gestures.training.calibrate.nested_decisions`);
 4. the acceptance model's own ratio test (``AcceptanceModel.max_ratio``), the one of
-   :data:`MODEL_RATIOS` with the best nested objective (``meta["calibration"]["ratio_curve"]``,
+   :data:`MODEL_RATIOS` with the best nested objective (the sidecar's ``ratio_curve``,
    ``model_max_ratio``);
 5. the cuts of the acceptance model lowered within a false-accept budget on those nested rates
    (``--budget``, :mod:`robochat.gestures.training.budget`), recorded as ``meta["calibration"]``
-   ``budget``, ``cut_offsets`` and ``budget_curve`` (the same at every budget of
+   ``budget`` and ``cut_offsets``, and the sidecar's ``budget_curve`` (the same at every budget of
    :data:`robochat.gestures.training.budget.BUDGETS`).
 
 It takes about seven minutes on one core of the machine in docs/performance.md.
@@ -65,6 +66,7 @@ from robochat.gestures.training.corpus import (
     sim_training_samples,
     train_wide,
 )
+from robochat.gestures.training.sidecar import save_with_sidecar
 
 __all__ = ["DEFAULT_PER_GESTURE", "build_default", "held_out", "main"]
 
@@ -172,7 +174,7 @@ def main(argv: list[str] | None = None) -> int:
     except SourceError as exc:
         print(f"error: {args.scores}: {exc}", file=sys.stderr)
         return 2
-    db.save(args.out)
+    save_with_sidecar(db, args.out)  # the curves beside it (training/sidecar.py), not loaded by a dive
     print(
         f"wrote {args.out}: {len(db.references)} references, thresholds "
         + ", ".join(f"{g} {v:.5f}" for g, v in db.thresholds.items())

@@ -52,12 +52,12 @@ CONFLICT_MARGIN = 1.25
 CONFLICT_FLOOR = 0.0025
 # Two references of different gestures this close in the identity variant of the
 # rotation-invariant frame are one shape drawn in other directions; different gestures of the
-# $1 logs and of the diver vocabulary stay well apart (docs/history.md). About twice CONFLICT_FLOOR.
+# $1 logs and of the diver vocabulary stay well apart (docs/dev/decisions.md). About twice CONFLICT_FLOOR.
 MERGE_FLOOR = 0.005
 # Spatial (time-free) error between a reference's mirror image and its best rotation above
 # which the mirror image counts as a different hand (median over the gesture's references;
 # between what symmetric shapes score from noise and what the half arrow and the segmented
-# digits score: docs/history.md).
+# digits score: docs/dev/decisions.md).
 HANDED_MIN = 0.0022
 
 RefEntry = tuple[str, str, Prepared]  # gesture, sample id, the picked window
