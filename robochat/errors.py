@@ -110,7 +110,13 @@ class RoboChatSyntaxError(PositionalError):
 
 
 class RoboChatSemanticError(PositionalError):
-    """A well-formed program that cannot be run (unknown macro, recursion, out of range ...)."""
+    """A well-formed program that cannot be run (unknown macro, recursion, out of range ...).
+
+    ``finding``: the checker's structured finding (:class:`robochat.language.checker.Finding`:
+    kind, token, position, facts) when a check rule raised it, else None.
+    """
+
+    finding: object | None = None
 
 
 class EnvelopeError(RoboChatSemanticError):

@@ -4,6 +4,7 @@ statements of robochat/*, function-level and TYPE_CHECKING imports included."""
 from __future__ import annotations
 
 import ast
+import functools
 import os
 from pathlib import Path
 
@@ -14,7 +15,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "robochat"
 ALLOWED: dict[str, set[str]] = {
     "language": set(),
     "gestures": set(),
-    "interpreter": {"language", "backends"},
+    "interpreter": {"language"},
     "backends": {"interpreter", "language"},
     "vision": {"gestures", "language"},
     "live": {"vision", "gestures", "interpreter", "language", "backends"},
@@ -93,6 +94,7 @@ def module_name(path: Path, package: Path = PACKAGE) -> str:
     return ".".join(parts)
 
 
+@functools.cache
 def module_graph(package: Path = PACKAGE) -> dict[str, set[str]]:
     """Module -> the robochat modules it imports; ``from pkg import sub`` counts as importing ``pkg.sub``."""
     files = {module_name(p, package): p for p in sorted(package.rglob("*.py"))}

@@ -6,11 +6,16 @@
 * :func:`plan_program` / :class:`Plan`: the expansion and the safety envelope;
   :func:`plan_script`: every program of a file, in order, as a session would run them.
 * Backends: the :class:`Backend` protocol, :class:`SimRobot`, :class:`RecordingBackend`,
-  :class:`FailingBackend`, :func:`load_backend`.
+  :class:`FailingBackend` (the loader, :func:`robochat.backends.load_backend`, is the backends'
+  package's: ``robochat.interpreter.load_backend`` still works, with a DeprecationWarning).
 * :class:`EStop`: the out-of-band emergency stop.
 """
 
-from robochat.interpreter.backend import Backend, BackendSpecError, load_backend
+import importlib as _importlib
+import warnings as _warnings
+from typing import Any as _Any
+
+from robochat.interpreter.backend import Backend
 from robochat.interpreter.estop import EStop
 from robochat.interpreter.events import (
     ActionFinished,
@@ -37,7 +42,6 @@ __all__ = [
     "ActionFinished",
     "ActionStarted",
     "Backend",
-    "BackendSpecError",
     "Call",
     "Command",
     "DiveState",
@@ -64,9 +68,23 @@ __all__ = [
     "TRACE_KEYS",
     "TraceWriter",
     "advance",
-    "load_backend",
     "plan_program",
     "plan_script",
     "read_trace",
     "trace_record",
 ]
+
+
+# The loader's old names. The backends package depends on the interpreter, not the other way
+# round, so they are looked up on first use (by name: no import arrow back up) and warned of.
+_MOVED = {"load_backend": "robochat.backends", "BackendSpecError": "robochat.backends"}
+
+
+def __getattr__(name: str) -> _Any:
+    home = _MOVED.get(name)
+    if home is None:
+        raise AttributeError(f"module 'robochat.interpreter' has no attribute {name!r}")
+    _warnings.warn(
+        f"robochat.interpreter.{name} is deprecated: import it from {home}", DeprecationWarning, stacklevel=2
+    )
+    return getattr(_importlib.import_module(home), name)

@@ -29,11 +29,9 @@ from __future__ import annotations
 
 from typing import Protocol, runtime_checkable
 
-# The loader lives in robochat.backends (it imports nothing of the interpreter at import time).
-from robochat.backends.loader import BackendSpecError, load_backend
 from robochat.interpreter.model import Command
 
-__all__ = ["Backend", "BackendSpecError", "load_backend"]
+__all__ = ["Backend"]
 
 
 @runtime_checkable

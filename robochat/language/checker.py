@@ -1,12 +1,17 @@
 """Checks that need no robot: ranges, REPEAT limit, unknown macros, recursion.
 
-Each rule is a small function returning the problem in plain words (or None), so the batch
-checker (on the AST) and the live composer (token by token) apply the very same rules.
+Each rule is a small function returning the problem as a :class:`Finding` (or None), so the
+batch checker (on the AST) and the live composer (token by token) apply the very same rules.
+A finding is a value: its kind, the token and position it is about, and the facts its message
+is rendered from; a caller that acts on a finding reads ``kind`` and ``facts``, never the words.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, replace
+from enum import Enum
+from typing import Any
 
 from robochat.errors import EnvelopeError, RoboChatSemanticError
 from robochat.language.nodes import Action, MacroDef, Pos, Program, Repeat, RunMacro, Script, SetParam, Stmt
@@ -14,6 +19,8 @@ from robochat.language.profile import Profile, default_profile
 
 __all__ = [
     "MAX_DIGITS",
+    "Finding",
+    "FindingKind",
     "MacroGraph",
     "check_program",
     "check_script",
@@ -34,38 +41,92 @@ MacroGraph = Mapping[int, frozenset[int]]
 MAX_DIGITS = 15
 
 
-def rule_digits(n_digits: int) -> str | None:
+class FindingKind(Enum):
+    """What a check found; each member's value is the template its message is rendered from."""
+
+    TOO_MANY_DIGITS = "a number has at most {limit} digits; this digit would be number {digits}"
+    """A number longer than :data:`MAX_DIGITS` (facts: limit, digits)."""
+    NESTED_TOO_DEEP = "blocks nested {depth} deep; limit max_nesting = {limit}"
+    """REPEAT/MACRO blocks deeper than the envelope's ``max_nesting`` (facts: depth, limit)."""
+    OUT_OF_RANGE = "{param} {value:g}{unit} is outside the allowed range {min:g} to {max:g}{unit}"
+    """A parameter's value outside the profile's range (facts: param, value, unit, min, max)."""
+    REPEAT_TOO_MANY = "REPEAT count {count} is above the limit of {limit} (limits.max_repeat)"
+    """A REPEAT count above ``limits.max_repeat`` (facts: count, limit)."""
+    MACRO_NOT_AT_TOP = "MACRO {number} is defined inside {inside}: macros are defined at the top level of a program"
+    """A MACRO inside a block (facts: number, inside)."""
+    MACRO_RUNS_ITSELF = "macro {number} runs itself: recursion is not allowed"
+    """RUN of the macro being defined (facts: number)."""
+    MACRO_UNDEFINED = "macro {number} is not defined (defined macros: {known})"
+    """RUN of a macro nobody defined (facts: number, defined: the defined numbers, known: them as text)."""
+    MACRO_RECURSION = "recursion: macro {chain}; a macro may not run itself, even through others"
+    """RUN that reaches the macro being defined through others (facts: number, path, chain)."""
+    UNKNOWN_PARAMETER = "unknown parameter {param}"
+    """A parameter the profile does not have (facts: param)."""
+    UNKNOWN_ACTION = "unknown action {name} for profile {profile!r}"
+    """An action the profile does not have (facts: name, profile)."""
+
+
+@dataclass(frozen=True)
+class Finding:
+    """One problem a check found. ``token`` and ``position`` (the token's 0-based index in the
+    stream, None until a caller places it) say where; ``facts`` hold the values the message is
+    rendered from (:attr:`message`, also ``str(finding)``)."""
+
+    kind: FindingKind
+    facts: tuple[tuple[str, Any], ...] = ()
+    token: str = ""
+    position: int | None = None
+
+    @classmethod
+    def of(cls, kind: FindingKind, **facts: Any) -> Finding:
+        return cls(kind, tuple(facts.items()))
+
+    def fact(self, name: str) -> Any:
+        return dict(self.facts)[name]
+
+    def at(self, token: str, position: int | None) -> Finding:
+        return replace(self, token=token, position=position)
+
+    @property
+    def message(self) -> str:
+        return self.kind.value.format(**dict(self.facts))
+
+    def __str__(self) -> str:
+        return self.message
+
+
+def rule_digits(n_digits: int) -> Finding | None:
     if n_digits > MAX_DIGITS:
-        return f"a number has at most {MAX_DIGITS} digits; this digit would be number {n_digits}"
+        return Finding.of(FindingKind.TOO_MANY_DIGITS, limit=MAX_DIGITS, digits=n_digits)
     return None
 
 
-def rule_nesting(depth: int, profile: Profile) -> str | None:
+def rule_nesting(depth: int, profile: Profile) -> Finding | None:
     """``depth``: how many REPEAT/MACRO blocks the new block is inside, plus one."""
     limit = profile.envelope.max_nesting
     if depth > limit:
-        return f"blocks nested {depth} deep; limit max_nesting = {limit}"
+        return Finding.of(FindingKind.NESTED_TOO_DEEP, depth=depth, limit=limit)
     return None
 
 
-def rule_param(param: str, value: float, profile: Profile) -> str | None:
+def rule_param(param: str, value: float, profile: Profile) -> Finding | None:
     spec = profile.parameters[param]
     if not spec.min <= value <= spec.max:
         unit = f" {spec.unit}" if spec.unit else ""
-        return f"{param} {value:g}{unit} is outside the allowed range {spec.min:g} to {spec.max:g}{unit}"
+        return Finding.of(FindingKind.OUT_OF_RANGE, param=param, value=value, unit=unit, min=spec.min, max=spec.max)
     return None
 
 
-def rule_repeat(count: int, profile: Profile) -> str | None:
+def rule_repeat(count: int, profile: Profile) -> Finding | None:
     limit = profile.limits.max_repeat
     if count > limit:
-        return f"REPEAT count {count} is above the limit of {limit} (limits.max_repeat)"
+        return Finding.of(FindingKind.REPEAT_TOO_MANY, count=count, limit=limit)
     return None
 
 
-def rule_macro_def(number: int, inside: str | None) -> str | None:
+def rule_macro_def(number: int, inside: str | None) -> Finding | None:
     if inside is not None:
-        return f"MACRO {number} is defined inside {inside}: macros are defined at the top level of a program"
+        return Finding.of(FindingKind.MACRO_NOT_AT_TOP, number=number, inside=inside)
     return None
 
 
@@ -85,17 +146,18 @@ def _reaches(graph: MacroGraph, start: int, target: int) -> list[int] | None:
     return None
 
 
-def rule_run(number: int, graph: MacroGraph, defining: int | None) -> str | None:
+def rule_run(number: int, graph: MacroGraph, defining: int | None) -> Finding | None:
     if defining is not None and number == defining:
-        return f"macro {number} runs itself: recursion is not allowed"
+        return Finding.of(FindingKind.MACRO_RUNS_ITSELF, number=number)
     if number not in graph:
-        known = ", ".join(str(n) for n in sorted(graph)) or "none"
-        return f"macro {number} is not defined (defined macros: {known})"
+        defined = tuple(sorted(graph))
+        known = ", ".join(str(n) for n in defined) or "none"
+        return Finding.of(FindingKind.MACRO_UNDEFINED, number=number, defined=defined, known=known)
     if defining is not None:
         path = _reaches(graph, number, defining)
         if path:
             chain = " -> ".join(str(n) for n in [defining, *path])
-            return f"recursion: macro {chain}; a macro may not run itself, even through others"
+            return Finding.of(FindingKind.MACRO_RECURSION, number=number, path=tuple(path), chain=chain)
     return None
 
 
@@ -117,22 +179,25 @@ class _Checker:
         self.graph: dict[int, frozenset[int]] = {n: macro_calls(m.body) for n, m in self.macros.items()}
         self.ctx = ctx
 
-    def fail(self, message: str, pos: Pos, token: str) -> RoboChatSemanticError:
-        return RoboChatSemanticError(
-            message,
+    def fail(self, finding: Finding, pos: Pos, token: str) -> RoboChatSemanticError:
+        placed = finding.at(token, pos.index)
+        err = RoboChatSemanticError(
+            placed.message,
             token=token,
             index=pos.index,
             line=pos.line,
             column=pos.column,
             **self.ctx,  # type: ignore[arg-type]
         )
+        err.finding = placed
+        return err
 
     def nesting(self, s: Repeat | MacroDef, depth: int) -> None:
         problem = rule_nesting(depth, self.profile)
         if problem:
             pos = s.keyword_pos
             raise EnvelopeError(
-                problem, limit="max_nesting", value=depth, token="REPEAT" if isinstance(s, Repeat) else "MACRO",
+                problem.message, limit="max_nesting", value=depth, token="REPEAT" if isinstance(s, Repeat) else "MACRO",
                 index=pos.index, line=pos.line, column=pos.column, **self.ctx,  # type: ignore[arg-type]
             )  # fmt: skip
 
@@ -140,7 +205,7 @@ class _Checker:
         for s in body:
             if isinstance(s, SetParam):
                 if s.param not in self.profile.parameters:
-                    raise self.fail(f"unknown parameter {s.param}", s.param_pos, s.param)
+                    raise self.fail(Finding.of(FindingKind.UNKNOWN_PARAMETER, param=s.param), s.param_pos, s.param)
                 problem = rule_param(s.param, s.value, self.profile)
                 if problem:
                     raise self.fail(problem, s.param_pos, s.param)
@@ -163,7 +228,8 @@ class _Checker:
                 if problem:
                     raise self.fail(problem, s.keyword_pos, "RUN")
             elif isinstance(s, Action) and s.name not in self.profile.actions:
-                raise self.fail(f"unknown action {s.name} for profile {self.profile.name!r}", s.pos, s.name)
+                found = Finding.of(FindingKind.UNKNOWN_ACTION, name=s.name, profile=self.profile.name)
+                raise self.fail(found, s.pos, s.name)
 
 
 def check_program(

@@ -23,6 +23,7 @@ from lark.exceptions import UnexpectedToken
 
 from robochat.errors import RoboChatError, RoboChatSemanticError, RoboChatSyntaxError
 from robochat.language.checker import (
+    Finding,
     check_program,
     macro_calls,
     rule_digits,
@@ -67,6 +68,8 @@ class Feedback:
     pending: tuple[str, ...] = ()
     program: Program | None = None
     error: RoboChatError | None = None
+    #: The checker's finding when a check rule refused the token (kind, token, position, facts).
+    finding: Finding | None = None
 
     def __bool__(self) -> bool:
         return self.accepted
@@ -225,9 +228,10 @@ class Composer:
             return self._reject(w, reason, err)
         new, trouble = self._semantics(state, tok, toks)
         if trouble:
-            problem = trouble
-            err = RoboChatSemanticError(problem, token=w, index=index, tokens=self._words_with(w))
-            return self._reject(w, problem, err)
+            found = trouble.at(w, index)
+            err = RoboChatSemanticError(found.message, token=w, index=index, tokens=self._words_with(w))
+            err.finding = found
+            return replace(self._reject(w, found.message, err), finding=found)
         assert new is not None
         new = replace(new, parser=parser, toks=toks)
         if kind == "EXECUTE":
@@ -238,12 +242,12 @@ class Composer:
     def _words_with(self, word: str) -> list[str]:
         return [*self.pending, word]
 
-    def _semantics(self, state: _State, tok: Tok, toks: tuple[Tok, ...]) -> tuple[_State | None, str | None]:
+    def _semantics(self, state: _State, tok: Tok, toks: tuple[Tok, ...]) -> tuple[_State | None, Finding | None]:
         """Apply the checker's rules to the token that just parsed; the new state or a problem."""
         blocks, graph = state.blocks, state.graph
         num = number_text(toks, tok.index)
         defining = next((b.number for b in blocks if b.kind == "MACRO"), None)
-        problem: str | None = None
+        problem: Finding | None = None
         if tok.kind == "DIGIT":
             problem = rule_digits(sum(ch != "." for ch in number_text(toks, tok.index + 1)))
         elif tok.kind == "PARAM":

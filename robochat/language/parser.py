@@ -133,7 +133,7 @@ def _bounds(toks: Sequence[Tok], profile: Profile) -> tuple[str, str | None, int
             digits += 1
             problem = rule_digits(digits)
             if problem:
-                return problem, None, digits, t
+                return problem.message, None, digits, t
             continue
         if kind != "POINT":
             digits = 0
@@ -141,7 +141,7 @@ def _bounds(toks: Sequence[Tok], profile: Profile) -> tuple[str, str | None, int
             depth += 1
             problem = rule_nesting(depth, profile)
             if problem:
-                return problem, "max_nesting", depth, t
+                return problem.message, "max_nesting", depth, t
         elif kind == "END" and depth:
             depth -= 1
         elif kind == "EXECUTE":

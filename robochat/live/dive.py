@@ -7,8 +7,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from robochat.backends import load_backend
 from robochat.gestures import GestureDatabase, default_database
-from robochat.interpreter import Pose, ProgramEmergencyStopped, ProgramFailed, Session, SimRobot, load_backend
+from robochat.interpreter import Pose, ProgramEmergencyStopped, ProgramFailed, Session, SimRobot
 from robochat.language import Profile, Program, default_profile
 from robochat.live.feedback import FeedbackEvent, topic
 

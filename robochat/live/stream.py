@@ -37,7 +37,6 @@ from __future__ import annotations
 
 import logging
 import math
-import re
 import time
 from collections import deque
 from collections.abc import Callable, Sequence
@@ -60,6 +59,8 @@ from robochat.interpreter import (
     SignalEvent,
 )
 from robochat.language import Composer, Program, render_text
+from robochat.language.checker import FindingKind
+from robochat.language.composer import Feedback
 from robochat.language.nodes import MacroDef
 from robochat.live.choice import GrammarChoice
 from robochat.live.feedback import (
@@ -83,7 +84,6 @@ __all__ = ["Hole", "TokenStream"]
 
 Subscriber = Callable[[FeedbackEvent], None]
 _log = logging.getLogger(__name__)
-_UNDEFINED = re.compile(r"macro (\d+) is not defined")
 _PASSED_ON = (ProgramStarted, ActionFinished, ProgramFinished, ProgramFailed, ProgramEmergencyStopped)
 
 
@@ -444,7 +444,7 @@ class TokenStream:
         for word, fb in zip(words, self.composer.feed_all(words), strict=False):
             if not fb.accepted:
                 what = f"{word} (from the gesture {' '.join(words)})" if source == "gesture" else word
-                reason = self._explain(fb.reason)
+                reason = self._explain(fb)
                 self._emit(
                     TokenEvent(t=t, token=what, source=source, accepted=False, reason=reason,
                                expected=tuple(fb.expected), pending=self.composer.pending)
@@ -462,17 +462,17 @@ class TokenStream:
             self._execute(t, program)
         return ok
 
-    def _explain(self, reason: str) -> str:
+    def _explain(self, fb: Feedback) -> str:
         """Say so when a macro is unknown only because the program defining it has not run yet:
         the session keeps a macro once that program ends (a refused one leaves none)."""
-        m = _UNDEFINED.match(reason)
-        if m is None:
+        reason = fb.reason
+        if fb.finding is None or fb.finding.kind is not FindingKind.MACRO_UNDEFINED:
             return reason
         waiting = [p for _, p in self._queue]
         cur = self._current
         if cur is not None and not cur.done:
             waiting.insert(0, cur.plan.program)
-        number = int(m.group(1))
+        number = int(fb.finding.fact("number"))
         if any(isinstance(st, MacroDef) and st.number == number for p in waiting for st in p.body):
             return f"{reason}; the program that defines it has not finished yet"
         return reason

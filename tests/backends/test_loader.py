@@ -44,9 +44,15 @@ def _env() -> dict[str, str]:
 
 
 def test_builtin_names_and_the_legacy_import() -> None:
-    from robochat.interpreter import load_backend as legacy
+    import robochat.interpreter
 
+    with pytest.warns(DeprecationWarning, match="import it from robochat.backends"):
+        legacy = robochat.interpreter.load_backend
     assert legacy is load_backend
+    with pytest.warns(DeprecationWarning):
+        assert robochat.interpreter.BackendSpecError is BackendSpecError
+    with pytest.raises(AttributeError, match="no attribute 'nope'"):
+        robochat.interpreter.nope  # noqa: B018
     assert isinstance(load_backend("sim"), SimRobot)
     robot = load_backend("sim", options={"realtime": "yes", "time_scale": "4"})
     assert robot.realtime and robot.time_scale == 4.0
@@ -139,6 +145,7 @@ def test_cli_bad_backend_arguments_exit_2(argv: list[str], capsys) -> None:
     assert "error:" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_cwd_modules_are_never_imported(tmp_path: Path) -> None:
     """A booby-trapped matplotlib.py and mybot.py in the current folder: --plot must use the real
     matplotlib, and --backend mybot:Robot must not find the file (it names it by path instead)."""
@@ -169,6 +176,7 @@ def test_watch_and_replay_load_backends_alike(command: str, tmp_path: Path, monk
     assert "unknown option 'bogus'" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_the_readme_command_works_from_the_repo_root(tmp_path: Path) -> None:
     # examples/square.rc takes 16 s of real time by design; a short program loads the same way.
     prog = tmp_path / "short.rc"

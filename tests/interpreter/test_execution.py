@@ -209,6 +209,7 @@ def test_one_program_at_a_time() -> None:
     assert s.run("STOP").ok
 
 
+@pytest.mark.slow
 def test_plot_draws_any_trace_including_an_empty_one(tmp_path) -> None:
     from robochat.interpreter import TraceWriter
     from robochat.interpreter.plot import plot_trace
@@ -253,8 +254,8 @@ def test_clocked_and_self_running_executions_are_not_mixed_up() -> None:
 
 
 def test_bad_backend_specs_are_usage_errors(tmp_path, monkeypatch) -> None:
+    from robochat.backends import load_backend
     from robochat.errors import SourceError
-    from robochat.interpreter import load_backend
 
     code = "class Thing:\n    pass\n\nclass Boom:\n    def __init__(self):\n        1 / 0\n"
     (tmp_path / "notabot.py").write_text(code)
