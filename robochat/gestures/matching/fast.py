@@ -132,18 +132,14 @@ def _refine_numpy(
     return z, z_sim, pose.real, pose.imag, move.real, move.imag, aff, aff_t
 
 
-def match_windows_numpy(
-    windows: np.ndarray, refs: np.ndarray, prm: MatchParams, groups: np.ndarray | None = None
-) -> MatchBatch:
-    """The fast method on ``windows`` (W, N, 3) against ``refs`` (R, N, 3), C = W * R
-    candidates (candidate ``w * R + r``); ``groups`` (R,) the gesture of each reference."""
-    w_n, n = windows.shape[0], windows.shape[1]
-    avg = np.full(n, 1.0 / n)  # row means as matrix-vector products: faster than .mean here
-    r_n = len(refs)
-    c_all = w_n * r_n
-    lo_s, hi_s, max_rot = prm.lo_s, prm.hi_s, prm.max_rot
-    ox, oy, ot = windows[:, :, 0], windows[:, :, 1], windows[:, :, 2]
-    rx, ry, rt = refs[:, :, 0], refs[:, :, 1], refs[:, :, 2]
+def _initial_poses(windows: np.ndarray, refs: np.ndarray, prm: MatchParams, avg: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Stage *correspond i <-> i, rotate and scale in closed form*: the initial similarity of
+    every candidate (``w * R + r``) from the equal-arc-length correspondence, clamped to the
+    bounds, and its residual, from (W, N) x (N, R) products. Returns cs, sn, tx, ty,
+    init_err (C,) and w_of, r_of (C,), the window and reference of each candidate."""
+    w_n, n, r_n = windows.shape[0], windows.shape[1], len(refs)
+    ox, oy = windows[:, :, 0], windows[:, :, 1]
+    rx, ry = refs[:, :, 0], refs[:, :, 1]
     oxb, oyb = ox @ avg, oy @ avg
     rxb, ryb = rx @ avg, ry @ avg
     pox, poy = ox - oxb[:, None], oy - oyb[:, None]
@@ -152,55 +148,44 @@ def match_windows_numpy(
     b = pox @ qry.T - poy @ qrx.T
     nn = ((pox * pox).sum(axis=1) + (poy * poy).sum(axis=1))[:, None] + 1e-12
     qq = ((qrx * qrx).sum(axis=1) + (qry * qry).sum(axis=1))[None, :]
-    th = np.clip(np.arctan2(b, a), -max_rot, max_rot)
-    sc = np.clip(np.hypot(a, b) / nn, lo_s, hi_s)
+    th = np.clip(np.arctan2(b, a), -prm.max_rot, prm.max_rot)
+    sc = np.clip(np.hypot(a, b) / nn, prm.lo_s, prm.hi_s)
     cs, sn = (sc * np.cos(th)).ravel(), (sc * np.sin(th)).ravel()
     init_err = (np.maximum(nn * sc * sc - 2.0 * (sc * np.cos(th) * a + sc * np.sin(th) * b) + qq, 0.0) / n).ravel()
     w_of = np.repeat(np.arange(w_n), r_n)
     r_of = np.tile(np.arange(r_n), w_n)
     tx = rxb[r_of] - (cs * oxb[w_of] - sn * oyb[w_of])
     ty = ryb[r_of] - (sn * oxb[w_of] + cs * oyb[w_of])
-    coarse = np.zeros(c_all, dtype=bool)
-    if prm.prune and c_all > prm.keep:
-        coarse = ~survivors(init_err, prm.keep, None if groups is None else np.asarray(groups)[r_of])
-    live = np.flatnonzero(~coarse)
-    lw, lr = w_of[live], r_of[live]
-    Ox, Oy, Rx, Ry = ox[lw], oy[lw], rx[lr], ry[lr]
-    C, S, TX, TY = cs[live], sn[live], tx[live], ty[live]
-    n_live = len(live)
-    pen = prm.penalty * (np.abs(ot[lw][:, :, None] - rt[lr][:, None, :]) > prm.threshold)
-    # argmin_j |x - r_j|^2 + pen_ij = argmin_j (|r_j|^2 + pen_ij - 2 x . r_j): |x|^2 is constant.
-    rp = (Rx * Rx + Ry * Ry)[:, None, :] + pen
-    # (C, 2, M) with the factor 2 folded in: the cross term is one batched product.
-    r2 = 2.0 * np.stack([Rx, Ry], axis=1)
-    z, z_sim, C, S, TX, TY, aff, aff_t = _refine_numpy(Ox, Oy, Rx, Ry, rp, r2, C, S, TX, TY, prm, avg)
+    return cs, sn, tx, ty, init_err, w_of, r_of
 
-    def iv_e(zz: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """IV-E: forward, inverse error and gap of the points zz (C, N) complex."""
-        xy = zz.view(np.float64).reshape(n_live, n, 2)
-        cost = (xy * xy).sum(axis=2)[:, :, None] + rp - xy @ r2
-        np.maximum(cost, 0.0, out=cost)
-        # argmin then gather: a min along a short last axis is several times slower in numpy.
-        fwd = np.take_along_axis(cost, cost.argmin(axis=2)[:, :, None], 2)[:, :, 0].mean(axis=1)
-        inv_min = cost.min(axis=1)
-        return fwd, inv_min.mean(axis=1), inv_min.max(axis=1)
 
-    fwd_l, inv_l, gap_l = iv_e(z)
-    if prm.steps and n_live:
-        # Verified, as the paper's rotation step: the affine pose only where it lowers the
-        # symmetric error.
-        f_s, i_s, g_s = iv_e(z_sim)
-        sim = ~(fwd_l + inv_l < f_s + i_s)
-        fwd_l, inv_l, gap_l = np.where(sim, f_s, fwd_l), np.where(sim, i_s, inv_l), np.where(sim, g_s, gap_l)
-        z = np.where(sim[:, None], z_sim, z)
-        aff[sim] = np.eye(2)
-        aff_t[sim] = 0.0
-    x, y = z.real, z.imag
-    iters = np.where(coarse, 0, prm.iterations)
+def _iv_e(zz: np.ndarray, rp: np.ndarray, r2: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Stage *score* (IV-E): forward, inverse error and gap (C,) of the points ``zz`` (C, N)
+    complex against the references folded into ``rp`` (C, N, M: |r|^2 + penalty) and ``r2``
+    (C, 2, M: 2 r)."""
+    n_live, n = zz.shape
+    xy = zz.view(np.float64).reshape(n_live, n, 2)
+    cost = (xy * xy).sum(axis=2)[:, :, None] + rp - xy @ r2
+    np.maximum(cost, 0.0, out=cost)
+    # argmin then gather: a min along a short last axis is several times slower in numpy.
+    fwd = np.take_along_axis(cost, cost.argmin(axis=2)[:, :, None], 2)[:, :, 0].mean(axis=1)
+    inv_min = cost.min(axis=1)
+    return fwd, inv_min.mean(axis=1), inv_min.max(axis=1)
+
+
+def _shape_terms(
+    fwd: np.ndarray, z: np.ndarray, ox: np.ndarray, oy: np.ndarray, rx: np.ndarray, ry: np.ndarray,
+    lw: np.ndarray, lr: np.ndarray, c: np.ndarray, s: np.ndarray, prm: MatchParams, avg: np.ndarray,
+) -> np.ndarray:  # fmt: skip
+    """Past IV-E: the forward errors ``fwd`` (C,) with the shape terms of databases without
+    windows added (``aligned_w``, ``direction_w``); ``ox`` ... (W or R, N) all windows and
+    references, ``lw``, ``lr`` the live candidates' window and reference."""
+    n = ox.shape[1]
     if prm.aligned_w:
-        # Past IV-E: the i <-> i (equal arc length) residual at the final pose, as $1's path
-        # distance; nearest-point ICP lets a square bracket's corners sit on a curly brace.
-        fwd_l = fwd_l + 2.0 * prm.aligned_w * (((x - Rx) ** 2 + (y - Ry) ** 2) @ avg)
+        # The i <-> i (equal arc length) residual at the final pose, as $1's path distance;
+        # nearest-point ICP lets a square bracket's corners sit on a curly brace.
+        x, y = z.real, z.imag
+        fwd = fwd + 2.0 * prm.aligned_w * (((x - rx[lr]) ** 2 + (y - ry[lr]) ** 2) @ avg)
     if prm.direction_w:
         # i <-> i tangent directions after the pose's rotation: 1 - cos of the angle between
         # them, averaged; corners against curves (a square bracket against a curly brace).
@@ -213,16 +198,50 @@ def match_windows_numpy(
         drx, dry = drx / nr, dry / nr
         da = (dox @ drx.T + doy @ dry.T)[lw, lr]
         db = (dox @ dry.T - doy @ drx.T)[lw, lr]
-        dot = (C * da + S * db) / ((n - 1) * np.hypot(C, S))
-        fwd_l = fwd_l + 2.0 * prm.direction_w * (1.0 - dot)
-    gap = np.full(c_all, np.inf)
-    gap[live] = gap_l
-    forward = init_err.copy()
-    inverse = np.full(c_all, np.inf)
-    forward[live] = fwd_l
-    inverse[live] = inv_l
-    error = init_err.copy()
-    error[live] = 0.5 * (fwd_l + inv_l)
+        dot = (c * da + s * db) / ((n - 1) * np.hypot(c, s))
+        fwd = fwd + 2.0 * prm.direction_w * (1.0 - dot)
+    return fwd
+
+
+def match_windows_numpy(
+    windows: np.ndarray, refs: np.ndarray, prm: MatchParams, groups: np.ndarray | None = None
+) -> MatchBatch:
+    """The fast method on ``windows`` (W, N, 3) against ``refs`` (R, N, 3), C = W * R
+    candidates (candidate ``w * R + r``); ``groups`` (R,) the gesture of each reference. Stages:
+    initial poses, prune, refine (correspond, rotate and scale, stretch), score (IV-E)."""
+    n = windows.shape[1]
+    avg = np.full(n, 1.0 / n)  # row means as matrix-vector products: faster than .mean here
+    c_all = windows.shape[0] * len(refs)
+    ox, oy, ot = windows[:, :, 0], windows[:, :, 1], windows[:, :, 2]
+    rx, ry, rt = refs[:, :, 0], refs[:, :, 1], refs[:, :, 2]
+    cs, sn, tx, ty, init_err, w_of, r_of = _initial_poses(windows, refs, prm, avg)
+    coarse = np.zeros(c_all, dtype=bool)
+    if prm.prune and c_all > prm.keep:
+        coarse = ~survivors(init_err, prm.keep, None if groups is None else np.asarray(groups)[r_of])
+    live = np.flatnonzero(~coarse)
+    lw, lr = w_of[live], r_of[live]
+    Rx, Ry = rx[lr], ry[lr]
+    pen = prm.penalty * (np.abs(ot[lw][:, :, None] - rt[lr][:, None, :]) > prm.threshold)
+    # argmin_j |x - r_j|^2 + pen_ij = argmin_j (|r_j|^2 + pen_ij - 2 x . r_j): |x|^2 is constant.
+    rp = (Rx * Rx + Ry * Ry)[:, None, :] + pen
+    # (C, 2, M) with the factor 2 folded in: the cross term is one batched product.
+    r2 = 2.0 * np.stack([Rx, Ry], axis=1)
+    z, z_sim, C, S, TX, TY, aff, aff_t = _refine_numpy(
+        ox[lw], oy[lw], Rx, Ry, rp, r2, cs[live], sn[live], tx[live], ty[live], prm, avg
+    )
+    fwd_l, inv_l, gap_l = _iv_e(z, rp, r2)
+    if prm.steps and len(live):
+        # Verified, as the paper's rotation step: the affine pose only where it lowers the
+        # symmetric error.
+        f_s, i_s, g_s = _iv_e(z_sim, rp, r2)
+        sim = ~(fwd_l + inv_l < f_s + i_s)
+        fwd_l, inv_l, gap_l = np.where(sim, f_s, fwd_l), np.where(sim, i_s, inv_l), np.where(sim, g_s, gap_l)
+        z = np.where(sim[:, None], z_sim, z)
+        aff[sim] = np.eye(2)
+        aff_t[sim] = 0.0
+    fwd_l = _shape_terms(fwd_l, z, ox, oy, rx, ry, lw, lr, C, S, prm, avg)
+    gap, forward, inverse, error = np.full(c_all, np.inf), init_err.copy(), np.full(c_all, np.inf), init_err.copy()
+    gap[live], forward[live], inverse[live], error[live] = gap_l, fwd_l, inv_l, 0.5 * (fwd_l + inv_l)
     cs[live], sn[live], tx[live], ty[live] = C, S, TX, TY
     a_mat = np.empty((c_all, 2, 2))
     a_mat[:, 0, 0], a_mat[:, 0, 1], a_mat[:, 1, 0], a_mat[:, 1, 1] = cs, -sn, sn, cs
@@ -239,7 +258,7 @@ def match_windows_numpy(
         transform=a_mat,
         shift=shift,
         kept=np.broadcast_to(np.array([0, n - 1]), (c_all, 2)),
-        iterations=iters,
+        iterations=np.where(coarse, 0, prm.iterations),
         coarse=coarse,
         gap=gap,
     )
