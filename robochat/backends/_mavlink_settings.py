@@ -6,14 +6,16 @@ from ``../shared/reference/ardusub-mavlink.md`` (``ref``), measured on ArduSub.
 
 from __future__ import annotations
 
+import importlib.util
 import math
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from typing import Any
 
-from robochat.backends.loader import BackendOptionError, _truth
+from robochat.backends.loader import BackendOptionError, BackendSpecError, _truth
 
-__all__ = ["MavlinkSettings", "THRUST_TABLE", "speed_to_x"]
+__all__ = ["MavlinkSettings", "THRUST_TABLE", "check_endpoint", "speed_to_x"]
 
 #: (MANUAL_CONTROL x, steady forward speed m/s) with JS_GAIN_DEFAULT = 0.5 (ref "Moving").
 THRUST_TABLE: tuple[tuple[float, float], ...] = ((200, 0.186), (400, 0.392), (600, 0.599), (800, 0.803),
@@ -72,8 +74,13 @@ class MavlinkSettings:
             values[key] = _value(key, raw, getattr(cls, key))
         if connect is not None:  # --connect wins over the profile's connect
             values["connect"] = connect
-        if not str(values.get("connect", cls.connect)).strip():
-            raise BackendOptionError("connect", "connect: expected a pymavlink connection string, got ''")
+        url = str(values.get("connect", cls.connect))
+        try:
+            values["connect"] = check_endpoint(url)
+        except ValueError as exc:
+            if connect is not None:  # --connect: a usage error of its own
+                raise BackendSpecError(f"--connect {url!r}: {exc}") from None
+            raise BackendOptionError("connect", f"connect={url!r}: {exc}") from None
         settings = cls(**values)
         settings.check()
         return settings
@@ -104,6 +111,43 @@ class MavlinkSettings:
 
     def max_speed(self) -> float:
         return self.thrust_table[-1][1]
+
+
+_NETWORK = ("tcp", "tcpin", "udp", "udpin", "udpout", "udpbcast")
+_SERIAL = re.compile(r"^(?P<port>/dev/[^,\s]+|COM\d+)(?:,(?P<baud>[^,]*))?$")
+_FORMS = "tcp:HOST:PORT, udpin:HOST:PORT, udpout:HOST:PORT, or a serial port such as /dev/ttyACM0,115200"
+
+
+def check_endpoint(url: str) -> str:
+    """A ``--connect`` string, checked before pymavlink sees it (which would raise an
+    OverflowError for port 99999, or a ModuleNotFoundError for a serial port without pyserial):
+    ``tcp``/``tcpin``/``udp``/``udpin``/``udpout``/``udpbcast`` with ``HOST:PORT`` (port
+    1..65535), or a serial device ``/dev/...`` / ``COMn`` with an optional ``,BAUD``. A
+    ValueError says what is wrong."""
+    text = url.strip()
+
+    def bad(why: str) -> ValueError:
+        return ValueError(f"{why}; expected {_FORMS}")
+
+    if not text:
+        raise bad("empty")
+    scheme, sep, rest = text.partition(":")
+    if sep and scheme.lower() in _NETWORK:
+        host, sep, port = rest.rpartition(":")
+        if not sep or not host:
+            raise bad(f"{scheme} needs HOST:PORT")
+        if not port.isdigit() or not 1 <= int(port) <= 65535:
+            raise bad(f"the port must be a number in 1..65535, not {port!r}")
+        return text
+    m = _SERIAL.match(text)
+    if m is None:
+        raise bad("not a MAVLink endpoint")
+    baud = m.group("baud")
+    if baud is not None and (not baud.isdigit() or not 50 <= int(baud) <= 10_000_000):
+        raise bad(f"the baud rate must be a whole number (e.g. 115200), not {baud!r}")
+    if importlib.util.find_spec("serial") is None:
+        raise ValueError("a serial port needs pyserial: pip install 'robochat[mavlink]' (or pip install pyserial)")
+    return text
 
 
 def _value(key: str, raw: Any, default: Any) -> Any:

@@ -158,8 +158,11 @@ class MavlinkBackend:
         link.on_attitude = self._reckon
         try:
             link.open()
-        except (OSError, ValueError) as exc:
-            raise LinkError(f"{st.connect}: cannot open the MAVLink endpoint: {exc}") from None
+        # OSError: refused, no such device, a name that does not resolve; pymavlink raises
+        # others for strings it cannot use: all are the endpoint's fault, none a traceback.
+        except Exception as exc:  # noqa: BLE001
+            link.close()
+            raise LinkError(f"{st.connect}: cannot open the MAVLink endpoint: {exc or type(exc).__name__}") from None
         try:
             self._link = link
             try:

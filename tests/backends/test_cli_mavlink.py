@@ -93,3 +93,23 @@ def test_an_unreachable_vehicle_is_a_usage_error_before_anything_runs(command: l
     assert main([*args, "--backend", "mavlink", "--connect", url, "--backend-option", "heartbeat_timeout=0.5"]) == 2
     assert url in capsys.readouterr().err
     assert not (tmp_path / "demo" / "scene.avi").exists()  # the demo stopped before rendering
+
+
+@pytest.mark.parametrize(("url", "says"), [
+    ("udpin:0.0.0.0:99999", "1..65535"), ("tcp:127.0.0.1:0", "1..65535"), ("nope", "not a MAVLink endpoint"),
+    ("tcp:5760", "tcp needs HOST:PORT"), ("/dev/ttyACM0,fast", "baud rate"), ("/dev/ttyNOPE0,115200", "cannot open"),
+])  # fmt: skip
+def test_every_connect_string_is_a_clear_usage_error(url: str, says: str, capsys) -> None:
+    assert main(["run", str(ROOT / "examples" / "square.rc"), "--backend", "mavlink", "--connect", url]) == 2
+    err = capsys.readouterr().err
+    assert says in err and url in err and "Traceback" not in err  # before: OverflowError, ModuleNotFoundError
+
+
+def test_a_serial_port_without_pyserial_says_how_to_get_it(monkeypatch, capsys) -> None:
+    import importlib.util
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "serial" else real(name, *a))
+    assert main(["run", str(ROOT / "examples" / "square.rc"), "--backend", "mavlink", "--connect",
+                 "/dev/ttyACM0,115200"]) == 2  # fmt: skip
+    assert "pip install 'robochat[mavlink]'" in capsys.readouterr().err

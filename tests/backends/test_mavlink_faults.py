@@ -8,6 +8,7 @@ disarm seen can only be RoboChat's.
 
 from __future__ import annotations
 
+import json
 import logging
 import math
 import os
@@ -67,6 +68,30 @@ def test_sigterm_and_sighup_mid_move_are_the_estop(vehicle, tmp_path: Path, sig:
     assert not snap.armed and snap.sticks == (0, 0, 500, 0)
     assert _said(sim, "Disarming motors")  # RoboChat's disarm, not a failsafe's
     assert proc.returncode == 1, err
+    assert "Traceback" not in err
+
+
+def test_sighup_during_a_replay_is_the_estop_and_exits_130(vehicle, tmp_path: Path) -> None:
+    sim = vehicle(**NO_FS)
+    journal = tmp_path / "dive.jsonl"
+    records: list[dict] = [{"type": "session", "version": 1, "source": "test"}]
+    for i, word in enumerate("6 0 DURATION MOVE_FORWARD EXECUTE".split()):
+        records.append({"type": "card", "t": float(i), "token": word, "marker": -1, "since": float(i)})
+    records.append({"type": "end", "t": 100.0, "frames": 0})
+    journal.write_text("".join(json.dumps(r) + "\n" for r in records))
+    proc = _robochat("replay", str(journal), "--backend", "mavlink", "--connect", sim.tcp_url,
+                     "--backend-option", "allow_no_failsafe=1")  # fmt: skip
+    try:
+        assert _moving(sim), proc.stderr
+        proc.send_signal(signal.SIGHUP)  # the terminal closed
+        assert sim.wait_for(lambda v: not v.s.armed, 5.0)
+        _out, err = proc.communicate(timeout=20)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(5)
+    assert not sim.snapshot().armed and _said(sim, "Disarming motors")
+    assert proc.returncode == 130 and "interrupted (SIGHUP (the terminal closed))" in err, err
     assert "Traceback" not in err
 
 
