@@ -72,11 +72,14 @@ def distinct_outputs(inputs: dict[str, object], outputs: dict[str, object]) -> N
     for what, value in inputs.items():
         if not _is_file_name(value):
             continue
-        if os.path.isdir(str(value)):  # a folder of images: each of its files is an input
-            with os.scandir(str(value)) as entries:
-                for entry in entries:
-                    if entry.is_file():
-                        seen.setdefault(_key(entry.path), f"an image of {what} ({value})")
+        if os.path.isdir(str(value)):  # a folder (images, samples): each file in it is an input
+            seen.setdefault(_key(str(value)), what)
+            kind = "an image" if "source" in what else "a file"  # a folder source holds images
+            for top, _dirs, files in os.walk(str(value)):
+                for name in files:
+                    path = os.path.join(top, name)
+                    if os.path.isfile(path):
+                        seen.setdefault(_key(path), f"{kind} of {what} ({value})")
         else:
             seen.setdefault(_key(str(value)), what)
     for what, value in outputs.items():

@@ -19,7 +19,7 @@ from typing import Any
 
 from robochat._progress import elapsed
 from robochat.cli._logging import show_progress
-from robochat.cli._values import positive, positive_int
+from robochat.cli._values import distinct_outputs, positive, positive_int
 from robochat.errors import SourceError
 
 __all__ = ["add_gesture_command", "gesture_subparsers", "register"]
@@ -80,6 +80,7 @@ def _settings(args: argparse.Namespace) -> tuple[Any, tuple[str, ...]]:
 def _cmd_train(args: argparse.Namespace) -> int:
     from robochat.gestures.training import train_database
 
+    distinct_outputs({"the samples": args.dir}, {"--out": args.out})  # never write over a sample
     samples = _samples(args.dir)
     config, variants = _settings(args)
     with elapsed(f"training on {len(samples)} samples", enabled=show_progress(args)):
@@ -99,6 +100,8 @@ def _cmd_enrol(args: argparse.Namespace) -> int:
 
     from robochat.gestures.training.enrol import enrol, read_enrolment
 
+    # --out may be --db (the database is read whole, then replaced atomically), never a sample.
+    distinct_outputs({"the samples": args.dir}, {"--out": args.out})
     base = _database(args.db)
     samples = read_enrolment(args.dir)
     t0 = time.perf_counter()
@@ -228,6 +231,7 @@ def _cmd_protocol(args: argparse.Namespace) -> int:
 def _cmd_import_dollar(args: argparse.Namespace) -> int:
     from robochat.gestures.data.importers import import_dollar_xml
 
+    distinct_outputs({"SRC": args.src}, {"OUT": args.out})
     print(import_dollar_xml(args.src, args.out, by_speed=not args.by_subject).describe())
     return 0
 
@@ -235,6 +239,7 @@ def _cmd_import_dollar(args: argparse.Namespace) -> int:
 def _cmd_import_midair(args: argparse.Namespace) -> int:
     from robochat.gestures.data.importers import import_midair_json
 
+    distinct_outputs({"SRC": args.src}, {"OUT": args.out})
     print(import_midair_json(args.src, args.out, scale=args.scale, joint=args.joint).describe())
     return 0
 

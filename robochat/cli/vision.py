@@ -241,12 +241,17 @@ def _cmd_record(args: argparse.Namespace) -> int:
     from robochat.vision.markers import MarkerDetector
     from robochat.vision.streams import open_source
 
+    distinct_outputs({"the source": args.source, "--deck": args.deck}, {"--out": args.out})
     deck = load_deck(args.deck) if args.deck else default_deck()
     src = open_source(args.source, fps=args.fps)
     detector = MarkerDetector(deck.dictionary)
     capture = GestureCapture(deck.origin, deck.free, timeout=args.timeout)
     folder = Path(args.out) / args.label
-    folder.mkdir(parents=True, exist_ok=True)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        src.close()
+        raise SourceError(f"{folder}: cannot make the folder for the samples ({exc.strerror or exc})") from None
     n = max((int(p.stem) for p in folder.glob("*.csv") if p.stem.isdigit()), default=0)
     written = 0
     progress = FrameProgress("record", enabled=show_progress(args))

@@ -40,8 +40,8 @@ from typing import Any
 
 import numpy as np
 
-from robochat.errors import DataFileError, RoboChatError
-from robochat.fileio import finite_number, read_text
+from robochat.errors import DataFileError, RoboChatError, SourceError
+from robochat.fileio import finite_number, read_text, write_text_atomic
 from robochat.gestures.acceptance import AcceptanceModel
 from robochat.gestures.config import ICPConfig
 from robochat.gestures.variants import VARIANTS
@@ -188,9 +188,15 @@ class GestureDatabase:
         }
 
     def save(self, path: str | Path) -> None:
+        """Write the database atomically (a full disk or Ctrl-C leaves the old file whole),
+        creating its folder; a :class:`SourceError` names the file when it cannot be written."""
         p = Path(path)
-        p.parent.mkdir(parents=True, exist_ok=True)
-        p.write_text(json.dumps(self.to_json(), indent=1) + "\n", encoding="utf-8")
+        text = json.dumps(self.to_json(), indent=1) + "\n"
+        try:
+            p.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise SourceError(f"{p}: cannot write: cannot make the folder {p.parent} ({exc.strerror or exc})") from exc
+        write_text_atomic(p, text)
 
     @classmethod
     def load(cls, path: str | Path) -> GestureDatabase:

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from robochat.errors import DataFileError, SourceError
-from robochat.fileio import read_text
+from robochat.fileio import atomic_write, read_text, strict_float
 
 __all__ = [
     "CSV_HEADER",
@@ -120,7 +120,7 @@ def _parse_rows(text: str, name: str) -> np.ndarray:
         if len(row) != 4:
             raise DataFileError(f"{len(row)} fields; expected 4 (t,marker,x,y)", path=name, line=lineno)
         try:
-            t, x, y = float(row[0]), float(row[2]), float(row[3])
+            t, x, y = strict_float(row[0]), strict_float(row[2]), strict_float(row[3])
             cell = row[1].strip()
             # ASCII digits, and few of them: int() refuses 4301 digits, float() overflows at 309
             if not (cell.isascii() and 0 < len(cell.lstrip("+-")) <= 9):
@@ -153,10 +153,13 @@ def read_csv(path: str | Path) -> Observation:
 
 
 def write_csv(obs: Observation, path: str | Path) -> None:
-    """Write an observation as CSV (``t,marker,x,y``), creating parent folders."""
+    """Write an observation as CSV (``t,marker,x,y``) atomically, creating parent folders."""
     p = Path(path)
-    p.parent.mkdir(parents=True, exist_ok=True)
-    with p.open("w", encoding="utf-8", newline="") as fh:
+    try:
+        p.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise SourceError(f"{p}: cannot write: cannot make the folder {p.parent} ({exc.strerror or exc})") from exc
+    with atomic_write(p) as fh:
         w = csv.writer(fh, lineterminator="\n")
         w.writerow(CSV_HEADER)
         for t, m, x, y in obs.points:

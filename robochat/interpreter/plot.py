@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from robochat.errors import SourceError
+from robochat.fileio import atomic_write
 from robochat.interpreter.model import ORIGIN, Pose
 
 __all__ = ["plot_trace", "trace_figure"]
@@ -62,7 +63,8 @@ def plot_trace(
     fig = trace_figure(records, start=start, title=title, stopped_at=stopped_at)
     out = Path(path)
     try:
-        fig.savefig(out, facecolor=fig.get_facecolor())
+        with atomic_write(out, binary=True) as f:  # the old plot, or the whole new one
+            fig.savefig(f, facecolor=fig.get_facecolor(), format=out.suffix.lstrip(".").lower() or "png")
     except OSError as exc:
         raise SourceError(f"{out}: cannot write the plot ({exc.strerror or exc})") from exc
     finally:

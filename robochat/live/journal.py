@@ -27,12 +27,16 @@ from robochat.live.feedback import FeedbackEvent, observation_from_json, to_json
 __all__ = ["JOURNAL_VERSION", "Journal", "JournalInput", "iter_inputs", "read_journal"]
 
 JOURNAL_VERSION = 1
+#: The latest time a journal may hold (source s, 115 days): 1e308 is finite, but no dive.
+MAX_TIME = 1e7
+#: The records replay re-runs from: their times must never go back.
+_INPUTS = ("card", "gesture", "end")
 
 Check = Callable[[Any], bool]
 
 
 def _time(v: Any) -> bool:
-    return finite_number(v) and v >= 0
+    return finite_number(v) and 0 <= v <= MAX_TIME
 
 
 def _count(v: Any) -> bool:
@@ -122,7 +126,8 @@ _REQUIRED = {"card": ("token",), "gesture": ("observation",)}
 def _problem(rec: dict[str, Any]) -> str | None:
     kind = rec["type"]
     if kind != "session" and not _time(rec.get("t")):
-        return f'a {kind[:20]!r} record needs a finite, non-negative number "t", got {str(rec.get("t"))[:40]}'
+        return (f'a {kind[:20]!r} record needs a number "t" in 0..{MAX_TIME:g} (seconds), '
+                f'got {str(rec.get("t"))[:40]}')  # fmt: skip
     for name in _REQUIRED.get(kind, ()):
         if rec.get(name) is None:
             return f'a {kind!r} record needs "{name}"'
@@ -162,6 +167,7 @@ def read_journal(path: str | Path) -> list[dict[str, Any]]:
     p = Path(path)
     text = read_text(p, "the journal")
     out: list[dict[str, Any]] = []
+    last_input: float | None = None
     for number, line in enumerate(text.splitlines(), start=1):
         if not line.strip():
             continue
@@ -176,6 +182,15 @@ def read_journal(path: str | Path) -> list[dict[str, Any]]:
         problem = _problem(rec)
         if problem:
             raise DataFileError(problem, path=str(p), line=number)
+        if rec["type"] in _INPUTS:
+            # A time that goes back would replay an input after what came later (an ESTOP card
+            # applied after the program it stopped): refused at its line, as the CSV reader does.
+            t = float(rec["t"])
+            if last_input is not None and t < last_input:
+                raise DataFileError(f"a {rec['type']!r} record at t={t:g} s goes back in time (the input before "
+                                    f"it was at t={last_input:g} s): journal inputs must be in time order",
+                                    path=str(p), line=number)  # fmt: skip
+            last_input = t
         out.append(rec)
     if not out or out[0].get("type") != "session":
         raise DataFileError(

@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from robochat.errors import InputError, SourceError
+from robochat.fileio import atomic_write
 from robochat.vision.deck import Deck
 from robochat.vision.markers import marker_cells
 
@@ -236,7 +237,11 @@ def print_deck(deck: Deck, out: str | Path, *, paper: str = "a4", card_mm: float
         p.parent.mkdir(parents=True, exist_ok=True)
         if suffix == ".pdf":
             # No creation date: the same deck gives the same file.
-            with PdfPages(p, metadata={"Creator": "robochat cards", "CreationDate": None}) as pdf:
+            # Atomic: a full disk or Ctrl-C mid-deck leaves the old PDF, not half a new one.
+            with (
+                atomic_write(p, binary=True) as out,
+                PdfPages(out, metadata={"Creator": "robochat cards", "CreationDate": None}) as pdf,
+            ):
                 for fig in _pages(deck, lay):
                     FigureCanvasPdf(fig)
                     pdf.savefig(fig)
@@ -245,7 +250,8 @@ def print_deck(deck: Deck, out: str | Path, *, paper: str = "a4", card_mm: float
         for n, fig in enumerate(_pages(deck, lay), start=1):
             f = p.with_name(f"{p.stem}-{n}{p.suffix}")
             FigureCanvasAgg(fig)
-            fig.savefig(f, dpi=PNG_DPI, format="png")
+            with atomic_write(f, binary=True) as out:
+                fig.savefig(out, dpi=PNG_DPI, format="png")
             files.append(f)
         return files
     except OSError as exc:
