@@ -29,8 +29,9 @@ __all__ = ["JOURNAL_VERSION", "Journal", "JournalInput", "iter_inputs", "read_jo
 JOURNAL_VERSION = 1
 #: The latest time a journal may hold (source s, 115 days): 1e308 is finite, but no dive.
 MAX_TIME = 1e7
-#: The records replay re-runs from: their times must never go back.
-_INPUTS = ("card", "gesture", "end")
+#: The records replay re-runs from: their times must never go back (an ``end`` may come early:
+#: replay ends at the latest time it saw).
+_INPUTS = ("card", "gesture")
 
 Check = Callable[[Any], bool]
 

@@ -80,8 +80,9 @@ def replay(
                     jr.write({"type": "end", "t": item.t, "frames": frames})
         stream.finish(t_end)
     except KeyboardInterrupt as exc:
-        # Ctrl-C, SIGTERM or SIGHUP (the CLI raises it): the operator's e-stop, as in watch.
-        stream.estop(t_end, f"interrupted ({exc or 'Ctrl-C'})")
+        # Ctrl-C, SIGTERM or SIGHUP (the CLI raises it): the operator's e-stop, as in watch, at
+        # the source time reached now (t_end may lie ahead: a paced stream would wait for it).
+        stream.estop(stream.t, f"interrupted ({exc or 'Ctrl-C'})")
         raise
     finally:
         session.close()

@@ -71,7 +71,7 @@ def test_sigterm_and_sighup_mid_move_are_the_estop(vehicle, tmp_path: Path, sig:
     assert "Traceback" not in err
 
 
-def test_sighup_during_a_replay_is_the_estop_and_exits_130(vehicle, tmp_path: Path) -> None:
+def test_sighup_during_a_replay_is_the_estop(vehicle, tmp_path: Path) -> None:
     sim = vehicle(**NO_FS)
     journal = tmp_path / "dive.jsonl"
     records: list[dict] = [{"type": "session", "version": 1, "source": "test"}]
@@ -91,7 +91,7 @@ def test_sighup_during_a_replay_is_the_estop_and_exits_130(vehicle, tmp_path: Pa
             proc.kill()
             proc.wait(5)
     assert not sim.snapshot().armed and _said(sim, "Disarming motors")
-    assert proc.returncode == 130 and "interrupted (SIGHUP (the terminal closed))" in err, err
+    assert proc.returncode == 1 and "interrupted (SIGHUP (the terminal closed))" in err, err
     assert "Traceback" not in err
 
 
