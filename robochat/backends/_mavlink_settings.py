@@ -60,6 +60,7 @@ class MavlinkSettings:
     timeout_factor: float = 3.0  # an action times out after factor x its expected time + margin
     timeout_margin: float = 10.0
     camera: str = "digicam"  # TAKE_PICTURE: digicam (MAV_CMD_DO_DIGICAM_CONTROL) or image_capture
+    lights_servo: int = 9  # the servo output of the lights the signals blink (ref "Lights"); 0: none
 
     @classmethod
     def from_options(cls, options: Mapping[str, Any], connect: str | None = None) -> MavlinkSettings:
@@ -108,6 +109,7 @@ class MavlinkSettings:
         for key in ("system", "component", "gcs_system"):
             need(1 <= getattr(self, key) <= 255, key, "a MAVLink id in 1..255")
         need(self.camera in ("digicam", "image_capture"), "camera", "digicam or image_capture")
+        need(0 <= self.lights_servo <= 16, "lights_servo", "a servo output 1..16, or 0 for no lights")
 
     def max_speed(self) -> float:
         return self.thrust_table[-1][1]

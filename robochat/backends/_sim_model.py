@@ -86,7 +86,8 @@ def default_params(cfg: SimConfig) -> dict[str, float]:
     changes them at run time and the failsafes read them from here."""
     return {"FS_PILOT_INPUT": float(cfg.fs_pilot_input), "FS_PILOT_TIMEOUT": cfg.fs_pilot_timeout,
             "FS_GCS_ENABLE": float(cfg.fs_gcs_enable), "FS_GCS_TIMEOUT": cfg.fs_gcs_timeout,
-            "JS_GAIN_DEFAULT": 0.5, "FS_EKF_THRESH": 0.8}  # fmt: skip
+            "JS_GAIN_DEFAULT": 0.5, "FS_EKF_THRESH": 0.8,
+            "SERVO9_FUNCTION": 59.0}  # fmt: skip  # the lights' output passes RC input 9 (ref "Lights")
 
 
 @dataclass
@@ -109,4 +110,6 @@ class State:
     armed_at: float = 0.0
     next_prearm: float = 0.0
     images: int = 0
+    servo9: int = 0  # the lights' output in us (ref "Lights": 0, no RC input, at boot)
+    buttons: int = 0  # the last MANUAL_CONTROL buttons (a press is a rising bit)
     log: list[tuple[float, str]] = field(default_factory=list)

@@ -31,13 +31,16 @@ from typing import Any
 
 from robochat.errors import ExecutionError, SourceError
 from robochat.interpreter.model import ORIGIN, Command, Pose
+from robochat.interpreter.signals import SignalEvent
 
 try:
+    from robochat.backends import _mavlink_lights as _lights
     from robochat.backends import _mavlink_link as _ml
 except ImportError as exc:  # pragma: no cover - exercised without pymavlink only
     if exc.name is None or not exc.name.startswith("pymavlink"):
         raise
     _ml = None  # type: ignore[assignment]
+    _lights = None  # type: ignore[assignment]
 from robochat.backends import _mavlink_actions as _actions
 from robochat.backends._mavlink_failsafe import FAILSAFE_PARAMS, Failsafes, FailsafeVerdict, judge
 from robochat.backends._mavlink_settings import MavlinkSettings, speed_to_x
@@ -117,6 +120,7 @@ class MavlinkBackend:
         self._thrusts: collections.deque[tuple[float, float]] = collections.deque([(0.0, 0.0)], maxlen=256)
         self._time_scale = 1.0
         self.last_stop: StopReport | None = None
+        self.lights: _lights.Lights | None = None  # the signals' blinker (issue 21), from connect
 
     @classmethod
     def from_options(cls, options: Mapping[str, Any], *, connect: str | None = None) -> MavlinkBackend:
@@ -170,6 +174,8 @@ class MavlinkBackend:
             except _Halted:
                 self._check_halt("connecting")
                 raise
+            st = self.settings
+            self.lights = _lights.open_lights(link, st.lights_servo, system=st.system, component=st.component)
         except BaseException:
             self._link = None
             link.close()
@@ -312,6 +318,9 @@ class MavlinkBackend:
         if link is None:
             return
         self._halt.set()
+        lights, self.lights = self.lights, None
+        if lights is not None:
+            lights.close(timeout=0.0)  # told to stop, not waited for: the disarm comes first
         failure: str | None = None
         try:
             with self._stop_lock:
@@ -447,6 +456,13 @@ class MavlinkBackend:
                    "no ACK" if result is None else _ml.result_name(result))  # fmt: skip
 
     # -- stop / resume -------------------------------------------------------------------------
+    def feedback(self, event: object) -> None:
+        """A signal to the diver blinks the lights (:mod:`._mavlink_lights`): queued for the
+        lights' own thread, so it never delays an action or the e-stop. Other events: nothing."""
+        lights = self.lights
+        if lights is not None and isinstance(event, SignalEvent):
+            lights.show(event.signal)
+
     def stop(self) -> None:
         """Neutral at once, then disarm and confirm it in HEARTBEAT (bounded by ``stop_timeout``)."""
         self._halt.set()

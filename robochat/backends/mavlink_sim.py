@@ -39,6 +39,11 @@ convention below is the real firmware's, as recorded in ``../shared/reference/ar
 * telemetry at the firmware's default rates (ATTITUDE 10, VFR_HUD 10, GLOBAL_POSITION_INT 3,
   SYSTEM_TIME 3, SYS_STATUS 2, HEARTBEAT 1 Hz; LOCAL_POSITION_NED only with a position
   estimate), changed by MAV_CMD_SET_MESSAGE_INTERVAL (ref "Telemetry");
+* lights (ref "Lights"): output 9 with SERVO9_FUNCTION 59 (RCIN9, the default) set and held by
+  MAV_CMD_DO_SET_SERVO (ACK 0); with 181 (Lights1) DO_SET_SERVO is ACKed 4 ("ServoRelayEvent:
+  Channel 9 is already in use") and MANUAL_CONTROL buttons 14 / 13 step it 100 us within
+  1100-1900; SERVO_OUTPUT_RAW (servo9_raw, 0 at boot) when asked for by
+  MAV_CMD_SET_MESSAGE_INTERVAL;
 * camera: DO_DIGICAM_CONTROL ACKed 0, IMAGE_START_CAPTURE ACKed 0 only with a camera
   configured, then CAMERA_FEEDBACK (ref "Camera").
 
@@ -296,6 +301,7 @@ class VehicleSimulator:
             if src == 255:  # MANUAL_CONTROL is obeyed only from MAV_GCS_SYSID (ref "Link basics")
                 s.sticks = (m.x, m.y, m.z, m.r)
                 s.last_mc = s.last_gcs = s.t
+                self._buttons(int(m.buttons))
         elif kind == "COMMAND_LONG" and m.target_system == 1 and m.target_component in (0, 1):
             if m.command in self.unanswered:
                 return
@@ -379,11 +385,32 @@ class VehicleSimulator:
                 self.rates[msgid] = interval / 1e6
             self._due[msgid] = s.t
             return mav.MAV_RESULT_ACCEPTED
+        if m.command == mav.MAV_CMD_DO_SET_SERVO:
+            # Output 9 (the lights): taken while it passes RC input 9 through (59, the default)
+            # and held; Lights1/2 (181/182) own it (ref "Lights").
+            if int(m.param1) != 9:
+                return mav.MAV_RESULT_ACCEPTED  # no other output is simulated
+            if int(self.params.get("SERVO9_FUNCTION", 59)) in (181, 182):
+                self._say("ServoRelayEvent: Channel 9 is already in use", mav.MAV_SEVERITY_WARNING)
+                return mav.MAV_RESULT_FAILED
+            s.servo9 = int(m.param2)
+            return mav.MAV_RESULT_ACCEPTED
         if m.command == mav.MAV_CMD_DO_DIGICAM_CONTROL:
             return mav.MAV_RESULT_ACCEPTED  # ACKed 0 even without a camera (ref "Camera")
         if m.command == mav.MAV_CMD_IMAGE_START_CAPTURE:
             return mav.MAV_RESULT_ACCEPTED if cfg.camera else mav.MAV_RESULT_FAILED
         return mav.MAV_RESULT_UNSUPPORTED
+
+    def _buttons(self, buttons: int) -> None:
+        """Lights1 (SERVO9_FUNCTION 181) steps 100 us a press of button 14 (brighter) or 13
+        (dimmer) within 1100-1900; with any other function a press changes no output."""
+        s = self.s
+        pressed, s.buttons = buttons & ~s.buttons, buttons
+        if int(self.params.get("SERVO9_FUNCTION", 59)) != 181:
+            return
+        for bit, step in ((1 << 14, 100), (1 << 13, -100)):
+            if pressed & bit:
+                s.servo9 = max(1100, min(1900, max(s.servo9, 1100) + step))
 
     def _disarm(self, text: str) -> None:
         self.s.armed = False
@@ -512,6 +539,8 @@ class VehicleSimulator:
         elif msgid == mav.MAVLINK_MSG_ID_SYS_STATUS:
             health = PREARM if s.t >= self.config.ready_after else 0
             self._send(e.sys_status_encode(PREARM, PREARM, health, 0, 16000, 100, 90, 0, 0, 0, 0, 0, 0))
+        elif msgid == mav.MAVLINK_MSG_ID_SERVO_OUTPUT_RAW:  # only when asked for, like EKF_STATUS_REPORT
+            self._send(e.servo_output_raw_encode(int(s.t * 1e6) & 0xFFFFFFFF, 0, *([0] * 8), s.servo9, *([0] * 7)))
         elif msgid == mav.MAVLINK_MSG_ID_SYSTEM_TIME:
             self._send(e.system_time_encode(int(time.time() * 1e6), ms))
 
