@@ -20,12 +20,13 @@ from __future__ import annotations
 
 import json
 import os
+from collections.abc import Iterator
 from pathlib import Path
 from typing import IO, Any
 
-from robochat.errors import SourceError
+from robochat.errors import DataFileError, SourceError
 
-__all__ = ["JsonLinesWriter"]
+__all__ = ["JsonLinesWriter", "iter_jsonl"]
 
 
 def _check_writable(p: Path, what: str) -> None:
@@ -101,3 +102,21 @@ class JsonLinesWriter:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def iter_jsonl(path: str | Path, what: str) -> Iterator[tuple[int, Any]]:
+    """(line number, value) of each non-blank line of a JSON-lines file; a line that is not JSON
+    is a :class:`DataFileError` naming it, an unreadable file a :class:`SourceError` naming ``what``."""
+    p = Path(path)
+    try:
+        fh = p.open(encoding="utf-8")
+    except OSError as exc:
+        raise SourceError(f"{p}: cannot read {what} ({exc.strerror or exc})") from exc
+    with fh:
+        for n, line in enumerate(fh, 1):
+            if not line.strip():
+                continue
+            try:
+                yield n, json.loads(line)
+            except json.JSONDecodeError as exc:
+                raise DataFileError(f"not JSON: {exc.msg}", path=str(p), line=n) from None

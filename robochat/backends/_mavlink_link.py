@@ -98,6 +98,9 @@ class Telemetry:
     mode: int = -1
     yaw: float = math.nan  # compass deg
     yaw_rate: float = 0.0  # deg/s, clockwise
+    roll: float = math.nan  # deg (ATTITUDE), for the telemetry
+    pitch: float = math.nan
+    battery_v: float | None = None  # SYS_STATUS.voltage_battery; None: not reported (UINT16_MAX)
     depth_alt: float = math.nan  # -relative_alt, m
     local: tuple[float, float, float, float, float] | None = None  # n, e, d, vn, ve
     local_at: float = -math.inf
@@ -191,6 +194,7 @@ class Link:
             elif kind == "ATTITUDE":
                 tel.yaw = wrap360(math.degrees(m.yaw))
                 tel.yaw_rate = math.degrees(m.yawspeed)
+                tel.roll, tel.pitch = math.degrees(m.roll), math.degrees(m.pitch)
                 if self.on_attitude is not None:
                     self.on_attitude(m.time_boot_ms / 1000.0, tel.yaw)
             elif kind == "GLOBAL_POSITION_INT":
@@ -199,6 +203,7 @@ class Link:
                 tel.local, tel.local_at = (m.x, m.y, m.z, m.vx, m.vy), wall
             elif kind == "SYS_STATUS":
                 tel.health = m.onboard_control_sensors_health
+                tel.battery_v = m.voltage_battery / 1000.0 if m.voltage_battery != 65535 else None
             elif kind == "STATUSTEXT":
                 text = m.text if isinstance(m.text, str) else bytes(m.text).decode(errors="replace")
                 self.texts.append((wall, text.rstrip("\x00")))

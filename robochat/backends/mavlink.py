@@ -50,6 +50,9 @@ __all__ = ["ArmState", "Failsafes", "LinkError", "MavlinkBackend", "MavlinkSetti
 
 _log = logging.getLogger("robochat.backends.mavlink")
 SUBMARINE, ALT_HOLD, SURFACE, FORCE_DISARM = 12, 2, 9, 21196  # ref "Identity and start-up"
+#: ArduSub's custom_mode numbers by name (ref "Identity and start-up").
+_MODE_NAMES = {0: "STABILIZE", 1: "ACRO", 2: "ALT_HOLD", 3: "AUTO", 4: "GUIDED", 7: "CIRCLE", 9: "SURFACE",
+               16: "POSHOLD", 19: "MANUAL", 21: "SURFTRAK"}  # fmt: skip
 CMD_SET_MODE, CMD_ARM, CMD_INTERVAL, CMD_DIGICAM, CMD_CAPTURE = 176, 400, 511, 203, 2000
 EKF_ATTITUDE = 1  # EKF_STATUS_REPORT bit 0: the attitude, heading included, is valid (ref "Readiness")
 DEFAULT_PILOT_TIMEOUT = 3.0  # the firmware's FS_PILOT_TIMEOUT, when it could not be read (ref "Failsafes")
@@ -147,6 +150,16 @@ class MavlinkBackend:
         if link is not None and self.settings.use_position and link.local() is not None:
             return "measured"
         return "dead-reckoned"
+
+    def telemetry(self) -> dict[str, Any]:
+        """What the vehicle last said, for the telemetry samples (robochat.interpreter.telemetry)."""
+        link = self._link
+        if link is None:
+            return {}
+        tel = link.tel
+        mode = _MODE_NAMES.get(tel.mode, str(tel.mode)) if tel.mode >= 0 else None
+        return {"roll": tel.roll, "pitch": tel.pitch, "yaw": tel.yaw, "mode": mode, "armed": tel.armed,
+                "battery_v": tel.battery_v, "vehicle_t": link.clock.now()}  # fmt: skip
 
     @property
     def time_scale(self) -> float:

@@ -21,6 +21,7 @@ from robochat.interpreter.model import Pose
 from robochat.interpreter.plan import Plan
 from robochat.interpreter.script import plan_script
 from robochat.interpreter.session import Session
+from robochat.interpreter.telemetry import TelemetryWriter, planned_record, sample_backend, sample_plan
 from robochat.interpreter.trace import TraceWriter, trace_record
 from robochat.language import parse
 from robochat.language.nodes import Script
@@ -137,6 +138,16 @@ def _printer(quiet: bool, starts: bool):  # type: ignore[no-untyped-def]
     return show
 
 
+def _sampled_after(tele: TelemetryWriter, backend: Any, session: Session, ex: Any, result: RunResult) -> None:
+    """After a program: an instant backend's samples from its model (it took no time), a
+    real-time one's last sample (where it stopped)."""
+    if getattr(backend, "clock", "real") == "simulated":
+        for sample in sample_plan(ex.plan, ex.t0, ex.program, rate=tele.rate, t_end=result.t_end):
+            tele.write_sample(sample)
+    else:
+        tele.write_sample(sample_backend(backend, session.now(), ex.program))
+
+
 def _backend_file(spec: str) -> str | None:
     """The file of a ``path/to/file.py:Class`` backend spec."""
     where, _, _ = spec.rpartition(":")
@@ -146,7 +157,7 @@ def _backend_file(spec: str) -> str | None:
 def _run(args: argparse.Namespace) -> int:
     distinct_outputs(
         {"the program": args.file, "--profile": args.profile, "--backend": _backend_file(args.backend)},
-        {"--trace": args.trace, "--plot": args.plot},
+        {"--trace": args.trace, "--plot": args.plot, "--telemetry": args.telemetry},
     )
     profile = profile_from_args(args)
     name = shown_name(args.file)
@@ -164,6 +175,7 @@ def _run(args: argparse.Namespace) -> int:
     keep = args.plot is not None
     trace = TraceWriter(args.trace, keep=keep) if args.trace else (TraceWriter(keep=True) if keep else None)
     session = Session(backend, profile=profile, trace=trace)
+    tele = TelemetryWriter(args.telemetry) if args.telemetry else None
     stopped: list[float] = []
 
     def note_stop(ev: Event) -> None:
@@ -197,9 +209,14 @@ def _run(args: argparse.Namespace) -> int:
                     status = 1
                     break
                 ex = session.run_async(session.plan(prog, source=text, filename=name))
-                while ex.wait(0.05) is None:  # short waits: SIGINT is handled on this thread
-                    pass
+                if tele is not None:
+                    tele.write(planned_record(ex.plan, ex.t0, ex.program, rate=tele.rate))
+                while ex.wait(0.01 if tele is not None else 0.05) is None:  # SIGINT is handled on this thread
+                    if tele is not None and tele.due(now := session.now()):
+                        tele.write_sample(sample_backend(backend, now, ex.program))
                 result = ex.result()
+                if tele is not None:
+                    _sampled_after(tele, backend, session, ex, result)
                 results.append(result)
                 if not result.ok:
                     print(f"error: {result.error}", file=sys.stderr)
@@ -220,6 +237,8 @@ def _run(args: argparse.Namespace) -> int:
             )
             return 130
         session.close()
+        if tele is not None:
+            tele.close()
     if args.plot is not None and trace is not None:
         from robochat.interpreter.plot import plot_trace
 
@@ -235,8 +254,26 @@ def _run(args: argparse.Namespace) -> int:
     return status
 
 
+def _plot(args: argparse.Namespace) -> int:
+    from robochat.interpreter.plot import plot_telemetry
+    from robochat.interpreter.telemetry import read_telemetry
+
+    distinct_outputs({f"the input {f}": f for f in args.files}, {"--out": args.out})
+    samples: list[dict[str, Any]] = []
+    planned: list[dict[str, Any]] = []
+    actions: list[dict[str, Any]] = []
+    for f in args.files:
+        s, p, a = read_telemetry(f)
+        samples += s
+        planned += p
+        actions += a
+    out = plot_telemetry(samples, planned, actions, args.out, title=os.path.basename(args.files[0]))
+    print(f"plot: {out} ({len(samples)} samples, {len(planned)} planned program(s), {len(actions)} actions)")
+    return 0
+
+
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
-    """Add ``plan`` and ``run``."""
+    """Add ``plan``, ``run`` and ``plot``."""
     p = sub.add_parser("plan", help="expand a RoboChat file into actions, with times, poses and totals")
     p.add_argument("file", metavar="FILE", help="a program file; - reads standard input")
     p.add_argument("--totals", action="store_true", help="print only the totals of each program")
@@ -248,6 +285,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("file", metavar="FILE", help="a program file; - reads standard input")
     p.add_argument("--trace", metavar="OUT.jsonl", help="write one JSON line per executed action")
     p.add_argument("--plot", metavar="OUT.png", help="draw the path (top view, depth over time)")
+    p.add_argument("--telemetry", metavar="OUT.jsonl",
+                   help="sample the robot at 10 Hz as it runs (pose, attitude, mode, battery)")  # fmt: skip
     add_backend_arguments(p)
     p.add_argument("--realtime", action="store_true", help="the simulator takes real time (Ctrl-C stops it)")
     p.add_argument("--time-scale", type=positive("times faster than real time"), default=None, metavar="X",
@@ -256,3 +295,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     add_json_option(p)
     add_profile_option(p)
     p.set_defaults(func=_run)
+
+    p = sub.add_parser("plot", help="draw a telemetry file (and/or a trace): the sampled path against the planned one")
+    p.add_argument("files", nargs="+", metavar="TRACE", help="telemetry (run --telemetry) and/or trace files")
+    p.add_argument("--out", required=True, metavar="OUT.png", help="the PNG to write")
+    p.set_defaults(func=_plot)

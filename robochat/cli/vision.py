@@ -220,9 +220,10 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     for name, what in (
         ("scene.avi", "the rendered diver scene (input)"), ("annotated.avi", "what the robot saw and understood"),
         ("journal.jsonl", "every token, gesture, program and action"), ("trace.jsonl", "the robot's actions"),
-        ("path.png", "the path swum"),
+        ("path.png", "the path swum"), ("telemetry.jsonl", "the robot sampled at 10 Hz; the plan"),
+        ("telemetry.png", "the sampled path against the planned one, depth over time"),
     ):  # fmt: skip
-        print(f"  {name:14s} {what}")
+        print(f"  {name:16s} {what}")
     print(f"finished in {time.perf_counter() - t0:.1f} s")
     if _session_status(res.session):
         return 1

@@ -14,7 +14,7 @@ from robochat.errors import SourceError
 from robochat.fileio import atomic_write
 from robochat.interpreter.model import ORIGIN, Pose
 
-__all__ = ["plot_trace", "trace_figure"]
+__all__ = ["plot_telemetry", "plot_trace", "trace_figure"]
 
 # One colour per kind of motion, read from the pose change (so a user's actions get one too).
 _KIND_COLOURS = {
@@ -205,3 +205,74 @@ def trace_figure(
     dist = sum(math.dist((a.x, a.y, a.depth), (b.x, b.y, b.depth)) for a, b in zip(poses, poses[1:], strict=False))
     fig.suptitle(f"{title}: {n} actions, {ts[-1] - t0:.1f} s, {dist:.2f} m travelled", fontsize=12)
     return fig
+
+
+def plot_telemetry(
+    samples: Sequence[Mapping[str, Any]],
+    planned: Sequence[Mapping[str, Any]],
+    actions: Sequence[Mapping[str, Any]],
+    path: str | Path,
+    *,
+    title: str = "RoboChat telemetry",
+) -> Path:
+    """Write a PNG of the sampled path against the planned one (top view) and of depth over time
+    (:mod:`robochat.interpreter.telemetry` records; ``actions`` are trace records, whose end
+    poses are marked). Returns the path. :class:`SourceError` if there is nothing to draw."""
+    import math
+
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+
+    from robochat.interpreter.telemetry import rows
+
+    got = rows(samples)
+    plan = sorted((float(r[0]), float(r[1]), float(r[2]), float(r[3])) for p in planned for r in p["path"])
+    ends = sorted((float(a["t_end"]), float(a["pose"]["x"]), float(a["pose"]["y"]), float(a["pose"]["depth"]))
+                  for a in actions)  # fmt: skip
+    if not (got or plan or ends):
+        raise SourceError(f"{path}: nothing to draw (no samples, plan or trace records)")
+    fig = plt.figure(figsize=(13, 5.6), dpi=110, layout="constrained")
+    grid = fig.add_gridspec(1, 2, width_ratios=[1.0, 1.35])
+    top, side = fig.add_subplot(grid[0]), fig.add_subplot(grid[1])
+    for ax in (top, side):
+        ax.set_facecolor("#f4f8fb")
+        ax.grid(True, color="white", linewidth=1.2)
+    if plan:
+        top.plot([r[1] for r in plan], [r[2] for r in plan], "--", color="#7f7f7f", lw=1.8, label="planned")
+        side.plot([r[0] for r in plan], [r[3] for r in plan], "--", color="#7f7f7f", lw=1.8, label="planned")
+    if got:
+        top.plot([r[1] for r in got], [r[2] for r in got], "-", color="#1f77b4", lw=2.0, label="sampled")
+        side.plot([r[0] for r in got], [r[3] for r in got], "-", color="#12355b", lw=2.0, label="sampled")
+        top.plot(got[0][1], got[0][2], "o", ms=12, mfc="none", mew=2, color="#2ca02c", label="start")
+        top.plot(got[-1][1], got[-1][2], "s", ms=8, color="#d62728", label="end")
+    if ends:
+        top.plot([r[1] for r in ends], [r[2] for r in ends], "x", color="#ff7f0e", ms=7, mew=2, label="action ends")
+        side.plot([r[0] for r in ends], [r[3] for r in ends], "x", color="#ff7f0e", ms=7, mew=2, label="action ends")
+    top.set_aspect("equal", adjustable="datalim")
+    top.margins(0.12)
+    top.set_xlabel("x (m)")
+    top.set_ylabel("y (m)")
+    top.set_title("Top view: sampled against planned", fontsize=10)
+    top.legend(loc="best", fontsize=8, framealpha=0.9)
+    side.invert_yaxis()
+    side.axhline(0.0, color="#5fa8d3", lw=1.5, ls="--")
+    side.set_xlabel("time (s)")
+    side.set_ylabel("depth (m)")
+    side.set_title("Depth over time", fontsize=10)
+    side.legend(loc="best", fontsize=8, framealpha=0.9)
+    rate = (len(got) - 1) / (got[-1][0] - got[0][0]) if len(got) > 1 and got[-1][0] > got[0][0] else 0.0
+    miss = math.dist(got[-1][1:3], plan[-1][1:3]) if got and plan else None
+    bits = [f"{len(got)} samples" + (f" ({rate:.1f} Hz)" if rate else "")]
+    if miss is not None:
+        bits.append(f"end {miss:.2f} m from the plan's")
+    fig.suptitle(f"{title}: {', '.join(bits)}", fontsize=12)
+    out = Path(path)
+    try:
+        fig.savefig(out, facecolor="white")
+    except OSError as exc:
+        raise SourceError(f"{out}: cannot write the plot ({exc.strerror or exc})") from exc
+    finally:
+        plt.close(fig)
+    return out

@@ -230,6 +230,13 @@ class Session:
             self._current = ex
             return ex
 
+    def now(self) -> float:
+        """The session clock now (s): measured for a real-time backend (robot seconds), where the
+        last program ended for an instant one."""
+        if getattr(self.backend, "clock", "real") == "simulated":
+            return self.time
+        return self._real_clock()
+
     def _real_clock(self) -> float:
         # A simulator running faster than real time (time_scale) reports robot seconds.
         scale = getattr(self.backend, "time_scale", 1.0)

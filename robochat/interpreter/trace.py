@@ -17,14 +17,13 @@ reader of actions skips records without ``"action"``.
 
 from __future__ import annotations
 
-import json
 from collections.abc import Iterator
 from pathlib import Path
 from typing import IO, Any
 
-from robochat.errors import DataFileError, SourceError
+from robochat.errors import DataFileError
 from robochat.interpreter.model import Command, Pose
-from robochat.jsonl import JsonLinesWriter
+from robochat.jsonl import JsonLinesWriter, iter_jsonl
 
 __all__ = ["ABORTED_KEYS", "TRACE_KEYS", "TraceWriter", "read_trace", "trace_record"]
 
@@ -119,27 +118,15 @@ def read_trace(path: str | Path, *, signals: bool = False) -> list[dict[str, Any
 
 
 def iter_trace(path: str | Path, *, signals: bool = False) -> Iterator[dict[str, Any]]:
-    p = Path(path)
-    try:
-        fh = p.open(encoding="utf-8")
-    except OSError as exc:
-        raise SourceError(f"{p}: cannot read the trace ({exc.strerror or exc})") from exc
-    with fh:
-        for n, line in enumerate(fh, 1):
-            if not line.strip():
-                continue
-            try:
-                rec = json.loads(line)
-            except json.JSONDecodeError as exc:
-                raise DataFileError(f"not JSON: {exc.msg}", path=str(p), line=n) from None
-            if isinstance(rec, dict) and "signal" in rec:
-                ok = set(rec) == set(SIGNAL_KEYS) and isinstance(rec["signal"], str) and isinstance(rec["detail"], str)
-                if not ok or not isinstance(rec["t"], int | float) or isinstance(rec["t"], bool):
-                    raise DataFileError(f"expected a signal with keys {', '.join(SIGNAL_KEYS)}", path=str(p), line=n)
-                if signals:
-                    yield rec
-                continue
-            allowed = set(TRACE_KEYS + ABORTED_KEYS + SOURCE_KEYS)
-            if not isinstance(rec, dict) or not set(TRACE_KEYS) <= set(rec) <= allowed:
-                raise DataFileError(f"expected an object with keys {', '.join(TRACE_KEYS)}", path=str(p), line=n)
-            yield rec
+    allowed = set(TRACE_KEYS + ABORTED_KEYS + SOURCE_KEYS)
+    for n, rec in iter_jsonl(path, "the trace"):
+        if isinstance(rec, dict) and "signal" in rec:
+            ok = set(rec) == set(SIGNAL_KEYS) and isinstance(rec["signal"], str) and isinstance(rec["detail"], str)
+            if not ok or not isinstance(rec["t"], int | float) or isinstance(rec["t"], bool):
+                raise DataFileError(f"expected a signal with keys {', '.join(SIGNAL_KEYS)}", path=str(path), line=n)
+            if signals:
+                yield rec
+            continue
+        if not isinstance(rec, dict) or not set(TRACE_KEYS) <= set(rec) <= allowed:
+            raise DataFileError(f"expected an object with keys {', '.join(TRACE_KEYS)}", path=str(path), line=n)
+        yield rec

@@ -9,7 +9,8 @@ MOVE_FORWARD END EXECUTE``. That is exactly
 which the simulated robot swims as a square and ends where it started. The demo renders the
 scene, watches it through the whole pipeline (markers, cards, gesture capture and
 recognition, composer, robot on the video's clock) and writes into its folder: the rendered
-``scene.avi``, the ``annotated.avi``, ``journal.jsonl``, ``trace.jsonl`` and ``path.png``.
+``scene.avi``, the ``annotated.avi``, ``journal.jsonl``, ``trace.jsonl``, ``path.png``, and
+``telemetry.jsonl`` with its page ``telemetry.png`` (the sampled path against the planned one).
 """
 
 from __future__ import annotations
@@ -22,7 +23,8 @@ from typing import Any
 
 from robochat.gestures import GestureDatabase
 from robochat.interpreter import read_trace
-from robochat.interpreter.plot import plot_trace
+from robochat.interpreter.model import ORIGIN, Pose
+from robochat.interpreter.plot import plot_telemetry, plot_trace
 from robochat.language import Program, parse_program
 from robochat.live.camera import watch
 from robochat.live.dive import SessionResult
@@ -60,6 +62,35 @@ class DemoResult:
         )
 
 
+def _telemetry_page(res: SessionResult, records: list[dict[str, Any]], folder: Path) -> None:
+    """``telemetry.jsonl`` and ``telemetry.png``: each program's plan against the robot's samples.
+    The simulator follows its plan exactly, so its samples are the plan's, up to where the trace
+    ends (a cut program stops there); a real-time robot's demo has no samples (``run --telemetry``)."""
+    from robochat.interpreter.plan import plan_program
+    from robochat.interpreter.telemetry import TelemetryWriter, planned_record, read_telemetry, sample_plan
+
+    instant = getattr(res.session.backend, "clock", "real") == "simulated"
+    path = folder / "telemetry.jsonl"
+    with TelemetryWriter(path) as out:
+        i, before = 0, None
+        for k, program in enumerate(res.programs, 1):
+            pose = Pose(**records[i - 1]["pose"]) if i else ORIGIN
+            plan = plan_program(program, profile=res.session.profile, pose=pose,
+                                params=None if before is None else before.params_after,
+                                macros=None if before is None else before.macros_after)  # fmt: skip
+            mine = records[i : i + len(plan)]
+            if not mine:
+                break
+            t0 = float(mine[0]["t_start"])
+            out.write(planned_record(plan, t0, k))
+            if instant:
+                for sample in sample_plan(plan, t0, k, t_end=float(mine[-1]["t_end"])):
+                    out.write_sample(sample)
+            i, before = i + len(mine), plan
+    samples, planned, _ = read_telemetry(path)
+    plot_telemetry(samples, planned, records, folder / "telemetry.png", title="robochat demo telemetry")
+
+
 def run_demo(
     out: str | Path = "robochat-demo",
     *,
@@ -92,6 +123,7 @@ def run_demo(
         progress("plotting", 0, 1)
     records = read_trace(folder / "trace.jsonl")
     plot_trace(records, folder / "path.png", title="robochat demo: Fig. 1 square patrol, programmed by a diver")
+    _telemetry_page(session, records, folder)
     if progress is not None:
         progress("plotting", 1, 1)
     measured = backend is not None and getattr(backend, "clock", "real") != "simulated"
