@@ -1,14 +1,15 @@
-"""Whole programs dictated with cards and gestures by divers the database never saw (issue 11 item 4).
+"""Whole programs dictated by divers the database never saw, who read the robot's answers (issues 11, 21).
 
     python benchmarks/programs.py [--db DB.json] [--divers 4] [--write]
 
-For each held-out diver and each script below, a session journal is written: the cards as
-counted, the gestures as observations drawn by that diver (families of
-``robochat.gestures.sim.families.TEST_FAMILIES``, which no training used, seed 2; and the old
-simulator's divers of seed 3). Each journal is replayed (``robochat.live.replay``, as
-``robochat replay J --trace T``) with and without grammar-aware choice. A program counts when
-its trace holds exactly the intended actions and parameters: those of the same program shown
-on cards alone. A last column lets each diver redraw, once, a gesture the feedback refused.
+Each held-out diver (families of ``robochat.gestures.sim.families.TEST_FAMILIES``, which no
+training used, seeds 100 on; and the old simulator's divers of seed 3) dictates each script
+below live, in a closed loop (:func:`dictate`): it reads the robot's signals and redraws,
+deletes or gives up, with 0, 1 or 2 redraws allowed. Each session is journalled and the
+journal replayed (``robochat.live.replay``, as ``robochat replay J --trace T``). A program
+runs as meant when its trace holds exactly the intended actions and parameters (those of the
+same program shown on cards alone), runs WRONG when it holds others (the figure that must be
+0), and is not run when it holds none.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ import argparse
 import sys
 import tempfile
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -28,7 +30,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _machine import machine  # noqa: E402
 from _report import add_write_option, invocation, markdown_table, write_section  # noqa: E402
 
-from robochat.gestures import default_database  # noqa: E402
+from robochat.gestures import Vocabulary, default_database, default_vocabulary  # noqa: E402
 from robochat.gestures.database import GestureDatabase  # noqa: E402
 from robochat.gestures.observation import Observation  # noqa: E402
 from robochat.gestures.recognizer import Recognizer  # noqa: E402
@@ -41,10 +43,12 @@ from robochat.gestures.sim.families import (  # noqa: E402
     family_traits,
 )
 from robochat.gestures.sim.simulate import SimulatedDiver, simulate, simulate_noise  # noqa: E402
-from robochat.interpreter.trace import read_trace  # noqa: E402
+from robochat.interpreter import Session, Signal, SignalEvent  # noqa: E402
+from robochat.interpreter.trace import TraceWriter, read_trace  # noqa: E402
 from robochat.live.feedback import CardEvent, GestureEvent  # noqa: E402
 from robochat.live.journal import Journal  # noqa: E402
 from robochat.live.replay import replay  # noqa: E402
+from robochat.live.stream import TokenStream  # noqa: E402
 
 # (name, steps, intended program). A step is a card word, or ("gesture", name, options), or
 # ("noise",). Half arrows: (handedness, orientation of the shaft in degrees).
@@ -180,9 +184,103 @@ def _actions(trace: Path) -> list[tuple[str, tuple[tuple[str, float], ...]]]:
     return out
 
 
-def run(db: GestureDatabase, divers: int) -> dict[str, dict[str, int]]:
-    drawers = _drawers(divers)
-    tally: dict[str, dict[str, int]] = {}
+@dataclass
+class Outcome:
+    """One closed-loop program: the actions the robot ran, the source seconds it took."""
+
+    actions: list[tuple[str, tuple[tuple[str, float], ...]]]
+    seconds: float
+
+
+def dictate(
+    steps: tuple[object, ...],
+    first: list[Observation],
+    again: dict[tuple[int, int], Observation],
+    redraws: int,
+    rec: Recognizer,
+    vocab: Vocabulary,
+    folder: Path,
+) -> Outcome:
+    """A diver who reads the robot's signals (issue 21) dictates ``steps`` live.
+
+    Its drawings are ``first`` (in order), then, for the k-th redraw of its i-th drawing step,
+    ``again[i, k]``. After each input it reads the last signal: NOT UNDERSTOOD or WHICH ONE
+    after a gesture it meant -> it redraws while it has ``redraws`` left,
+    else CLEAR and it gives the program up; after a stray movement it meant nothing by -> the
+    DELETE card when a hole opened; NOT UNDERSTOOD or HELD after a card -> CLEAR, given up.
+    The session is journalled, and the journal replayed with ``--trace`` as
+    ``robochat replay`` does: the actions are those of the replay's trace (which must match
+    the live session's)."""
+    journal, live_trace, trace = folder / "j.jsonl", folder / "live.jsonl", folder / "t.jsonl"
+    session = Session(trace=TraceWriter(live_trace))
+    stream = TokenStream(session)
+    jr = Journal(journal)
+    jr.header(source="benchmarks/programs.py (closed loop)")
+    stream.subscribe(jr.event, first=True)
+    shown = iter(first)
+    t = 0.0
+
+    def answer(since: int) -> Signal | None:
+        sigs = [e.signal for e in stream.events[since:] if isinstance(e, SignalEvent)]
+        return sigs[-1] if sigs else None
+
+    def card(word: str) -> Signal | None:
+        nonlocal t
+        t += 1.0
+        n = len(stream.events)
+        stream.card(t, word, -1, t - 0.3)
+        return answer(n)
+
+    def gesture(obs: Observation) -> Signal | None:
+        nonlocal t
+        obs = _at(obs, t + 1.0)
+        t_end = float(obs.points[:, 0].max())
+        result = rec.recognize(obs)
+        n = len(stream.events)
+        stream.gesture(t_end, t + 1.0, obs, result, tuple(vocab.tokens_for(result)) if result else ())
+        t = t_end
+        return answer(n)
+
+    drawn = 0
+    for step in steps:
+        if isinstance(step, str):
+            if card(step) in (Signal.NOT_UNDERSTOOD, Signal.HELD):
+                card("CLEAR")  # given up: the rest is not shown
+                break
+            continue
+        what, _opts = _what(step)
+        got = gesture(next(shown))
+        drawn += 1
+        if what == "_noise":
+            if stream.hole is not None:
+                card("DELETE")
+            continue
+        tries = 0
+        while got in (Signal.NOT_UNDERSTOOD, Signal.WHICH_ONE) and tries < redraws:
+            tries += 1
+            got = gesture(again[drawn - 1, tries])
+        if got in (Signal.NOT_UNDERSTOOD, Signal.WHICH_ONE, Signal.HELD):
+            card("CLEAR")
+            break
+    jr.write({"type": "end", "t": t + 1.0, "frames": 0})
+    stream.finish(t + 1.0)
+    session.close()
+    jr.close()
+    replay(journal, database=rec.database, trace=trace, grammar=False)
+    got_actions = _actions(trace)
+    if got_actions != _actions(live_trace):
+        raise AssertionError(f"{journal}: the replay ran other actions than the live session")
+    return Outcome(got_actions, t + 1.0)
+
+
+REDRAWS = (0, 1, 2)
+
+
+def run(db: GestureDatabase, divers: int) -> dict[str, dict[str, float]]:
+    """Per (population or script, redraws): programs, as meant, wrong, not run, extra seconds."""
+    vocab = default_vocabulary()
+    rec = Recognizer(db)
+    tally: dict[str, dict[str, float]] = {}
     with tempfile.TemporaryDirectory(prefix="robochat-programs-") as tmp:
         root = Path(tmp)
         wanted: dict[str, list[tuple[str, tuple[tuple[str, float], ...]]]] = {}
@@ -190,26 +288,23 @@ def run(db: GestureDatabase, divers: int) -> dict[str, dict[str, int]]:
             write_journal(root / "cards.jsonl", steps, None)
             replay(root / "cards.jsonl", database=db, trace=root / "cards.trace", grammar=False)
             wanted[name] = _actions(root / "cards.trace")
-        rec = Recognizer(db)
-
-        def refused(obs: Observation) -> bool:
-            return not rec.recognize(obs)
-
-        # The redrawn journal holds the same first drawings as the plain one; a refused gesture
-        # is followed by another drawing by the same diver (another stream of drawings).
-        for (pop, draw), (_p, draw_again) in zip(drawers, _drawers(divers, stream=1), strict=True):
+        streams = [_drawers(divers, stream=k) for k in (0, 1, 2)]
+        for (pop, draw), *others in zip(*streams, strict=True):
             for name, steps, _text in SCRIPTS:
                 first = drawings(steps, draw)
-                for mode, judge in (("plain", None), ("redrawn", (draw_again, refused))):
-                    write_journal(root / "j.jsonl", steps, first, judge)
-                    for grammar in (False, True) if mode == "plain" else (False,):
-                        replay(root / "j.jsonl", database=db, trace=root / "t.jsonl", grammar=grammar)
-                        ok = _actions(root / "t.jsonl") == wanted[name]
-                        col = "grammar" if grammar else mode
-                        for key in (f"{pop}|{col}", f"{name}|{col}"):
-                            row = tally.setdefault(key, {"n": 0, "ok": 0})
-                            row["n"] += 1
-                            row["ok"] += ok
+                # Drawn once, whatever is used: each redraw column sees the same drawings.
+                again = {(i, k): obs for k, (_p, d) in enumerate(others, start=1)
+                         for i, obs in enumerate(drawings(steps, d))}  # fmt: skip
+                base = None
+                for redraws in REDRAWS:
+                    out = dictate(steps, first, again, redraws, rec, vocab, root)
+                    base = out.seconds if base is None else base
+                    verdict = "ok" if out.actions == wanted[name] else ("none" if not out.actions else "wrong")
+                    for key in (f"{pop}|{redraws}", f"{name}|{redraws}", f"all|{redraws}"):
+                        row = tally.setdefault(key, {"n": 0, "ok": 0, "wrong": 0, "none": 0, "extra": 0.0})
+                        row["n"] += 1
+                        row[verdict] += 1
+                        row["extra"] += out.seconds - base
     return tally
 
 
@@ -231,22 +326,30 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     db = GestureDatabase.load(args.db) if args.db else default_database()
     tally = run(db, args.divers)
-    rows = []
-    cols = ("plain", "grammar", "redrawn")
+
+    def cells(row: dict[str, float]) -> list[object]:
+        n = int(row["n"])
+        return [n, f"{100 * row['ok'] / n:.1f} %", int(row["wrong"]), int(row["none"]), f"{row['extra'] / n:.1f}"]
+
+    rows = [[f"all, {r} redraw{'s' if r != 1 else ''}", *cells(tally[f"all|{r}"])] for r in REDRAWS]
     for label in ["test families", "old simulator"] + [name for name, _s, _t in SCRIPTS]:
-        got = [tally.get(f"{label}|{c}") for c in cols]
-        if all(got):
-            rows.append([label, got[0]["n"], *(f"{100 * g['ok'] / g['n']:.1f} %" for g in got)])  # type: ignore[index]
-    n = sum(tally[f"{p}|plain"]["n"] for p in ("test families", "old simulator"))
-    ok = [sum(tally[f"{p}|{c}"]["ok"] for p in ("test families", "old simulator")) for c in cols]
-    rows.insert(2, ["all", n, *(f"{100 * k / n:.1f} %" for k in ok)])
-    body = markdown_table(["programs dictated by", "programs", "run exactly as meant", "with grammar-aware choice",
-                           "the diver redraws a refused gesture once"], rows)  # fmt: skip
+        for r in REDRAWS:
+            got = tally.get(f"{label}|{r}")
+            if got:
+                rows.append([f"{label}, {r} redraw{'s' if r != 1 else ''}", *cells(got)])
+    body = markdown_table(["programs dictated by, redraws allowed", "programs", "run as meant", "run WRONG",
+                           "not run", "mean extra s per program"], rows)  # fmt: skip
     body += "\n\nScripts: " + "; ".join(f"{name} (`{text}`)" for name, _s, text in SCRIPTS) + "."
     body += (
-        " Last column: the same divers, each gesture the feedback refuses drawn once more (a new"
-        " drawing), as a diver does on seeing it; without grammar-aware choice. The target is"
-        " judged on the first column."
+        " The diver reads the robot's signals (docs/dialogue.md): it redraws a gesture answered NOT"
+        " UNDERSTOOD or WHICH ONE up to the redraws allowed (new drawings of the same diver), shows"
+        " the DELETE card when a stray movement of its own left a hole, and shows CLEAR and gives"
+        " the program up when it is out of redraws or a card is answered NOT UNDERSTOOD or HELD."
+        " Each session is a journal, replayed with `--trace` as `robochat replay` does; the actions"
+        " of the trace are compared with those of the same program shown on cards alone. Extra"
+        " seconds: the session's source time over that of the same diver and script with 0 redraws"
+        " (what its redraws cost). Without `--confirm` (not measured: the read-back has no simulated"
+        " diver yet)."
     )
     where = machine()  # one reading of the load for the printed and the written copy
     print(f"Machine: {where}\n\n{body}")

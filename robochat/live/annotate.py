@@ -7,6 +7,9 @@ top, the latest feedback (red for a rejection or an e-stop), wrapped onto a seco
 rather than cut off; along the bottom, the unfinished program. Once a program runs, a map of
 the robot's path sits in a corner; when the source ends before the robot has finished, the
 video goes on over the last frame, dimmed, with the map large, until the last action is done.
+The robot's latest signal to the diver (issue 21) is a lamp with its word under the banner,
+lit for :data:`LAMP_SHOWN` seconds: green for accepted, ready, running and finished, yellow for
+held and which one, red for not understood and e-stopped.
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ import cv2
 import numpy as np
 
 from robochat.interpreter.events import ActionFinished
+from robochat.interpreter.signals import Signal, SignalEvent
 from robochat.live.feedback import PROGRAM_NEWS, EStopEvent, FeedbackEvent, GestureEvent, TokenEvent
 from robochat.vision.deck import Deck
 from robochat.vision.frontend import FrameInfo
@@ -32,6 +36,14 @@ ARROW = "→"  # drawn as an arrow: OpenCV's fonts have no glyph for it
 GESTURE_SHOWN = 3.0  # seconds a recognised gesture stays named over its trail
 TAIL_HOLD = 1.5  # seconds the finished path stays on screen at the end
 TAIL_MAX = 30.0  # seconds of video at most for the robot's tail (a long program is sped up)
+LAMP_SHOWN = 2.0  # seconds a signal's lamp stays lit
+LAMP_COLOURS = {
+    Signal.ACCEPTED: _GREEN, Signal.READY: _GREEN, Signal.RUNNING: _GREEN, Signal.FINISHED: _GREEN,
+    Signal.HELD: _YELLOW, Signal.WHICH_ONE: _YELLOW, Signal.NOT_UNDERSTOOD: _RED, Signal.ESTOPPED: _RED,
+}  # fmt: skip
+LAMP_WORDS = {s: s.value.replace("_", " ").upper() for s in Signal}
+LAMP_WORDS[Signal.NOT_UNDERSTOOD] = "NOT UNDERSTOOD - REDRAW"
+LAMP_WORDS[Signal.WHICH_ONE] = "WHICH ONE?"
 
 
 class _Step(NamedTuple):
@@ -119,6 +131,12 @@ class Annotator:
         self._events: list[FeedbackEvent] = []
         self._actions: list[_Step] = []
         self._running = False
+        self._lamp: SignalEvent | None = None
+
+    @property
+    def lamp(self) -> SignalEvent | None:
+        """The latest signal to the diver (drawn as a lamp while :data:`LAMP_SHOWN` lasts)."""
+        return self._lamp
 
     @property
     def banner(self) -> str:
@@ -129,6 +147,9 @@ class Annotator:
 
     def on_event(self, ev: FeedbackEvent) -> None:
         self._events.append(ev)
+        if isinstance(ev, SignalEvent):
+            self._lamp = ev
+            return
         msg = self._describe(ev)
         if isinstance(ev, GestureEvent):
             named = f"{ev.gesture} {ARROW} {' '.join(ev.tokens)}" if ev.gesture else "not a gesture"
@@ -193,7 +214,23 @@ class Annotator:
             band = self._band(scale)
             self._draw_map(out, (w - side - 6, h - 2 * band - side - 6, side, side), info.t, scale * 0.8)
         self._draw_bars(out, info.t, info.pending, scale, capturing=info.capturing)
+        self._draw_lamp(out, info.t, scale)
         return out
+
+    def _draw_lamp(self, out: np.ndarray, t: float, scale: float) -> None:
+        """The latest signal: a lit lamp and its word, under the banner, for LAMP_SHOWN s."""
+        lamp = self._lamp
+        if lamp is None or not (lamp.t - 0.5 <= t <= lamp.t + LAMP_SHOWN):
+            return
+        colour, word = LAMP_COLOURS[lamp.signal], LAMP_WORDS[lamp.signal]
+        band = self._band(scale)
+        r = max(4, int(band * 0.45))
+        cx, cy = 6 + r, 2 * band + band // 2 + r
+        tw = _width(word, scale)
+        cv2.rectangle(out, (0, cy - r - 4), (cx + r + 8 + tw + 8, cy + r + 4), (0, 0, 0), -1)
+        cv2.circle(out, (cx, cy), r, colour, -1, cv2.LINE_AA)
+        cv2.circle(out, (cx, cy), r, _WHITE, 1, cv2.LINE_AA)
+        _put(out, word, (cx + r + 8, cy + int(band * 0.25)), scale, colour)
 
     def _band(self, scale: float) -> int:
         return int(22 * scale / 0.45)

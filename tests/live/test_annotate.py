@@ -89,3 +89,24 @@ def test_the_annotated_video_goes_on_until_the_robot_has_finished(scenes, shippe
     cap.release()
     assert frames > res.frames
     assert frames / fps >= end
+
+
+def test_a_signal_lights_the_lamp_with_its_word_then_goes_out() -> None:
+    from robochat.interpreter import Signal, SignalEvent
+    from robochat.live.annotate import LAMP_COLOURS, LAMP_SHOWN, LAMP_WORDS
+
+    ann = Annotator(default_deck())
+    img = np.full((480, 640, 3), 90, np.uint8)
+    info = FrameInfo(t=3.0, detections=Detections(t=3.0, markers=()), capturing=False)
+    before = ann.draw(img, info)
+    ann.on_event(SignalEvent(t=3.0, signal=Signal.NOT_UNDERSTOOD, detail="draw it again"))
+    assert ann.lamp is not None and ann.banner == ""  # the lamp, not the banner, shows signals
+    lit = ann.draw(img, info)
+    red = np.all(lit == np.array(LAMP_COLOURS[Signal.NOT_UNDERSTOOD], np.uint8), axis=-1)
+    assert red.sum() > 50 and not np.all(before == np.array(LAMP_COLOURS[Signal.NOT_UNDERSTOOD]), axis=-1).any()
+    assert "REDRAW" in LAMP_WORDS[Signal.NOT_UNDERSTOOD] and set(LAMP_COLOURS) == set(Signal)
+    later = FrameInfo(t=3.0 + LAMP_SHOWN + 0.5, detections=Detections(t=6.0, markers=()), capturing=False)
+    assert (
+        np.array_equal(ann.draw(img, later), ann.draw(img, later))
+        and not np.all(ann.draw(img, later) == np.array(LAMP_COLOURS[Signal.NOT_UNDERSTOOD], np.uint8), axis=-1).any()
+    )

@@ -1,0 +1,172 @@
+"""The robot's answers to the diver (issue 21): how soon a token's signal reaches the robot,
+and that the lights leave the e-stop as fast as before.
+
+Run: ``python benchmarks/signals.py [--tokens 300] [--blinks 30] [--trials 12] [--write]``.
+
+1. Token -> backend: cards (HOVER, DELETE, ...: the program never grows) through a live
+   :class:`~robochat.live.stream.TokenStream` whose simulated robot stamps the ACCEPTED signal in
+   its ``feedback()``; from ``card()`` called to ``feedback()`` entered.
+2. Token -> vehicle: the same on the MAVLink backend against the simulated ArduSub vehicle (its
+   own process, real time, loopback TCP): from ``card()`` to the vehicle's COMMAND_ACK of the
+   lights' first edge (MAV_CMD_DO_SET_SERVO on output 9), one card every 0.7 s (a blink is not
+   stale).
+3. The e-stop with the lights busy: as ``benchmarks/estop_disarm.py`` (trigger -> ``stop()``
+   returned, the disarm seen in HEARTBEAT), once with a thread signalling the backend every
+   50 ms (the lights blink all the time) and once without, in the same run, alternating.
+
+Target: p99 of 1 <= 50 ms, and of 2; 3 with the lights within 10 % of without (p99).
+"""
+
+from __future__ import annotations
+
+import argparse
+import random
+import statistics
+import sys
+import threading
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from _machine import machine  # noqa: E402
+from _peers import event_wakeups  # noqa: E402
+from _report import add_write_option, invocation, markdown_table, pct, sig, write_section  # noqa: E402
+from estop_disarm import _vehicle  # noqa: E402
+
+from robochat.backends.mavlink import MavlinkBackend  # noqa: E402
+from robochat.interpreter import Session, Signal, SignalEvent, SimRobot  # noqa: E402
+from robochat.live.stream import TokenStream  # noqa: E402
+
+WORDS = ("HOVER", "DELETE", "MOVE_FORWARD", "DELETE")
+
+
+class _Stamped(SimRobot):
+    def __init__(self) -> None:
+        super().__init__()
+        self.stamps: list[float] = []
+
+    def feedback(self, event: object) -> None:
+        if isinstance(event, SignalEvent) and event.signal is Signal.ACCEPTED:
+            self.stamps.append(time.perf_counter())
+        super().feedback(event)
+
+
+def token_to_backend(n: int) -> list[float]:
+    robot = _Stamped()
+    stream = TokenStream(Session(robot))
+    out = []
+    for k in range(n):
+        t0 = time.perf_counter()
+        stream.card(float(k), WORDS[k % len(WORDS)])
+        out.append(robot.stamps[-1] - t0)
+    return out
+
+
+def token_to_vehicle(url: str, n: int) -> list[float]:
+    backend = MavlinkBackend(url)
+    backend.connect()
+    try:
+        assert backend.lights is not None, "the vehicle's output 9 is not drivable"
+        stream = TokenStream(Session(backend))
+        out = []
+        for k in range(n):
+            before = len(backend.lights.stats.to_ack)
+            t0 = time.perf_counter()
+            stream.card(float(k), WORDS[k % len(WORDS)])
+            t_fb = time.perf_counter()
+            end = time.monotonic() + 2.0
+            while len(backend.lights.stats.to_ack) == before and time.monotonic() < end:
+                time.sleep(0.001)
+            if len(backend.lights.stats.to_ack) == before:
+                raise RuntimeError("no ACK of the lights")
+            out.append((t_fb - t0) + backend.lights.stats.to_ack[-1][1])
+            time.sleep(0.7)
+        return out
+    finally:
+        backend.close()
+
+
+def estops(url: str, n: int, rng: random.Random) -> dict[str, list[float]]:
+    """Alternating trials with and without the lights blinking; trigger -> stop returned."""
+    out: dict[str, list[float]] = {"lights blinking": [], "no signals": []}
+    backend = MavlinkBackend(url)
+    with Session(backend) as s:
+        for k in range(2 * n):
+            busy = k % 2 == 0
+            if s.estop.latched:
+                s.release()
+            done = threading.Event()
+
+            def blink(done: threading.Event = done) -> None:
+                while not done.wait(0.05):
+                    backend.feedback(SignalEvent(t=0.0, signal=Signal.NOT_UNDERSTOOD))
+
+            th = threading.Thread(target=blink) if busy else None
+            ex = s.run_async("6 0 DURATION MOVE_FORWARD EXECUTE")
+            while not (backend._we_armed and backend._link.tel.armed) and not ex.done:
+                time.sleep(0.005)
+            if th is not None:
+                th.start()
+            time.sleep(rng.uniform(0.2, 0.6))
+            t0 = time.monotonic()
+            s.estop.trigger("benchmark")
+            out["lights blinking" if busy else "no signals"].append(time.monotonic() - t0)
+            done.set()
+            if th is not None:
+                th.join()
+            ex.wait(10.0)
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--tokens", type=int, default=300, help="cards for token -> backend (default 300)")
+    ap.add_argument("--blinks", type=int, default=30, help="cards for token -> vehicle (default 30)")
+    ap.add_argument("--trials", type=int, default=12, help="e-stops with and without the lights each (default 12)")
+    add_write_option(ap)
+    args = ap.parse_args(argv)
+    rng = random.Random(21)
+    where = machine()
+    print(where, flush=True)
+    local = token_to_backend(args.tokens)
+    peer = event_wakeups(200, rng)
+    proc, url = _vehicle()
+    try:
+        time.sleep(3.5)  # the vehicle's pre-arm checks pass 3 s after boot
+        vehicle = token_to_vehicle(url, args.blinks)
+        stops = estops(url, args.trials, rng)
+    finally:
+        proc.terminate()
+        proc.wait(5)
+
+    def ms(xs: list[float]) -> list[object]:
+        v = [x * 1000 for x in xs]
+        return [len(v), sig(statistics.median(v)), sig(pct(v, 99)), sig(max(v))]
+
+    rows = [
+        ["card -> ACCEPTED in the simulator's feedback()", *ms(local)],
+        ["card -> the vehicle's ACK of the lights' first edge (MAVLink)", *ms(vehicle)],
+        ["peer: `Event.set()` -> waiting thread awake", *ms(peer)],
+        ["e-stop trigger -> stop() returned, lights blinking", *ms(stops["lights blinking"])],
+        ["e-stop trigger -> stop() returned, no signals", *ms(stops["no signals"])],
+    ]
+    body = markdown_table(["interval", "n", "p50 ms", "p99 ms", "max ms"], rows)
+    busy, idle = pct(stops["lights blinking"], 99), pct(stops["no signals"], 99)
+    body += (
+        f"\n\nTarget: a token's signal at the robot within 50 ms (p99); the e-stop with the lights blinking"
+        f" within 10 % of without (p99 ratio here {busy / idle:.2f}; the vehicle's own disarm ends the stop,"
+        " so the spread of a dozen trials is that of its HEARTBEAT). The lights blink servo output 9 by"
+        " MAV_CMD_DO_SET_SERVO from their own thread (docs/dialogue.md)."
+    )
+    print(body)
+    if args.write:
+        write_section("signals", "Signals to the diver: token to robot, and the e-stop with the lights busy",
+                      command=invocation(argv), machine=where, body=body)  # fmt: skip
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
