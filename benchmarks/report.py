@@ -55,6 +55,8 @@ RUNS: tuple[Run, ...] = (
     Run("estop_disarm", "estop_disarm.py"),
     Run("unseen_divers", "unseen_divers.py", quick=False),
     Run("programs", "programs.py", ("--divers", "3"), quick=False),
+    Run("verdict", "verdict_rule.py", quick=False),
+    Run("signals", "signals.py"),
     Run("enrolment", "enrolment.py", ("--trials", "2"), quick=False),
     Run("gesture_accuracy-dollar", "gesture_accuracy.py",
         ("--trials", "3", "--datasets", "dollar", *_PEERS, "--slow-trials", "1", "--slow-max-tests", "2"), quick=False),
