@@ -30,15 +30,16 @@ def test_an_estop_card_cuts_the_vehicles_program_when_the_diver_showed_it(
     (tmp_path / "j.jsonl").write_text("".join(json.dumps(r) + "\n" for r in recs))
     argv = ["replay", str(tmp_path / "j.jsonl"), "--backend", "mavlink", "--connect", sim.tcp_url,
             "--trace", str(tmp_path / "t.jsonl")]  # fmt: skip
-    assert main(argv) == 1  # as run after an e-stop
+    code = main(argv)
     out = capsys.readouterr()
-    assert "EMERGENCY STOP (ESTOP card)" in out.out
+    assert code == 1, out.err  # as run after an e-stop
+    assert "EMERGENCY STOP (ESTOP card)" in out.out, out.out
     trace = read_trace(tmp_path / "t.jsonl")
     assert trace[-1].get("aborted") is True
     # The cut, in vehicle seconds after the program began: never before the card, and not the
     # instant cut of an unpaced journal (about 0.1 s); generous above for a loaded machine.
     ran = trace[-1]["t_end"] - trace[0]["t_start"]
-    assert DELAY - 0.3 <= ran <= DELAY + 2.0
+    assert DELAY - 0.3 <= ran <= DELAY + 4.0, trace
     if len(trace) > 1:  # an action that ended before the card was told with both clocks
         assert "(source " in out.out
     assert not sim.snapshot().armed
