@@ -11,6 +11,8 @@ Example::
 Everything generated is valid for the profile: values within range, REPEAT counts within the
 limit (and small, to keep expansions cheap), RUN only of macros defined before, no recursion.
 Needs the ``test`` extra (hypothesis).
+
+May import: :mod:`robochat.language` and the shared root modules (it needs hypothesis: ``robochat[test]``).
 """
 
 from collections.abc import Sequence as _Sequence

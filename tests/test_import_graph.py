@@ -185,3 +185,14 @@ def test_import_robochat_gestures_loads_only_the_runtime() -> None:
     loaded = done.stdout.split()
     assert "robochat.gestures.recognizer" in loaded
     assert [m for m in loaded if is_offline(m)] == []
+
+
+def test_every_package_says_what_it_is_for_and_what_it_may_import() -> None:
+    inits = sorted(PACKAGE.rglob("__init__.py")) + [PACKAGE / "testing.py"]
+    silent = [
+        str(p.relative_to(PACKAGE.parent))
+        for p in inits
+        if p.parent != PACKAGE
+        and "May import" not in (ast.get_docstring(ast.parse(p.read_text(encoding="utf-8"))) or "")
+    ]
+    assert silent == []

@@ -9,6 +9,9 @@
 
 This package imports nothing of the interpreter at import time, so the interpreter can use
 the loader without a cycle.
+
+May import: :mod:`robochat.interpreter` (the ``Backend`` protocol, ``SimRobot``), :mod:`robochat.language`
+(profiles) and the shared root modules; never the gestures, vision or the live layer.
 """
 
 from robochat.backends import loader as _loader

@@ -3,6 +3,8 @@
 Each part registers its subcommands from its own module here (``language``, ``interpreter``,
 ``gestures``, ``vision``). A subcommand is a function ``(args) -> int``. Our error branches
 map to exit codes: a user's error in their input is 1, a usage or I/O error is 2.
+
+May import: everything; nothing imports the CLI.
 """
 
 from __future__ import annotations

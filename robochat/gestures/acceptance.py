@@ -30,13 +30,16 @@ arrow and accepted as the triangle it also matches).
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
 from robochat.fileio import finite_number
+
+if TYPE_CHECKING:  # pragma: no cover
+    from robochat.gestures.result import Candidate
 
 __all__ = [
     "BASE_FEATURES",
@@ -47,11 +50,13 @@ __all__ = [
     "AcceptanceModel",
     "GestureModel",
     "Verdict",
+    "Weighed",
     "evidence",
     "features_for",
     "fit_gesture_model",
     "judge",
     "passes_ratio",
+    "walk",
 ]
 
 #: Every evidence name a model may use, in a fixed order.
@@ -310,3 +315,33 @@ def judge(
         return "ratio", None
     score = gm.score(values)
     return ("accepted" if score > gm.cut else "refused"), score
+
+
+@dataclass(frozen=True)
+class Weighed:
+    """One step of the walk: a candidate, the verdict on it and its model's score (None: no
+    model); ``last``: this verdict decides (the walk goes on only past a refusal)."""
+
+    candidate: Candidate
+    verdict: Verdict
+    score: float | None
+    last: bool
+
+
+def walk(
+    candidates: Iterable[Candidate],
+    model: AcceptanceModel | None,
+    limit: Callable[[str], float],
+    depth: int,
+) -> Iterator[Weighed]:
+    """The accept/reject walk, the one the recogniser decides by and calibration replays:
+    the candidates in order of error (each weighed as if the ones before it were passed
+    over), each judged (:func:`judge`, ``limit(gesture)`` its threshold); a candidate its
+    model refuses passes the decision on to the next, up to ``depth`` candidates (at most as
+    many as there are). The last step yielded decides: accepted, or the reason it was not."""
+    for k, cand in enumerate(candidates):
+        verdict, score = judge(cand.gesture, cand.error, cand.passes_ratio, cand.evidence, model, limit(cand.gesture))
+        last = verdict != "refused" or k + 1 >= depth
+        yield Weighed(cand, verdict, score, last)
+        if last:
+            return

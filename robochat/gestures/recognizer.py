@@ -16,7 +16,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from robochat.gestures.acceptance import DEPTH, AcceptanceModel, evidence, judge, passes_ratio
+from robochat.gestures.acceptance import DEPTH, AcceptanceModel, evidence, passes_ratio, walk
 from robochat.gestures.config import ConfigError, ICPConfig
 from robochat.gestures.database import GestureDatabase
 from robochat.gestures.features import measure
@@ -179,16 +179,21 @@ class Recognizer:
         passed_over: list[str] = []
         notes: list[str] = []
         margin = -math.inf  # the nearest to acceptance of the candidates weighed (the verdict's)
-        for cand in self._walk(m, depth, evidence_for=model.models if model is not None else {}, ratio=ratio):
-            g, error = cand.gesture, cand.error
-            limit = db.threshold_for(g) if self._own_thresholds else self.threshold
-            verdict, score = judge(g, error, cand.passes_ratio, cand.evidence, model, limit)
+        own = self._own_thresholds
+
+        def limit_of(g: str) -> float:
+            return db.threshold_for(g) if own else self.threshold
+
+        cands = self._walk(m, depth, evidence_for=model.models if model is not None else {}, ratio=ratio)
+        for step in walk(cands, model, limit_of, min(depth, len(m.ranked))):
+            cand, verdict, score = step.candidate, step.verdict, step.score
+            g, limit = cand.gesture, limit_of(cand.gesture)
             margin = max(margin, self._margin(cand, model, limit))
             ev = dict(cand.evidence)
             if score is not None and model is not None:
                 ev.update(score=score, cut=model.models[g].cut)
             reason = self._reason(verdict, cand, limit, ev, ratio)
-            if verdict == "refused" and cand.rank + 1 < min(depth, len(m.ranked)):
+            if not step.last:
                 # The next gesture is weighed against those still in the running.
                 passed_over.append(g)
                 notes.append(reason)

@@ -28,7 +28,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from enum import Enum
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from robochat.gestures.features import Features
 
@@ -211,3 +211,22 @@ class Candidate:
             "rival_error": self.rival_error if math.isfinite(self.rival_error) else None,
             "evidence": dict(self.evidence),
         }
+
+    @classmethod
+    def from_json(cls, data: dict[str, Any], rank: int = 0) -> Candidate:
+        """A candidate as :meth:`to_json` recorded it (a calibration's held-out scores). What
+        the record leaves out is unknown: no rival or runner-up named, ``index`` -1, and
+        ``rival_error`` nan when the record predates rival errors (None: no rival, inf)."""
+        rival = data.get("rival_error", math.nan)
+        return cls(
+            gesture=str(data["gesture"]),
+            error=float(data["error"]),
+            passes_ratio=bool(data["passes_ratio"]),
+            evidence={str(k): float(v) for k, v in dict(data.get("evidence") or {}).items()},
+            rival=None,
+            rival_error=math.inf if rival is None else float(rival),
+            runner_up=None,
+            runner_up_error=math.inf,
+            rank=rank,
+            index=-1,
+        )

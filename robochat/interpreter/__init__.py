@@ -9,6 +9,9 @@
   :class:`FailingBackend` (the loader, :func:`robochat.backends.load_backend`, is the backends'
   package's: ``robochat.interpreter.load_backend`` still works, with a DeprecationWarning).
 * :class:`EStop`: the out-of-band emergency stop.
+
+May import: :mod:`robochat.language` and the shared root modules (``errors``, ``fileio``, ``jsonl``);
+never the backends, gestures, vision or the live layer.
 """
 
 import importlib as _importlib

@@ -1,4 +1,7 @@
-"""The RoboChat language: grammar, AST, errors, checks and the live composer."""
+"""The RoboChat language: grammar, AST, errors, checks and the live composer.
+
+May import: :mod:`robochat.errors` and the shared root modules only; nothing else of robochat.
+"""
 
 from robochat.language.checker import check_program, check_script
 from robochat.language.composer import Composer, Feedback, MacroSource

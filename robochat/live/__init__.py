@@ -12,6 +12,9 @@
 
 ``import robochat.live`` does not load OpenCV: :func:`watch`, :func:`run_demo` and ``FIG1``
 are imported on first use.
+
+May import: the four parts (language, interpreter, gestures, vision), :mod:`robochat.backends`
+and the shared root modules; only the CLI imports the live layer.
 """
 
 import importlib as _importlib

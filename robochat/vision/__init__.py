@@ -10,6 +10,10 @@
 * :func:`print_deck`: printable cards.
 
 A whole dive (watch, replay, journal, demo) is the live layer's: :mod:`robochat.live`.
+
+May import: :mod:`robochat.gestures` (``Observation``, ``Recognition``; the simulator for rendered
+scenes), :mod:`robochat.language` (the profile, to check a deck's tokens) and the shared root
+modules; never the interpreter, the backends or the live layer.
 """
 
 from robochat.vision.deck import Deck, default_deck, load_deck, parse_deck

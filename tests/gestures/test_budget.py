@@ -9,6 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from robochat.gestures.result import Candidate
 from robochat.gestures.training.budget import STEP, budget_point, shifted
 from robochat.gestures.training.calibrate import Scored, decide, fold_models, summarise_decisions
 
@@ -19,7 +20,7 @@ def _scored(truth: str, error: float, fold: str, rng: np.random.Generator, popul
     e = float(error * math.exp(rng.normal(0.0, 0.3)))
     ev = {"log_error": math.log(e), "log_gap": math.log(e) + 1.0, "log_runner_ratio": float(rng.normal(-2.0, 0.3))}
     ev.update({"reversed": 0.0, "log_stretch": 0.0})
-    cand = {"gesture": "square", "error": e, "passes_ratio": True, "evidence": ev}
+    cand = Candidate.from_json({"gesture": "square", "error": e, "passes_ratio": True, "evidence": ev})
     return Scored(truth, "square", e, True, population=population, fold=fold, candidates=(cand,))
 
 

@@ -3,6 +3,7 @@ and the replay of the recogniser's decisions."""
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import replace
 from pathlib import Path
@@ -20,6 +21,7 @@ from robochat.gestures.acceptance import (
     features_for,
 )
 from robochat.gestures.observation import iter_dataset
+from robochat.gestures.result import Candidate
 from robochat.gestures.sim.families import (
     family_of,
     family_samples,
@@ -120,7 +122,7 @@ def test_held_out_scores_record_candidates(tmp_path: Path) -> None:
     )
     assert len(scores) == len(samples)
     with_cands = [s for s in scores if s.candidates]
-    assert with_cands and all(s.candidates[0]["gesture"] == s.best for s in with_cands)
+    assert with_cands and all(s.candidates[0].gesture == s.best for s in with_cands)
     model = fit_acceptance(scores, ("triangle", "square", "hourglass", "half_arrow", "two", "five"))
     assert set(model.models) == {"triangle", "square", "hourglass", "half_arrow", "two", "five"}
     assert model.models["half_arrow"].features == features_for("half_arrow") != BASE_FEATURES
@@ -148,7 +150,7 @@ def test_any_models_are_replayed_exactly(  # type: ignore[type-arg]
     db, samples, scores = small_scored
     base = fit_acceptance(scores, db.gestures, 4.0)
     model = AcceptanceModel(
-        {g: replace(m, cut=m.score(scores[0].candidates[0]["evidence"]) + c) if scores[0].candidates else m
+        {g: replace(m, cut=m.score(scores[0].candidates[0].evidence) + c) if scores[0].candidates else m
          for (g, m), c in zip(base.models.items(), cuts, strict=True)},
         depth=depth,
         max_ratio=ratio,
@@ -156,16 +158,20 @@ def test_any_models_are_replayed_exactly(  # type: ignore[type-arg]
     thr = {g: db.threshold_for(g) for g in db.gestures}
     rec = Recognizer(replace(db, acceptance=model))
     for s, sc in zip(samples, scores, strict=True):
-        recorded = replace(sc, candidates=tuple(c.to_json() for c in rec.candidates(s.observation, depth)))
+        weighed = rec.candidates(s.observation, depth)
+        recorded = replace(sc, candidates=weighed)
         assert rec.recognize(s.observation).gesture == decide(recorded, model, thr), s.path
+        # ... and so on candidates read back from a scores cache (JSON).
+        cached = Scored.from_json(json.loads(json.dumps(recorded.to_json())))
+        assert decide(cached, model, thr) == decide(recorded, model, thr), s.path
 
 
 def test_a_model_is_fitted_on_the_matches_the_walk_reaches() -> None:
     from robochat.gestures.training.calibrate import Scored, _reached
 
     ev = dict.fromkeys(EVIDENCE, 0.0)
-    first = {"gesture": "half_arrow", "error": 0.001, "passes_ratio": True, "evidence": ev}
-    second = {"gesture": "triangle", "error": 0.002, "passes_ratio": True, "evidence": ev}
+    first = Candidate.from_json({"gesture": "half_arrow", "error": 0.001, "passes_ratio": True, "evidence": ev})
+    second = Candidate.from_json({"gesture": "triangle", "error": 0.002, "passes_ratio": True, "evidence": ev}, 1)
     s = Scored("triangle", "half_arrow", 0.001, True, candidates=(first, second))
     assert _reached(s, None, 2) == [first]  # the first fit: best matches only
     refuse = AcceptanceModel({"half_arrow": gesture_model(features_for("half_arrow"), cut=math.inf)})
@@ -173,7 +179,7 @@ def test_a_model_is_fitted_on_the_matches_the_walk_reaches() -> None:
     assert _reached(s, refuse, 1) == [first]  # ... within its depth
     accept = AcceptanceModel({"half_arrow": gesture_model(features_for("half_arrow"), cut=-math.inf)})
     assert _reached(s, accept, 2) == [first]
-    blocked = replace(s, candidates=({**first, "passes_ratio": False}, second))
+    blocked = replace(s, candidates=(replace(first, passes_ratio=False), second))
     assert _reached(blocked, refuse, 2) == []  # a ratio-test refusal ends the walk
 
 
@@ -190,7 +196,7 @@ def test_nested_decisions_judge_each_fold_by_a_fit_that_never_saw_it() -> None:
         e = float(error * math.exp(rng.normal(0.0, 0.2)))
         ev = {"log_error": math.log(e), "log_gap": math.log(e) + 1.0, "log_runner_ratio": float(rng.normal(-2.0, 0.3))}
         ev.update({"reversed": 0.0, "log_stretch": 0.0})
-        cand = {"gesture": "square", "error": e, "passes_ratio": True, "evidence": ev}
+        cand = Candidate.from_json({"gesture": "square", "error": e, "passes_ratio": True, "evidence": ev})
         return Scored(truth, "square", e, True, population="sim", fold=fold, candidates=(cand,))
 
     scores = [scored("_noise", 1e-4, "a") for _ in range(12)]

@@ -25,16 +25,17 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 from functools import partial
 from typing import Any
 
 import numpy as np
 
-from robochat.gestures.acceptance import DEPTH, AcceptanceModel, features_for, fit_gesture_model, judge, passes_ratio
+from robochat.gestures.acceptance import DEPTH, AcceptanceModel, features_for, fit_gesture_model, passes_ratio, walk
 from robochat.gestures.database import GestureDatabase
 from robochat.gestures.observation import Sample
 from robochat.gestures.recognizer import Recognizer
+from robochat.gestures.result import Candidate
 
 __all__ = [
     "DEFAULT_COST",
@@ -85,8 +86,21 @@ class Scored:
     gap: float = math.inf
     runner_error: float = math.inf
     #: The first gestures in order of error as the decision weighs them
-    #: (:meth:`robochat.gestures.recognizer.Recognizer.candidates`, as JSON).
-    candidates: tuple[dict[str, Any], ...] = ()
+    #: (:meth:`robochat.gestures.recognizer.Recognizer.candidates`; from a JSON cache,
+    #: :meth:`Candidate.from_json`).
+    candidates: tuple[Candidate, ...] = ()
+
+    def to_json(self) -> dict[str, Any]:
+        """The record of a scores cache (:meth:`from_json` reads it back)."""
+        return {
+            **{f.name: getattr(self, f.name) for f in fields(self)},
+            "candidates": [c.to_json() for c in self.candidates],
+        }
+
+    @classmethod
+    def from_json(cls, data: dict[str, Any]) -> Scored:
+        cands = tuple(Candidate.from_json(c, k) for k, c in enumerate(data.get("candidates", ())))
+        return cls(**{**data, "candidates": cands})
 
     @property
     def is_gesture(self) -> bool:
@@ -138,7 +152,7 @@ def score_samples(
         if not truth.startswith("_") and truth not in db.gestures:
             truth = "_" + truth
         r, weighed = rec.weigh(s.observation, DEPTH)
-        cands = tuple(c.to_json() for c in weighed)
+        cands = tuple(weighed)
         pop = population(s) if callable(population) else population
         out.append(
             Scored(
@@ -245,24 +259,19 @@ def summarise_scores(scores: Sequence[Scored], thresholds: dict[str, float]) -> 
 def decide(s: Scored, model: AcceptanceModel, thresholds: dict[str, float]) -> str | None:
     """The gesture the recogniser accepts for ``s`` with ``model`` (None: rejected), from its
     recorded candidates: the same walk and the same :func:`~robochat.gestures.acceptance.judge`."""
-    cands = s.candidates[: model.depth]
-    for k, c in enumerate(cands):
-        g = str(c["gesture"])
-        verdict, _ = judge(g, c["error"], _passes(c, model.max_ratio), c["evidence"], model, thresholds.get(g, -1.0))
-        if verdict == "accepted":
-            return g
-        if verdict != "refused" or k + 1 == len(cands):
-            return None
+    cands = [replace(c, passes_ratio=_passes(c, model.max_ratio)) for c in s.candidates[: model.depth]]
+    for step in walk(cands, model, lambda g: thresholds.get(g, -1.0), len(cands)):
+        if step.last:
+            return step.candidate.gesture if step.verdict == "accepted" else None
     return None
 
 
-def _passes(c: dict[str, Any], max_ratio: float | None) -> bool:
+def _passes(c: Candidate, max_ratio: float | None) -> bool:
     """Whether the recorded candidate ``c`` passes the ratio test at ``max_ratio`` (None, or a
-    score recorded without its rival's error: as recorded, at the database's)."""
-    if max_ratio is None or "rival_error" not in c:
-        return bool(c["passes_ratio"])
-    rival = math.inf if c["rival_error"] is None else float(c["rival_error"])
-    return passes_ratio(float(c["error"]), rival, max_ratio)
+    score recorded without its rival's error, nan: as recorded, at the database's)."""
+    if max_ratio is None or math.isnan(c.rival_error):
+        return c.passes_ratio
+    return passes_ratio(c.error, c.rival_error, max_ratio)
 
 
 def objective(summary: dict[str, dict[str, float]], cost: float = DEFAULT_COST) -> float:
@@ -314,16 +323,16 @@ def fit_acceptance(
     good_w, bad_w = _weights(scores)
     model: AcceptanceModel | None = None
     for _stage in range(max(depth, 1)):
-        rows: dict[str, list[tuple[int, dict[str, Any]]]] = {g: [] for g in gestures}
+        rows: dict[str, list[tuple[int, Candidate]]] = {g: [] for g in gestures}
         for i, s in enumerate(scores):
             for c in _reached(s, model, depth, max_ratio):
-                if c["gesture"] in rows:
-                    rows[c["gesture"]].append((i, c))
+                if c.gesture in rows:
+                    rows[c.gesture].append((i, c))
         models = {}
         for g in gestures:
             feats = features_for(g)
             mine = rows[g]
-            values = np.array([[c["evidence"][f] for f in feats] for _, c in mine], dtype=float)
+            values = np.array([[c.evidence[f] for f in feats] for _, c in mine], dtype=float)
             correct = np.array([scores[i].truth == g for i, _ in mine])
             gain = np.array([good_w[i] for i, _ in mine])
             loss = np.array([cost * bad_w[i] for i, _ in mine])
@@ -380,20 +389,16 @@ def ratio_curve(
     return out
 
 
-def _reached(
-    s: Scored, model: AcceptanceModel | None, depth: int, max_ratio: float | None = None
-) -> list[dict[str, Any]]:
+def _reached(s: Scored, model: AcceptanceModel | None, depth: int, max_ratio: float | None = None) -> list[Candidate]:
     """The candidates of ``s`` that the walk weighs with ``model`` and pass the ratio test at
-    ``max_ratio`` (:func:`_passes`; with no model yet: the first one only)."""
-    out: list[dict[str, Any]] = []
-    for k, c in enumerate(s.candidates[: depth if model is not None else 1]):
+    ``max_ratio`` (:func:`_passes`; with no model yet: the first one only): the walk
+    (:func:`~robochat.gestures.acceptance.walk`) over them as they pass, until one fails it."""
+    passing = []
+    for c in s.candidates[: depth if model is not None else 1]:
         if not _passes(c, max_ratio):
             break
-        out.append(c)
-        verdict, _ = judge(c["gesture"], c["error"], True, c["evidence"], model, -math.inf)
-        if verdict != "refused" or k + 1 == depth:
-            break
-    return out
+        passing.append(replace(c, passes_ratio=True))
+    return [step.candidate for step in walk(passing, model, lambda g: -math.inf, depth)]
 
 
 def acceptance_curve(

@@ -35,8 +35,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
-from dataclasses import asdict, replace
+from dataclasses import replace
 from pathlib import Path
 
 from robochat._resources import shared_file
@@ -109,7 +110,7 @@ def build_default(
     """Train and calibrate the default database (same result every run)."""
     if samples is None or scores is None:
         samples, scores = held_out(per_gesture, progress=progress)
-    if any("rival_error" not in c for s in scores for c in s.candidates):
+    if any(math.isnan(c.rival_error) for s in scores for c in s.candidates):
         raise SourceError("the held-out scores do not record their rivals' errors (an older --scores cache?): rescore")
     db = train_wide(per_gesture, _meta())(samples)
     thr = choose_thresholds(scores, db.gestures, cost)
@@ -155,15 +156,12 @@ def main(argv: list[str] | None = None) -> int:
     try:
         scores = None
         if args.scores and Path(args.scores).is_file():
-            scores = [
-                Scored(**{**d, "candidates": tuple(d.get("candidates", ()))})
-                for d in json.loads(Path(args.scores).read_text())
-            ]
+            scores = [Scored.from_json(d) for d in json.loads(Path(args.scores).read_text())]
             samples = sim_training_samples() + load_pen(PEN_TRAIN_SUBJECTS)
         else:
             samples, scores = held_out(args.per_gesture, progress=True)
             if args.scores:
-                Path(args.scores).write_text(json.dumps([asdict(s) for s in scores]))
+                Path(args.scores).write_text(json.dumps([s.to_json() for s in scores]))
     except SourceError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

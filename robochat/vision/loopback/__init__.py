@@ -13,6 +13,8 @@ paced in real time, to 127.0.0.1 only:
 
 Needs PyAV (``pip install av``; in the ``test`` extra). Nothing here touches a real network:
 every address is 127.0.0.1. Modules: :mod:`.h264` (clips, RTP, the UDP sender), :mod:`.rtsp`.
+
+May import: the standard library, numpy and PyAV; nothing else of robochat.
 """
 
 from robochat.vision.loopback.h264 import H264Clip, RtpSender, encode_clip, free_port, rtp_packets, sdp, test_pattern
