@@ -179,11 +179,7 @@ class Recognizer:
         passed_over: list[str] = []
         notes: list[str] = []
         margin = -math.inf  # the nearest to acceptance of the candidates weighed (the verdict's)
-        own = self._own_thresholds
-
-        def limit_of(g: str) -> float:
-            return db.threshold_for(g) if own else self.threshold
-
+        limit_of = db.threshold_for if self._own_thresholds else (lambda _g: self.threshold)
         cands = self._walk(m, depth, evidence_for=model.models if model is not None else {}, ratio=ratio)
         for step in walk(cands, model, limit_of, min(depth, len(m.ranked))):
             cand, verdict, score = step.candidate, step.verdict, step.score

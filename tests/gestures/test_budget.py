@@ -11,7 +11,8 @@ from hypothesis import strategies as st
 
 from robochat.gestures.result import Candidate
 from robochat.gestures.training.budget import STEP, budget_point, shifted
-from robochat.gestures.training.calibrate import Scored, decide, fold_models, summarise_decisions
+from robochat.gestures.training.calibrate import Scored, decide, summarise_decisions
+from robochat.gestures.training.curves import fold_models
 
 G = ("square",)
 

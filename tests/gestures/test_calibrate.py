@@ -35,10 +35,10 @@ from robochat.gestures.training.calibrate import (
     decide,
     fit_acceptance,
     held_out_scores,
-    operating_curve,
     score_samples,
     summarise_scores,
 )
+from robochat.gestures.training.curves import operating_curve
 
 from ._helpers import gesture_model
 
@@ -188,7 +188,8 @@ def test_nested_decisions_judge_each_fold_by_a_fit_that_never_saw_it() -> None:
     # the model refuses close squares for their sake and accepts none of them; a fit on the
     # other folds has never seen such a non-gesture and accepts them, which is what a new
     # diver drawing like fold "a" would meet: the nested rates show it, the in-sample ones hide it.
-    from robochat.gestures.training.calibrate import Scored, nested_decisions, summarise_decisions
+    from robochat.gestures.training.calibrate import Scored, summarise_decisions
+    from robochat.gestures.training.curves import nested_decisions
 
     rng = np.random.default_rng(3)
 

@@ -5,9 +5,9 @@ The acceptance models (:mod:`robochat.gestures.acceptance`) are fitted at an err
 minus the cost times the errors on the calibration folds' own scores. The issue's targets are
 stated differently, as a limit on false accepts (at most one non-gesture in 50) with as many
 gestures accepted as that allows. The budget point follows that statement on the rates a
-diver the fit never saw would meet (*nested*, :func:`robochat.gestures.training.calibrate.nested_decisions`):
+diver the fit never saw would meet (*nested*, :func:`robochat.gestures.training.curves.nested_decisions`):
 
-- every fold is decided by models fitted on the other folds (:func:`~robochat.gestures.training.calibrate.fold_models`);
+- every fold is decided by models fitted on the other folds (:func:`~robochat.gestures.training.curves.fold_models`);
 - a gesture's cut is lowered by whole steps of :data:`STEP` (score units) in every fold's
   model at once, the move that adds most accepted-and-correct per step first (a move may jump
   1, 2 or 4 steps, across a plateau), as long as no population's nested false accepts nor
@@ -27,7 +27,8 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 
 from robochat.gestures.acceptance import AcceptanceModel
-from robochat.gestures.training.calibrate import DEFAULT_COST, Scored, decide, fold_models, summarise_decisions
+from robochat.gestures.training.calibrate import DEFAULT_COST, Scored, decide, summarise_decisions
+from robochat.gestures.training.curves import fold_models
 
 __all__ = ["BUDGET", "BUDGETS", "MAX_MOVES", "STEP", "BudgetPoint", "budget_point", "shifted"]
 
@@ -76,7 +77,7 @@ def budget_point(
     folds: Mapping[str, AcceptanceModel] | None = None,
 ) -> BudgetPoint:
     """The cut offsets within ``budget`` (module docstring). ``folds``: the per-fold models at
-    ``cost`` when already fitted (:func:`~robochat.gestures.training.calibrate.fold_models`).
+    ``cost`` when already fitted (:func:`~robochat.gestures.training.curves.fold_models`).
 
     A start that already exceeds the budget is returned as it is, with no offsets: lowering a
     cut only accepts more."""

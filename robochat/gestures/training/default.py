@@ -19,7 +19,7 @@ whole training set). Steps, all deterministic:
    the calibration sidecar ``default_db.calibration.json`` (``curve``, ``acceptance_curve``:
    :mod:`robochat.gestures.training.sidecar`); each point of the acceptance
    curve also says what models fitted without a fold do on it (``nested``,
-   :func:`robochat.gestures.training.calibrate.nested_decisions`);
+   :func:`robochat.gestures.training.curves.nested_decisions`);
 4. the acceptance model's own ratio test (``AcceptanceModel.max_ratio``), the one of
    :data:`MODEL_RATIOS` with the best nested objective (the sidecar's ``ratio_curve``,
    ``model_max_ratio``);
@@ -47,15 +47,10 @@ from robochat.gestures.training.budget import BUDGET, BUDGETS, budget_point, shi
 from robochat.gestures.training.calibrate import (
     DEFAULT_COST,
     Scored,
-    acceptance_curve,
     apply_thresholds,
     choose_thresholds,
     fit_acceptance,
-    fold_models,
     held_out_scores,
-    nested_decisions,
-    operating_curve,
-    ratio_curve,
 )
 from robochat.gestures.training.corpus import (
     CLASSIC,
@@ -66,6 +61,13 @@ from robochat.gestures.training.corpus import (
     population_of,
     sim_training_samples,
     train_wide,
+)
+from robochat.gestures.training.curves import (
+    acceptance_curve,
+    fold_models,
+    nested_decisions,
+    operating_curve,
+    ratio_curve,
 )
 from robochat.gestures.training.sidecar import save_with_sidecar
 
