@@ -196,3 +196,35 @@ def test_every_package_says_what_it_is_for_and_what_it_may_import() -> None:
         and "May import" not in (ast.get_docstring(ast.parse(p.read_text(encoding="utf-8"))) or "")
     ]
     assert silent == []
+
+
+# Inside gestures/: which stage may import which (docs/architecture.md, "Inside gestures/").
+RUNTIME = {"runtime", "prepare", "matching"}
+STAGES: dict[str, set[str]] = {
+    "runtime": RUNTIME,
+    "prepare": RUNTIME,
+    "matching": RUNTIME,
+    "sim": RUNTIME,
+    "data": RUNTIME,
+    "training": RUNTIME | {"sim", "data"},
+    "evaluation": RUNTIME | {"sim", "data", "training"},
+}
+
+
+def stage_of(module: str) -> str | None:
+    parts = module.split(".")
+    if len(parts) < 2 or parts[1] != "gestures":
+        return None
+    return parts[2] if len(parts) > 2 and parts[2] in STAGES else "runtime"
+
+
+def test_the_stages_of_gestures_import_only_what_they_may() -> None:
+    graph = module_graph()
+    bad = [
+        f"{m} imports {d}"
+        for m, deps in graph.items()
+        if (src := stage_of(m)) is not None
+        for d in deps
+        if (dst := stage_of(d)) is not None and dst != src and dst not in STAGES[src]
+    ]
+    assert sorted(bad) == []
