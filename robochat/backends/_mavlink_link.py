@@ -62,7 +62,7 @@ class VehicleClock:
     def __init__(self) -> None:
         self._samples: collections.deque[tuple[float, float]] = collections.deque(maxlen=20_000)
         self.rate = 1.0
-        self._lock = threading.Lock()
+        self._lock = threading.RLock()  # re-entrant: stop() may run in a signal handler on this thread
 
     def update(self, boot_s: float, wall: float) -> None:
         with self._lock:
@@ -125,7 +125,8 @@ class Link:
         self.cond = threading.Condition()
         self.texts: collections.deque[tuple[float, str]] = collections.deque(maxlen=50)
         self._waiting: dict[int, collections.deque[list[int | None]]] = collections.defaultdict(collections.deque)
-        self._send_lock = threading.Lock()
+        # Re-entrant: stop() may run in a signal handler that interrupted a send on the same thread.
+        self._send_lock = threading.RLock()
         self._sticks = NEUTRAL
         self._depth_target: float | None = None
         self.streaming = False

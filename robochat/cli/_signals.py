@@ -82,7 +82,10 @@ def stop_signals(on_stop: Callable[[str], None] | None = None) -> Iterator[list[
         first = not received
         received.append(reason_of(signum))
         if first and on_stop is not None:
-            on_stop(received[0])
+            # On a thread of its own: the handler interrupts the main thread wherever it is, maybe
+            # holding a lock the stop needs (sending a message, writing stderr); the thread just
+            # waits for it, where the handler would deadlock.
+            threading.Thread(target=on_stop, args=(received[0],), name="robochat-signal-stop", daemon=True).start()
             return
         raise KeyboardInterrupt(received[-1])
 

@@ -191,7 +191,11 @@ def _run(args: argparse.Namespace) -> int:
     def on_stop(reason: str) -> None:  # SIGINT, SIGTERM, SIGHUP: the e-stop (a second one: stop waiting)
         session.estop.trigger(reason)
         if session.state == "running":
-            print(f"emergency stop ({reason}): stopping the robot; Ctrl-C again stops waiting for it", file=sys.stderr)
+            try:
+                print(f"emergency stop ({reason}): stopping the robot; Ctrl-C again stops waiting for it",
+                      file=sys.stderr)  # fmt: skip
+            except (OSError, RuntimeError):  # the terminal is gone (SIGHUP)
+                pass
 
     status = 0
     results: list[RunResult] = []

@@ -29,6 +29,8 @@ SIGNALS = {"SIGINT": signal.SIGINT, "SIGTERM": signal.SIGTERM, "SIGHUP": signal.
 LINK_FAULTS = ("cut", "freeze", "mute", "lose_acks")
 DEADLINE = 4.0  # disarm_deadline (wall s): every link fault below ends well before it
 
+pytestmark = pytest.mark.slow  # about 10 s: six runs of `robochat run` under faults
+
 EVENT = st.tuples(st.sampled_from(LINK_FAULTS + tuple(SIGNALS)), st.floats(0.0, 1.2), st.floats(0.1, 1.2))
 
 

@@ -47,6 +47,7 @@ def _said(sim, text: str) -> bool:
     return any(text in t for _, t in sim.events())
 
 
+@pytest.mark.slow
 # -- signals (a subprocess: the real handlers) ------------------------------------------------
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP])
 def test_sigterm_and_sighup_mid_move_are_the_estop(vehicle, tmp_path: Path, sig: int) -> None:
@@ -71,6 +72,7 @@ def test_sigterm_and_sighup_mid_move_are_the_estop(vehicle, tmp_path: Path, sig:
     assert "Traceback" not in err
 
 
+@pytest.mark.slow
 def test_sighup_during_a_replay_is_the_estop(vehicle, tmp_path: Path) -> None:
     sim = vehicle(**NO_FS)
     journal = tmp_path / "dive.jsonl"
@@ -95,6 +97,7 @@ def test_sighup_during_a_replay_is_the_estop(vehicle, tmp_path: Path) -> None:
     assert "Traceback" not in err
 
 
+@pytest.mark.slow
 def test_killed_mid_move_the_vehicle_failsafe_disarms_as_announced(vehicle, tmp_path: Path) -> None:
     sim = vehicle()  # the firmware's defaults: FS_PILOT_INPUT 2, FS_PILOT_TIMEOUT 3 s
     prog = tmp_path / "long.rc"
@@ -142,6 +145,7 @@ def _close_in_thread(s: Session) -> tuple[threading.Thread, list[BaseException]]
     return t, errors
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("fault", ["freeze", "cut"])
 def test_a_frozen_or_cut_link_ends_disarmed_once_it_returns(vehicle, backend, fault: str) -> None:
     sim, b, s, ex = _armed_moving_session(vehicle, backend)
@@ -163,6 +167,7 @@ def test_a_frozen_or_cut_link_ends_disarmed_once_it_returns(vehicle, backend, fa
     assert took < 3.0  # bounded: link back + the retry period (the target is 1 s on the firmware)
 
 
+@pytest.mark.slow
 def test_estop_while_the_link_is_down_disarms_when_it_returns(vehicle, backend) -> None:
     sim, b, s, ex = _armed_moving_session(vehicle, backend, link_timeout=5.0)
     sim.cut_link()
@@ -177,6 +182,7 @@ def test_estop_while_the_link_is_down_disarms_when_it_returns(vehicle, backend) 
     assert not errors and not sim.snapshot().armed
 
 
+@pytest.mark.slow
 def test_a_link_that_never_returns_ends_with_a_plain_last_line(vehicle, tmp_path: Path, capsys) -> None:
     from robochat.cli import main
 
@@ -199,6 +205,7 @@ def test_a_link_that_never_returns_ends_with_a_plain_last_line(vehicle, tmp_path
     assert sim.snapshot().armed  # true: it is, and nobody claimed otherwise
 
 
+@pytest.mark.slow
 def test_the_vehicle_process_dies_close_says_so_without_a_traceback(vehicle, backend, capfd) -> None:
     sim = vehicle()
     b = backend(sim.tcp_url, link_timeout=0.5, disarm_deadline=1.0)
@@ -214,6 +221,7 @@ def test_the_vehicle_process_dies_close_says_so_without_a_traceback(vehicle, bac
     assert "Attempting reconnect" not in out + err and "EOF on TCP" not in out + err  # into the log
 
 
+@pytest.mark.slow
 # -- commands without answers -------------------------------------------------------------------
 def test_a_lost_arm_ack_is_believed_from_the_heartbeat_and_disarmed_at_the_end(vehicle, backend) -> None:
     sim = vehicle(lost_acks=(CMD_ARM,), **NO_FS)  # every ARM/disarm obeyed, its ACK lost
@@ -225,6 +233,7 @@ def test_a_lost_arm_ack_is_believed_from_the_heartbeat_and_disarmed_at_the_end(v
     assert not sim.snapshot().armed  # before: "arming refused", never disarmed
 
 
+@pytest.mark.slow
 def test_an_arm_without_ack_or_heartbeat_counts_as_possibly_armed(vehicle, backend) -> None:
     sim = vehicle(**NO_FS)
     b = backend(sim.tcp_url, allow_no_failsafe=True, stop_timeout=0.3, link_timeout=10.0)
@@ -287,6 +296,7 @@ def test_a_pilot_input_failsafe_off_is_refused_unless_overridden(vehicle, backen
     assert not sim.snapshot().armed
 
 
+@pytest.mark.slow
 def test_set_failsafe_sets_the_parameters_for_the_session_and_restores_them(vehicle, backend) -> None:
     # 1x: at 10x a 1 s FS_PILOT_TIMEOUT would be 0.1 s of wall clock on a loaded machine.
     sim = vehicle(fs_pilot_input=0, speedup=1.0)
