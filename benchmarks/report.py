@@ -53,6 +53,7 @@ RUNS: tuple[Run, ...] = (
     Run("gesture_speed", "gesture_speed.py"),
     Run("sim_divers", "sim_divers.py"),
     Run("estop_disarm", "estop_disarm.py"),
+    Run("signal_trials", "signal_trials.py", quick=False),
     Run("unseen_divers", "unseen_divers.py", quick=False),
     Run("programs", "programs.py", ("--divers", "3"), quick=False),
     Run("verdict", "verdict_rule.py", quick=False),
