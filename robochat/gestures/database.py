@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -210,6 +211,10 @@ class GestureDatabase:
 
     @classmethod
     def from_json(cls, data: Any, *, name: str = "<database>") -> GestureDatabase:
+        """Check and build a database from its JSON; :class:`DataFileError` naming ``name`` and
+        the key that is wrong. Stages: the config, each reference, the thresholds, the
+        decisions, the lists and ``meta``, the acceptance model."""
+
         def bad(msg: str) -> DataFileError:
             return DataFileError(msg, path=name)
 
@@ -218,98 +223,13 @@ class GestureDatabase:
         schema = data.get("schema")
         if schema != SCHEMA:
             raise bad(f"schema is {schema!r}; expected {SCHEMA!r}")
-        cfg_raw = data.get("config", {})
-        if not isinstance(cfg_raw, dict):
-            raise bad("'config' must be an object")
-        known = set(ICPConfig.__dataclass_fields__)
-        unknown = sorted(set(cfg_raw) - known)
-        if unknown:
-            raise bad(f"unknown config keys {unknown}; expected some of {sorted(known)}")
-        # Databases written before the shape terms were calibrated without them.
-        cfg_raw = {"aligned_weight": 0.0, "direction_weight": 0.0, **cfg_raw}
-        try:
-            config = ICPConfig(**cfg_raw).resolved()
-            _check_config(config)
-        except (TypeError, ValueError, RoboChatError) as exc:
-            raise bad(f"bad config: {exc}") from None
+        config = _config_of(data, bad)
         refs_raw = data.get("references")
         if not isinstance(refs_raw, list) or not refs_raw:
             raise bad("'references' must be a non-empty list")
-        refs = []
-        for i, r in enumerate(refs_raw):
-            where = f"references[{i}]"
-            if not isinstance(r, dict) or not isinstance(r.get("gesture"), str):
-                raise bad(f"{where}: expected an object with a 'gesture' name")
-            raw_pts = r.get("points")
-            if not isinstance(raw_pts, list) or not all(
-                isinstance(row, list) and all(isinstance(v, int | float) and not isinstance(v, bool) for v in row)
-                for row in raw_pts
-            ):
-                raise bad(f"{where}: 'points' must be a list of [x, y, t] numbers")
-            try:
-                pts = np.asarray(raw_pts, dtype=float)
-            except (TypeError, ValueError, OverflowError):
-                raise bad(f"{where}: 'points' must be a list of [x, y, t]") from None
-            if pts.ndim != 2 or pts.shape[1] != 3 or len(pts) < 3 or not np.all(np.isfinite(pts)):
-                raise bad(f"{where}: 'points' must be at least 3 finite [x, y, t] rows")
-            if float(np.abs(pts).max()) > _MAX_COORDINATE:
-                raise bad(f"{where}: 'points' must be pre-processed (|coordinates| <= {_MAX_COORDINATE:g})")
-            variants_raw = r.get("variants", list(VARIANTS))
-            if not isinstance(variants_raw, list) or not all(isinstance(v, str) for v in variants_raw):
-                raise bad(f"{where}: 'variants' must be a list of names, got {variants_raw!r}")
-            variants = tuple(variants_raw)
-            wrong = [v for v in variants if v not in VARIANTS]
-            if wrong or not variants:
-                raise bad(f"{where}: unknown variants {wrong}; expected some of {list(VARIANTS)}")
-            source, mirrored = r.get("source", ""), r.get("frame_mirrored", False)
-            if not isinstance(source, str) or not isinstance(mirrored, bool):
-                raise bad(f"{where}: 'source' must be a string and 'frame_mirrored' true or false")
-            try:
-                angle = _number(r.get("frame_angle", 0.0), f"{where}.frame_angle (degrees)", signed=True)
-            except ValueError as exc:
-                raise bad(str(exc)) from None
-            refs.append(
-                Reference(
-                    gesture=r["gesture"],
-                    points=pts,
-                    variants=variants,
-                    source=source,
-                    frame_angle=angle,
-                    frame_mirrored=mirrored,
-                )
-            )
-        try:
-            threshold = _number(data.get("threshold", 0.003), "'threshold'", positive=True)
-            max_ratio = _number(data.get("max_ratio", 1.0), "'max_ratio'", positive=True)
-            per_raw = data.get("thresholds", {})
-            if not isinstance(per_raw, dict):
-                raise ValueError(f"'thresholds' must map gesture names to numbers, got {per_raw!r}")
-            thresholds = {str(g): _number(v, f"thresholds.{g}", positive=True) for g, v in per_raw.items()}
-        except ValueError as exc:
-            raise bad(str(exc)) from None
-        decisions_raw = data.get("decisions", [])
-        if not isinstance(decisions_raw, list):
-            raise bad("'decisions' must be a list")
-        decisions = []
-        for d in decisions_raw:
-            try:
-                if not isinstance(d, dict) or not all(
-                    isinstance(d.get(k), str) for k in ("gesture", "variant", "other", "action")
-                ):
-                    raise ValueError
-                own = d.get("own")
-                decisions.append(
-                    Decision(
-                        d["gesture"],
-                        d["variant"],
-                        d["other"],
-                        _measured(d.get("error")),
-                        _measured(own) if own is not None else math.inf,
-                        d["action"],
-                    )
-                )
-            except ValueError:
-                raise bad(f"bad decision entry {str(d)[:200]}") from None
+        refs = [_reference_of(r, f"references[{i}]", bad) for i, r in enumerate(refs_raw)]
+        threshold, max_ratio, thresholds = _numbers_of(data, bad)
+        decisions = _decisions_of(data, bad)
         gestures_raw, handed_raw, meta = data.get("gestures", []), data.get("handed", []), data.get("meta", {})
         for key, value in (("gestures", gestures_raw), ("handed", handed_raw)):
             if not isinstance(value, list) or not all(isinstance(g, str) for g in value):
@@ -320,16 +240,6 @@ class GestureDatabase:
         missing = sorted({r.gesture for r in refs} - set(gestures)) if gestures else []
         if missing:
             raise bad(f"references of gestures {missing} not listed in 'gestures'")
-        acceptance = None
-        if data.get("acceptance") is not None:
-            try:
-                acceptance = AcceptanceModel.from_json(data["acceptance"])
-            except ValueError as exc:
-                raise bad(str(exc)) from None
-            known_g = set(gestures) or {r.gesture for r in refs}
-            stray = sorted(set(acceptance.models) - known_g)
-            if stray:
-                raise bad(f"acceptance models of gestures {stray} that the database does not have")
         return cls(
             references=tuple(refs),
             config=config,
@@ -340,5 +250,113 @@ class GestureDatabase:
             handed=frozenset(handed_raw),
             decisions=tuple(decisions),
             meta=dict(meta),
-            acceptance=acceptance,
+            acceptance=_acceptance_of(data, set(gestures) or {r.gesture for r in refs}, bad),
         )
+
+
+_Bad = Callable[[str], DataFileError]
+
+
+def _config_of(data: dict[str, Any], bad: _Bad) -> ICPConfig:
+    cfg_raw = data.get("config", {})
+    if not isinstance(cfg_raw, dict):
+        raise bad("'config' must be an object")
+    known = set(ICPConfig.__dataclass_fields__)
+    unknown = sorted(set(cfg_raw) - known)
+    if unknown:
+        raise bad(f"unknown config keys {unknown}; expected some of {sorted(known)}")
+    # Databases written before the shape terms were calibrated without them.
+    cfg_raw = {"aligned_weight": 0.0, "direction_weight": 0.0, **cfg_raw}
+    try:
+        config = ICPConfig(**cfg_raw).resolved()
+        _check_config(config)
+    except (TypeError, ValueError, RoboChatError) as exc:
+        raise bad(f"bad config: {exc}") from None
+    return config
+
+
+def _points_of(r: dict[str, Any], where: str, bad: _Bad) -> np.ndarray:
+    raw_pts = r.get("points")
+    if not isinstance(raw_pts, list) or not all(
+        isinstance(row, list) and all(isinstance(v, int | float) and not isinstance(v, bool) for v in row)
+        for row in raw_pts
+    ):
+        raise bad(f"{where}: 'points' must be a list of [x, y, t] numbers")
+    try:
+        pts = np.asarray(raw_pts, dtype=float)
+    except (TypeError, ValueError, OverflowError):
+        raise bad(f"{where}: 'points' must be a list of [x, y, t]") from None
+    if pts.ndim != 2 or pts.shape[1] != 3 or len(pts) < 3 or not np.all(np.isfinite(pts)):
+        raise bad(f"{where}: 'points' must be at least 3 finite [x, y, t] rows")
+    if float(np.abs(pts).max()) > _MAX_COORDINATE:
+        raise bad(f"{where}: 'points' must be pre-processed (|coordinates| <= {_MAX_COORDINATE:g})")
+    return pts
+
+
+def _reference_of(r: Any, where: str, bad: _Bad) -> Reference:
+    if not isinstance(r, dict) or not isinstance(r.get("gesture"), str):
+        raise bad(f"{where}: expected an object with a 'gesture' name")
+    pts = _points_of(r, where, bad)
+    variants_raw = r.get("variants", list(VARIANTS))
+    if not isinstance(variants_raw, list) or not all(isinstance(v, str) for v in variants_raw):
+        raise bad(f"{where}: 'variants' must be a list of names, got {variants_raw!r}")
+    variants = tuple(variants_raw)
+    wrong = [v for v in variants if v not in VARIANTS]
+    if wrong or not variants:
+        raise bad(f"{where}: unknown variants {wrong}; expected some of {list(VARIANTS)}")
+    source, mirrored = r.get("source", ""), r.get("frame_mirrored", False)
+    if not isinstance(source, str) or not isinstance(mirrored, bool):
+        raise bad(f"{where}: 'source' must be a string and 'frame_mirrored' true or false")
+    try:
+        angle = _number(r.get("frame_angle", 0.0), f"{where}.frame_angle (degrees)", signed=True)
+    except ValueError as exc:
+        raise bad(str(exc)) from None
+    return Reference(
+        gesture=r["gesture"], points=pts, variants=variants, source=source, frame_angle=angle, frame_mirrored=mirrored
+    )
+
+
+def _numbers_of(data: dict[str, Any], bad: _Bad) -> tuple[float, float, dict[str, float]]:
+    """The global threshold, the ratio test and the per-gesture thresholds."""
+    try:
+        threshold = _number(data.get("threshold", 0.003), "'threshold'", positive=True)
+        max_ratio = _number(data.get("max_ratio", 1.0), "'max_ratio'", positive=True)
+        per_raw = data.get("thresholds", {})
+        if not isinstance(per_raw, dict):
+            raise ValueError(f"'thresholds' must map gesture names to numbers, got {per_raw!r}")
+        thresholds = {str(g): _number(v, f"thresholds.{g}", positive=True) for g, v in per_raw.items()}
+    except ValueError as exc:
+        raise bad(str(exc)) from None
+    return threshold, max_ratio, thresholds
+
+
+def _decisions_of(data: dict[str, Any], bad: _Bad) -> list[Decision]:
+    decisions_raw = data.get("decisions", [])
+    if not isinstance(decisions_raw, list):
+        raise bad("'decisions' must be a list")
+    decisions = []
+    for d in decisions_raw:
+        try:
+            if not isinstance(d, dict) or not all(
+                isinstance(d.get(k), str) for k in ("gesture", "variant", "other", "action")
+            ):
+                raise ValueError
+            own = d.get("own")
+            error, own_v = _measured(d.get("error")), _measured(own) if own is not None else math.inf
+            decisions.append(Decision(d["gesture"], d["variant"], d["other"], error, own_v, d["action"]))
+        except ValueError:
+            raise bad(f"bad decision entry {str(d)[:200]}") from None
+    return decisions
+
+
+def _acceptance_of(data: dict[str, Any], known_g: set[str], bad: _Bad) -> AcceptanceModel | None:
+    if data.get("acceptance") is None:
+        return None
+    try:
+        acceptance = AcceptanceModel.from_json(data["acceptance"])
+    except ValueError as exc:
+        raise bad(str(exc)) from None
+    stray = sorted(set(acceptance.models) - known_g)
+    if stray:
+        raise bad(f"acceptance models of gestures {stray} that the database does not have")
+    return acceptance

@@ -26,7 +26,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 
@@ -174,19 +174,11 @@ def train_database(
     def oriented(why: dict[str, object]) -> GestureDatabase:
         """Train again in the image frame (:meth:`ICPConfig.oriented`, identity variant), with
         ``why`` the vocabulary needs it recorded in ``meta["oriented"]``."""
-        return train_database(
-            samples,
-            per_gesture=per_gesture,
-            config=ICPConfig.oriented(method=(config or ICPConfig()).method),
-            threshold=threshold,
-            max_ratio=max_ratio,
-            variants=ORIENTED_VARIANTS,
-            learn_variants=learn_variants,
-            cross_check=cross_check,
-            templates=templates,
-            meta={**(meta or {}), "oriented": why},
-            orientation="invariant",
-        )
+        again = {"per_gesture": per_gesture, "threshold": threshold, "max_ratio": max_ratio, "templates": templates}
+        again.update(learn_variants=learn_variants, cross_check=cross_check, variants=ORIENTED_VARIANTS)
+        config_o = ICPConfig.oriented(method=(config or ICPConfig()).method)
+        meta_o = {**(meta or {}), "oriented": why}
+        return train_database(samples, config=config_o, meta=meta_o, orientation="invariant", **again)  # type: ignore[arg-type]
 
     # 1. prepare
     data = prepare_samples(
@@ -203,15 +195,9 @@ def train_database(
     # 2. medoids
     sel = pick_medoids(data, per_gesture, tpls, var_all)
     # 3. windows
-    data, sel, share = settle_windows(
-        data,
-        sel,
-        per_gesture,
-        tpls,
-        var_all,
-        auto_aligned=config is None or config.aligned_weight is None,
-        auto_direction=config is None or config.direction_weight is None,
-    )
+    auto = {"auto_aligned": config is None or config.aligned_weight is None}
+    auto["auto_direction"] = config is None or config.direction_weight is None
+    data, sel, share = settle_windows(data, sel, per_gesture, tpls, var_all, **auto)
     gestures, cfg = data.gestures, data.cfg
     ref_list = reference_list(data, sel)
     # 4. orientation
@@ -219,7 +205,19 @@ def train_database(
         merged = merged_by_rotation(ref_list, data.train_cfg)
         if merged is not None:
             return oriented({"merged": list(merged[:2]), "error": round(merged[2], 6)})
-    # 5. variants: those the samples show, then the cross-check
+    # 5. variants (those the samples show, then the cross-check) and 6. handedness
+    allowed, handed, decisions = _variants_and_hands(data, sel, ref_list, var_all, learn_variants, cross_check)
+    # 7. calibration
+    info = {"per_gesture": per_gesture, "trimmed_share": round(share, 4)}
+    return _calibrated(data, sel, ref_list, allowed, handed, decisions, tpls, threshold, max_ratio, info, meta)
+
+
+def _variants_and_hands(
+    data: Any, sel: Any, ref_list: Any, var_all: tuple[str, ...], learn_variants: bool, cross_check: bool
+) -> tuple[dict[str, set[str]], set[str], list[Decision]]:
+    """Training phases 5 and 6: each gesture's variants (those the samples show, then the
+    cross-check against the other gestures) and which gestures are handed, with the decisions."""
+    gestures = data.gestures
     allowed: dict[str, set[str]] = {g: set(var_all) for g in gestures}
     decisions: list[Decision] = []
     if learn_variants:
@@ -228,21 +226,29 @@ def train_database(
     if cross_check and len(gestures) > 1:
         allowed, disabled = cross_check_variants(data, sel, ref_list, allowed, var_all)
         decisions += disabled
-    # 6. handedness
     handed, hand_decisions = handedness(gestures, allowed, ref_list)
-    decisions += hand_decisions
-    # 7. calibration
+    return allowed, handed, decisions + list(hand_decisions)
+
+
+def _calibrated(
+    data: Any, sel: Any, ref_list: Any, allowed: dict[str, set[str]], handed: Any, decisions: list[Decision],
+    tpls: Templates, threshold: float | None, max_ratio: float | None, info: Mapping[str, object],
+    meta: Mapping[str, object] | None,
+) -> GestureDatabase:  # fmt: skip
+    """Training phase 7: the references made, the thresholds and ratio test calibrated; the
+    database, its ``meta`` in this order: samples, noise samples, rejected, ``info``, the
+    calibration, ``meta``."""
+    cfg, gestures = data.cfg, data.gestures
     references = make_references(ref_list, allowed, tpls, cfg)
     cal = calibrate(references, cfg, gestures, handed, sel.loo, data.noise, threshold, max_ratio)
     info: dict[str, object] = {
         "samples": {g: len(v) for g, v in data.by_gesture.items()},
         "noise_samples": len(data.noise),
         "rejected": data.rejected[:50],
-        "per_gesture": per_gesture,
-        "trimmed_share": round(share, 4),
+        **info,
         "calibration": cal.info,
+        **dict(meta or {}),
     }
-    info.update(dict(meta or {}))
     return GestureDatabase(
         references=references,
         config=cfg,
