@@ -203,7 +203,7 @@ def _depth(b: MavlinkBackend, cmd: Command) -> None:
 def _surface(b: MavlinkBackend, cmd: Command) -> None:
     """SURFACE mode (it rises and switches itself to ALT_HOLD at the top, ref "Depth"); done at
     depth_tolerance from 0 m, then ALT_HOLD again (set here if the vehicle did not)."""
-    from robochat.backends.mavlink import ALT_HOLD, SURFACE
+    from robochat.backends._mavlink_ids import ALT_HOLD, SURFACE
 
     link, st = b._link, b.settings
     start = b.pose.depth
@@ -246,7 +246,7 @@ def _picture(b: MavlinkBackend, cmd: Command) -> None:
     logged and a NACK fails the action; a CAMERA_FEEDBACK is waited for up to 1 s (ref "Camera":
     without a camera configured DIGICAM is ACKed 0 but does nothing)."""
     from robochat.backends import _mavlink_link as ml
-    from robochat.backends.mavlink import CMD_CAPTURE, CMD_DIGICAM
+    from robochat.backends._mavlink_ids import CMD_CAPTURE, CMD_DIGICAM
 
     link = b._link
     before = link.tel.photos

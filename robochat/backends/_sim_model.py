@@ -9,16 +9,13 @@ from dataclasses import dataclass, field
 
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
+from robochat.backends._mavlink_ids import MANUAL
 from robochat.backends.frame import DEPTH_ONLY
 
 __all__ = ["DEPTH_ONLY", "MODES", "SimConfig", "State", "default_params", "interp", "surge_accel"]
 
 MODES = {0: "STABILIZE", 1: "ACRO", 2: "ALT_HOLD", 3: "AUTO", 4: "GUIDED", 7: "CIRCLE", 9: "SURFACE",
          16: "POSHOLD", 19: "MANUAL", 21: "SURFTRAK"}  # fmt: skip
-ALT_HOLD, SURFACE, MANUAL = 2, 9, 19
-FORCE_DISARM = 21196
-ARMED_FLAG = mav.MAV_MODE_FLAG_SAFETY_ARMED
-PREARM = mav.MAV_SYS_STATUS_PREARM_CHECK
 # (stick, steady value) pairs measured on the firmware (ref "Moving", "Heading and turning", "Depth").
 SURGE = ((0, 0.0), (125, 0.0), (200, 0.186), (400, 0.392), (600, 0.599), (800, 0.803), (1000, 1.008))
 SURGE_REVERSE = 0.642 / 0.599  # x = -600 gives -0.642 m/s

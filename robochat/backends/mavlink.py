@@ -36,6 +36,15 @@ from robochat.interpreter.signals import SignalEvent
 try:
     from robochat.backends import _mavlink_lights as _lights
     from robochat.backends import _mavlink_link as _ml
+    from robochat.backends._mavlink_ids import (  # the ids by their pymavlink names
+        ALT_HOLD,
+        CMD_ARM,
+        CMD_INTERVAL,
+        CMD_SET_MODE,
+        EKF_ATTITUDE,
+        FORCE_DISARM,
+        SUBMARINE,
+    )
 except ImportError as exc:  # pragma: no cover - exercised without pymavlink only
     if exc.name is None or not exc.name.startswith("pymavlink"):
         raise
@@ -49,12 +58,9 @@ from robochat.backends.frame import Frame
 __all__ = ["ArmState", "Failsafes", "LinkError", "MavlinkBackend", "MavlinkSettings", "StopReport", "VehicleError"]
 
 _log = logging.getLogger("robochat.backends.mavlink")
-SUBMARINE, ALT_HOLD, SURFACE, FORCE_DISARM = 12, 2, 9, 21196  # ref "Identity and start-up"
 #: ArduSub's custom_mode numbers by name (ref "Identity and start-up").
 _MODE_NAMES = {0: "STABILIZE", 1: "ACRO", 2: "ALT_HOLD", 3: "AUTO", 4: "GUIDED", 7: "CIRCLE", 9: "SURFACE",
                16: "POSHOLD", 19: "MANUAL", 21: "SURFTRAK"}  # fmt: skip
-CMD_SET_MODE, CMD_ARM, CMD_INTERVAL, CMD_DIGICAM, CMD_CAPTURE = 176, 400, 511, 203, 2000
-EKF_ATTITUDE = 1  # EKF_STATUS_REPORT bit 0: the attitude, heading included, is valid (ref "Readiness")
 DEFAULT_PILOT_TIMEOUT = 3.0  # the firmware's FS_PILOT_TIMEOUT, when it could not be read (ref "Failsafes")
 
 

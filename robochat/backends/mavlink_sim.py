@@ -66,9 +66,8 @@ from typing import Any
 
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
+from robochat.backends._mavlink_ids import ALT_HOLD, ARMED_FLAG, FORCE_DISARM, MANUAL, PREARM, SURFACE
 from robochat.backends._sim_model import (
-    ALT_HOLD,
-    ARMED_FLAG,
     CLIMB,
     DEFAULT_RATES,
     DEPTH_ONLY,
@@ -76,11 +75,7 @@ from robochat.backends._sim_model import (
     EKF_ALIGNED,
     EKF_UNINITIALISED,
     EKF_WITH_POSITION,
-    FORCE_DISARM,
-    MANUAL,
     MODES,
-    PREARM,
-    SURFACE,
     SURGE,
     SURGE_REVERSE,
     SWAY,

@@ -59,8 +59,11 @@ def test_the_numbers_agree_with_pymavlinks_definitions() -> None:
     pytest.importorskip("pymavlink")
     from pymavlink.dialects.v20 import ardupilotmega as m
 
-    from robochat.backends import mavlink as b
+    from robochat.backends import _mavlink_ids as b  # the one place the backend's ids come from
+    from robochat.backends import mavlink as backend
     from robochat.backends import mavlink_sim as sim
+
+    assert (backend.SUBMARINE, backend.ALT_HOLD, backend.FORCE_DISARM) == (b.SUBMARINE, b.ALT_HOLD, b.FORCE_DISARM)
 
     assert b.SUBMARINE == m.MAV_TYPE_SUBMARINE == 12
     assert b.ALT_HOLD == sim.ALT_HOLD == m.SUB_MODE_ALT_HOLD == 2

@@ -23,6 +23,7 @@ pytest.importorskip("pymavlink")
 from hypothesis import HealthCheck, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
+from robochat.backends._mavlink_ids import CMD_ARM  # noqa: E402
 from robochat.cli import main  # noqa: E402
 
 SIGNALS = {"SIGINT": signal.SIGINT, "SIGTERM": signal.SIGTERM, "SIGHUP": signal.SIGHUP}
@@ -54,7 +55,7 @@ def _fault(sim, kind: str, duration: float) -> Callable[[], None]:
             "cut": (sim.cut_link, sim.restore_link),
             "freeze": (sim.freeze, sim.thaw),
             "mute": (sim.mute, sim.unmute),
-            "lose_acks": (lambda: sim.lost_acks.add(400), lambda: sim.lost_acks.discard(400)),
+            "lose_acks": (lambda: sim.lost_acks.add(CMD_ARM), lambda: sim.lost_acks.discard(CMD_ARM)),
         }[kind]
         start()
         time.sleep(duration)

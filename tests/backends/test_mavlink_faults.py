@@ -23,6 +23,7 @@ import pytest
 
 pytest.importorskip("pymavlink")
 
+from robochat.backends._mavlink_ids import CMD_ARM, CMD_INTERVAL  # noqa: E402
 from robochat.backends.frame import wrap180  # noqa: E402
 from robochat.backends.mavlink import ArmState, VehicleError  # noqa: E402
 from robochat.errors import ExecutionError  # noqa: E402
@@ -30,7 +31,6 @@ from robochat.interpreter import Session  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 NO_FS = {"fs_pilot_input": 0, "fs_gcs_enable": 0}  # the vehicle's own failsafes off: only RoboChat disarms
-CMD_ARM, CMD_INTERVAL = 400, 511  # MAV_CMD_COMPONENT_ARM_DISARM, MAV_CMD_SET_MESSAGE_INTERVAL
 
 
 def _moving(sim) -> bool:
