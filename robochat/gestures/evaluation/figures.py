@@ -49,15 +49,23 @@ def write_report(summary: Summary, out: str | Path, *, threshold: float | None =
     d = Path(out)
     d.mkdir(parents=True, exist_ok=True)
     written: list[Path] = []
-
-    def save(fig: Any, name: str) -> None:
+    for name, draw in (
+        ("accuracy.png", _fig_accuracy),
+        ("runner_up.png", _fig_runner_up),
+        ("max_correct_error.png", _fig_max_correct_error),
+        ("threshold.png", _fig_threshold),
+    ):
+        fig = draw(plt, summary, threshold)
         p = d / name
         fig.tight_layout()
         fig.savefig(p, dpi=100)
         plt.close(fig)
         written.append(p)
+    return written
 
-    # Fig. 6 style: accuracy per user and per gesture.
+
+def _fig_accuracy(plt: Any, summary: Summary, threshold: float | None) -> Any:
+    """Fig. 6 style: accuracy per user and per gesture."""
     fig, axes = plt.subplots(1, 2, figsize=(12, 4))
     for ax, groups, title in ((axes[0], summary.per_user, "per user"), (axes[1], summary.per_gesture, "per gesture")):
         names = [k for k, v in groups.items() if v.get("n") and "top1" in v]
@@ -68,9 +76,11 @@ def write_report(summary: Summary, out: str | Path, *, threshold: float | None =
         ax.set_ylim(0, 1.05)
         ax.set_title(f"accuracy {title}")
         ax.legend(fontsize=8)
-    save(fig, "accuracy.png")
+    return fig
 
-    # Fig. 7 style: runner-up matches (truth x closest competitor).
+
+def _fig_runner_up(plt: Any, summary: Summary, threshold: float | None) -> Any:
+    """Fig. 7 style: runner-up matches (truth x closest competitor)."""
     gestures = [k for k in summary.per_gesture if not k.startswith("_")]
     others = sorted({r for k in gestures for r in summary.per_gesture[k].get("runner_up", {})})
     m = np.array([[summary.per_gesture[k].get("runner_up", {}).get(o, 0) for o in others] for k in gestures])
@@ -85,9 +95,11 @@ def write_report(summary: Summary, out: str | Path, *, threshold: float | None =
     ax.set_xlabel("runner-up")
     ax.set_ylabel("drawn")
     ax.set_title("runner-up matches")
-    save(fig, "runner_up.png")
+    return fig
 
-    # Fig. 8 style: the largest error among correct matches, per user.
+
+def _fig_max_correct_error(plt: Any, summary: Summary, threshold: float | None) -> Any:
+    """Fig. 8 style: the largest error among correct matches, per user."""
     users = sorted({r.user for r in summary.records})
     worst = []
     for u in users:
@@ -101,9 +113,11 @@ def write_report(summary: Summary, out: str | Path, *, threshold: float | None =
     ax.set_xticks(range(len(users)), users, rotation=60, ha="right", fontsize=8)
     ax.set_ylabel("largest error of a correct match")
     ax.set_title("largest correct-match error per user")
-    save(fig, "max_correct_error.png")
+    return fig
 
-    # Fig. 9 style: accuracy and rejection rate against the acceptance threshold.
+
+def _fig_threshold(plt: Any, summary: Summary, threshold: float | None) -> Any:
+    """Fig. 9 style: accuracy and rejection rate against the acceptance threshold."""
     sw = threshold_sweep(summary.records)
     fig, ax = plt.subplots(figsize=(6, 4))
     ax.plot(sw["threshold"], sw["accuracy"], label="top-1 accuracy")
@@ -117,5 +131,4 @@ def write_report(summary: Summary, out: str | Path, *, threshold: float | None =
     ax.set_ylim(0, 1.05)
     ax.legend(fontsize=8)
     ax.set_title("accuracy and rejection against the threshold")
-    save(fig, "threshold.png")
-    return written
+    return fig

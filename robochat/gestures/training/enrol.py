@@ -100,6 +100,40 @@ def enrol(base: GestureDatabase, samples: Sequence[EnrolSample], *, diver: str =
         )
     if not gestures:
         raise InputError("no gesture samples to enrol (only non-gestures)")
+    added = _added_references(base, samples, diver)
+    db = replace(base, references=base.references + tuple(added))
+    loo, loo_scores = _leave_one_out(base, samples, added)
+    thresholds = {g: base.threshold_for(g) for g in base.gestures}
+    report: dict[str, dict[str, object]] = {}
+    for g, errs in loo.items():
+        worst = max(errs)
+        new = _raised(thresholds[g], errs)
+        report[g] = {
+            "base": round(thresholds[g], 6),
+            "loo_max": round(worst, 6) if math.isfinite(worst) else None,
+            "threshold": round(new, 6),
+        }
+        thresholds[g] = new
+    acceptance, cuts = _adapt_cuts(base.acceptance, loo_scores)
+    noise = [(s, o) for g, s, o in samples if g.startswith("_")]
+    if noise:
+        acceptance = _under_own_noise(db, thresholds, acceptance, noise, report, cuts)
+    meta = dict(base.meta)
+    meta["enrolment"] = {
+        "diver": diver,
+        "base": base.meta.get("trained_from", ""),
+        "added": len(added),
+        "samples": {g: gestures.count(g) for g in dict.fromkeys(gestures)},
+        "noise": len(noise),
+        "thresholds": report,
+        **({"acceptance": cuts} if acceptance is not None else {}),
+    }
+    return replace(db, thresholds=thresholds, threshold=max(thresholds.values()), meta=meta, acceptance=acceptance)
+
+
+def _added_references(base: GestureDatabase, samples: Sequence[EnrolSample], diver: str) -> list[Reference]:
+    """One reference per gesture sample: its best window against the base's references of that
+    gesture, in the base's reference frame, with the variants the base allows that gesture."""
     added: list[Reference] = []
     for g, source, obs in samples:
         if g.startswith("_"):
@@ -116,10 +150,14 @@ def enrol(base: GestureDatabase, samples: Sequence[EnrolSample], *, diver: str =
         angle, mirrored = _frame(w, g, base)
         variants = tuple(dict.fromkeys(v for r in base.by_gesture(g) for v in r.variants))
         added.append(Reference(g, w.points, variants, f"enrol:{diver or 'diver'}/{source}", angle, mirrored))
-    refs = base.references + tuple(added)
-    db = replace(base, references=refs)
+    return added
 
-    # Leave one out: each sample against the database without its own reference.
+
+def _leave_one_out(
+    base: GestureDatabase, samples: Sequence[EnrolSample], added: Sequence[Reference]
+) -> tuple[dict[str, list[float]], dict[str, list[float]]]:
+    """Each gesture sample against the database without its own reference: per gesture the
+    errors (inf where another gesture matched best) and the model's scores (-inf: none)."""
     loo: dict[str, list[float]] = {}
     loo_scores: dict[str, list[float]] = {}
     models = base.acceptance.models if base.acceptance is not None else {}
@@ -134,48 +172,36 @@ def enrol(base: GestureDatabase, samples: Sequence[EnrolSample], *, diver: str =
         if g in models:
             mine = [c for c in weighed if c.gesture == g and c.passes_ratio]
             loo_scores.setdefault(g, []).append(models[g].score(mine[0].evidence) if mine else -math.inf)
-    thresholds = {g: base.threshold_for(g) for g in base.gestures}
-    report: dict[str, dict[str, object]] = {}
-    for g, errs in loo.items():
-        worst = max(errs)
-        new = _raised(thresholds[g], errs)
-        report[g] = {
-            "base": round(thresholds[g], 6),
-            "loo_max": round(worst, 6) if math.isfinite(worst) else None,
-            "threshold": round(new, 6),
-        }
-        thresholds[g] = new
-    acceptance, cuts = _adapt_cuts(base.acceptance, loo_scores)
-    noise = [(s, o) for g, s, o in samples if g.startswith("_")]
-    if noise:
-        rec = Recognizer(replace(db, thresholds=thresholds), threshold=math.inf, max_ratio=db.max_ratio)
-        for source, o in noise:
-            r = rec.recognize(o)
-            if r.gesture is not None and r.error <= thresholds[r.gesture]:
-                thresholds[r.gesture] = r.error * NOISE_MARGIN
-                report.setdefault(r.gesture, {})["noise_limited"] = source
-        if acceptance is not None:
-            # The diver's own non-gestures stay refused under the adapted cuts.
-            models = dict(acceptance.models)
-            adapted = Recognizer(replace(db, thresholds=thresholds, acceptance=acceptance))
-            for source, o in noise:
-                r = adapted.recognize(o)
-                if r.gesture is not None and "score" in r.evidence:
-                    gm = models[r.gesture]
-                    models[r.gesture] = replace(gm, cut=r.evidence["score"] + _error_units(gm, 1 / NOISE_MARGIN))
-                    cuts.setdefault(r.gesture, {})["noise_limited"] = source
-            acceptance = replace(acceptance, models=models)
-    meta = dict(base.meta)
-    meta["enrolment"] = {
-        "diver": diver,
-        "base": base.meta.get("trained_from", ""),
-        "added": len(added),
-        "samples": {g: gestures.count(g) for g in dict.fromkeys(gestures)},
-        "noise": len(noise),
-        "thresholds": report,
-        **({"acceptance": cuts} if acceptance is not None else {}),
-    }
-    return replace(db, thresholds=thresholds, threshold=max(thresholds.values()), meta=meta, acceptance=acceptance)
+    return loo, loo_scores
+
+
+def _under_own_noise(
+    db: GestureDatabase,
+    thresholds: dict[str, float],
+    acceptance: AcceptanceModel | None,
+    noise: Sequence[tuple[str, Observation]],
+    report: dict[str, dict[str, object]],
+    cuts: dict[str, dict[str, object]],
+) -> AcceptanceModel | None:
+    """The diver's own non-gestures stay refused: thresholds (in place) and the adapted cuts
+    (returned) held under them, noted in ``report`` and ``cuts``."""
+    rec = Recognizer(replace(db, thresholds=thresholds), threshold=math.inf, max_ratio=db.max_ratio)
+    for source, o in noise:
+        r = rec.recognize(o)
+        if r.gesture is not None and r.error <= thresholds[r.gesture]:
+            thresholds[r.gesture] = r.error * NOISE_MARGIN
+            report.setdefault(r.gesture, {})["noise_limited"] = source
+    if acceptance is None:
+        return None
+    models = dict(acceptance.models)
+    adapted = Recognizer(replace(db, thresholds=thresholds, acceptance=acceptance))
+    for source, o in noise:
+        r = adapted.recognize(o)
+        if r.gesture is not None and "score" in r.evidence:
+            gm = models[r.gesture]
+            models[r.gesture] = replace(gm, cut=r.evidence["score"] + _error_units(gm, 1 / NOISE_MARGIN))
+            cuts.setdefault(r.gesture, {})["noise_limited"] = source
+    return replace(acceptance, models=models)
 
 
 def _raised(threshold: float, errors: Sequence[float]) -> float:

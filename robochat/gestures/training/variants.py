@@ -99,6 +99,28 @@ def seen_variants(
     return allowed, decisions
 
 
+def _own_errors(
+    tensor: np.ndarray, ref_g: np.ndarray, ref_sid: Sequence[object], obs_g: Sequence[int],
+    obs_sid: Sequence[object], obs_own: Sequence[float], typical: Sequence[float],
+) -> tuple[list[float], list[float]]:  # fmt: skip
+    """Each sample's own error (its best against its gesture's other references, in any
+    variant) and the error within which another gesture's reference conflicts with it."""
+    own: list[float] = []
+    limits: list[float] = []
+    for si in range(len(obs_g)):
+        b = obs_g[si]
+        mine = (ref_g == b) & np.array([sid != obs_sid[si] for sid in ref_sid])
+        own_err = float(tensor[si][mine].min()) if mine.any() else float("inf")
+        if not np.isfinite(own_err):
+            own_err = float(obs_own[si])
+        # A badly drawn sample (own error far above its gesture's typical one) must
+        # not disable variants: its own error counts at most as the median.
+        own_err = min(own_err, float(typical[b]))
+        own.append(own_err)
+        limits.append(max(own_err * CONFLICT_MARGIN, 0.5 * CONFLICT_FLOOR) if np.isfinite(own_err) else CONFLICT_FLOOR)
+    return own, limits
+
+
 def cross_check_variants(
     data: TrainingSet,
     sel: Selection,
@@ -127,21 +149,7 @@ def cross_check_variants(
     typical = [
         float(np.median(loo[g][np.isfinite(loo[g])])) if np.isfinite(loo[g]).any() else math.inf for g in gestures
     ]
-    # Each sample's own error (its best against its gesture's other references, in any
-    # variant) and the error within which another gesture's reference conflicts with it.
-    own: list[float] = []
-    limits: list[float] = []
-    for si in range(len(obs_pts)):
-        b = obs_g[si]
-        mine = (ref_g == b) & np.array([sid != obs_sid[si] for sid in ref_sid])
-        own_err = float(tensor[si][mine].min()) if mine.any() else float("inf")
-        if not np.isfinite(own_err):
-            own_err = float(obs_own[si])
-        # A badly drawn sample (own error far above its gesture's typical one) must
-        # not disable variants: its own error counts at most as the median.
-        own_err = min(own_err, float(typical[b]))
-        own.append(own_err)
-        limits.append(max(own_err * CONFLICT_MARGIN, 0.5 * CONFLICT_FLOOR) if np.isfinite(own_err) else CONFLICT_FLOOR)
+    own, limits = _own_errors(tensor, ref_g, ref_sid, obs_g, obs_sid, obs_own, typical)
     for vi, v in enumerate(var_all):
         if v == "identity":
             continue
