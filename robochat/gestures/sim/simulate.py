@@ -104,20 +104,7 @@ def simulate(
     if diver is None:
         diver = SimulatedDiver.random(rng)
     shape = np.asarray(GESTURE_PATHS[gesture], dtype=float)
-    if gesture == "half_arrow":
-        if handedness is None:
-            handedness = "left" if rng.random() < 0.5 else "right"
-        if handedness not in ("left", "right"):
-            raise ValueError(f"handedness {handedness!r}; expected 'left' or 'right'")
-        mirror = handedness == "right"
-    elif gesture in NO_MIRROR:
-        if mirror:
-            raise ValueError(f"{gesture} cannot be mirrored: its mirror image is another gesture")
-        mirror = False
-        handedness = None
-    else:
-        mirror = bool(rng.random() < 0.5) if mirror is None else mirror
-        handedness = None
+    mirror, handedness = _mirror_of(gesture, rng, mirror, handedness)
     if reverse is None:
         reverse = bool(rng.random() < diver.reverse_prob)
     if rotation_deg is None:
@@ -125,16 +112,7 @@ def simulate(
     if size_px is None:
         size_px = diver.size_px * (1.0 if clean else math.exp(rng.normal(0.0, 0.15)))
 
-    if mirror:
-        shape = shape * np.array([-1.0, 1.0])
-    if reverse:
-        shape = shape[::-1]
-    if not clean:
-        # The diver's habitual stretch and slant (det > 0: keeps handedness) and a
-        # misplaced vertex now and then.
-        shape = shape @ np.array([[diver.aspect, diver.shear], [0.0, 1.0 / diver.aspect]]).T
-        shape = shape + rng.normal(0.0, diver.vertex_jitter, shape.shape)
-    shape = rotate(shape, rotation_deg)
+    shape = _shaped(shape, diver, rng, mirror=mirror, reverse=reverse, clean=clean, rotation_deg=rotation_deg)
     pixels, origin, size_px = place(rng, shape, size_px, diver.card_side_px, frame, centre)
     bows = np.zeros(len(pixels) - 1) if clean else rng.normal(0.0, diver.bow, len(pixels) - 1)
     strokes = [bowed(pixels[i], pixels[i + 1], float(bows[i])) for i in range(len(pixels) - 1)]
@@ -173,6 +151,42 @@ def simulate(
         vertices_px=pixels,
         start_s=start,
     )
+
+
+def _shaped(
+    shape: np.ndarray, diver: SimulatedDiver, rng: np.random.Generator, *, mirror: bool, reverse: bool, clean: bool,
+    rotation_deg: float,
+) -> np.ndarray:  # fmt: skip
+    """The vertex path (K, 2) as this diver draws it this time: mirrored, reversed, stretched,
+    slanted and jittered (unless ``clean``), turned by ``rotation_deg``."""
+    if mirror:
+        shape = shape * np.array([-1.0, 1.0])
+    if reverse:
+        shape = shape[::-1]
+    if not clean:
+        # The diver's habitual stretch and slant (det > 0: keeps handedness) and a
+        # misplaced vertex now and then.
+        shape = shape @ np.array([[diver.aspect, diver.shear], [0.0, 1.0 / diver.aspect]]).T
+        shape = shape + rng.normal(0.0, diver.vertex_jitter, shape.shape)
+    return rotate(shape, rotation_deg)
+
+
+def _mirror_of(
+    gesture: str, rng: np.random.Generator, mirror: bool | None, handedness: str | None
+) -> tuple[bool, str | None]:
+    """Whether the drawing is mirrored, and its handedness (the half arrow's alone: its mirror
+    is set by the hand; a two or a five is never mirrored, its mirror image is the other)."""
+    if gesture == "half_arrow":
+        if handedness is None:
+            handedness = "left" if rng.random() < 0.5 else "right"
+        if handedness not in ("left", "right"):
+            raise ValueError(f"handedness {handedness!r}; expected 'left' or 'right'")
+        return handedness == "right", handedness
+    if gesture in NO_MIRROR:
+        if mirror:
+            raise ValueError(f"{gesture} cannot be mirrored: its mirror image is another gesture")
+        return False, None
+    return (bool(rng.random() < 0.5) if mirror is None else mirror), None
 
 
 def draw(
@@ -257,8 +271,7 @@ def simulate_noise(
         raise ValueError(f"unknown non-gesture {kind!r}; expected one of {', '.join(NOISE_KINDS)}")
     strokes, corners = _noise_shape(kind, rng)
     rot = float(rng.uniform(0.0, 360.0))
-    allpts = np.vstack(strokes)
-    lengths = [len(s) for s in strokes]
+    allpts, lengths = np.vstack(strokes), [len(s) for s in strokes]
     allpts = (allpts - allpts.min(axis=0)) / max(float(np.ptp(allpts, axis=0).max()), 1e-9)
     rotated = rotate(allpts, rot)
     if size_px is None:
