@@ -268,6 +268,35 @@ def unrest(rel: np.ndarray, seg: np.ndarray) -> tuple[float, float]:
     return cost(v0), cost(v1)
 
 
+def _marks(runs: list[tuple[int, int]], dips: list[int], m: int) -> list[tuple[int, int, bool]]:
+    """(first, last, is a pause), in order: the pauses inside the track, and the dips outside
+    any pause."""
+    marks = [(a, b, True) for a, b in runs if a > 0 and b < m - 1]
+    if dips:
+        paused = np.zeros(m, dtype=bool)
+        for a, b in runs:
+            paused[a : b + 1] = True
+        marks += [(d, d, False) for d in dips if 0 < d < m - 1 and not paused[d]]
+        marks.sort()
+    return marks
+
+
+def _slowdowns(
+    marks: list[tuple[int, int, bool]], speed: np.ndarray, moving: float, arc: np.ndarray, total: float
+) -> list[tuple[int, int, bool]]:
+    """Marks with no movement between them, and little way, are one slow-down (a pause the
+    jitter splits, the long tail of a reach): a start is cut at the group's last mark, an end
+    at its first. A short slow stroke between two pauses (a barb) stays two marks."""
+    fast = np.concatenate([[0], np.cumsum(speed > STROKE_HIGH * moving)])
+    groups: list[tuple[int, int, bool]] = []
+    for a, b, pause in marks:
+        if groups and fast[a] == fast[groups[-1][1] + 1] and arc[a] - arc[groups[-1][1]] < SLOWDOWN_ARC * total:
+            groups[-1] = (groups[-1][0], b, groups[-1][2] or pause)
+        else:
+            groups.append((a, b, pause))
+    return groups
+
+
 def terminal_cuts(
     rel: np.ndarray, per_end: int | None = None
 ) -> tuple[list[tuple[int, float, float]], list[tuple[int, float, float]]]:
@@ -302,15 +331,7 @@ def terminal_cuts(
     runs = pause_runs(rel)
     speed = card_speed(rel, STROKE_SPAN)
     moving = moving_speed(speed)
-    # (first, last, is a pause): the pauses inside the track, and the dips outside any pause.
-    marks = [(a, b, True) for a, b in runs if a > 0 and b < m - 1]
-    dips = stroke_dips(speed, moving)
-    if dips:
-        paused = np.zeros(m, dtype=bool)
-        for a, b in runs:
-            paused[a : b + 1] = True
-        marks += [(d, d, False) for d in dips if 0 < d < m - 1 and not paused[d]]
-        marks.sort()
+    marks = _marks(runs, stroke_dips(speed, moving), m)
     if not marks:
         return starts, ends
     arc = np.zeros(m)
@@ -321,17 +342,7 @@ def terminal_cuts(
     def one_movement(part: slice) -> bool:
         return count_strokes(speed[part], moving) <= 1
 
-    # Marks with no movement between them, and little way, are one slow-down (a pause the
-    # jitter splits, the long tail of a reach): a start is cut at the group's last mark, an
-    # end at its first. A short slow stroke between two pauses (a barb) stays two marks.
-    fast = np.concatenate([[0], np.cumsum(speed > STROKE_HIGH * moving)])
-    groups: list[tuple[int, int, bool]] = []
-    for a, b, pause in marks:
-        if groups and fast[a] == fast[groups[-1][1] + 1] and arc[a] - arc[groups[-1][1]] < SLOWDOWN_ARC * total:
-            groups[-1] = (groups[-1][0], b, groups[-1][2] or pause)
-        else:
-            groups.append((a, b, pause))
-
+    groups = _slowdowns(marks, speed, moving, arc, total)
     for _a, b, pause in groups:
         f = float(arc[b]) / total
         if f >= MAX_APPROACH or len(starts) > per_end:
