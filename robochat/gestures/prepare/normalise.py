@@ -188,6 +188,19 @@ def _fraction_moments(n: int) -> tuple[np.ndarray, float]:
     return tc, float(f.std())
 
 
+def _sampled(rel: np.ndarray, points: int | None, cap: int) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """The cloud's times (P,), positions (P, 2) and arc fractions (P,; None unless resampled):
+    resampled to ``points`` equally spaced in arc length, or the raw points decimated to
+    ``cap``."""
+    if points is not None:
+        rs = resample(rel, max(int(points), MIN_POINTS))
+        return rs[:, 0], rs[:, 1:3], rs[:, 3]
+    if len(rel) > cap:
+        idx = np.linspace(0, len(rel) - 1, cap).round().astype(int)
+        rel = rel[idx]
+    return rel[:, 0], rel[:, 1:3], None
+
+
 def normalise(
     rel: np.ndarray,
     origin: int,
@@ -206,15 +219,7 @@ def normalise(
     xy = rel[:, 1:3]
     if float(np.ptp(xy[:, 0])) == 0 and float(np.ptp(xy[:, 1])) == 0:
         return Rejected("the drawing marker does not move relative to the origin")
-    if points is not None:
-        rs = resample(rel, max(int(points), MIN_POINTS))
-        seconds, xy, frac = rs[:, 0], rs[:, 1:3], rs[:, 3]
-    else:
-        if len(rel) > opts.cap:
-            idx = np.linspace(0, len(rel) - 1, opts.cap).round().astype(int)
-            rel = rel[idx]
-        seconds, xy = rel[:, 0], rel[:, 1:3]
-        frac = None
+    seconds, xy, frac = _sampled(rel, points, opts.cap)
     tn = (seconds - seconds[0]) / (seconds[-1] - seconds[0])
     if time_mode == "arclength" and frac is not None:
         tn = frac
