@@ -89,45 +89,10 @@ def normalise_windows(
     if float(xs.max() - xs.min()) == 0 and float(ys.max() - ys.min()) == 0:
         return Rejected("the drawing marker does not move relative to the origin")
     rest = [spans[0]] + [(a, b, c) for a, b, c in spans[1:] if b - a + 1 >= MIN_POINTS]
-    step = xy[1:] - xy[:-1]
-    s = np.zeros(len(xy))
-    np.cumsum(np.hypot(step[:, 0], step[:, 1]), out=s[1:])
     a_idx = np.array([a for a, _, _ in rest])
     b_idx = np.array([b for _, b, _ in rest])
-    frac = _fractions(n)
-    target = s[a_idx][:, None] + (s[b_idx] - s[a_idx])[:, None] * frac[None, :]  # (W, n)
-    t = np.interp(target, s, rel[:, 0])
-    x = np.interp(target, s, xs)
-    y = np.interp(target, s, ys)
-    if time_mode == "arclength":
-        tn = frac  # the same for every window
-    else:
-        t0, t1 = t[:, :1], t[:, -1:]
-        tn = (t - t0) / np.where(t1 - t0 > 0, t1 - t0, 1.0)
-    # Means as sums over n: what np.mean computes, without its checks.
-    cx = x - x.sum(axis=1, keepdims=True) / n
-    cy = y - y.sum(axis=1, keepdims=True) / n
-    sxx, syy, sxy = (cx * cx).sum(axis=1) / n, (cy * cy).sum(axis=1) / n, (cx * cy).sum(axis=1) / n
-    half = 0.5 * (sxx - syy)
-    root = np.sqrt(half * half + sxy * sxy)
-    lam1, lam2 = 0.5 * (sxx + syy) + root, 0.5 * (sxx + syy) - root
-    phi = 0.5 * np.arctan2(2.0 * sxy, sxx - syy)
-    ex, ey = np.cos(phi), np.sin(phi)
-    # The sign rule of principal_axis: direction of drawing, else the third moment.
-    proj = cx * ex[:, None] + cy * ey[:, None]
-    if time_mode == "arclength":
-        tc, t_sd = _fraction_moments(n)
-    else:
-        tc = tn - tn.mean(axis=1, keepdims=True)
-        t_sd = tn.std(axis=1)
-    drift = (tc * proj).sum(axis=1)
-    strong = np.abs(drift) > 1e-3 * np.sqrt(np.maximum(lam1, 1e-300)) * n * np.maximum(t_sd, 1e-12)
-    if strong.all():
-        sign = np.sign(drift)
-    else:
-        sign = np.where(strong, np.sign(drift), np.where((proj**3).mean(axis=1) >= 0, 1.0, -1.0))
-    sign = np.where(sign == 0, 1.0, sign)
-    ex, ey = ex * sign, ey * sign
+    t, x, y, tn = _resampled(rel, a_idx, b_idx, n, time_mode)
+    cx, cy, ex, ey, lam1, lam2 = _principal_frames(x, y, tn, n, time_mode)
     u = cx * ex[:, None] + cy * ey[:, None]
     v = -cx * ey[:, None] + cy * ex[:, None]
     # The spreads along the axes are the covariance's eigenvalues (u, v are centred).
@@ -169,6 +134,56 @@ def normalise_windows(
         for w, (a, b, cost) in enumerate(rest)
         if good[w]
     )
+
+
+def _resampled(
+    rel: np.ndarray, a_idx: np.ndarray, b_idx: np.ndarray, n: int, time_mode: str
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Each window ``rel[a:b+1]`` resampled to ``n`` points equally spaced in arc length, in
+    one interpolation: times, x, y (W, n) and the normalised times (W, n), or (n,) when time is
+    the arc fraction (the same for every window)."""
+    xy = rel[:, 1:3]
+    step = xy[1:] - xy[:-1]
+    s = np.zeros(len(xy))
+    np.cumsum(np.hypot(step[:, 0], step[:, 1]), out=s[1:])
+    frac = _fractions(n)
+    target = s[a_idx][:, None] + (s[b_idx] - s[a_idx])[:, None] * frac[None, :]  # (W, n)
+    t = np.interp(target, s, rel[:, 0])
+    x = np.interp(target, s, xy[:, 0])
+    y = np.interp(target, s, xy[:, 1])
+    if time_mode == "arclength":
+        return t, x, y, frac
+    t0, t1 = t[:, :1], t[:, -1:]
+    return t, x, y, (t - t0) / np.where(t1 - t0 > 0, t1 - t0, 1.0)
+
+
+def _principal_frames(x: np.ndarray, y: np.ndarray, tn: np.ndarray, n: int, time_mode: str) -> tuple[np.ndarray, ...]:
+    """The windows centred, their principal axes (ex, ey) (W,) with the sign rule of
+    :func:`principal_axis` (direction of drawing, else the third moment), and the covariance's
+    eigenvalues lam1 >= lam2 (W,), in closed form."""
+    # Means as sums over n: what np.mean computes, without its checks.
+    cx = x - x.sum(axis=1, keepdims=True) / n
+    cy = y - y.sum(axis=1, keepdims=True) / n
+    sxx, syy, sxy = (cx * cx).sum(axis=1) / n, (cy * cy).sum(axis=1) / n, (cx * cy).sum(axis=1) / n
+    half = 0.5 * (sxx - syy)
+    root = np.sqrt(half * half + sxy * sxy)
+    lam1, lam2 = 0.5 * (sxx + syy) + root, 0.5 * (sxx + syy) - root
+    phi = 0.5 * np.arctan2(2.0 * sxy, sxx - syy)
+    ex, ey = np.cos(phi), np.sin(phi)
+    proj = cx * ex[:, None] + cy * ey[:, None]
+    if time_mode == "arclength":
+        tc, t_sd = _fraction_moments(n)
+    else:
+        tc = tn - tn.mean(axis=1, keepdims=True)
+        t_sd = tn.std(axis=1)
+    drift = (tc * proj).sum(axis=1)
+    strong = np.abs(drift) > 1e-3 * np.sqrt(np.maximum(lam1, 1e-300)) * n * np.maximum(t_sd, 1e-12)
+    if strong.all():
+        sign = np.sign(drift)
+    else:
+        sign = np.where(strong, np.sign(drift), np.where((proj**3).mean(axis=1) >= 0, 1.0, -1.0))
+    sign = np.where(sign == 0, 1.0, sign)
+    return cx, cy, ex * sign, ey * sign, lam1, lam2
 
 
 @functools.lru_cache(maxsize=8)
