@@ -200,6 +200,7 @@ def dictate(
     rec: Recognizer,
     vocab: Vocabulary,
     folder: Path,
+    confirm: tuple[int, float] | None = None,
 ) -> Outcome:
     """A diver who reads the robot's signals (issue 21) dictates ``steps`` live.
 
@@ -208,14 +209,16 @@ def dictate(
     after a gesture it meant -> it redraws while it has ``redraws`` left,
     else CLEAR and it gives the program up; after a stray movement it meant nothing by -> the
     DELETE card when a hole opened; NOT UNDERSTOOD or HELD after a card -> CLEAR, given up.
+    With ``confirm`` (the actions and seconds it meant) the robot reads each program back
+    (``--confirm``): the diver shows OK when the summary is what it meant, else CLEAR.
     The session is journalled, and the journal replayed with ``--trace`` as
     ``robochat replay`` does: the actions are those of the replay's trace (which must match
     the live session's)."""
     journal, live_trace, trace = folder / "j.jsonl", folder / "live.jsonl", folder / "t.jsonl"
     session = Session(trace=TraceWriter(live_trace))
-    stream = TokenStream(session)
+    stream = TokenStream(session, confirm=CONFIRM if confirm is not None else None)
     jr = Journal(journal)
-    jr.header(source="benchmarks/programs.py (closed loop)")
+    jr.header(source="benchmarks/programs.py (closed loop)", confirm=stream.confirm)
     stream.subscribe(jr.event, first=True)
     shown = iter(first)
     t = 0.0
@@ -247,6 +250,10 @@ def dictate(
             if card(step) in (Signal.NOT_UNDERSTOOD, Signal.HELD):
                 card("CLEAR")  # given up: the rest is not shown
                 break
+            read_back = stream.awaiting
+            if read_back is not None and confirm is not None:
+                plan = session.plan(read_back)
+                card("OK" if (len(plan), plan.duration) == confirm else "CLEAR")
             continue
         what, _opts = _what(step)
         got = gesture(next(shown))
@@ -274,6 +281,8 @@ def dictate(
 
 
 REDRAWS = (0, 1, 2)
+#: Seconds the read-back waits (``--confirm``): the diver answers at once.
+CONFIRM = 20.0
 
 
 def run(db: GestureDatabase, divers: int) -> dict[str, dict[str, float]]:
@@ -284,7 +293,10 @@ def run(db: GestureDatabase, divers: int) -> dict[str, dict[str, float]]:
     with tempfile.TemporaryDirectory(prefix="robochat-programs-") as tmp:
         root = Path(tmp)
         wanted: dict[str, list[tuple[str, tuple[tuple[str, float], ...]]]] = {}
-        for name, steps, _text in SCRIPTS:
+        meant: dict[str, tuple[int, float]] = {}
+        for name, steps, text in SCRIPTS:
+            plan = Session().plan(text)
+            meant[name] = (len(plan), plan.duration)
             write_journal(root / "cards.jsonl", steps, None)
             replay(root / "cards.jsonl", database=db, trace=root / "cards.trace", grammar=False)
             wanted[name] = _actions(root / "cards.trace")
@@ -296,11 +308,14 @@ def run(db: GestureDatabase, divers: int) -> dict[str, dict[str, float]]:
                 again = {(i, k): obs for k, (_p, d) in enumerate(others, start=1)
                          for i, obs in enumerate(drawings(steps, d))}  # fmt: skip
                 base = None
-                for redraws in REDRAWS:
-                    out = dictate(steps, first, again, redraws, rec, vocab, root)
+                for mode, redraws in ((m, r) for m in ("", "confirm") for r in REDRAWS):
+                    conf = meant[name] if mode else None
+                    out = dictate(steps, first, again, redraws, rec, vocab, root, conf)
                     base = out.seconds if base is None else base
                     verdict = "ok" if out.actions == wanted[name] else ("none" if not out.actions else "wrong")
-                    for key in (f"{pop}|{redraws}", f"{name}|{redraws}", f"all|{redraws}"):
+                    col = f"{redraws}{mode and ' confirm'}"
+                    keys = [f"{pop}|{col}", f"{name}|{col}", f"all|{col}"] if not mode else [f"all|{col}"]
+                    for key in keys:
                         row = tally.setdefault(key, {"n": 0, "ok": 0, "wrong": 0, "none": 0, "extra": 0.0})
                         row["n"] += 1
                         row[verdict] += 1
@@ -331,12 +346,16 @@ def main(argv: list[str] | None = None) -> int:
         n = int(row["n"])
         return [n, f"{100 * row['ok'] / n:.1f} %", int(row["wrong"]), int(row["none"]), f"{row['extra'] / n:.1f}"]
 
-    rows = [[f"all, {r} redraw{'s' if r != 1 else ''}", *cells(tally[f"all|{r}"])] for r in REDRAWS]
-    for label in ["test families", "old simulator"] + [name for name, _s, _t in SCRIPTS]:
+    def label(r: int) -> str:
+        return f"{r} redraw{'s' if r != 1 else ''}"
+
+    rows = [[f"all, {label(r)}", *cells(tally[f"all|{r}"])] for r in REDRAWS]
+    rows += [[f"all, {label(r)}, --confirm", *cells(tally[f"all|{r} confirm"])] for r in REDRAWS]
+    for who in ["test families", "old simulator"] + [name for name, _s, _t in SCRIPTS]:
         for r in REDRAWS:
-            got = tally.get(f"{label}|{r}")
+            got = tally.get(f"{who}|{r}")
             if got:
-                rows.append([f"{label}, {r} redraw{'s' if r != 1 else ''}", *cells(got)])
+                rows.append([f"{who}, {label(r)}", *cells(got)])
     body = markdown_table(["programs dictated by, redraws allowed", "programs", "run as meant", "run WRONG",
                            "not run", "mean extra s per program"], rows)  # fmt: skip
     body += "\n\nScripts: " + "; ".join(f"{name} (`{text}`)" for name, _s, text in SCRIPTS) + "."
@@ -348,8 +367,9 @@ def main(argv: list[str] | None = None) -> int:
         " Each session is a journal, replayed with `--trace` as `robochat replay` does; the actions"
         " of the trace are compared with those of the same program shown on cards alone. Extra"
         " seconds: the session's source time over that of the same diver and script with 0 redraws"
-        " (what its redraws cost). Without `--confirm` (not measured: the read-back has no simulated"
-        " diver yet)."
+        " (what its redraws cost). With `--confirm` the robot reads each program back (actions,"
+        " seconds) and the diver shows OK when that is what it meant, else CLEAR; its rows count the"
+        " OK card's second in the extra seconds. Rows by population and script: without `--confirm`."
     )
     where = machine()  # one reading of the load for the printed and the written copy
     print(f"Machine: {where}\n\n{body}")

@@ -24,6 +24,9 @@ DETECTORS = ("tracking", "fast", "classic", "aruco3")
 
 __all__ = ["register"]
 
+#: Seconds a program read back waits for the diver's EXECUTE or OK (``--confirm`` alone).
+CONFIRM_SECONDS = 20.0
+
 
 def _dictionary(name: str) -> str:
     """``--dict``: a bad value is a usage error (exit 2), like every bad option value."""
@@ -79,7 +82,7 @@ def _cmd_watch(args: argparse.Namespace) -> int:
                 annotate=args.annotate, trace=args.trace, journal=args.journal, on_event=_printer(args.quiet),
                 progress=progress, fps=args.fps, hold=args.hold, timeout=args.timeout, detector_mode=args.detector,
                 reconnect=args.reconnect, topic=args.topic,
-                grammar=args.grammar,
+                grammar=args.grammar, confirm=args.confirm,
             )  # fmt: skip
         except KeyboardInterrupt as exc:
             return _interrupted(exc)
@@ -134,6 +137,7 @@ def _cmd_replay(args: argparse.Namespace) -> int:
             res = replay(
                 args.journal_file, database=args.db, backend=backend, profile=profile,
                 trace=args.trace, journal=args.journal, on_event=_printer(args.quiet), grammar=args.grammar,
+                confirm=args.confirm,
             )  # fmt: skip
         except KeyboardInterrupt as exc:
             return _interrupted(exc)
@@ -318,6 +322,9 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None, help="progress on stderr")
     p.add_argument("--grammar", action=argparse.BooleanOptionalAction, default=True,
                    help="grammar-aware choice between close gesture candidates (default on)")  # fmt: skip
+    p.add_argument("--confirm", nargs="?", const=CONFIRM_SECONDS, default=None, type=positive("seconds"), metavar="S",
+                   help=f"read each program back before it runs: EXECUTE again or the OK card within S s "
+                        f"(default {CONFIRM_SECONDS:g}) runs it, CLEAR cancels (default off)")  # fmt: skip
     add_profile_option(p)
     p.set_defaults(func=_cmd_watch)
 
@@ -348,6 +355,9 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     add_quiet_option(p, "print only the summary")
     p.add_argument("--grammar", action=argparse.BooleanOptionalAction, default=None,
                    help="grammar-aware choice (default: as the journaled session did)")  # fmt: skip
+    p.add_argument("--confirm", nargs="?", const=CONFIRM_SECONDS, default=None, type=positive("seconds"), metavar="S",
+                   help="read each program back and wait S s for EXECUTE or OK (default: as the journaled "
+                        "session did)")  # fmt: skip
     add_profile_option(p)
     p.set_defaults(func=_cmd_replay)
 

@@ -206,6 +206,10 @@ class Composer:
             self.clear()
             return self._ok(w, reason="cleared the unfinished program")
         if w in OUT_OF_BAND:
+            if w == "OK":
+                why = "OK confirms a program read back (--confirm): there is none to confirm"
+                index = len(self._stack[-1].toks)
+                return self._reject(w, why, RoboChatSyntaxError(why, token=w, index=index, tokens=self._words_with(w)))
             return self._reject(w, f"{w} is out of band: route it to the emergency-stop channel")
         state = self._stack[-1]
         index = len(state.toks)

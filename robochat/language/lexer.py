@@ -55,6 +55,8 @@ def describe_word(word: str, profile: Profile, shown: str | None = None) -> str 
     """Why a word cannot be a token of a program, or None when it can (``shown``: as written)."""
     if word in EDITING:
         return f"{word} is an editing token of the live composer; it cannot appear in a file"
+    if word == "OK":
+        return "OK confirms a program read back before it runs (watch --confirm); it is never part of a program"
     if word in OUT_OF_BAND:
         return f"{word} is out of band: it goes to the emergency-stop channel, never into a program"
     if is_digit(word):

@@ -41,8 +41,9 @@ __all__ = [
 KEYWORDS = ("POINT", "REPEAT", "MACRO", "RUN", "END", "EXECUTE", "RESET")
 #: Editing tokens: only the live composer applies them.
 EDITING = ("DELETE", "CLEAR")
-#: Never part of a program: the interpreter's emergency-stop channel.
-OUT_OF_BAND = ("ESTOP", "RESUME")
+#: Never part of a program: the interpreter's emergency-stop channel (ESTOP, RESUME) and the
+#: diver's answer to a program read back before it runs (OK; ``watch --confirm``).
+OUT_OF_BAND = ("ESTOP", "RESUME", "OK")
 ACTION_MOTIONS = (
     "forward", "backward", "turn_left", "turn_right", "ascend", "descend",
     "goto_depth", "hover", "surface", "stop", "none",
@@ -136,6 +137,9 @@ class Profile:
     backends: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
     #: ``[dynamics]``: how the vehicle really moves; None plans SPEED x DURATION (the simulator's model).
     dynamics: Dynamics | None = None
+    #: ``[profile] confirm``: seconds a live session reads each program back and waits for the
+    #: diver's EXECUTE or OK before it runs (``watch --confirm``); None: programs run at once.
+    confirm: float | None = None
 
     def defaults(self) -> dict[str, float]:
         """Every parameter at its default value."""
@@ -368,7 +372,17 @@ def _from_dict(data: Mapping[str, Any], path: str) -> Profile:
         path=path,
         backends=_backend_tables(data.get("backend", {}), path),
         dynamics=_dynamics(data, path),
+        confirm=_confirm(head, path),
     )
+
+
+def _confirm(head: Mapping[str, Any], path: str) -> float | None:
+    value = head.get("confirm")
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, int | float) or not (math.isfinite(value) and value > 0):
+        raise DataFileError(f"profile.confirm must be a number of seconds > 0, got {value!r}", path=path)
+    return float(value)
 
 
 def load_profile(path: str | Path) -> Profile:

@@ -58,6 +58,7 @@ def watch(
     on_tail: Callable[[int, int], None] | None = None,
     grammar: bool = True,
     topic: str | None = None,
+    confirm: float | None = None,
 ) -> SessionResult:
     """Run a source through the whole pipeline; see the module docstring. ``reconnect``: how
     long (s) a dropped live stream is retried (default 60, 0: the session ends with it).
@@ -74,7 +75,8 @@ def watch(
     # Grammar-aware choice (.choice): the composer's state decides between close candidates.
     chooser = GrammarChoice(db, vocab) if grammar else None
     # A file is paced in real time for a real-time robot: the cards reach it when the diver showed them.
-    stream = TokenStream(session, chooser=chooser, pace=not src.live)
+    confirm = prof.confirm if confirm is None else confirm  # the profile's read-back unless told
+    stream = TokenStream(session, chooser=chooser, pace=not src.live, confirm=confirm)
     jr = Journal(journal) if journal else None
     annotator = Annotator(dk) if annotate else None
     writer: cv2.VideoWriter | None = None
@@ -84,7 +86,7 @@ def watch(
         jr.header(
             source=src.name, fps=src.fps, deck=dk.path, dictionary=dk.dictionary,
             database=str(database) if database is not None and not isinstance(database, GestureDatabase) else None,
-            hold=hold, release=release, timeout=timeout, grammar=grammar,
+            hold=hold, release=release, timeout=timeout, grammar=grammar, confirm=confirm,
         )  # fmt: skip
         stream.subscribe(jr.event, first=True)
         if isinstance(src, LiveSource):

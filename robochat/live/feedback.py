@@ -46,6 +46,9 @@ __all__ = [
     "HoleStatus",
     "LiveEvent",
     "PROGRAM_NEWS",
+    "ProgramAwaiting",
+    "ProgramCancelled",
+    "ProgramConfirmed",
     "ProgramNews",
     "ProgramQueued",
     "ProgramRefused",
@@ -277,6 +280,28 @@ class ProgramRefused(_ProgramNote):
 
 
 @dataclass(frozen=True)
+class ProgramAwaiting(_ProgramNote):
+    """Read back (``--confirm``): the program waits for EXECUTE again or OK; ``message`` has its
+    summary (actions, duration)."""
+
+    status: ClassVar[str] = "awaiting"
+
+
+@dataclass(frozen=True)
+class ProgramConfirmed(_ProgramNote):
+    """The diver confirmed the program read back: it runs (or waits its turn)."""
+
+    status: ClassVar[str] = "confirmed"
+
+
+@dataclass(frozen=True)
+class ProgramCancelled(_ProgramNote):
+    """The program read back was not run: CLEAR, the e-stop, a newer program or the time ran out."""
+
+    status: ClassVar[str] = "cancelled"
+
+
+@dataclass(frozen=True)
 class EStopEvent(LiveEvent):
     reason: str = "ESTOP card"
     kind: ClassVar[str] = "estop"
@@ -328,9 +353,18 @@ class RobotActionEvent(LiveEvent):
 FeedbackEvent = LiveEvent | Event | SignalEvent
 #: What happened to a program; every one has ``status``, ``program`` (0 until started) and ``text``.
 ProgramNews = (
-    ProgramStarted | ProgramFinished | ProgramFailed | ProgramEmergencyStopped | ProgramQueued | ProgramRefused
+    ProgramStarted
+    | ProgramFinished
+    | ProgramFailed
+    | ProgramEmergencyStopped
+    | ProgramQueued
+    | ProgramRefused
+    | ProgramAwaiting
+    | ProgramConfirmed
+    | ProgramCancelled
 )
-PROGRAM_NEWS = (ProgramStarted, ProgramFinished, ProgramFailed, ProgramEmergencyStopped, ProgramQueued, ProgramRefused)
+PROGRAM_NEWS = (ProgramStarted, ProgramFinished, ProgramFailed, ProgramEmergencyStopped, ProgramQueued, ProgramRefused,
+                ProgramAwaiting, ProgramConfirmed, ProgramCancelled)  # fmt: skip
 
 
 def _message(ev: ProgramNews) -> str:

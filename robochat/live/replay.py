@@ -35,11 +35,14 @@ def replay(
     journal: str | Path | None = None,
     on_event: Callable[[FeedbackEvent], None] | None = None,
     grammar: bool | None = None,
+    confirm: float | bool | None = None,
 ) -> SessionResult:
     """Re-run a journal: its cards as counted, its gestures re-recognised (see the module docstring).
 
     ``grammar``: grammar-aware choice (:mod:`.choice`); None does as the session did (its
-    journal header's ``grammar``; journals written before it did not use it)."""
+    journal header's ``grammar``; journals written before it did not use it). ``confirm``:
+    seconds a program read back waits for EXECUTE or OK (:class:`~.stream.TokenStream`); None
+    does as the session did (its header's ``confirm``), False: never."""
     records = read_journal(path)
     head = records[0]
     db = load_database(database)
@@ -48,13 +51,19 @@ def replay(
     chooser = GrammarChoice(db, vocab) if use_grammar else None
     recognize = chooser.recognize if chooser is not None else Recognizer(db).recognize
     session = make_session(backend, profile=profile, trace=trace)
-    stream = TokenStream(session, chooser=chooser, pace=True)  # a real-time robot gets the diver's timing
+    head_confirm = head.get("confirm")
+    wait = (head_confirm if isinstance(head_confirm, int | float) else None) if confirm is None else confirm
+    if wait is None and confirm is None and "confirm" not in head:  # journals from before it: the profile's
+        wait = session.profile.confirm
+    stream = TokenStream(
+        session, chooser=chooser, pace=True, confirm=None if wait is None or wait is False else float(wait)
+    )  # a real-time robot gets the diver's timing
     jr = Journal(journal) if journal else None
     if on_event is not None:
         stream.subscribe(on_event)
     if jr is not None:
-        info = {k: v for k, v in head.items() if k not in ("type", "version", "grammar", "replay_of")}
-        jr.header(**info, grammar=use_grammar, replay_of=str(path))
+        info = {k: v for k, v in head.items() if k not in ("type", "version", "grammar", "replay_of", "confirm")}
+        jr.header(**info, grammar=use_grammar, replay_of=str(path), confirm=stream.confirm)
         stream.subscribe(jr.event, first=True)
     started = time.perf_counter()
     t_end = 0.0

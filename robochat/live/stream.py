@@ -18,6 +18,10 @@ loop of :mod:`robochat.vision.frontend`, or a journal being replayed) and does t
   after them), a refused one as a hole of its own; a held token that no longer fits where it
   lands opens a hole that only the DELETE card or CLEAR resolve. So EXECUTE never runs a
   program with an unresolved refusal.
+* With ``confirm`` (seconds; ``watch``/``replay --confirm``) the program is read back first: a
+  ``program awaiting`` with its summary (actions, duration) and the READY signal; EXECUTE
+  shown again or the OK card within ``confirm`` seconds runs it, CLEAR cancels it, and so do
+  the e-stop and the time running out.
 * An accepted EXECUTE hands the program to the robot at that source time. With an instant
   backend (the simulator) the program is clocked by the source: :meth:`advance` moves it, so
   an ESTOP at 12.0 s cuts a program that began at 10.0 s at exactly 12.0 s, on every run.
@@ -71,6 +75,9 @@ from robochat.live.feedback import (
     HeldEvent,
     HoleEvent,
     HoleStatus,
+    ProgramAwaiting,
+    ProgramCancelled,
+    ProgramConfirmed,
     ProgramQueued,
     ProgramRefused,
     ResumeEvent,
@@ -161,8 +168,15 @@ class TokenStream:
         subscribers: Sequence[Subscriber] = (),
         chooser: GrammarChoice | None = None,
         pace: bool = False,
+        confirm: float | None = None,
     ) -> None:
         self.session = session
+        # Read-back (issue 21): a program EXECUTE hands back waits this many source seconds for
+        # EXECUTE again or OK before it runs; CLEAR cancels it. None: it runs at once.
+        if confirm is not None and not (math.isfinite(confirm) and confirm > 0):
+            raise ValueError(f"confirm must be a number of seconds > 0, got {confirm!r}")
+        self.confirm = confirm
+        self._awaiting: tuple[float, Program] | None = None
         # A :class:`~.choice.GrammarChoice`: gestures are decided against the composer's state.
         self.chooser = chooser
         # The session owns the macros; the composer reads them (a refused program leaves none).
@@ -232,6 +246,12 @@ class TokenStream:
             self.estop(t, "ESTOP card")
         elif word == "RESUME":
             self._emit(ResumeEvent(t=t, released=self.session.release()))
+        elif self._awaiting is not None and word in ("EXECUTE", "OK"):
+            self._confirmed(t, word)
+        elif self._awaiting is not None and word == "CLEAR":
+            self._cancel(t, "cancelled by CLEAR", Signal.ACCEPTED)
+        elif word == "OK":
+            self._feed(t, [word], "card")  # nothing to confirm: the composer says so
         elif self._hole is not None:
             self._while_open(t, word)
         else:
@@ -294,6 +314,8 @@ class TokenStream:
         """The emergency stop at source time ``t``: at once, whatever the composer holds."""
         self.advance(t)
         self._queue.clear()
+        if self._awaiting is not None:
+            self._cancel(t, f"dropped by the e-stop ({reason})", None)
         self._emit(EStopEvent(t=t, reason=reason))
         cur = self._current
         if cur is not None and not cur.done and self.stepped:
@@ -310,6 +332,9 @@ class TokenStream:
         if self.pace:
             self._pace(t)
         self.t = t
+        if self._awaiting is not None and self.confirm is not None and t > self._awaiting[0] + self.confirm:
+            self._cancel(self._awaiting[0] + self.confirm, f"not confirmed within {self.confirm:g} s",
+                         Signal.NOT_UNDERSTOOD)  # fmt: skip
         while True:
             cur = self._current
             if cur is not None and not cur.done:
@@ -478,7 +503,46 @@ class TokenStream:
         return reason
 
     def _execute(self, t: float, program: Program) -> None:
-        self._signal(t, Signal.READY, render_text(program))
+        if self.confirm is None:
+            self._signal(t, Signal.READY, render_text(program))
+            self._run(t, program)
+            return
+        if self._awaiting is not None:  # a newer program replaces one never confirmed
+            self._cancel(t, "replaced by the next program", None)
+        try:
+            plan = self.session.plan(program)
+        except RoboChatError as err:
+            msg = err.describe() if hasattr(err, "describe") else str(err)
+            self._emit(ProgramRefused(t=t, text=render_text(program), message=msg.splitlines()[0]))
+            return
+        summary = f"{len(plan)} actions, {plan.duration:g} s"
+        self._awaiting = (t, program)
+        how = f"show EXECUTE or OK within {self.confirm:g} s to run it, CLEAR to cancel"
+        self._emit(ProgramAwaiting(t=t, text=render_text(program), message=f"{summary}; {how}"))
+        self._signal(t, Signal.READY, f"{summary}: {how}")
+
+    def _confirmed(self, t: float, word: str) -> None:
+        assert self._awaiting is not None
+        _t0, program = self._awaiting
+        self._awaiting = None
+        self._emit(ProgramConfirmed(t=t, text=render_text(program), message=f"confirmed by {word}"))
+        self._signal(t, Signal.ACCEPTED, f"{word}: confirmed")
+        self._run(t, program)
+
+    def _cancel(self, t: float, why: str, signal: Signal | None) -> None:
+        assert self._awaiting is not None
+        _t0, program = self._awaiting
+        self._awaiting = None
+        self._emit(ProgramCancelled(t=t, text=render_text(program), message=why))
+        if signal is not None:
+            self._signal(t, signal, f"program {why}")
+
+    @property
+    def awaiting(self) -> Program | None:
+        """The program read back and waiting for the diver's confirmation (``confirm``)."""
+        return self._awaiting[1] if self._awaiting is not None else None
+
+    def _run(self, t: float, program: Program) -> None:
         self.programs.append(program)
         cur = self._current
         if cur is not None and not cur.done:
