@@ -33,10 +33,20 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from robochat.interpreter.signals import Signal
 
-__all__ = ["OFF", "ON", "PATTERNS", "QUEUE", "Lights", "drivable", "open_lights"]
+__all__ = [
+    "BRIGHTER_BUTTON", "DIMMER_BUTTON", "LIGHTS1", "LIGHTS2", "LIGHTS_OUTPUT", "OFF", "ON", "PATTERNS", "QUEUE",
+    "RCIN9", "Lights", "drivable", "open_lights",
+]  # fmt: skip
 
 _log = logging.getLogger(__name__)
 
+#: ArduSub's lights output on a BlueROV2, and the SERVOn_FUNCTION values that matter for it
+#: (ArduPilot's SRV_Channel functions; pymavlink has no names for them).
+LIGHTS_OUTPUT = 9
+RCIN9 = 59  # RC input 9 passed through: the default of SERVO9_FUNCTION
+LIGHTS1, LIGHTS2 = 181, 182  # the firmware's own lights functions (the joystick buttons step them)
+#: MANUAL_CONTROL.buttons bits of the lights buttons (BTN14 brighter, BTN13 dimmer).
+BRIGHTER_BUTTON, DIMMER_BUTTON = 1 << 14, 1 << 13
 #: PWM of the lights off and fully on (the Lights1 range of ref "Lights": 1100-1900 us).
 OFF = 1100
 ON = 1900

@@ -84,7 +84,7 @@ def default_params(cfg: SimConfig) -> dict[str, float]:
     return {"FS_PILOT_INPUT": float(cfg.fs_pilot_input), "FS_PILOT_TIMEOUT": cfg.fs_pilot_timeout,
             "FS_GCS_ENABLE": float(cfg.fs_gcs_enable), "FS_GCS_TIMEOUT": cfg.fs_gcs_timeout,
             "JS_GAIN_DEFAULT": 0.5, "FS_EKF_THRESH": 0.8,
-            "SERVO9_FUNCTION": 59.0}  # fmt: skip  # the lights' output passes RC input 9 (ref "Lights")
+            "SERVO9_FUNCTION": 59.0}  # fmt: skip  # RCIN9: the lights' output passes RC input 9 (ref "Lights")
 
 
 @dataclass

@@ -67,6 +67,16 @@ from typing import Any
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
 from robochat.backends._mavlink_ids import ALT_HOLD, ARMED_FLAG, FORCE_DISARM, MANUAL, PREARM, SURFACE
+from robochat.backends._mavlink_lights import (
+    BRIGHTER_BUTTON,
+    DIMMER_BUTTON,
+    LIGHTS1,
+    LIGHTS2,
+    LIGHTS_OUTPUT,
+    OFF,
+    ON,
+    RCIN9,
+)
 from robochat.backends._sim_model import (
     CLIMB,
     DEFAULT_RATES,
@@ -383,9 +393,9 @@ class VehicleSimulator:
         if m.command == mav.MAV_CMD_DO_SET_SERVO:
             # Output 9 (the lights): taken while it passes RC input 9 through (59, the default)
             # and held; Lights1/2 (181/182) own it (ref "Lights").
-            if int(m.param1) != 9:
+            if int(m.param1) != LIGHTS_OUTPUT:
                 return mav.MAV_RESULT_ACCEPTED  # no other output is simulated
-            if int(self.params.get("SERVO9_FUNCTION", 59)) in (181, 182):
+            if int(self.params.get("SERVO9_FUNCTION", RCIN9)) in (LIGHTS1, LIGHTS2):
                 self._say("ServoRelayEvent: Channel 9 is already in use", mav.MAV_SEVERITY_WARNING)
                 return mav.MAV_RESULT_FAILED
             s.servo9 = int(m.param2)
@@ -401,11 +411,11 @@ class VehicleSimulator:
         (dimmer) within 1100-1900; with any other function a press changes no output."""
         s = self.s
         pressed, s.buttons = buttons & ~s.buttons, buttons
-        if int(self.params.get("SERVO9_FUNCTION", 59)) != 181:
+        if int(self.params.get("SERVO9_FUNCTION", RCIN9)) != LIGHTS1:
             return
-        for bit, step in ((1 << 14, 100), (1 << 13, -100)):
+        for bit, step in ((BRIGHTER_BUTTON, 100), (DIMMER_BUTTON, -100)):
             if pressed & bit:
-                s.servo9 = max(1100, min(1900, max(s.servo9, 1100) + step))
+                s.servo9 = max(OFF, min(ON, max(s.servo9, OFF) + step))
 
     def _disarm(self, text: str) -> None:
         self.s.armed = False
