@@ -111,15 +111,33 @@ def _move(b: MavlinkBackend, cmd: Command) -> None:
         _timed(b, cmd, speed, duration)
 
 
+def _yaw_hold(b: MavlinkBackend) -> float:
+    """The MANUAL_CONTROL r that holds the aimed heading during a move (``heading_hold``): 0
+    within 1 deg, else just past the yaw dead band (r = 100 turns nothing, 200 turns 8 deg/s; ref
+    "Heading and turning") and more for a larger error, at most r = 300."""
+    if not b.settings.heading_hold:
+        return 0.0
+    err = wrap180(b._nominal - b.pose.heading)  # counter-clockwise positive
+    if abs(err) <= 1.0:
+        return 0.0
+    return -math.copysign(min(300.0, 130.0 + 20.0 * abs(err)), err)  # r > 0 yaws clockwise
+
+
 def _timed(b: MavlinkBackend, cmd: Command, speed: float, duration: float) -> None:
     """No position estimate: x from the thrust table for the speed, held for the duration less
     what coasting adds (coast_time) plus what speeding up loses (spin_up), then coasting for
     coast_wait (ref "Moving": this flew the 1 m square to 0.29 m)."""
     st, link = b.settings, b._link
     hold = max(0.5 * duration, duration + st.spin_up - st.coast_time)
-    link.set_sticks(x=b._speed_x(speed))
+    x = b._speed_x(speed)
+    link.set_sticks(x=x, r=_yaw_hold(b))
     b.set_thrust(speed)
-    b._wait_vehicle(lambda: False, hold, cmd.name)
+
+    def steer() -> bool:
+        link.set_sticks(x=x, r=_yaw_hold(b))
+        return False
+
+    b._wait_vehicle(steer, hold, cmd.name)
     link.set_sticks()
     b.set_thrust(0.0)
     b._wait_vehicle(lambda: False, st.coast_wait, cmd.name)
@@ -154,7 +172,7 @@ def _servo(b: MavlinkBackend, cmd: Command, distance: float, speed: float, durat
         left = distance - along
         if not ramp and abs(left) > st.position_tolerance / 2 and 0 < abs(x) < DEAD_BAND:
             x = math.copysign(DEAD_BAND, x)  # below |x| = 125 nothing moves (ref "Moving")
-        link.set_sticks(x=x, y=-500.0 * cross)
+        link.set_sticks(x=x, y=-500.0 * cross, r=_yaw_hold(b))
         return not ramp and abs(left) <= st.position_tolerance and abs(v_along) < 0.05
 
     if not b._wait_vehicle(step, end - link.clock.now(), cmd.name):
@@ -168,6 +186,9 @@ def _depth(b: MavlinkBackend, cmd: Command) -> None:
     the envelope's vertical speed for GOTO_DEPTH), re-sent at 5 Hz (one message moves at most
     1.1 m, ref "Depth"); done when the measured depth is within depth_tolerance for 0.5 s."""
     link, st = b._link, b.settings
+    if st.mode == "STABILIZE":  # it holds no depth: a depth target would be ignored until the timeout
+        raise _error(f"{cmd.name} needs a depth-holding mode (ALT_HOLD or POSHOLD); this vehicle is driven in "
+                     "STABILIZE (the profile's [backend.mavlink] mode)")  # fmt: skip
     start = b.pose.depth
     duration = cmd.drive_time  # the diver's (a profile's [dynamics] plans the settling too)
     if cmd.target_depth is not None:
@@ -213,6 +234,8 @@ def _surface(b: MavlinkBackend, cmd: Command) -> None:
         raise _error(f"SURFACE did not converge: still {b.pose.depth:.2f} m deep after {limit:.0f} s")
     if not b._wait_vehicle(lambda: link.tel.mode == ALT_HOLD, 2.0, cmd.name):
         b._set_mode(ALT_HOLD, "ALT_HOLD")
+    if st.mode != "ALT_HOLD":  # back to the profile's mode
+        b._enter_mode()
 
 
 # -- still ----------------------------------------------------------------------------------

@@ -42,6 +42,9 @@ def _pymavlink_print(*args: object, **_kw: object) -> None:
 
 mavutil.print = _pymavlink_print  # type: ignore[attr-defined]  # shadows the builtin in that module only
 NEUTRAL = (0, 0, 500, 0)  # x, y, z, r: z is 0..1000 with 500 neutral (ref "Moving")
+#: A stick further than this from neutral is a pilot's input: past the ESC dead band (|x| < 125
+#: moves nothing) and the yaw dead band (r = 100 turns nothing; ref "Moving", "Heading and turning").
+PILOT_BAND = 150
 _CLOCKED = {"ATTITUDE", "GLOBAL_POSITION_INT", "LOCAL_POSITION_NED", "SYSTEM_TIME"}
 
 
@@ -101,6 +104,12 @@ class Telemetry:
     roll: float = math.nan  # deg (ATTITUDE), for the telemetry
     pitch: float = math.nan
     battery_v: float | None = None  # SYS_STATUS.voltage_battery; None: not reported (UINT16_MAX)
+    # Another pilot's MANUAL_CONTROL (QGroundControl's joystick), as a router forwards it to us:
+    # (system, component), its sticks (x, y, z, r), when heard and when last off neutral (wall s).
+    pilot: tuple[int, int] | None = None
+    pilot_sticks: tuple[int, int, int, int] = (0, 0, 500, 0)
+    pilot_at: float = -math.inf
+    pilot_moved_at: float = -math.inf
     depth_alt: float = math.nan  # -relative_alt, m
     local: tuple[float, float, float, float, float] | None = None  # n, e, d, vn, ve
     local_at: float = -math.inf
@@ -174,6 +183,10 @@ class Link:
                 _log.debug("receive: %s", exc)
                 time.sleep(0.05)
                 continue
+            # A MANUAL_CONTROL heard is another pilot's: a router never sends ours back to us.
+            if m is not None and m.get_type() == "MANUAL_CONTROL":
+                self._pilot(m, time.monotonic())
+                continue
             # Only the autopilot itself: a camera or gimbal of the vehicle (another component)
             # has its own clock and its own attitude.
             if m is None or m.get_srcSystem() != self.system or m.get_srcComponent() != self.component:
@@ -182,6 +195,16 @@ class Link:
                 self._take(m, time.monotonic())
             except Exception:  # one malformed message must not end the telemetry
                 _log.exception("receive: could not take %s", m.get_type())
+
+    def _pilot(self, m: Any, wall: float) -> None:
+        sticks = (int(m.x), int(m.y), int(m.z), int(m.r))
+        moved = max(abs(sticks[0]), abs(sticks[1]), abs(sticks[3]), abs(sticks[2] - 500)) > PILOT_BAND
+        with self.cond:
+            tel = self.tel
+            tel.pilot, tel.pilot_sticks, tel.pilot_at = (m.get_srcSystem(), m.get_srcComponent()), sticks, wall
+            if moved:
+                tel.pilot_moved_at = wall
+            self.cond.notify_all()
 
     def _take(self, m: Any, wall: float) -> None:
         kind = m.get_type()

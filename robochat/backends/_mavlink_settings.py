@@ -15,11 +15,15 @@ from typing import Any
 
 from robochat.backends.loader import BackendOptionError, BackendSpecError, _truth
 
-__all__ = ["MavlinkSettings", "THRUST_TABLE", "check_endpoint", "speed_to_x"]
+__all__ = ["FLIGHT_MODES", "MavlinkSettings", "THRUST_TABLE", "check_endpoint", "speed_to_x"]
 
 #: (MANUAL_CONTROL x, steady forward speed m/s) with JS_GAIN_DEFAULT = 0.5 (ref "Moving").
 THRUST_TABLE: tuple[tuple[float, float], ...] = ((200, 0.186), (400, 0.392), (600, 0.599), (800, 0.803),
                                                  (1000, 1.008))  # fmt: skip
+
+
+#: The modes RoboChat can drive in, by name, with ArduSub's custom_mode (ref "Identity and start-up").
+FLIGHT_MODES = {"ALT_HOLD": 2, "STABILIZE": 0, "POSHOLD": 16}
 
 
 @dataclass(frozen=True)
@@ -60,6 +64,18 @@ class MavlinkSettings:
     timeout_factor: float = 3.0  # an action times out after factor x its expected time + margin
     timeout_margin: float = 10.0
     camera: str = "digicam"  # TAKE_PICTURE: digicam (MAV_CMD_DO_DIGICAM_CONTROL) or image_capture
+    # The flight mode RoboChat drives in (docs/mavlink.md, "Modes"): ALT_HOLD holds depth and
+    # heading; STABILIZE holds the attitude only (no depth actions); POSHOLD also holds position
+    # and needs a position estimate (a DVL or GPS), refused at connect without one.
+    mode: str = "ALT_HOLD"
+    # Hold the planned heading during moves with small yaw corrections (the vehicle alone drifted
+    # about 4 deg on forward legs); false leaves the heading to the vehicle's own hold.
+    heading_hold: bool = True
+    # Pilot takeover (docs/mavlink.md, "Pilot takeover"): another pilot's sticks off neutral end
+    # RoboChat's program and leave the vehicle to them; it drives again once their sticks have
+    # been neutral (or silent) this long (wall s).
+    pilot_takeover: bool = True
+    handback_quiet: float = 2.0
     lights_servo: int = 9  # the servo output of the lights the signals blink (ref "Lights"); 0: none
 
     @classmethod
@@ -97,6 +113,8 @@ class MavlinkSettings:
                     "settle_time", "timeout_factor", "timeout_margin"):  # fmt: skip
             v = getattr(self, key)
             need(math.isfinite(v) and v > 0, key, "a finite number > 0")
+        need(math.isfinite(self.handback_quiet) and 0 <= self.handback_quiet <= 60, "handback_quiet",
+             "a number of seconds in [0, 60]")  # fmt: skip
         for key in ("spin_up", "coast_time", "coast_wait"):
             v = getattr(self, key)
             need(math.isfinite(v) and 0 <= v <= 60, key, "a number of seconds in [0, 60]")
@@ -109,6 +127,7 @@ class MavlinkSettings:
         for key in ("system", "component", "gcs_system"):
             need(1 <= getattr(self, key) <= 255, key, "a MAVLink id in 1..255")
         need(self.camera in ("digicam", "image_capture"), "camera", "digicam or image_capture")
+        need(self.mode in FLIGHT_MODES, "mode", f"one of {', '.join(FLIGHT_MODES)}")
         need(0 <= self.lights_servo <= 16, "lights_servo", "a servo output 1..16, or 0 for no lights")
 
     def max_speed(self) -> float:

@@ -52,10 +52,11 @@ except ImportError as exc:  # pragma: no cover - exercised without pymavlink onl
     _lights = None  # type: ignore[assignment]
 from robochat.backends import _mavlink_actions as _actions
 from robochat.backends._mavlink_failsafe import FAILSAFE_PARAMS, Failsafes, FailsafeVerdict, judge
-from robochat.backends._mavlink_settings import MavlinkSettings, speed_to_x
+from robochat.backends._mavlink_settings import FLIGHT_MODES, MavlinkSettings, speed_to_x
 from robochat.backends.frame import Frame
 
-__all__ = ["ArmState", "Failsafes", "LinkError", "MavlinkBackend", "MavlinkSettings", "StopReport", "VehicleError"]
+__all__ = ["ArmState", "Failsafes", "LinkError", "MavlinkBackend", "MavlinkSettings", "PilotTakeover", "StopReport",
+           "VehicleError"]  # fmt: skip
 
 _log = logging.getLogger("robochat.backends.mavlink")
 #: ArduSub's custom_mode numbers by name (ref "Identity and start-up").
@@ -70,6 +71,10 @@ class LinkError(SourceError):
 
 class VehicleError(ExecutionError):
     """The vehicle refused, NACKed, failed to converge or was lost (exit 1)."""
+
+
+class PilotTakeover(VehicleError):
+    """Another pilot moved the sticks: RoboChat's program ends and the vehicle is theirs (exit 1)."""
 
 
 class _Halted(Exception):
@@ -118,6 +123,9 @@ class MavlinkBackend:
         self._arm_pending = True
         self.failsafes = Failsafes()  # as read at connect
         self._restore: dict[str, float] = {}  # parameters set for the session, with their old values
+        self._pilot_has_it = False  # a pilot took over: RoboChat sends no sticks, stops nothing
+        self._pilot_warned = False
+        self._driving_since = math.inf  # wall s: a pilot's input after this is a takeover
         self._frame: Frame | None = None
         self._nominal = 0.0  # the heading turns aim at (absolute, so errors do not add up)
         self._resync = True
@@ -243,7 +251,17 @@ class MavlinkBackend:
                                f"(SYS_STATUS pre-arm check not passed){said}")  # fmt: skip
         if not tel.armed:
             self._wait_heading()
-        self._set_mode(ALT_HOLD, "ALT_HOLD")
+        self._enter_mode()
+
+    def _enter_mode(self) -> None:
+        """The profile's flight mode (``mode``; ALT_HOLD by default). POSHOLD needs the vehicle's
+        position estimate: without LOCAL_POSITION_NED it is refused here, plainly, before arming
+        (the vehicle would ACK it 4, "requires position"; ref "Identity and start-up")."""
+        name = self.settings.mode
+        if name == "POSHOLD" and not self._link.wait(lambda: self._link.local() is not None, 3.0):
+            raise VehicleError("mode POSHOLD needs a position estimate (a DVL or GPS), and the vehicle reports none "
+                               "(no LOCAL_POSITION_NED within 3 s); use mode=ALT_HOLD")  # fmt: skip
+        self._set_mode(FLIGHT_MODES[name], name)
 
     def _heading_valid(self) -> bool:
         flags = self._link.tel.ekf_flags
@@ -343,8 +361,13 @@ class MavlinkBackend:
         failure: str | None = None
         try:
             with self._stop_lock:
-                link.neutral(hold=True)
-                if self._arm_state is not ArmState.DISARMED:
+                if self._pilot_has_it:
+                    _log.warning("the pilot (system %s, component %s) has the vehicle: RoboChat leaves it to them, "
+                                 "%s", *(link.tel.pilot or ("?", "?")),
+                                 "armed" if link.tel.armed else "disarmed")  # fmt: skip
+                else:
+                    link.neutral(hold=True)
+                if self._arm_state is not ArmState.DISARMED and not self._pilot_has_it:
                     report = StopReport()
                     try:
                         self._disarm(report, self.settings.disarm_deadline)
@@ -418,8 +441,8 @@ class MavlinkBackend:
             return
         if st.require_heading and not self._heading_valid():
             self._wait_heading()  # the EKF reset its yaw since connect: never arm on it
-        if tel.mode != ALT_HOLD:
-            self._set_mode(ALT_HOLD, "ALT_HOLD")
+        if tel.mode != FLIGHT_MODES[st.mode]:
+            self._set_mode(FLIGHT_MODES[st.mode], st.mode)
         link.neutral()
         # From the ARM on, RoboChat answers for the vehicle until a HEARTBEAT says disarmed:
         # every way out (a refusal, a lost ACK, a stop) goes through neutral and a disarm.
@@ -487,6 +510,10 @@ class MavlinkBackend:
         self._halt.set()
         link = self._link
         if link is None:
+            return
+        if self._pilot_has_it:  # the pilot flies it: no neutral to fight their sticks, no disarm
+            self.set_thrust(0.0)
+            self._resync = True
             return
         link.neutral(hold=True)
         self.set_thrust(0.0)
@@ -557,6 +584,10 @@ class MavlinkBackend:
             self._nominal = self.pose.heading
             self._resync = False
         try:
+            if self._pilot_has_it:
+                self._hand_back()
+            self._driving_since = time.monotonic()
+            self._warn_other_pilot()
             self._check()
             if self._arm_pending or not self._link.tel.armed:
                 self._arm()
@@ -565,9 +596,32 @@ class MavlinkBackend:
         except _Halted:
             return
         finally:
-            if not self._halt.is_set() and self._link is not None:
+            if not self._halt.is_set() and self._link is not None and not self._pilot_has_it:
                 self._link.neutral()
                 self.set_thrust(0.0)
+
+    def _warn_other_pilot(self) -> None:
+        tel = self._link.tel
+        if tel.pilot is not None and time.monotonic() - tel.pilot_at < 1.0 and not self._pilot_warned:
+            self._pilot_warned = True  # once a session: its neutral sticks mix with ours
+            _log.warning("another pilot (system %s, component %s) is sending MANUAL_CONTROL: the vehicle mixes its "
+                         "neutral sticks with RoboChat's and moves slower (docs/mavlink.md, \"Pilot takeover\"); "
+                         "moving them takes the vehicle over", *tel.pilot)  # fmt: skip
+
+    def _hand_back(self) -> None:
+        """After a takeover: drive again only once the pilot's sticks have been neutral (or
+        silent) for ``handback_quiet`` s; the vehicle is then RoboChat's again, armed or not."""
+        link, st = self._link, self.settings
+        quiet = time.monotonic() - link.tel.pilot_moved_at
+        if quiet < st.handback_quiet:
+            raise PilotTakeover(f"the pilot still has the vehicle (sticks moved {quiet:.1f} s ago): hand it back by "
+                                f"leaving the sticks neutral for {st.handback_quiet:g} s, then run again")  # fmt: skip
+        self._pilot_has_it = False
+        self._arm_state = ArmState.ARMED if link.tel.armed else ArmState.DISARMED
+        self._arm_pending = True
+        self._resync = True
+        link.streaming = True
+        _log.warning("the pilot handed the vehicle back: RoboChat drives it again")
 
     def _check(self, action: str = "") -> None:
         """Raise when the action must end: stop(), the link lost, the vehicle disarmed itself."""
@@ -578,6 +632,14 @@ class MavlinkBackend:
         if quiet > st.link_timeout:
             raise VehicleError(f"link lost: no HEARTBEAT from the vehicle for {quiet:.1f} s "
                                f"(limit {st.link_timeout:g} s)")  # fmt: skip
+        if st.pilot_takeover and link.tel.pilot_moved_at > self._driving_since:
+            # Another pilot's sticks: stop sending ours at once and leave the vehicle to them.
+            self._pilot_has_it = True
+            link.streaming = False
+            src = link.tel.pilot or ("?", "?")
+            raise PilotTakeover(f"pilot takeover: system {src[0]} component {src[1]} moved the sticks "
+                                f"{link.tel.pilot_sticks}{' during ' + action if action else ''}; the vehicle is "
+                                "theirs (left armed). Hand it back: sticks neutral, then run again")  # fmt: skip
         if self._arm_state is ArmState.ARMED and not link.tel.armed:
             self._arm_state = ArmState.DISARMED  # the HEARTBEAT says so: nothing left to disarm
             self._arm_pending = True

@@ -172,6 +172,21 @@ class VehicleSimulator:
         return f"udpout:{self.host}:{self._udp.getsockname()[1]}"
 
     # -- test hooks ---------------------------------------------------------------------------
+    def pilot(self, x: int = 0, y: int = 0, z: int = 500, r: int = 0) -> None:
+        """A second GCS's joystick (QGroundControl as system 255, component 190) sends one
+        MANUAL_CONTROL: the vehicle obeys it, and RoboChat's endpoint hears it, as BlueOS's
+        router forwards it (the test plays the pilot; call it at the joystick's rate)."""
+        qgc = mav.MAVLink(None, srcSystem=255, srcComponent=mav.MAV_COMP_ID_MISSIONPLANNER)
+        msg = qgc.manual_control_encode(1, x, y, z, r, 0)
+        buf = msg.pack(qgc)  # sets the message's source ids
+        with self.lock:
+            self._handle(msg)
+            for sock, _ in list(self._clients):
+                try:
+                    sock.sendall(buf)
+                except OSError:
+                    self._drop(sock)
+
     def cut_link(self) -> None:
         """The tether is cut: nothing goes out, what comes in is lost."""
         self.link_up = False
