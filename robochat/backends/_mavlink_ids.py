@@ -7,7 +7,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mav
 
 __all__ = [
     "ALT_HOLD", "ARMED_FLAG", "CMD_ARM", "CMD_CAPTURE", "CMD_DIGICAM", "CMD_INTERVAL", "CMD_SET_MODE",
-    "EKF_ATTITUDE", "FORCE_DISARM", "MANUAL", "PREARM", "SUBMARINE", "SURFACE",
+    "EKF_ATTITUDE", "FORCE_DISARM", "MANUAL", "PREARM", "SUBMARINE", "SURFACE", "mode_id", "mode_name",
 ]  # fmt: skip
 
 CMD_SET_MODE = mav.MAV_CMD_DO_SET_MODE  # param1 = 1 (custom mode), param2 = the mode
@@ -22,3 +22,16 @@ ALT_HOLD, SURFACE, MANUAL = mav.SUB_MODE_ALT_HOLD, mav.SUB_MODE_SURFACE, mav.SUB
 ARMED_FLAG = mav.MAV_MODE_FLAG_SAFETY_ARMED  # HEARTBEAT.base_mode bit 128
 PREARM = mav.MAV_SYS_STATUS_PREARM_CHECK  # SYS_STATUS: the pre-arm checks passed
 EKF_ATTITUDE = mav.EKF_ATTITUDE  # EKF_STATUS_REPORT bit 0: the heading is valid (ref "Readiness")
+
+
+def mode_id(name: str) -> int:
+    """ArduSub's custom_mode of a mode name (``ALT_HOLD`` -> SUB_MODE_ALT_HOLD = 2)."""
+    return int(getattr(mav, f"SUB_MODE_{name}"))
+
+
+_MODE_NAMES = {int(getattr(mav, n)): n.removeprefix("SUB_MODE_") for n in dir(mav) if n.startswith("SUB_MODE_")}
+
+
+def mode_name(custom_mode: int) -> str:
+    """The name of an ArduSub custom_mode (2 -> ``ALT_HOLD``), or the number when it has none."""
+    return _MODE_NAMES.get(custom_mode, str(custom_mode))

@@ -22,8 +22,8 @@ THRUST_TABLE: tuple[tuple[float, float], ...] = ((200, 0.186), (400, 0.392), (60
                                                  (1000, 1.008))  # fmt: skip
 
 
-#: The modes RoboChat can drive in, by name, with ArduSub's custom_mode (ref "Identity and start-up").
-FLIGHT_MODES = {"ALT_HOLD": 2, "STABILIZE": 0, "POSHOLD": 16}
+#: The modes RoboChat can drive in, by ArduSub's names (pymavlink's SUB_MODE_<name>).
+FLIGHT_MODES = ("ALT_HOLD", "STABILIZE", "POSHOLD")
 
 
 @dataclass(frozen=True)

@@ -37,13 +37,15 @@ try:
     from robochat.backends import _mavlink_lights as _lights
     from robochat.backends import _mavlink_link as _ml
     from robochat.backends._mavlink_ids import (  # the ids by their pymavlink names
-        ALT_HOLD,
+        ALT_HOLD,  # noqa: F401 - the backend's names, as before (tests compare them)
         CMD_ARM,
         CMD_INTERVAL,
         CMD_SET_MODE,
         EKF_ATTITUDE,
         FORCE_DISARM,
         SUBMARINE,
+        mode_id,
+        mode_name,
     )
 except ImportError as exc:  # pragma: no cover - exercised without pymavlink only
     if exc.name is None or not exc.name.startswith("pymavlink"):
@@ -52,16 +54,13 @@ except ImportError as exc:  # pragma: no cover - exercised without pymavlink onl
     _lights = None  # type: ignore[assignment]
 from robochat.backends import _mavlink_actions as _actions
 from robochat.backends._mavlink_failsafe import FAILSAFE_PARAMS, Failsafes, FailsafeVerdict, judge
-from robochat.backends._mavlink_settings import FLIGHT_MODES, MavlinkSettings, speed_to_x
+from robochat.backends._mavlink_settings import MavlinkSettings, speed_to_x
 from robochat.backends.frame import Frame
 
 __all__ = ["ArmState", "Failsafes", "LinkError", "MavlinkBackend", "MavlinkSettings", "PilotTakeover", "StopReport",
            "VehicleError"]  # fmt: skip
 
 _log = logging.getLogger("robochat.backends.mavlink")
-#: ArduSub's custom_mode numbers by name (ref "Identity and start-up").
-_MODE_NAMES = {0: "STABILIZE", 1: "ACRO", 2: "ALT_HOLD", 3: "AUTO", 4: "GUIDED", 7: "CIRCLE", 9: "SURFACE",
-               16: "POSHOLD", 19: "MANUAL", 21: "SURFTRAK"}  # fmt: skip
 DEFAULT_PILOT_TIMEOUT = 3.0  # the firmware's FS_PILOT_TIMEOUT, when it could not be read (ref "Failsafes")
 
 
@@ -171,7 +170,7 @@ class MavlinkBackend:
         if link is None:
             return {}
         tel = link.tel
-        mode = _MODE_NAMES.get(tel.mode, str(tel.mode)) if tel.mode >= 0 else None
+        mode = mode_name(tel.mode) if tel.mode >= 0 else None
         return {"roll": tel.roll, "pitch": tel.pitch, "yaw": tel.yaw, "mode": mode, "armed": tel.armed,
                 "battery_v": tel.battery_v, "vehicle_t": link.clock.now()}  # fmt: skip
 
@@ -261,7 +260,7 @@ class MavlinkBackend:
         if name == "POSHOLD" and not self._link.wait(lambda: self._link.local() is not None, 3.0):
             raise VehicleError("mode POSHOLD needs a position estimate (a DVL or GPS), and the vehicle reports none "
                                "(no LOCAL_POSITION_NED within 3 s); use mode=ALT_HOLD")  # fmt: skip
-        self._set_mode(FLIGHT_MODES[name], name)
+        self._set_mode(mode_id(name), name)
 
     def _heading_valid(self) -> bool:
         flags = self._link.tel.ekf_flags
@@ -441,8 +440,8 @@ class MavlinkBackend:
             return
         if st.require_heading and not self._heading_valid():
             self._wait_heading()  # the EKF reset its yaw since connect: never arm on it
-        if tel.mode != FLIGHT_MODES[st.mode]:
-            self._set_mode(FLIGHT_MODES[st.mode], st.mode)
+        if tel.mode != mode_id(st.mode):
+            self._set_mode(mode_id(st.mode), st.mode)
         link.neutral()
         # From the ARM on, RoboChat answers for the vehicle until a HEARTBEAT says disarmed:
         # every way out (a refusal, a lost ACK, a stop) goes through neutral and a disarm.
