@@ -3,7 +3,10 @@
 A card counts once when it has been seen steadily for ``hold`` seconds (default 0.3 s; on a
 15 fps video that is 5 frame intervals), and must then leave the view (be unseen for more than
 ``release`` seconds) before the same card counts again: to enter ``4 4`` the diver shows the
-4 twice. A drop-out shorter than ``release`` (motion blur, a fish) does not end a showing.
+4 twice. A drop-out shorter than ``release`` (motion blur, a fish) does not end a showing, and
+neither does a gap with no frames at all (a live stream that stalls, frames dropped because
+processing fell behind): only frames that show the view without the card end it, so a card held
+through a stutter is never counted twice.
 Tokens in ``immediate`` (ESTOP) bypass the hold and count on their first frame.
 """
 
@@ -76,7 +79,7 @@ class CardDebouncer:
         seen = {m for m in visible if m in self.cards}
         for marker in sorted(seen):
             s = self._showing.get(marker)
-            if s is None or t - s.last > self.release:
+            if s is None:  # a showing ends only when frames without the card were seen (below)
                 s = self._showing[marker] = _Showing(first=t, last=t)
             s.last = t
             if s.counted:

@@ -73,3 +73,15 @@ def test_two_cards_in_view_count_independently() -> None:
 
 def test_unknown_markers_are_ignored() -> None:
     assert run([{99}] * 20) == []
+
+
+def test_a_card_held_through_a_stall_of_the_stream_counts_once() -> None:
+    # A live stream stalls (or frames are dropped because processing fell behind): no frame
+    # shows the view without the card, so the showing goes on and is not counted again.
+    d = CardDebouncer({4: "4"}, hold=0.3, release=0.25, frame_interval=1 / 15)
+    counted = [c.token for t in (0.0, 0.1, 0.2, 0.3, 0.4) for c in d.update(t, [4])]
+    assert counted == ["4"]
+    assert d.update(1.5, [4]) == [] and d.update(1.6, [4]) == []  # after 1.1 s without frames
+    # Frames without it for more than `release`: the showing ends, the next one counts.
+    assert d.update(1.7, []) == [] and d.update(1.9, []) == [] and d.update(2.0, []) == []
+    assert [c.token for t in (2.1, 2.2, 2.3, 2.4) for c in d.update(t, [4])] == ["4"]

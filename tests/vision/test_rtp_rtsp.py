@@ -161,3 +161,23 @@ def test_watch_reads_an_rtsp_camera(clip: loopback.H264Clip, capsys: pytest.Capt
     assert code == 0
     n = int(out.split(" frames", 1)[0].split()[-1])
     assert 1 <= n <= 30, out  # a slow start (the gesture kernels) may drop the oldest of them
+
+
+def test_cards_shown_to_the_rovs_camera_over_rtp_run_a_program() -> None:
+    from robochat.live.camera import watch
+    from robochat.vision.render import SceneRenderer
+    from robochat.vision.script import Script
+
+    fps = 15.0
+    # Opening the stream takes the first second in a burst (wall time): the cards come after it,
+    # held long enough that a loaded machine's uneven delivery cannot shorten them below 0.3 s.
+    script = Script().pause(2.0).cards("MOVE_FORWARD EXECUTE", hold=1.5)
+    scene = list(SceneRenderer(script, size=(320, 240), fps=fps, seed=4))
+    clip = loopback.encode_clip(len(scene), (320, 240), fps=fps, gop=15, source=lambda i, _size: scene[i])
+    port = loopback.free_port(pair=True)
+    with loopback.RtpSender(clip, port) as sender:
+        threading.Timer(0.5, sender.start, kwargs={"frames": len(scene)}).start()
+        src = LiveSource(f"udp://127.0.0.1:{port}", backoff=Backoff(give_up=0), open_timeout=10, read_timeout=1.0)
+        res = watch(src)  # the stream ends 1 s after the camera stops sending
+    assert len(res.programs) == 1 and res.frames >= len(scene) // 2
+    assert res.pose.x > 0.2  # MOVE_FORWARD ran on the simulated robot
