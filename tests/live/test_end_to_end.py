@@ -198,3 +198,18 @@ def test_gesture_features_become_command_parameters(scenes, shipped_database) ->
     assert [g.gesture for g in res.of("gesture")] == ["half_arrow", "half_arrow"]
     assert list(res.programs) == [parse_program("2 DURATION 4 5 ANGLE TURN_LEFT 9 0 ANGLE TURN_RIGHT EXECUTE")]
     assert res.pose.heading % 360 == pytest.approx(315.0)
+
+
+@pytest.mark.slow
+def test_a_stray_movement_the_robot_is_unsure_of_holds_the_program_until_deleted(scenes, shipped_database) -> None:
+    # Issue 21: in a rendered scene a scribble between cards is answered "not understood"; the
+    # diver who carries on gets nothing run (never a program it did not compose) ...
+    script = Script().cards("3 DURATION").noise("scribble").cards("HOVER EXECUTE")
+    res = watch(scenes.get("unsure-scribble", script).path, database=shipped_database)
+    (g,) = res.of("gesture")
+    assert g.verdict == "unsure" and res.programs == ()
+    assert [e.token for e in res.of("held")] == ["HOVER", "EXECUTE"]
+    # ... and the one who shows the DELETE card gets the program it composed.
+    script = Script().cards("3 DURATION").noise("scribble").cards("DELETE HOVER EXECUTE")
+    res = watch(scenes.get("unsure-scribble-deleted", script).path, database=shipped_database)
+    assert list(res.programs) == [parse_program("3 DURATION HOVER EXECUTE")]
