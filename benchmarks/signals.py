@@ -1,7 +1,7 @@
 """The robot's answers to the diver (issue 21): how soon a token's signal reaches the robot,
 and that the lights leave the e-stop as fast as before.
 
-Run: ``python benchmarks/signals.py [--tokens 300] [--blinks 30] [--trials 12] [--write]``.
+Run: ``python benchmarks/signals.py [--tokens 300] [--blinks 40] [--trials 24] [--write]``.
 
 1. Token -> backend: cards (HOVER, DELETE, ...: the program never grows) through a live
    :class:`~robochat.live.stream.TokenStream` whose simulated robot stamps the ACCEPTED signal in
@@ -124,8 +124,8 @@ def estops(url: str, n: int, rng: random.Random) -> dict[str, list[float]]:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--tokens", type=int, default=300, help="cards for token -> backend (default 300)")
-    ap.add_argument("--blinks", type=int, default=30, help="cards for token -> vehicle (default 30)")
-    ap.add_argument("--trials", type=int, default=12, help="e-stops with and without the lights each (default 12)")
+    ap.add_argument("--blinks", type=int, default=40, help="cards for token -> vehicle (default 40)")
+    ap.add_argument("--trials", type=int, default=24, help="e-stops with and without the lights each (default 24)")
     add_write_option(ap)
     args = ap.parse_args(argv)
     rng = random.Random(21)
@@ -158,8 +158,9 @@ def main(argv: list[str] | None = None) -> int:
     body += (
         f"\n\nTarget: a token's signal at the robot within 50 ms (p99); the e-stop with the lights blinking"
         f" within 10 % of without (p99 ratio here {busy / idle:.2f}; the vehicle's own disarm ends the stop,"
-        " so the spread of a dozen trials is that of its HEARTBEAT). The lights blink servo output 9 by"
-        " MAV_CMD_DO_SET_SERVO from their own thread (docs/dialogue.md)."
+        f" so the spread of {len(stops['no signals'])} trials each is that of its 10 Hz HEARTBEAT). The"
+        " lights blink servo output 9 by MAV_CMD_DO_SET_SERVO from their own thread (docs/dialogue.md);"
+        " the second row adds the loopback round trip of the DO_SET_SERVO and its ACK on a shared machine."
     )
     print(body)
     if args.write:

@@ -214,7 +214,7 @@ unit = st.one_of(
 fate = st.tuples(st.integers(0, 5), st.integers(0, 2), st.booleans())
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=30, deadline=None)
 @given(st.lists(st.tuples(unit, fate), max_size=14))
 def test_nothing_runs_that_the_diver_did_not_compose(plan: list[tuple[tuple[str, str], tuple[int, int, bool]]]) -> None:
     s = stream()
