@@ -66,6 +66,10 @@ def strict_float(text: str) -> float:
     return float(s)
 
 
+def _opened(fd: int, binary: bool) -> IO[Any]:
+    return os.fdopen(fd, "wb") if binary else os.fdopen(fd, "w", encoding="utf-8", newline="")
+
+
 @contextmanager
 def atomic_write(path: str | Path, *, binary: bool = False) -> Iterator[IO[Any]]:
     """``with atomic_write(p) as f: f.write(...)``: ``p`` is replaced when the block ends
@@ -88,7 +92,7 @@ def atomic_write(path: str | Path, *, binary: bool = False) -> Iterator[IO[Any]]
         raise SourceError(f"{p}: cannot write: the folder {p.parent} does not exist")
     if info is not None and not stat.S_ISREG(info.st_mode):  # a device: nothing to rename over
         try:
-            with open(p, "wb" if binary else "w", **({} if binary else {"encoding": "utf-8", "newline": ""})) as f:
+            with _opened(os.open(p, os.O_WRONLY | os.O_TRUNC), binary) as f:
                 yield f
         except OSError as exc:
             raise cannot(exc) from exc
@@ -99,7 +103,7 @@ def atomic_write(path: str | Path, *, binary: bool = False) -> Iterator[IO[Any]]
     except OSError as exc:
         raise cannot(exc) from exc
     try:
-        with os.fdopen(fd, "wb" if binary else "w", **({} if binary else {"encoding": "utf-8", "newline": ""})) as f:
+        with _opened(fd, binary) as f:
             yield f
             f.flush()
             os.fsync(f.fileno())

@@ -239,8 +239,8 @@ def print_deck(deck: Deck, out: str | Path, *, paper: str = "a4", card_mm: float
             # No creation date: the same deck gives the same file.
             # Atomic: a full disk or Ctrl-C mid-deck leaves the old PDF, not half a new one.
             with (
-                atomic_write(p, binary=True) as out,
-                PdfPages(out, metadata={"Creator": "robochat cards", "CreationDate": None}) as pdf,
+                atomic_write(p, binary=True) as fh,
+                PdfPages(fh, metadata={"Creator": "robochat cards", "CreationDate": None}) as pdf,
             ):
                 for fig in _pages(deck, lay):
                     FigureCanvasPdf(fig)
@@ -250,8 +250,8 @@ def print_deck(deck: Deck, out: str | Path, *, paper: str = "a4", card_mm: float
         for n, fig in enumerate(_pages(deck, lay), start=1):
             f = p.with_name(f"{p.stem}-{n}{p.suffix}")
             FigureCanvasAgg(fig)
-            with atomic_write(f, binary=True) as out:
-                fig.savefig(out, dpi=PNG_DPI, format="png")
+            with atomic_write(f, binary=True) as fh:
+                fig.savefig(fh, dpi=PNG_DPI, format="png")
             files.append(f)
         return files
     except OSError as exc:
