@@ -383,14 +383,18 @@ class MavlinkBackend:
         if failure is not None:
             raise VehicleError(failure)
 
+    def _link_state(self, attempts: int | None = None) -> str:
+        quiet = time.monotonic() - self._link.tel.heartbeat_at
+        if quiet > self.settings.link_timeout:
+            return f"the link is down: no HEARTBEAT for {quiet:.1f} s"
+        return "the vehicle did not answer the disarm" + (f" ({attempts} tries)" if attempts else "")
+
     def _gave_up(self, report: StopReport) -> str:
         """The last line when the disarm was not confirmed: plainly, and what happens next."""
-        st, tel = self.settings, self._link.tel
-        quiet = time.monotonic() - tel.heartbeat_at
+        st = self.settings
         why = ("you stopped waiting for the disarm" if report.interrupted else
                f"no HEARTBEAT confirmed the disarm within {st.disarm_deadline:g} s")  # fmt: skip
-        link_state = (f"the link is down: no HEARTBEAT for {quiet:.1f} s" if quiet > st.link_timeout else
-                      f"the vehicle did not answer {report.attempts} disarm commands")  # fmt: skip
+        link_state = self._link_state(report.attempts)
         fs = self.failsafes
         after = fs.disarms_after()
         if after is not None:
@@ -493,6 +497,9 @@ class MavlinkBackend:
                 return
             if time.monotonic() >= end:
                 break
+            if report.attempts == 2 and deadline > self.settings.stop_timeout:  # say why we wait
+                _log.warning("the disarm is not confirmed yet (%s): streaming neutral and retrying it for up to %g s; "
+                             "Ctrl-C again stops waiting", self._link_state(), deadline)  # fmt: skip
         _log.error("disarm not confirmed in HEARTBEAT within %g s (%d tries, last: %s)", deadline, report.attempts,
                    "no ACK" if result is None else _ml.result_name(result))  # fmt: skip
 
