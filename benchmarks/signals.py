@@ -90,8 +90,9 @@ def token_to_vehicle(url: str, n: int) -> list[float]:
 
 
 def estops(url: str, n: int, rng: random.Random) -> dict[str, list[float]]:
-    """Alternating trials with and without the lights blinking; trigger -> stop returned."""
-    out: dict[str, list[float]] = {"lights blinking": [], "no signals": []}
+    """Alternating trials with and without the lights blinking: trigger -> stop returned, and
+    trigger -> the disarm's ACK (without the wait for the next HEARTBEAT)."""
+    out: dict[str, list[float]] = {"lights blinking": [], "no signals": [], "ack lights": [], "ack none": []}
     backend = MavlinkBackend(url)
     with Session(backend) as s:
         for k in range(2 * n):
@@ -118,6 +119,10 @@ def estops(url: str, n: int, rng: random.Random) -> dict[str, list[float]]:
             if th is not None:
                 th.join()
             ex.wait(10.0)
+            rep = backend.last_stop
+            if rep is None or rep.ack is None:
+                raise RuntimeError("a stop saw no ACK of the disarm")
+            out["ack lights" if busy else "ack none"].append(rep.ack)
     return out
 
 
@@ -152,15 +157,23 @@ def main(argv: list[str] | None = None) -> int:
         ["peer: `Event.set()` -> waiting thread awake", *ms(peer)],
         ["e-stop trigger -> stop() returned, lights blinking", *ms(stops["lights blinking"])],
         ["e-stop trigger -> stop() returned, no signals", *ms(stops["no signals"])],
+        ["e-stop trigger -> the disarm's ACK, lights blinking", *ms(stops["ack lights"])],
+        ["e-stop trigger -> the disarm's ACK, no signals", *ms(stops["ack none"])],
     ]
     body = markdown_table(["interval", "n", "p50 ms", "p99 ms", "max ms"], rows)
     busy, idle = pct(stops["lights blinking"], 99), pct(stops["no signals"], 99)
+    ack_busy, ack_idle = statistics.median(stops["ack lights"]), statistics.median(stops["ack none"])
     body += (
         f"\n\nTarget: a token's signal at the robot within 50 ms (p99); the e-stop with the lights blinking"
-        f" within 10 % of without (p99 ratio here {busy / idle:.2f}; the vehicle's own disarm ends the stop,"
+        f" within 10 % of without (p99 ratio here {busy / idle:.2f}, the disarm's ACK median ratio"
+        f" {ack_busy / ack_idle:.2f}; the vehicle's own disarm ends the stop,"
         f" so the spread of {len(stops['no signals'])} trials each is that of its 10 Hz HEARTBEAT). The"
         " lights blink servo output 9 by MAV_CMD_DO_SET_SERVO from their own thread (docs/dialogue.md);"
         " the second row adds the loopback round trip of the DO_SET_SERVO and its ACK on a shared machine."
+        f" Medians of stop() returned: {statistics.median(stops['lights blinking']) * 1000:.0f} ms with the"
+        f" lights, {statistics.median(stops['no signals']) * 1000:.0f} ms without: the disarm reaches the"
+        " vehicle as fast (its ACK), and what differs is when the next HEARTBEAT shows it (0-100 ms at"
+        " 10 Hz); earlier runs saw the same gap in medians with equal p99s, not explained yet."
     )
     print(body)
     if args.write:
