@@ -9,7 +9,8 @@ snippets are covered as they are written):
 * ``sh``/``bash``/``console``: each ``robochat ...`` command is parsed by the real command
   line parser (the subcommand and every flag must exist, values must be valid); in an
   untagged block that starts with a command (a synopsis: ``[--db DB]``, ``DIR``), the
-  subcommands and flags must exist; ``pip
+  subcommands and flags must exist; ``check``, ``plan``, ``tokens`` and ``fmt`` commands whose
+  files are in the checkout (``examples/square.rc``) are run, and must exit 0; ``pip
   install`` lines may only name extras that pyproject.toml declares; ``python -m robochat...``
   modules and ``python FILE`` scripts must exist.
 * ``python``: run in a fresh interpreter in a temporary folder holding ``examples/``, a
@@ -104,8 +105,10 @@ def test_the_pages_have_snippets_of_each_kind() -> None:
 
 def test_a_fence_inside_a_list_item_is_found(tmp_path: Path) -> None:
     page = tmp_path / "p.md"
-    page.write_text("1. Put it in:\n\n   ```toml\n   [a]\n   b = 1\n   ```\n\n```sh\nrobochat demo\n```\n"
-                    "```\nrobochat run x.rc\n```\n```\n  0.80 s  + 4\n```\n")
+    page.write_text(
+        "1. Put it in:\n\n   ```toml\n   [a]\n   b = 1\n   ```\n\n```sh\nrobochat demo\n```\n"
+        "```\nrobochat run x.rc\n```\n```\n  0.80 s  + 4\n```\n"
+    )
     got = snippets(page)
     assert [(s.lang, s.line, s.text) for s in got] == [
         ("toml", 3, "[a]\nb = 1"), ("sh", 8, "robochat demo"), ("synopsis", 11, "robochat run x.rc"),
@@ -250,10 +253,33 @@ def check_synopsis(argv: list[str]) -> str | None:
     return f"{shlex.join(argv)}: no option {', '.join(unknown)}" if unknown else None
 
 
+CHEAP = ("check", "plan", "tokens", "fmt")  # commands that only read: run when their files exist
+
+
+def run_if_cheap(argv: list[str], capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> str | None:
+    """Run ``robochat check/plan/tokens/fmt ...`` from the checkout when every file it names
+    is there (``examples/square.rc``; a user's ``prog.rc`` is not); what went wrong, or None."""
+    from robochat.cli import main
+
+    if argv[0] != "robochat" or len(argv) < 2 or argv[1] not in CHEAP or "--write" in argv:
+        return None
+    files = [w for w in argv[2:] if not w.startswith("-") and ("." in w or "/" in w)]
+    if not all((ROOT / f).exists() for f in files):
+        return None
+    monkeypatch.chdir(ROOT)
+    code = main(argv[1:])
+    out = capsys.readouterr()
+    return None if code == 0 else f"{shlex.join(argv)}: exit {code}: {out.err.strip()[-300:]}"
+
+
 @pytest.mark.parametrize("snippet", _of(*SHELL, "synopsis"))
-def test_shell_snippets_name_commands_and_flags_that_exist(snippet: Snippet) -> None:
+def test_shell_snippets_name_commands_and_flags_that_exist(
+    snippet: Snippet, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
     check = check_synopsis if snippet.lang == "synopsis" else check_command
     bad = [why for argv in _commands(snippet.text) if (why := check(argv))]
+    if snippet.lang != "synopsis":
+        bad += [why for argv in _commands(snippet.text) if (why := run_if_cheap(argv, capsys, monkeypatch))]
     assert bad == [], f"{snippet.where}: " + "; ".join(bad)
 
 
@@ -346,3 +372,8 @@ def test_a_fragment_is_told_from_a_whole_snippet() -> None:
     assert free_names("class R(SimRobot):\n    def f(self, e):\n        return e") == {"SimRobot"}
     assert free_names("f = lambda e: print(e)\ny = [v for v in range(3)]") == set()
 
+
+def test_cheap_commands_are_run(capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> None:
+    assert run_if_cheap(["robochat", "check", "examples/square.rc"], capsys, monkeypatch) is None
+    assert "exit 1" in (run_if_cheap(["robochat", "check", "examples/errors/unclosed.rc"], capsys, monkeypatch) or "")
+    assert run_if_cheap(["robochat", "check", "prog.rc"], capsys, monkeypatch) is None  # a user's file: not run

@@ -375,6 +375,9 @@ class LiveSource(Source):
         """Stop reading and release the stream. A read blocked on a stalled stream returns
         within the read timeout (5 s); close waits 1 s for it and leaves the rest to the
         reader thread, which releases the stream itself."""
+        if self.dropped and not self._stop.is_set():
+            _log.warning("%s: %d frame(s) dropped in all (processing was slower than the stream)", self.name,
+                         self.dropped)  # fmt: skip
         self._stop.set()
         reader = self._reader
         if reader is not None and reader.is_alive():
