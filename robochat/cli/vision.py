@@ -70,7 +70,8 @@ def _cmd_watch(args: argparse.Namespace) -> int:
 
     distinct_outputs(
         {"the source": args.source, "--deck": args.deck, "--db": args.db, "--profile": args.profile},
-        {"--annotate": args.annotate, "--trace": args.trace, "--journal": args.journal},
+        {"--annotate": args.annotate, "--trace": args.trace, "--journal": args.journal,
+         "--telemetry": args.telemetry},
     )
     progress = FrameProgress("watch", enabled=show_progress(args))
     profile = profile_from_args(args)
@@ -79,7 +80,8 @@ def _cmd_watch(args: argparse.Namespace) -> int:
         try:
             res = watch(
                 args.source, deck=args.deck, database=args.db, backend=backend, profile=profile,
-                annotate=args.annotate, trace=args.trace, journal=args.journal, on_event=_printer(args.quiet),
+                annotate=args.annotate, trace=args.trace, journal=args.journal, telemetry=args.telemetry,
+                on_event=_printer(args.quiet),
                 progress=progress, fps=args.fps, hold=args.hold, timeout=args.timeout, detector_mode=args.detector,
                 reconnect=args.reconnect, topic=args.topic,
                 grammar=args.grammar, confirm=args.confirm,
@@ -128,7 +130,7 @@ def _cmd_replay(args: argparse.Namespace) -> int:
 
     distinct_outputs(
         {"the journal replayed": args.journal_file, "--db": args.db, "--profile": args.profile},
-        {"--trace": args.trace, "--journal": args.journal},
+        {"--trace": args.trace, "--journal": args.journal, "--telemetry": args.telemetry},
     )
     profile = profile_from_args(args)
     with stop_signals():  # SIGTERM and SIGHUP act as Ctrl-C: the e-stop
@@ -136,7 +138,8 @@ def _cmd_replay(args: argparse.Namespace) -> int:
         try:
             res = replay(
                 args.journal_file, database=args.db, backend=backend, profile=profile,
-                trace=args.trace, journal=args.journal, on_event=_printer(args.quiet), grammar=args.grammar,
+                trace=args.trace, journal=args.journal, telemetry=args.telemetry, on_event=_printer(args.quiet),
+                grammar=args.grammar,
                 confirm=args.confirm,
             )  # fmt: skip
         except KeyboardInterrupt as exc:
@@ -305,6 +308,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--annotate", metavar="OUT.avi", help="write the annotated video (.avi MJPG or .mp4 mp4v)")
     p.add_argument("--trace", metavar="T.jsonl", help="write the robot's trace (JSON lines)")
     p.add_argument("--journal", metavar="J.jsonl", help="write the session journal (JSON lines)")
+    p.add_argument("--telemetry", metavar="T.jsonl", help="sample the robot at 10 Hz while programs run, with plans")
     p.add_argument(
         "--fps", type=positive("frames per second"), help="frame rate of an image folder (default 15) or a video's"
     )
@@ -352,6 +356,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     add_backend_arguments(p)
     p.add_argument("--trace", metavar="T.jsonl", help="write the robot's trace")
     p.add_argument("--journal", metavar="J.jsonl", help="write the replayed session's journal")
+    p.add_argument("--telemetry", metavar="T.jsonl", help="sample the robot at 10 Hz while programs run, with plans")
     add_quiet_option(p, "print only the summary")
     p.add_argument("--grammar", action=argparse.BooleanOptionalAction, default=None,
                    help="grammar-aware choice (default: as the journaled session did)")  # fmt: skip

@@ -17,6 +17,7 @@ import cv2
 from robochat.errors import SourceError
 from robochat.gestures import GestureDatabase, Recognizer, Vocabulary, default_vocabulary
 from robochat.gestures.matching import jit
+from robochat.interpreter.telemetry import TelemetryWriter
 from robochat.language import Profile, default_profile
 from robochat.live.annotate import Annotator
 from robochat.live.choice import GrammarChoice
@@ -24,6 +25,7 @@ from robochat.live.dive import SessionResult, load_database, make_session
 from robochat.live.feedback import FeedbackEvent
 from robochat.live.journal import Journal
 from robochat.live.stream import TokenStream
+from robochat.live.telemetry import TelemetryRecorder
 from robochat.vision.deck import Deck, default_deck, load_deck
 from robochat.vision.frontend import FrontEnd
 from robochat.vision.sources import Source
@@ -46,6 +48,7 @@ def watch(
     annotate: str | Path | None = None,
     trace: str | Path | None = None,
     journal: str | Path | None = None,
+    telemetry: str | Path | None = None,
     on_event: Callable[[FeedbackEvent], None] | None = None,
     progress: Progress | None = None,
     fps: float | None = None,
@@ -78,6 +81,9 @@ def watch(
     confirm = prof.confirm if confirm is None else confirm  # the profile's read-back unless told
     stream = TokenStream(session, chooser=chooser, pace=not src.live, confirm=confirm)
     jr = Journal(journal) if journal else None
+    tele = TelemetryWriter(telemetry) if telemetry else None
+    if tele is not None:
+        TelemetryRecorder(stream, tele)
     annotator = Annotator(dk) if annotate else None
     writer: cv2.VideoWriter | None = None
     if on_event is not None:
@@ -136,6 +142,8 @@ def watch(
         session.close()
         if jr is not None:
             jr.close()
+        if tele is not None:
+            tele.close()
     return SessionResult(
         frames=frames, duration=front.t, programs=tuple(stream.programs), events=tuple(stream.events),
         pose=session.pose, elapsed=time.perf_counter() - started, session=session,

@@ -14,12 +14,14 @@ from typing import Any
 
 from robochat.errors import DataFileError
 from robochat.gestures import GestureDatabase, Recognizer, Vocabulary, default_vocabulary
+from robochat.interpreter.telemetry import TelemetryWriter
 from robochat.language import Profile
 from robochat.live.choice import GrammarChoice
 from robochat.live.dive import SessionResult, load_database, make_session
 from robochat.live.feedback import FeedbackEvent
 from robochat.live.journal import Journal, iter_inputs, read_journal
 from robochat.live.stream import TokenStream
+from robochat.live.telemetry import TelemetryRecorder
 
 __all__ = ["replay"]
 
@@ -33,6 +35,7 @@ def replay(
     profile: Profile | None = None,
     trace: str | Path | None = None,
     journal: str | Path | None = None,
+    telemetry: str | Path | None = None,
     on_event: Callable[[FeedbackEvent], None] | None = None,
     grammar: bool | None = None,
     confirm: float | bool | None = None,
@@ -59,6 +62,9 @@ def replay(
         session, chooser=chooser, pace=True, confirm=None if wait is None or wait is False else float(wait)
     )  # a real-time robot gets the diver's timing
     jr = Journal(journal) if journal else None
+    tele = TelemetryWriter(telemetry) if telemetry else None
+    if tele is not None:
+        TelemetryRecorder(stream, tele)
     if on_event is not None:
         stream.subscribe(on_event)
     if jr is not None:
@@ -97,6 +103,8 @@ def replay(
         session.close()
         if jr is not None:
             jr.close()
+        if tele is not None:
+            tele.close()
     return SessionResult(
         frames=frames, duration=t_end, programs=tuple(stream.programs), events=tuple(stream.events),
         pose=session.pose, elapsed=time.perf_counter() - started, session=session,

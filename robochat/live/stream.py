@@ -207,6 +207,7 @@ class TokenStream:
         # A real-time robot's finished actions, from its thread, told on ours (see the module docstring).
         self._inbox: deque[ActionFinished] = deque()
         self._told: set[int] = set()  # real-time programs whose end has been told
+        self._ticks: list[Callable[[], None]] = []
         self.pace = pace and not self.stepped
         self._wall0: float | None = None
         if not self.stepped:
@@ -583,6 +584,13 @@ class TokenStream:
     def _drain(self) -> None:
         while self._inbox:
             self._emit(RobotActionEvent(t=self.t, action=self._inbox.popleft()))
+        for fn in self._ticks:
+            fn()
+
+    def on_tick(self, fn: Callable[[], None]) -> None:
+        """Call ``fn()`` on the source's thread while a real-time robot runs: on every frame, and
+        every 50 ms while the stream waits (pacing, the end of the source); e.g. telemetry."""
+        self._ticks.append(fn)
 
     def _tell(self, ex: Execution) -> None:
         """A real-time program's actions and end, each told once, when it has ended."""
@@ -633,6 +641,11 @@ class TokenStream:
     @property
     def done(self) -> bool:
         return (self._current is None or self._current.done) and not self._queue
+
+    @property
+    def current(self) -> Execution | None:
+        """The program started last (running or ended), or None before the first."""
+        return self._current
 
     @property
     def end_time(self) -> float:

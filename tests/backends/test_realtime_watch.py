@@ -29,7 +29,7 @@ def test_an_estop_card_cuts_the_vehicles_program_when_the_diver_showed_it(
     recs.append({"type": "end", "t": t_exec + DELAY + 0.5, "frames": 1})
     (tmp_path / "j.jsonl").write_text("".join(json.dumps(r) + "\n" for r in recs))
     argv = ["replay", str(tmp_path / "j.jsonl"), "--backend", "mavlink", "--connect", sim.tcp_url,
-            "--trace", str(tmp_path / "t.jsonl")]  # fmt: skip
+            "--trace", str(tmp_path / "t.jsonl"), "--telemetry", str(tmp_path / "tel.jsonl")]  # fmt: skip
     code = main(argv)
     out = capsys.readouterr()
     assert code == 1, out.err  # as run after an e-stop
@@ -43,3 +43,9 @@ def test_an_estop_card_cuts_the_vehicles_program_when_the_diver_showed_it(
     if len(trace) > 1:  # an action that ended before the card was told with both clocks
         assert "(source " in out.out
     assert not sim.snapshot().armed
+    from robochat.interpreter.telemetry import read_telemetry
+
+    samples, planned, _ = read_telemetry(tmp_path / "tel.jsonl")
+    ts = [x["t"] for x in samples]
+    assert len(planned) == 1 and (len(ts) - 1) / (ts[-1] - ts[0]) >= 5.0  # vehicle seconds
+    assert {x["mode"] for x in samples} == {"ALT_HOLD"} and any(x["armed"] for x in samples)

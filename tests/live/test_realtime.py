@@ -104,3 +104,33 @@ def test_watch_paces_a_video_file_for_a_real_time_robot(scenes, database, tmp_pa
     ran = robot.pose.x / 0.5  # robot seconds at the default 0.5 m/s
     assert stop.t - execute.t - 0.05 <= ran <= stop.t - execute.t + 1.5
     assert [p.status for p in res.of("program")] == ["running", "estopped"]
+
+
+def test_replay_writes_telemetry_for_a_real_time_robot(tmp_path: Path) -> None:
+    from robochat.interpreter.telemetry import read_telemetry
+
+    journal(tmp_path / "j.jsonl", ["1", "SPEED", "3", "DURATION", "MOVE_FORWARD", "EXECUTE"], end_after=0.5)
+    replay(tmp_path / "j.jsonl", backend=SimRobot(realtime=True, time_scale=SCALE), telemetry=tmp_path / "t.jsonl")
+    samples, planned, _ = read_telemetry(tmp_path / "t.jsonl")
+    assert len(planned) == 1 and planned[0]["program"] == 1
+    ts = [s["t"] for s in samples]
+    assert len(ts) > 10 and ts == sorted(ts)
+    assert (len(ts) - 1) / (ts[-1] - ts[0]) >= 5.0  # robot seconds
+    # The real-time simulator moves its pose at each action's end (the MAVLink backend's is
+    # measured all along): the samples span the run and end where it ended.
+    assert ts[-1] - ts[0] >= 3.0 - 0.1
+    assert samples[-1]["pose"]["x"] == pytest.approx(3.0)
+
+
+def test_watch_writes_telemetry_for_the_simulator(scenes, database, tmp_path: Path) -> None:
+    from robochat.interpreter.telemetry import read_telemetry
+    from robochat.live.camera import watch
+    from robochat.vision.render import Script
+
+    scene = scenes.get("estop", Script().cards("9 DURATION MOVE_FORWARD EXECUTE").pause(2.0).cards("ESTOP"))
+    res = watch(scene.path, database=database, telemetry=tmp_path / "t.jsonl")
+    samples, planned, _ = read_telemetry(tmp_path / "t.jsonl")
+    stop = res.of("estop")[0]
+    assert len(planned) == 1 and samples
+    assert {s["pose_source"] for s in samples} == {"simulated"}
+    assert samples[-1]["t"] == pytest.approx(stop.t)  # the model up to the cut
