@@ -224,35 +224,7 @@ def render(
     keep_free = np.ones(n, dtype=bool)
     keep_org = np.ones(n, dtype=bool)
     if not clean:
-        free = free + _ar1(rng, n, diver.tremor_px, fps) + rng.normal(0.0, diver.detect_px, (n, 2))
-        org = (
-            org
-            + _slow_walk(rng, n, diver.origin_drift_px)
-            + _ar1(rng, n, diver.origin_jitter_px, fps, hz=2.0)
-            + rng.normal(0.0, diver.detect_px, (n, 2))
-        )
-        # Camera / diver drift moves both cards: a common translation plus a small roll
-        # and zoom about the image centre.
-        shift = _slow_walk(rng, n, diver.drift_px)
-        roll = np.radians(_slow_walk(rng, n, diver.drift_deg)[:, 0])
-        zoom = 1.0 + _slow_walk(rng, n, 0.03)[:, 0]
-        c = np.array(frame, dtype=float) / 2.0
-
-        def camera(p: np.ndarray) -> np.ndarray:
-            q = p - c
-            cs, sn = np.cos(roll), np.sin(roll)
-            q = np.column_stack([cs * q[:, 0] - sn * q[:, 1], sn * q[:, 0] + cs * q[:, 1]])
-            return c + zoom[:, None] * q + shift
-
-        free, org = camera(free), camera(org)
-        # Motion blur: the detector loses a fast card; occasional short occlusions too.
-        v = np.concatenate([[0.0], np.hypot(*np.diff(free, axis=0).T)])
-        p_drop = np.clip(diver.blur * (v - 6.0) / 10.0, 0.0, 0.85)
-        keep_free &= rng.random(n) >= p_drop
-        for _ in range(rng.poisson(0.3)):
-            k = int(rng.integers(0, n))
-            keep_free[k : k + int(rng.integers(2, 5))] = False
-        keep_org &= rng.random(n) >= 0.02
+        free, org, keep_free, keep_org = _imperfect(rng, diver, free, org, fps, frame)
     w, h = frame
     keep_free &= (free[:, 0] >= 0) & (free[:, 0] < w) & (free[:, 1] >= 0) & (free[:, 1] < h)
     keep_org &= (org[:, 0] >= 0) & (org[:, 0] < w) & (org[:, 1] >= 0) & (org[:, 1] < h)
@@ -265,3 +237,49 @@ def render(
         side={origin_marker: diver.card_side_px, free_marker: diver.card_side_px},
     )
     return obs, start + t0, duration
+
+
+def _imperfect(
+    rng: np.random.Generator,
+    diver: SimulatedDiver,
+    free: np.ndarray,
+    org: np.ndarray,
+    fps: float,
+    frame: tuple[int, int],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The tracks (n, 2) of the free and the origin card as a camera sees them: tremor,
+    detection noise, drift, camera roll and zoom, and the frames where the detector loses
+    each card (motion blur, short occlusions). Returns the tracks and which frames keep them."""
+    n = len(free)
+    keep_free = np.ones(n, dtype=bool)
+    keep_org = np.ones(n, dtype=bool)
+    free = free + _ar1(rng, n, diver.tremor_px, fps) + rng.normal(0.0, diver.detect_px, (n, 2))
+    org = (
+        org
+        + _slow_walk(rng, n, diver.origin_drift_px)
+        + _ar1(rng, n, diver.origin_jitter_px, fps, hz=2.0)
+        + rng.normal(0.0, diver.detect_px, (n, 2))
+    )
+    # Camera / diver drift moves both cards: a common translation plus a small roll
+    # and zoom about the image centre.
+    shift = _slow_walk(rng, n, diver.drift_px)
+    roll = np.radians(_slow_walk(rng, n, diver.drift_deg)[:, 0])
+    zoom = 1.0 + _slow_walk(rng, n, 0.03)[:, 0]
+    c = np.array(frame, dtype=float) / 2.0
+
+    def camera(p: np.ndarray) -> np.ndarray:
+        q = p - c
+        cs, sn = np.cos(roll), np.sin(roll)
+        q = np.column_stack([cs * q[:, 0] - sn * q[:, 1], sn * q[:, 0] + cs * q[:, 1]])
+        return c + zoom[:, None] * q + shift
+
+    free, org = camera(free), camera(org)
+    # Motion blur: the detector loses a fast card; occasional short occlusions too.
+    v = np.concatenate([[0.0], np.hypot(*np.diff(free, axis=0).T)])
+    p_drop = np.clip(diver.blur * (v - 6.0) / 10.0, 0.0, 0.85)
+    keep_free &= rng.random(n) >= p_drop
+    for _ in range(rng.poisson(0.3)):
+        k = int(rng.integers(0, n))
+        keep_free[k : k + int(rng.integers(2, 5))] = False
+    keep_org &= rng.random(n) >= 0.02
+    return free, org, keep_free, keep_org
