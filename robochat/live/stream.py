@@ -567,6 +567,10 @@ class TokenStream:
             self._robot(ex.advance(t))  # its ProgramStarted comes first
         else:
             # It runs on the robot's clock; the diver hears of it on the source's.
+            if self.pace and self._wall0 is not None:
+                # The program began now (connecting may have taken seconds): the cards after
+                # EXECUTE reach it as long after its start as the diver showed them.
+                self._wall0 = max(self._wall0, time.monotonic() - t / self._scale())
             self._emit(ProgramStarted(ex.program, t, len(ex.plan), ex.plan.duration, ex.text))
 
     # -- robot events ------------------------------------------------------------------------

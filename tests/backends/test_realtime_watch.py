@@ -49,3 +49,25 @@ def test_an_estop_card_cuts_the_vehicles_program_when_the_diver_showed_it(
     ts = [x["t"] for x in samples]
     assert len(planned) == 1 and (len(ts) - 1) / (ts[-1] - ts[0]) >= 5.0  # vehicle seconds
     assert {x["mode"] for x in samples} == {"ALT_HOLD"} and any(x["armed"] for x in samples)
+
+
+def test_watch_a_video_on_the_vehicle_prints_actions_and_cuts_on_time(vehicle, backend, scenes, database,
+                                                                      tmp_path: Path) -> None:  # fmt: skip
+    from robochat.live.camera import watch
+    from robochat.live.feedback import RobotActionEvent
+    from robochat.vision.render import Script
+
+    sim = vehicle(speedup=2.0)
+    script = Script().cards("1 DURATION MOVE_FORWARD 9 DURATION MOVE_FORWARD EXECUTE").pause(3.0).cards("ESTOP")
+    scene = scenes.get("vehicle-estop", script)
+    res = watch(scene.path, database=database, backend=backend(sim.tcp_url), trace=tmp_path / "t.jsonl")
+    execute = next(e for e in res.of("token") if e.token == "EXECUTE")
+    stop = res.of("estop")[0]
+    trace = read_trace(tmp_path / "t.jsonl")
+    ran = trace[-1]["t_end"] - trace[0]["t_start"]  # vehicle seconds from the program's start to the cut
+    card = stop.t - execute.t
+    assert card - 0.3 <= ran <= card + 4.0, (card, trace)
+    told = [e for e in res.events if isinstance(e, RobotActionEvent)]
+    assert [e.action.name for e in told if e.action] == ["MOVE_FORWARD"] * (len(trace) - 1)  # the first, as it ended
+    assert [p.status for p in res.of("program")] == ["running", "estopped"]
+    assert not sim.snapshot().armed
