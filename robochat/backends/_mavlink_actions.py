@@ -11,15 +11,45 @@ from __future__ import annotations
 import logging
 import math
 import time
-from typing import TYPE_CHECKING
+from collections.abc import Callable
+from typing import Any, Protocol
 
-from robochat.backends.frame import wrap180, wrap360
-from robochat.interpreter.model import Command
+from robochat.backends._mavlink_settings import MavlinkSettings
+from robochat.backends.frame import Frame, wrap180, wrap360
+from robochat.interpreter.model import Command, Pose
 
-if TYPE_CHECKING:  # pragma: no cover
-    from robochat.backends.mavlink import MavlinkBackend
+__all__ = ["ActionHost", "perform"]
 
-__all__ = ["perform"]
+
+class ActionHost(Protocol):
+    """What the actions need from the backend (:class:`~robochat.backends.mavlink.MavlinkBackend`
+    is one): its settings, its link, the frame and the pose, the heading turns aim at, and a
+    few of its commands. Nothing else of the backend is touched here."""
+
+    settings: MavlinkSettings
+    nominal: float  # the absolute heading turns aim at (RoboChat's frame, deg)
+
+    @property
+    def link(self) -> Any: ...  # robochat.backends._mavlink_link.Link
+
+    @property
+    def frame(self) -> Frame | None: ...
+
+    @property
+    def pose(self) -> Pose: ...
+
+    def wait_vehicle(self, done: Callable[[], bool], seconds: float, action: str = "") -> bool: ...
+
+    def speed_x(self, speed: float) -> float: ...
+
+    def set_thrust(self, speed: float) -> None: ...
+
+    def set_mode(self, mode: int, name: str) -> None: ...
+
+    def enter_mode(self) -> None: ...
+
+    def refused(self, cmd: int, what: str, result: int | None, sent: float) -> Exception: ...
+
 
 _log = logging.getLogger("robochat.backends.mavlink")
 DEAD_BAND = 140.0  # just above the ESC dead band, |x| < 125 (ref "Moving")
@@ -31,11 +61,11 @@ def _error(msg: str) -> Exception:
     return VehicleError(msg)
 
 
-def _timeout(b: MavlinkBackend, expected: float) -> float:
+def _timeout(b: ActionHost, expected: float) -> float:
     return b.settings.timeout_factor * max(0.0, expected) + b.settings.timeout_margin
 
 
-def perform(b: MavlinkBackend, cmd: Command) -> None:
+def perform(b: ActionHost, cmd: Command) -> None:
     motion = cmd.motion
     if motion in ("forward", "backward"):
         _move(b, cmd)
@@ -56,14 +86,14 @@ def perform(b: MavlinkBackend, cmd: Command) -> None:
 
 
 # -- turns ----------------------------------------------------------------------------------
-def _turn(b: MavlinkBackend, cmd: Command) -> None:
+def _turn(b: ActionHost, cmd: Command) -> None:
     """Turn to an absolute target heading (the previous target + the angle, so errors do not add
     up over a REPEAT), closed on ATTITUDE.yaw: r = +-turn_r until the angle left is at most
     turn_lead x the yaw rate, r = 0 until the rate dies out (settle_time at most), then
     corrections at correction_r until within turn_tolerance (ref "Heading and turning")."""
-    st, link = b.settings, b._link
-    b._nominal = wrap360(b._nominal + cmd.turn)
-    target = b._nominal
+    st, link = b.settings, b.link
+    b.nominal = wrap360(b.nominal + cmd.turn)
+    target = b.nominal
     tol = st.turn_tolerance
 
     def heading() -> float:
@@ -91,45 +121,45 @@ def _turn(b: MavlinkBackend, cmd: Command) -> None:
                 left = sign * wrap180(target - heading())
                 return left <= st.turn_lead * max(0.0, sign * rate())
 
-            b._wait_vehicle(near, end - link.clock.now(), cmd.name)
+            b.wait_vehicle(near, end - link.clock.now(), cmd.name)
             link.set_sticks(r=0)
-        b._wait_vehicle(lambda: abs(rate()) < 1.0, st.settle_time, cmd.name)
+        b.wait_vehicle(lambda: abs(rate()) < 1.0, st.settle_time, cmd.name)
         r_mag = st.correction_r
 
 
 # -- moves ----------------------------------------------------------------------------------
-def _move(b: MavlinkBackend, cmd: Command) -> None:
+def _move(b: ActionHost, cmd: Command) -> None:
     # drive_*: the diver's distance and time (a profile's [dynamics] plans the vehicle's own).
     distance, duration = cmd.drive_distance, cmd.drive_time
     speed = cmd.params.get("speed", abs(distance) / duration if duration else 0.0)
     speed = math.copysign(min(abs(speed), b.settings.max_speed()), distance or 1.0)
     if duration <= 0 or speed == 0:
         return
-    if b.settings.use_position and b._link.local() is not None:
+    if b.settings.use_position and b.link.local() is not None:
         _servo(b, cmd, distance, speed, duration)
     else:
         _timed(b, cmd, speed, duration)
 
 
-def _yaw_hold(b: MavlinkBackend) -> float:
+def _yaw_hold(b: ActionHost) -> float:
     """The MANUAL_CONTROL r that holds the aimed heading during a move (``heading_hold``): 0
     within 1 deg, else just past the yaw dead band (r = 100 turns nothing, 200 turns 8 deg/s; ref
     "Heading and turning") and more for a larger error, at most r = 300."""
     if not b.settings.heading_hold:
         return 0.0
-    err = wrap180(b._nominal - b.pose.heading)  # counter-clockwise positive
+    err = wrap180(b.nominal - b.pose.heading)  # counter-clockwise positive
     if abs(err) <= 1.0:
         return 0.0
     return -math.copysign(min(300.0, 130.0 + 20.0 * abs(err)), err)  # r > 0 yaws clockwise
 
 
-def _timed(b: MavlinkBackend, cmd: Command, speed: float, duration: float) -> None:
+def _timed(b: ActionHost, cmd: Command, speed: float, duration: float) -> None:
     """No position estimate: x from the thrust table for the speed, held for the duration less
     what coasting adds (coast_time) plus what speeding up loses (spin_up), then coasting for
     coast_wait (ref "Moving": this flew the 1 m square to 0.29 m)."""
-    st, link = b.settings, b._link
+    st, link = b.settings, b.link
     hold = max(0.5 * duration, duration + st.spin_up - st.coast_time)
-    x = b._speed_x(speed)
+    x = b.speed_x(speed)
     link.set_sticks(x=x, r=_yaw_hold(b))
     b.set_thrust(speed)
 
@@ -137,20 +167,20 @@ def _timed(b: MavlinkBackend, cmd: Command, speed: float, duration: float) -> No
         link.set_sticks(x=x, r=_yaw_hold(b))
         return False
 
-    b._wait_vehicle(steer, hold, cmd.name)
+    b.wait_vehicle(steer, hold, cmd.name)
     link.set_sticks()
     b.set_thrust(0.0)
-    b._wait_vehicle(lambda: False, st.coast_wait, cmd.name)
+    b.wait_vehicle(lambda: False, st.coast_wait, cmd.name)
 
 
-def _servo(b: MavlinkBackend, cmd: Command, distance: float, speed: float, duration: float) -> None:
+def _servo(b: ActionHost, cmd: Command, distance: float, speed: float, duration: float) -> None:
     """With LOCAL_POSITION_NED: follow a point moving at the speed along the target heading for
     the duration, then stop on the end point; done within position_tolerance and nearly still
     (ref "Moving": a velocity servo closed the 1 m square to 3 cm)."""
-    st, link = b.settings, b._link
+    st, link = b.settings, b.link
     start = link.local()
     assert start is not None
-    yaw = math.radians(b._frame.yaw_of(b._nominal) if b._frame is not None else link.tel.yaw)
+    yaw = math.radians(b.frame.yaw_of(b.nominal) if b.frame is not None else link.tel.yaw)
     ux, uy = math.cos(yaw), math.sin(yaw)  # the track, in (north, east)
     t0 = link.clock.now()
     end = t0 + _timeout(b, duration + 3.0)
@@ -168,24 +198,24 @@ def _servo(b: MavlinkBackend, cmd: Command, distance: float, speed: float, durat
         ramp = t < duration
         ref = distance * min(1.0, t / duration)
         v_ref = speed if ramp else 0.0
-        x = b._speed_x(v_ref) + 400.0 * (ref - along) + 1200.0 * (v_ref - v_along)
+        x = b.speed_x(v_ref) + 400.0 * (ref - along) + 1200.0 * (v_ref - v_along)
         left = distance - along
         if not ramp and abs(left) > st.position_tolerance / 2 and 0 < abs(x) < DEAD_BAND:
             x = math.copysign(DEAD_BAND, x)  # below |x| = 125 nothing moves (ref "Moving")
         link.set_sticks(x=x, y=-500.0 * cross, r=_yaw_hold(b))
         return not ramp and abs(left) <= st.position_tolerance and abs(v_along) < 0.05
 
-    if not b._wait_vehicle(step, end - link.clock.now(), cmd.name):
+    if not b.wait_vehicle(step, end - link.clock.now(), cmd.name):
         raise _error(f"{cmd.name} did not reach its end point within {_timeout(b, duration + 3.0):.0f} s")
     link.set_sticks()
 
 
 # -- depth ----------------------------------------------------------------------------------
-def _depth(b: MavlinkBackend, cmd: Command) -> None:
+def _depth(b: ActionHost, cmd: Command) -> None:
     """Depth changes in ALT_HOLD: a depth target moving at the action's vertical speed (SPEED, or
     the envelope's vertical speed for GOTO_DEPTH), re-sent at 5 Hz (one message moves at most
     1.1 m, ref "Depth"); done when the measured depth is within depth_tolerance for 0.5 s."""
-    link, st = b._link, b.settings
+    link, st = b.link, b.settings
     if st.mode == "STABILIZE":  # it holds no depth: a depth target would be ignored until the timeout
         raise _error(f"{cmd.name} needs a depth-holding mode (ALT_HOLD or POSHOLD); this vehicle is driven in "
                      "STABILIZE (the profile's [backend.mavlink] mode)")  # fmt: skip
@@ -217,38 +247,38 @@ def _depth(b: MavlinkBackend, cmd: Command) -> None:
             link.hold_depth(None)
             raise _error(f"{cmd.name} did not converge: depth {b.pose.depth:.2f} m for a target of {final:.2f} m "
                          f"after {_timeout(b, travel + 2.0):.0f} s (tolerance {st.depth_tolerance:g} m)")  # fmt: skip
-        b._wait_vehicle(lambda: False, 0.1, cmd.name)
+        b.wait_vehicle(lambda: False, 0.1, cmd.name)
     link.hold_depth(None)
 
 
-def _surface(b: MavlinkBackend, cmd: Command) -> None:
+def _surface(b: ActionHost, cmd: Command) -> None:
     """SURFACE mode (it rises and switches itself to ALT_HOLD at the top, ref "Depth"); done at
     depth_tolerance from 0 m, then ALT_HOLD again (set here if the vehicle did not)."""
     from robochat.backends._mavlink_ids import ALT_HOLD, SURFACE
 
-    link, st = b._link, b.settings
+    link, st = b.link, b.settings
     start = b.pose.depth
-    b._set_mode(SURFACE, "SURFACE")
+    b.set_mode(SURFACE, "SURFACE")
     limit = _timeout(b, start + 2.0)  # about 1 m/s (ref "Depth")
-    if not b._wait_vehicle(lambda: b.pose.depth <= st.depth_tolerance, limit, cmd.name):
+    if not b.wait_vehicle(lambda: b.pose.depth <= st.depth_tolerance, limit, cmd.name):
         raise _error(f"SURFACE did not converge: still {b.pose.depth:.2f} m deep after {limit:.0f} s")
-    if not b._wait_vehicle(lambda: link.tel.mode == ALT_HOLD, 2.0, cmd.name):
-        b._set_mode(ALT_HOLD, "ALT_HOLD")
+    if not b.wait_vehicle(lambda: link.tel.mode == ALT_HOLD, 2.0, cmd.name):
+        b.set_mode(ALT_HOLD, "ALT_HOLD")
     if st.mode != "ALT_HOLD":  # back to the profile's mode
-        b._enter_mode()
+        b.enter_mode()
 
 
 # -- still ----------------------------------------------------------------------------------
-def _hover(b: MavlinkBackend, cmd: Command, duration: float) -> None:
+def _hover(b: ActionHost, cmd: Command, duration: float) -> None:
     """Neutral sticks in ALT_HOLD (depth and heading held by the vehicle) for the duration; with a
     position estimate, also a position hold on the start point."""
-    link = b._link
+    link = b.link
     link.set_sticks()
     start = link.local() if b.settings.use_position else None
     if duration <= 0:
         return
     if start is None:
-        b._wait_vehicle(lambda: False, duration, cmd.name)
+        b.wait_vehicle(lambda: False, duration, cmd.name)
         return
 
     def hold() -> bool:
@@ -261,17 +291,17 @@ def _hover(b: MavlinkBackend, cmd: Command, duration: float) -> None:
                             y=500.0 * right)  # fmt: skip
         return False
 
-    b._wait_vehicle(hold, duration, cmd.name)
+    b.wait_vehicle(hold, duration, cmd.name)
 
 
-def _picture(b: MavlinkBackend, cmd: Command) -> None:
+def _picture(b: ActionHost, cmd: Command) -> None:
     """MAV_CMD_DO_DIGICAM_CONTROL (shoot) or MAV_CMD_IMAGE_START_CAPTURE (one image); the ACK is
     logged and a NACK fails the action; a CAMERA_FEEDBACK is waited for up to 1 s (ref "Camera":
     without a camera configured DIGICAM is ACKed 0 but does nothing)."""
     from robochat.backends import _mavlink_link as ml
     from robochat.backends._mavlink_ids import CMD_CAPTURE, CMD_DIGICAM
 
-    link = b._link
+    link = b.link
     before = link.tel.photos
     if b.settings.camera == "digicam":
         code, params = CMD_DIGICAM, (0, 0, 0, 0, 1, 0, 0)
@@ -280,8 +310,8 @@ def _picture(b: MavlinkBackend, cmd: Command) -> None:
     result, sent = link.command(code, *params)
     _log.info("TAKE_PICTURE: %s %s", ml.command_name(code), "no ACK" if result is None else ml.result_name(result))
     if result != 0:
-        raise b._refused(code, "TAKE_PICTURE", result, sent)
-    if b._wait_vehicle(lambda: link.tel.photos > before, 1.0, cmd.name):
+        raise b.refused(code, "TAKE_PICTURE", result, sent)
+    if b.wait_vehicle(lambda: link.tel.photos > before, 1.0, cmd.name):
         _log.info("TAKE_PICTURE: CAMERA_FEEDBACK image %d", link.tel.photos)
     else:
         _log.warning("TAKE_PICTURE: ACKed but no CAMERA_FEEDBACK: is a camera configured (CAM1_TYPE)?")

@@ -675,3 +675,36 @@ class MavlinkBackend:
 
     def _speed_x(self, speed: float) -> float:
         return speed_to_x(self.settings.thrust_table, speed)
+
+    # -- what the actions use (robochat.backends._mavlink_actions.ActionHost) -------------------
+    @property
+    def link(self) -> Any:
+        """The open link (None before connect)."""
+        return self._link
+
+    @property
+    def frame(self) -> Frame | None:
+        return self._frame
+
+    @property
+    def nominal(self) -> float:
+        return self._nominal
+
+    @nominal.setter
+    def nominal(self, value: float) -> None:
+        self._nominal = value
+
+    def wait_vehicle(self, done: Callable[[], bool], seconds: float, action: str = "") -> bool:
+        return self._wait_vehicle(done, seconds, action)
+
+    def speed_x(self, speed: float) -> float:
+        return self._speed_x(speed)
+
+    def set_mode(self, mode: int, name: str) -> None:
+        self._set_mode(mode, name)
+
+    def enter_mode(self) -> None:
+        self._enter_mode()
+
+    def refused(self, cmd: int, what: str, result: int | None, sent: float) -> VehicleError:
+        return self._refused(cmd, what, result, sent)

@@ -74,5 +74,5 @@ def test_an_unknown_mode_names_the_choices(vehicle, tmp_path: Path, capsys) -> N
     ],
 )
 def test_heading_hold_corrects_past_the_yaw_dead_band(aim: float, heading: float, hold: bool, r: float) -> None:
-    b = SimpleNamespace(settings=SimpleNamespace(heading_hold=hold), _nominal=aim, pose=Pose(0, 0, 0, heading))
+    b = SimpleNamespace(settings=SimpleNamespace(heading_hold=hold), nominal=aim, pose=Pose(0, 0, 0, heading))
     assert actions._yaw_hold(b) == pytest.approx(r)  # type: ignore[arg-type]
