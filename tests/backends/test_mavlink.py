@@ -128,8 +128,12 @@ def test_pilot_input_streams_at_10_hz_or_more_during_actions(vehicle, backend) -
         assert s.run("4 DURATION HOVER EXECUTE").ok
         times = [m[0] for m in sim.manual[n0:]]
     gaps = sorted(b - a for a, b in zip(times, times[1:], strict=False))
-    # 20 Hz asked for, on the vehicle's clock; at a 10x speed-up a 10 ms wall hiccup is 0.1 s.
-    assert len(times) >= 40 and gaps[len(gaps) // 2] <= 0.1 and gaps[-1] < 0.5
+    # 20 Hz asked for, on the vehicle's clock. At a 10x speed-up a 10 ms wall hiccup of a loaded
+    # machine is 0.1 s here (one of 76 ms was seen): so the typical gaps at the rate asked for
+    # (median <= 0.1 s, p95 <= 0.25 s), and never one near the pilot-input failsafe's 3 s (the
+    # largest under half of it). A stream at 5 Hz, or one that stops, fails.
+    p95 = gaps[int(0.95 * (len(gaps) - 1))]
+    assert len(times) >= 40 and gaps[len(gaps) // 2] <= 0.1 and p95 <= 0.25 and gaps[-1] < 1.5, gaps[-5:]
 
 
 def test_estop_mid_action_disarms_and_confirms(vehicle, backend) -> None:
