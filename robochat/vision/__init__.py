@@ -2,7 +2,8 @@
 
     from robochat.vision import FrontEnd, MarkerDetector, default_deck, open_source
 
-* :class:`MarkerDetector`: the only code that calls ``cv2.aruco``.
+* :class:`MarkerDetector`: the only code that calls ``cv2.aruco``; :class:`TrackingDetector`
+  follows the cards between full searches (what ``watch`` runs by default).
 * :func:`load_deck` / :func:`default_deck`: which card is which token.
 * :class:`FrontEnd`: the frame loop; it hands time-ordered cards and recognised gestures to a
   :class:`TokenSink` (in a dive, :class:`robochat.live.TokenStream`).
@@ -18,14 +19,16 @@ modules; never the interpreter, the backends or the live layer.
 
 from robochat.vision.deck import Deck, default_deck, load_deck, parse_deck
 from robochat.vision.frontend import FrameInfo, FrontEnd, TokenSink
-from robochat.vision.markers import Detections, Marker, MarkerDetector
+from robochat.vision.markers import Detections, Detector, Marker, MarkerDetector
 from robochat.vision.printing import print_deck
 from robochat.vision.render import SceneRenderer, Script, Water, render_video
 from robochat.vision.streams import open_source
+from robochat.vision.tracking import TrackingDetector
 
 __all__ = [
     "Deck",
     "Detections",
+    "Detector",
     "FrameInfo",
     "FrontEnd",
     "Marker",
@@ -33,6 +36,7 @@ __all__ = [
     "SceneRenderer",
     "Script",
     "TokenSink",
+    "TrackingDetector",
     "Water",
     "default_deck",
     "load_deck",
