@@ -110,7 +110,7 @@ def test_urls_and_pipelines_reach_opencv_untouched(monkeypatch: pytest.MonkeyPat
 
     monkeypatch.setattr(streams.cv2, "VideoCapture", Refused)
     with pytest.raises(SourceError) as exc:
-        open_source(spec)
+        open_source(spec, backoff=Backoff(give_up=0))  # one attempt: the retry is tested in test_rtp_rtsp
     assert seen and seen[0][0] == spec  # not rtsp:/192.168... as Path would make it
     assert str(exc.value).startswith(spec + ": ")
     if "!" in spec:
