@@ -65,12 +65,17 @@ class VehicleClock:
     def __init__(self) -> None:
         self._samples: collections.deque[tuple[float, float]] = collections.deque(maxlen=20_000)
         self.rate = 1.0
+        # The largest time now() has returned since the vehicle booted: an extrapolation can run
+        # ahead of the next sample (a late packet, a rate estimate that is a little high), and a
+        # clock that steps back would unsort telemetry and shorten waits on the vehicle's clock.
+        self._last = -math.inf
         self._lock = threading.RLock()  # re-entrant: stop() may run in a signal handler on this thread
 
     def update(self, boot_s: float, wall: float) -> None:
         with self._lock:
             if self._samples and boot_s < self._samples[-1][0] - 1.0:  # the vehicle rebooted
                 self._samples.clear()
+                self._last = -math.inf
             self._samples.append((boot_s, wall))
             b0, w0 = self._samples[0]
             if wall - w0 >= 0.25 and boot_s > b0:
@@ -84,11 +89,13 @@ class VehicleClock:
             return self._samples[-1][1] - self._samples[0][1] if self._samples else 0.0
 
     def now(self) -> float:
+        """Vehicle seconds, never less than an earlier answer (until the vehicle reboots)."""
         with self._lock:
             if not self._samples:
                 return time.monotonic()
             b, w = self._samples[-1]
-            return b + (time.monotonic() - w) * self.rate
+            self._last = max(self._last, b + (time.monotonic() - w) * self.rate)
+            return self._last
 
 
 @dataclass
