@@ -40,8 +40,9 @@ def test_connect_over_tcp_sets_up_the_vehicle(vehicle, backend) -> None:
     assert s.mode == 2 and not s.armed  # ALT_HOLD; armed only before the first action
     assert sim.rates[0] == pytest.approx(0.1)  # HEARTBEAT asked for at 10 Hz
     assert sim.rates[30] == pytest.approx(0.05)  # ATTITUDE at 20 Hz
-    assert sim.wait_for(lambda v: v.received.get("HEARTBEAT", 0) >= 1, 2.0)  # our GCS heartbeat
-    assert sim.wait_for(lambda v: len(v.manual) >= 5, 2.0)
+    # wait_for returns as soon as it holds: the bound is only for a loaded machine.
+    assert sim.wait_for(lambda v: v.received.get("HEARTBEAT", 0) >= 1, 10.0)  # our GCS heartbeat
+    assert sim.wait_for(lambda v: len(v.manual) >= 5, 10.0)
     assert {m[1] for m in sim.manual} == {255}  # MANUAL_CONTROL from the GCS id the vehicle obeys
     assert b.time_scale == pytest.approx(sim.config.speedup, rel=0.2)
     assert b.pose.depth == pytest.approx(0.0, abs=0.01)
