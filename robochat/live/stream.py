@@ -407,8 +407,17 @@ class TokenStream:
             self._open(t, gesture, (), f"its tokens do not fit the program: {_RESOLVE}")
 
     def _while_open(self, t: float, word: str) -> None:
-        """A card while a hole is open: DELETE and CLEAR resolve it, any other is held."""
-        if word == "DELETE":
+        """A card while a hole is open: DELETE and CLEAR resolve it, any other is held.
+
+        DELETE takes back the last token shown, as it always does: with tokens held after the
+        hole, that is the last held one (the hole stays). Removing the hole instead would run
+        the token the diver deleted."""
+        if word == "DELETE" and self._held:
+            gone = self._held.pop()
+            what = f"DELETE took back the held {' '.join(gone.words) or '?'}; the hole stays"
+            self._emit(HeldEvent(t=t, token="DELETE", held=self.held, reason=f"{what}; {_RESOLVE}"))
+            self._signal(t, Signal.HELD, what)
+        elif word == "DELETE":
             self._resolve(t, HoleStatus.REMOVED, "the DELETE card left it out")
             self._signal(t, Signal.ACCEPTED, "DELETE: the hole is gone")
         elif word == "CLEAR":

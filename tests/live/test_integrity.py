@@ -5,7 +5,7 @@ with an unresolved refusal; stray movements are ignored."""
 from __future__ import annotations
 
 import numpy as np
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from robochat.gestures.observation import Observation
@@ -97,8 +97,8 @@ def test_a_gesture_after_held_cards_is_held_not_put_in_the_hole() -> None:
     accepted(s, "five", "5")
     cards(s, "DURATION HOVER EXECUTE")
     assert ran(s) == [] and s.held == ("MOVE_FORWARD", "5", "DURATION", "HOVER", "EXECUTE")
-    cards(s, "DELETE")  # leave the refused gesture out: the rest follows in order
-    assert ran(s) == [parse_program("HOVER MOVE_FORWARD 5 DURATION HOVER EXECUTE")]
+    cards(s, "DELETE")  # the last card shown goes, not the hole: nothing runs the diver took back
+    assert ran(s) == [] and s.held == ("MOVE_FORWARD", "5", "DURATION", "HOVER")
 
 
 def test_a_gesture_refused_after_held_cards_keeps_its_own_place() -> None:
@@ -108,9 +108,10 @@ def test_a_gesture_refused_after_held_cards_keeps_its_own_place() -> None:
     cards(s, "MOVE_FORWARD")
     unsure(s, "half_arrow")
     cards(s, "EXECUTE")
-    cards(s, "DELETE")  # the first hole goes; the second opens where it was drawn
-    assert ran(s) == [] and s.hole is not None and s.hole.after == ("HOVER", "MOVE_FORWARD")
-    assert s.held == ("EXECUTE",)
+    assert s.held == ("MOVE_FORWARD", "?", "EXECUTE")  # the refused gesture keeps its place
+    cards(s, "DELETE")  # takes back the held EXECUTE; the first hole stays
+    assert ran(s) == [] and s.hole is not None and s.hole.after == ("HOVER",)
+    assert s.held == ("MOVE_FORWARD", "?")
 
 
 def test_a_redraw_right_away_runs_the_program_meant() -> None:
@@ -127,7 +128,11 @@ def test_delete_removes_the_hole_and_clear_discards_everything() -> None:
     unsure(s)
     cards(s, "MOVE_FORWARD EXECUTE")
     assert ran(s) == []
-    cards(s, "DELETE")  # the diver meant nothing there: the held cards follow
+    cards(s, "DELETE")  # takes back the last card shown, the held EXECUTE; the hole stays
+    assert ran(s) == [] and s.hole is not None and s.held == ("MOVE_FORWARD",)
+    cards(s, "DELETE DELETE")  # MOVE_FORWARD, then the hole: the diver meant nothing there
+    assert s.hole is None and s.held == ()
+    cards(s, "MOVE_FORWARD EXECUTE")
     assert ran(s) == [parse_program("HOVER MOVE_FORWARD EXECUTE")]
     s2 = stream()
     cards(s2, "HOVER")
@@ -147,13 +152,17 @@ def test_a_redrawn_hourglass_deletes_as_the_diver_meant() -> None:
     assert ran(s) == [parse_program("3 REPEAT MOVE_FORWARD HOVER END EXECUTE")]
 
 
-def test_a_held_card_that_no_longer_fits_opens_a_hole_of_its_own() -> None:
+def test_delete_takes_back_held_cards_last_first_and_the_hole_stays_until_none_is_held() -> None:
     s = stream()
     cards(s, "4 REPEAT 9 0 ANGLE")
     unsure(s)
     cards(s, "DURATION TURN_LEFT END EXECUTE")
-    cards(s, "DELETE")  # without the 2, DURATION cannot follow ANGLE: nothing after it runs
-    assert ran(s) == [] and s.hole is not None and s.held == ("TURN_LEFT", "END", "EXECUTE")
+    cards(s, "DELETE")  # the last card shown: removing the hole instead would run what follows
+    assert ran(s) == [] and s.hole is not None and s.held == ("DURATION", "TURN_LEFT", "END")
+    cards(s, "DELETE DELETE DELETE")
+    assert ran(s) == [] and s.hole is not None and s.held == ()
+    cards(s, "DELETE")  # nothing held: now the hole goes
+    assert s.hole is None and ran(s) == []
 
 
 def test_accepted_tokens_that_do_not_fit_leave_a_hole() -> None:
@@ -216,6 +225,10 @@ fate = st.tuples(st.integers(0, 5), st.integers(0, 2), st.booleans())
 
 @settings(max_examples=30, deadline=None)
 @given(st.lists(st.tuples(unit, fate), max_size=14))
+# Found by this property in a clean clone: a DELETE meant for the held DURATION removed the hole
+# instead, and HOVER 2 2 2 DURATION ran.
+@example([(("g", "five"), (5, 0, False)),
+          *[(("card", w), (0, 0, False)) for w in ("2", "2", "2", "DURATION", "DELETE", "EXECUTE")]])
 def test_nothing_runs_that_the_diver_did_not_compose(plan: list[tuple[tuple[str, str], tuple[int, int, bool]]]) -> None:
     s = stream()
     composed: list[str] = []  # what the diver composed, as cards (the reference)

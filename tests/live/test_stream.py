@@ -74,7 +74,9 @@ def test_a_gesture_is_all_or_nothing() -> None:
     assert stream.composer.pending == before
     feed(stream, "EXECUTE", t0=9.0)
     assert stream.programs == [] and stream.held == ("EXECUTE",)
-    feed(stream, "DELETE", t0=10.0)  # leaves the gesture out; the held EXECUTE follows
+    feed(stream, "DELETE", t0=10.0)  # takes back the held EXECUTE (the last card shown)
+    assert stream.programs == [] and stream.held == ()
+    feed(stream, "DELETE EXECUTE", t0=11.0)  # leaves the gesture out, then runs
     assert stream.programs == [parse_program("3 DURATION 9 0 ANGLE TURN_LEFT EXECUTE")]
 
 
