@@ -228,3 +228,74 @@ def test_the_stages_of_gestures_import_only_what_they_may() -> None:
         if (dst := stage_of(d)) is not None and dst != src and dst not in STAGES[src]
     ]
     assert sorted(bad) == []
+
+
+# --- size limits (issue 23): in gestures/ and interpreter/ no module is over 400 lines and no
+# function over 60, so that each stage reads on one screen. A function's lines run from its
+# ``def`` to its last statement (decorators aside), nested functions counted in their parent too.
+# Here, beside the import rules, because every landing runs this file.
+LIMITED = ("gestures", "interpreter")
+MAX_MODULE_LINES = 400
+MAX_FUNCTION_LINES = 60
+
+# Over a limit still, each to be split into named stages (issue 23). The list may only shrink:
+# the test fails when an entry is no longer over, so that it is taken off.
+PENDING: set[str] = {
+    "robochat/gestures/matching/_kernels.py",
+    "robochat/gestures/matching/_kernels.py: _refine",
+    "robochat/gestures/matching/_kernels.py: _match",
+    "robochat/gestures/prepare/cuts.py: terminal_cuts",
+    "robochat/gestures/prepare/normalise.py: normalise_windows",
+    "robochat/gestures/sim/families.py",
+    "robochat/gestures/sim/motion.py: render",
+    "robochat/gestures/sim/simulate.py: simulate",
+    "robochat/gestures/training/train.py: train_database",
+    "robochat/interpreter/execution.py",
+    "robochat/interpreter/execution.py: advance",
+    "robochat/interpreter/expand.py",
+    "robochat/interpreter/plot.py: trace_figure",
+    "robochat/interpreter/plot.py: plot_telemetry",
+}
+
+
+def oversized(package: Path = PACKAGE, parts: tuple[str, ...] = LIMITED) -> dict[str, int]:
+    """Every module over MAX_MODULE_LINES (``path``) and function over MAX_FUNCTION_LINES
+    (``path: name``) under ``parts``, with its length in lines."""
+    found: dict[str, int] = {}
+    for part in parts:
+        for path in sorted((package / part).rglob("*.py")):
+            rel = path.relative_to(package.parent).as_posix()
+            text = path.read_text(encoding="utf-8")
+            lines = len(text.splitlines())
+            if lines > MAX_MODULE_LINES:
+                found[rel] = lines
+            for node in ast.walk(ast.parse(text)):
+                if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+                    length = (node.end_lineno or node.lineno) - node.lineno + 1
+                    if length > MAX_FUNCTION_LINES:
+                        found[f"{rel}: {node.name}"] = length
+    return found
+
+
+def test_no_module_or_function_over_the_limits_in_gestures_and_interpreter() -> None:
+    found = oversized()
+    over = {k: v for k, v in found.items() if k not in PENDING}
+    assert over == {}, "over the limits (lines): split into named stages"
+    assert PENDING - set(found) == set(), "no longer over the limits: take these off PENDING"
+
+
+def test_a_long_function_and_a_long_module_are_found(tmp_path: Path) -> None:
+    pkg = tmp_path / "robochat"
+    (pkg / "gestures").mkdir(parents=True)
+    body = "".join(f"    x{i} = {i}\n" for i in range(MAX_FUNCTION_LINES))
+    (pkg / "gestures" / "long.py").write_text("def short():\n    pass\n\n\ndef long():\n" + body)
+    # At the limits exactly: a function of MAX_FUNCTION_LINES lines, a module of MAX_MODULE_LINES.
+    (pkg / "gestures" / "ok.py").write_text(
+        "def f():\n" + body.split("\n", 1)[1] + "\n" * (MAX_MODULE_LINES - MAX_FUNCTION_LINES)
+    )
+    (pkg / "gestures" / "big.py").write_text("".join(f"X{i} = {i}\n" for i in range(MAX_MODULE_LINES + 1)))
+    assert len((pkg / "gestures" / "ok.py").read_text().splitlines()) == MAX_MODULE_LINES
+    assert oversized(pkg, ("gestures",)) == {
+        "robochat/gestures/long.py: long": MAX_FUNCTION_LINES + 1,
+        "robochat/gestures/big.py": MAX_MODULE_LINES + 1,
+    }
