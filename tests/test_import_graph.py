@@ -158,9 +158,16 @@ def test_the_gesture_runtime_never_imports_training_sim_data_or_evaluation() -> 
     assert bad == []
 
 
+def test_the_package_has_no_import_circles() -> None:
+    # Cut in issue 23: gestures recognizer <-> vocabulary (Recognition moved to gestures/result.py);
+    # the cli package <-> its subcommands (the exit codes and report() moved to cli/_output.py);
+    # backends mavlink <-> _mavlink_actions (VehicleError moved to _mavlink_errors.py); vision
+    # sources -> streams -> rosbag -> sources (the deprecated sources.open_source is looked up by
+    # name, as interpreter.load_backend is).
+    assert circles(module_graph(), "robochat") == []
+
+
 def test_gestures_has_no_import_circles() -> None:
-    # recognizer <-> vocabulary (through Recognition.tokens()) was cut when Recognition moved to
-    # gestures/result.py (issue 21) and the vocabulary came to read it through a protocol.
     assert circles(module_graph(), "robochat.gestures") == []
 
 

@@ -14,6 +14,7 @@ import time
 from collections.abc import Callable
 from typing import Any, Protocol
 
+from robochat.backends._mavlink_errors import VehicleError
 from robochat.backends._mavlink_settings import MavlinkSettings
 from robochat.backends.frame import Frame, wrap180, wrap360
 from robochat.interpreter.model import Command, Pose
@@ -56,8 +57,6 @@ DEAD_BAND = 140.0  # just above the ESC dead band, |x| < 125 (ref "Moving")
 
 
 def _error(msg: str) -> Exception:
-    from robochat.backends.mavlink import VehicleError
-
     return VehicleError(msg)
 
 

@@ -53,6 +53,7 @@ except ImportError as exc:  # pragma: no cover - exercised without pymavlink onl
     _ml = None  # type: ignore[assignment]
     _lights = None  # type: ignore[assignment]
 from robochat.backends import _mavlink_actions as _actions
+from robochat.backends._mavlink_errors import PilotTakeover, VehicleError
 from robochat.backends._mavlink_failsafe import FAILSAFE_PARAMS, Failsafes, FailsafeVerdict, judge
 from robochat.backends._mavlink_settings import MavlinkSettings, speed_to_x
 from robochat.backends.frame import Frame
@@ -66,14 +67,6 @@ DEFAULT_PILOT_TIMEOUT = 3.0  # the firmware's FS_PILOT_TIMEOUT, when it could no
 
 class LinkError(SourceError):
     """The vehicle cannot be reached or is not the vehicle we drive (a usage/IO error: exit 2)."""
-
-
-class VehicleError(ExecutionError):
-    """The vehicle refused, NACKed, failed to converge or was lost (exit 1)."""
-
-
-class PilotTakeover(VehicleError):
-    """Another pilot moved the sticks: RoboChat's program ends and the vehicle is theirs (exit 1)."""
 
 
 class _Halted(Exception):

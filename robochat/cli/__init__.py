@@ -15,14 +15,10 @@ from collections.abc import Sequence
 
 from robochat import __version__
 from robochat.cli._logging import add_global_options_everywhere, logging_for
-from robochat.errors import ExecutionError, InputError, PositionalError, RoboChatError, SourceError
+from robochat.cli._output import EXIT_INPUT, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, report
+from robochat.errors import ExecutionError, InputError, RoboChatError, SourceError
 
-__all__ = ["main"]
-
-EXIT_OK = 0
-EXIT_INPUT = 1
-EXIT_USAGE = 2
-EXIT_INTERRUPTED = 130  # 128 + SIGINT, the shell's convention; docs/mavlink.md, "Exit codes"
+__all__ = ["EXIT_INPUT", "EXIT_INTERRUPTED", "EXIT_OK", "EXIT_USAGE", "main", "report"]
 
 
 def _build_parser() -> argparse.ArgumentParser:
@@ -37,12 +33,6 @@ def _build_parser() -> argparse.ArgumentParser:
         module.register(sub)
     add_global_options_everywhere(parser)
     return parser
-
-
-def report(err: RoboChatError) -> None:
-    """Print an error the way every subcommand does."""
-    text = err.describe() if isinstance(err, PositionalError) else str(err)
-    print(f"error: {text}", file=sys.stderr)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

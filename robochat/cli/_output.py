@@ -22,7 +22,15 @@ from robochat.errors import (
 )
 from robochat.fileio import read_text
 
-__all__ = ["STDIN", "error_json", "exit_code", "print_json", "read_program", "shown_name"]
+__all__ = [
+    "EXIT_INPUT", "EXIT_INTERRUPTED", "EXIT_OK", "EXIT_USAGE", "STDIN", "error_json", "exit_code", "print_json",
+    "read_program", "report", "shown_name",
+]  # fmt: skip
+
+EXIT_OK = 0
+EXIT_INPUT = 1
+EXIT_USAGE = 2
+EXIT_INTERRUPTED = 130  # 128 + SIGINT, the shell's convention; docs/mavlink.md, "Exit codes"
 
 #: The file name that means standard input.
 STDIN = "-"
@@ -44,6 +52,12 @@ def read_program(path: str) -> str:
         raise DataFileError(f"the program is not UTF-8 text (byte {exc.start})", path=_STDIN_NAME) from None
     except OSError as exc:
         raise SourceError(f"{_STDIN_NAME}: cannot read the program ({exc})") from exc
+
+
+def report(err: RoboChatError) -> None:
+    """Print an error the way every subcommand does."""
+    text = err.describe() if isinstance(err, PositionalError) else str(err)
+    print(f"error: {text}", file=sys.stderr)
 
 
 def exit_code(err: RoboChatError) -> int:

@@ -7,8 +7,7 @@ import sys
 from dataclasses import asdict
 from typing import Any
 
-from robochat.cli import report
-from robochat.cli._output import STDIN, error_json, exit_code, print_json, read_program, shown_name
+from robochat.cli._output import STDIN, error_json, exit_code, print_json, read_program, report, shown_name
 from robochat.errors import PositionalError, RoboChatError
 from robochat.fileio import write_text_atomic
 from robochat.interpreter.script import plan_script

@@ -174,7 +174,7 @@ def _cmd_markers(args: argparse.Namespace) -> int:
 
 
 def _cmd_cards(args: argparse.Namespace) -> int:
-    from robochat.cli import EXIT_USAGE, report
+    from robochat.cli._output import EXIT_USAGE, report
     from robochat.vision.deck import default_deck, load_deck
     from robochat.vision.printing import card_layout, print_deck
 

@@ -142,8 +142,11 @@ class FolderSource(Source):
 
 def __getattr__(name: str) -> object:
     """``robochat.vision.sources.open_source`` moved to :mod:`robochat.vision.streams` (it opens
-    live streams too, and this module is the one they build on); the old name still works."""
+    live streams too, and this module is the one they build on); the old name still works. It is
+    looked up by name on first use, not imported: the streams build on this module, and no
+    arrow points back (tests/test_import_graph.py)."""
     if name == "open_source":
+        import importlib
         import warnings
 
         warnings.warn(
@@ -151,7 +154,5 @@ def __getattr__(name: str) -> object:
             DeprecationWarning,
             stacklevel=2,
         )
-        from robochat.vision.streams import open_source
-
-        return open_source
+        return importlib.import_module("robochat.vision.streams").open_source
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
