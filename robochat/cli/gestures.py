@@ -98,6 +98,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
 def _cmd_enrol(args: argparse.Namespace) -> int:
     import time
 
+    from robochat.gestures.training.collisions import check_collisions, render_collisions
     from robochat.gestures.training.enrol import enrol, read_enrolment
 
     # --out may be --db (the database is read whole, then replaced atomically), never a sample.
@@ -119,6 +120,21 @@ def _cmd_enrol(args: argparse.Namespace) -> int:
     for g, c in info.get("acceptance", {}).items():
         if c.get("cut") != c.get("base"):
             print(f"  {g}: acceptance cut {c['base']} -> {c['cut']}")
+    print(render_collisions(check_collisions(db, samples)))
+    return 0
+
+
+def _cmd_check(args: argparse.Namespace) -> int:
+    from robochat.gestures.training.collisions import check_collisions, render_collisions
+    from robochat.gestures.training.enrol import read_enrolment
+
+    db = _database(args.db)
+    samples = read_enrolment(args.dir) if args.dir is not None else None
+    report = check_collisions(db, samples)
+    if args.json:
+        print(json.dumps(report.to_json(), indent=1))
+    else:
+        print(render_collisions(report))
     return 0
 
 
@@ -278,6 +294,13 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--out", required=True, metavar="DB.json", help="database file to write")
     p.add_argument("--db", metavar="BASE.json", help="base database (default: the shipped one)")
     p.set_defaults(func=_cmd_enrol)
+
+    p = add_gesture_command("check", "report the pairs of gestures a diver's samples put close together")
+    p.add_argument("db", metavar="DB", help="a gesture database (.json)")
+    p.add_argument("dir", metavar="DIR", nargs="?", default=None,
+                   help="the diver's <DIR>/<gesture>/<sample>.csv (default: the database's enrolled references)")
+    p.add_argument("--json", action="store_true", help="print the margins as JSON")
+    p.set_defaults(func=_cmd_check)
 
     p = add_gesture_command("recognize", "recognise one observation CSV (t,marker,x,y)")
     p.add_argument("file", metavar="FILE.csv")

@@ -35,6 +35,7 @@ from robochat.gestures.database import GestureDatabase, Reference
 from robochat.gestures.observation import Observation, read_csv
 from robochat.gestures.prepare.preprocess import Prepared, Rejected
 from robochat.gestures.recognizer import Recognizer
+from robochat.gestures.training.collisions import check_collisions
 
 __all__ = ["MAX_RAISE", "EnrolSample", "enrol", "read_enrolment"]
 
@@ -118,6 +119,7 @@ def enrol(base: GestureDatabase, samples: Sequence[EnrolSample], *, diver: str =
     noise = [(s, o) for g, s, o in samples if g.startswith("_")]
     if noise:
         acceptance = _under_own_noise(db, thresholds, acceptance, noise, report, cuts)
+    enrolled = replace(db, thresholds=thresholds, threshold=max(thresholds.values()), acceptance=acceptance)
     meta = dict(base.meta)
     meta["enrolment"] = {
         "diver": diver,
@@ -127,8 +129,9 @@ def enrol(base: GestureDatabase, samples: Sequence[EnrolSample], *, diver: str =
         "noise": len(noise),
         "thresholds": report,
         **({"acceptance": cuts} if acceptance is not None else {}),
+        "collisions": [p.to_json() for p in check_collisions(enrolled, samples).flagged],
     }
-    return replace(db, thresholds=thresholds, threshold=max(thresholds.values()), meta=meta, acceptance=acceptance)
+    return replace(enrolled, meta=meta)
 
 
 def _added_references(base: GestureDatabase, samples: Sequence[EnrolSample], diver: str) -> list[Reference]:
