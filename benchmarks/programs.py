@@ -45,7 +45,7 @@ from robochat.gestures.sim.families import (  # noqa: E402
 from robochat.gestures.sim.simulate import SimulatedDiver, simulate, simulate_noise  # noqa: E402
 from robochat.interpreter import Session, Signal, SignalEvent  # noqa: E402
 from robochat.interpreter.trace import TraceWriter, read_trace  # noqa: E402
-from robochat.live.feedback import CardEvent, GestureEvent  # noqa: E402
+from robochat.live.feedback import CardEvent, GestureEvent, TokenEvent  # noqa: E402
 from robochat.live.journal import Journal  # noqa: E402
 from robochat.live.replay import replay  # noqa: E402
 from robochat.live.stream import TokenStream  # noqa: E402
@@ -130,6 +130,16 @@ def _at(obs: Observation, t0: float) -> Observation:
     return Observation(points=obs.points + np.array([t0, 0, 0, 0]), side=obs.side)
 
 
+def meant_words(step: object) -> list[str]:
+    """The tokens a gesture step means (its cards)."""
+    _kind, name, *opts = step  # type: ignore[misc]
+    words = {"two": ["2"], "five": ["5"], "hourglass": ["DELETE"]}.get(name)
+    if words is None:
+        hand, orient = opts[0]
+        words = [*str(int(orient)), "ANGLE", "TURN_LEFT" if hand == "left" else "TURN_RIGHT"]
+    return words
+
+
 def write_journal(
     path: Path,
     steps: tuple[object, ...],
@@ -155,12 +165,7 @@ def write_journal(
             if drawn is None:
                 if kind == "noise":
                     continue
-                name = rest[0]
-                words = {"two": ["2"], "five": ["5"], "hourglass": ["DELETE"]}.get(name)
-                if words is None:
-                    hand, orient = rest[1]
-                    words = [*str(int(orient)), "ANGLE", "TURN_LEFT" if hand == "left" else "TURN_RIGHT"]
-                for w in words:
+                for w in meant_words(step):
                     t += 1.0
                     jr.event(CardEvent(t=t, token=w, since=t - 0.3))
                 continue
@@ -207,7 +212,9 @@ def dictate(
     Its drawings are ``first`` (in order), then, for the k-th redraw of its i-th drawing step,
     ``again[i, k]``. After each input it reads the last signal: NOT UNDERSTOOD or WHICH ONE
     after a gesture it meant -> it redraws while it has ``redraws`` left,
-    else CLEAR and it gives the program up; after a stray movement it meant nothing by -> the
+    else CLEAR and it gives the program up; ACCEPTED with other tokens than it meant (a
+    misread; the signal says what was taken) -> the DELETE card (which takes back the whole
+    gesture), then a redraw the same way; after a stray movement it meant nothing by -> the
     DELETE card when a hole opened; NOT UNDERSTOOD or HELD after a card -> CLEAR, given up.
     With ``confirm`` (the actions and seconds it meant) the robot reads each program back
     (``--confirm``): the diver shows OK when the summary is what it meant, else CLEAR.
@@ -234,7 +241,8 @@ def dictate(
         stream.card(t, word, -1, t - 0.3)
         return answer(n)
 
-    def gesture(obs: Observation) -> Signal | None:
+    def gesture(obs: Observation) -> tuple[Signal | None, list[str]]:
+        """The robot's answer, and the tokens it took from the gesture."""
         nonlocal t
         obs = _at(obs, t + 1.0)
         t_end = float(obs.points[:, 0].max())
@@ -242,7 +250,8 @@ def dictate(
         n = len(stream.events)
         stream.gesture(t_end, t + 1.0, obs, result, tuple(vocab.tokens_for(result)) if result else ())
         t = t_end
-        return answer(n)
+        took = [e.token for e in stream.events[n:] if isinstance(e, TokenEvent) and e.accepted]
+        return answer(n), took
 
     drawn = 0
     for step in steps:
@@ -256,16 +265,23 @@ def dictate(
                 card("OK" if (len(plan), plan.duration) == confirm else "CLEAR")
             continue
         what, _opts = _what(step)
-        got = gesture(next(shown))
+        got, took = gesture(next(shown))
         drawn += 1
         if what == "_noise":
             if stream.hole is not None:
                 card("DELETE")
             continue
         tries = 0
-        while got in (Signal.NOT_UNDERSTOOD, Signal.WHICH_ONE) and tries < redraws:
+        while tries < redraws:
+            if got is Signal.ACCEPTED and took != meant_words(step):
+                card("DELETE")  # misread: the robot says what it took, and the diver takes it back
+            elif got not in (Signal.NOT_UNDERSTOOD, Signal.WHICH_ONE):
+                break
             tries += 1
-            got = gesture(again[drawn - 1, tries])
+            got, took = gesture(again[drawn - 1, tries])
+        if got is Signal.ACCEPTED and took != meant_words(step):
+            card("DELETE")
+            got = Signal.NOT_UNDERSTOOD
         if got in (Signal.NOT_UNDERSTOOD, Signal.WHICH_ONE, Signal.HELD):
             card("CLEAR")
             break
@@ -361,7 +377,8 @@ def main(argv: list[str] | None = None) -> int:
     body += "\n\nScripts: " + "; ".join(f"{name} (`{text}`)" for name, _s, text in SCRIPTS) + "."
     body += (
         " The diver reads the robot's signals (docs/dialogue.md): it redraws a gesture answered NOT"
-        " UNDERSTOOD or WHICH ONE up to the redraws allowed (new drawings of the same diver), shows"
+        " UNDERSTOOD or WHICH ONE, or ACCEPTED with other tokens than it meant (after the DELETE card,"
+        " which takes back the whole gesture), up to the redraws allowed (new drawings of the same diver), shows"
         " the DELETE card when a stray movement of its own left a hole, and shows CLEAR and gives"
         " the program up when it is out of redraws or a card is answered NOT UNDERSTOOD or HELD."
         " Each session is a journal, replayed with `--trace` as `robochat replay` does; the actions"

@@ -94,6 +94,19 @@ def _answer(ev: FeedbackEvent) -> tuple[Signal, str] | None:
     return None
 
 
+def _units_after(units: list[int], before: tuple[str, ...], after: tuple[str, ...]) -> list[int]:
+    """The pending program's tokens in the units they were shown in (a card: 1, a gesture: all
+    its tokens), once it went from ``before`` to ``after``."""
+    if after[: len(before)] == before:  # tokens added (or none): one more unit
+        return [*units, len(after) - len(before)] if len(after) > len(before) else list(units)
+    if before[: len(after)] == after and sum(units) == len(before):  # tokens taken back
+        kept = list(units)
+        while kept and sum(kept) > len(after):
+            kept.pop()
+        return kept + ([len(after) - sum(kept)] if sum(kept) < len(after) else [])
+    return [1] * len(after)  # cleared, executed, or a composer fed elsewhere: tokens one by one
+
+
 class TokenStream(HoleKeeper, ReadBack, Running):
     """Feeds the composer and the robot from time-ordered inputs (see the module docstring)."""
 
@@ -141,6 +154,8 @@ class TokenStream(HoleKeeper, ReadBack, Running):
         self._current: Execution | None = None
         self._hole: Hole | None = None
         self._held: list[Held] = []
+        # How the pending program's tokens were shown: 1 per card, n per gesture (DELETE's unit).
+        self._units: list[int] = [1] * len(self.composer.pending)
         # A real-time robot's finished actions, from its thread, told on ours (see the module docstring).
         self._inbox: deque[ActionFinished] = deque()
         self._told: set[int] = set()  # real-time programs whose end has been told
@@ -261,6 +276,12 @@ class TokenStream(HoleKeeper, ReadBack, Running):
         # Programs handed back on an EXECUTE are run once the unit's answer is out.
         handed: list[Program] = []
         ok = True
+        before = self.composer.pending
+        detail = " ".join(words)
+        if words == ["DELETE"] and self._units and sum(self._units) == len(before) and self._units[-1] > 1:
+            # DELETE takes back the last thing shown: a card, or all of a gesture's tokens.
+            n = self._units[-1]
+            words, detail = ["DELETE"] * n, f"DELETE took back {' '.join(before[-n:])}"
         for word, fb in zip(words, self.composer.feed_all(words), strict=False):
             if not fb.accepted:
                 what = f"{word} (from the gesture {' '.join(words)})" if source == "gesture" else word
@@ -276,8 +297,9 @@ class TokenStream(HoleKeeper, ReadBack, Running):
             self._emit(TokenEvent(t=t, token=word, source=source, accepted=True, reason=fb.reason, pending=fb.pending))
             if fb.program is not None:
                 handed.append(fb.program)
+        self._units = _units_after(self._units, before, self.composer.pending)
         if ok and signal and not handed:
-            self._signal(t, Signal.ACCEPTED, " ".join(words))
+            self._signal(t, Signal.ACCEPTED, detail)
         for program in handed:
             self._execute(t, program)
         return ok

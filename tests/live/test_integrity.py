@@ -152,6 +152,29 @@ def test_a_redrawn_hourglass_deletes_as_the_diver_meant() -> None:
     assert ran(s) == [parse_program("3 REPEAT MOVE_FORWARD HOVER END EXECUTE")]
 
 
+def test_delete_takes_back_a_whole_gesture_a_card_at_a_time_before_it() -> None:
+    # A gesture misread (a 5 taken for "2 DURATION HOVER"): the DELETE card takes all of it back,
+    # as it went in, and the redraw goes where the diver meant it.
+    s = stream()
+    cards(s, "MOVE_FORWARD")
+    accepted(s, "square", "2 DURATION HOVER")
+    cards(s, "DELETE")
+    assert s.pending == ("MOVE_FORWARD",)
+    sig = [e for e in s.events if e.kind == "signal"][-1]
+    assert "2 DURATION HOVER" in sig.detail
+    accepted(s, "five", "5")
+    cards(s, "DURATION HOVER TURN_LEFT DELETE EXECUTE")  # then cards, one token each
+    assert ran(s) == [parse_program("MOVE_FORWARD 5 DURATION HOVER EXECUTE")]
+    # The hourglass is a DELETE too; after it, the next DELETE takes the card before the gesture.
+    s = stream()
+    cards(s, "HOVER MOVE_FORWARD")
+    accepted(s, "half_arrow", "9 0 ANGLE TURN_LEFT")
+    accepted(s, "hourglass", "DELETE")
+    assert s.pending == ("HOVER", "MOVE_FORWARD")
+    cards(s, "DELETE")
+    assert s.pending == ("HOVER",)
+
+
 def test_delete_takes_back_held_cards_last_first_and_the_hole_stays_until_none_is_held() -> None:
     s = stream()
     cards(s, "4 REPEAT 9 0 ANGLE")
@@ -229,16 +252,19 @@ fate = st.tuples(st.integers(0, 5), st.integers(0, 2), st.booleans())
 # instead, and HOVER 2 2 2 DURATION ran.
 @example([(("g", "five"), (5, 0, False)),
           *[(("card", w), (0, 0, False)) for w in ("2", "2", "2", "DURATION", "DELETE", "EXECUTE")]])
+# DELETE right after a gesture takes back all its tokens, in the composition as in the stream.
+@example([(("card", "MOVE_FORWARD"), (0, 0, False)), (("g", "half_arrow"), (0, 0, False)),
+          (("card", "DELETE"), (0, 0, False)), (("card", "EXECUTE"), (0, 0, False))])
 def test_nothing_runs_that_the_diver_did_not_compose(plan: list[tuple[tuple[str, str], tuple[int, int, bool]]]) -> None:
     s = stream()
-    composed: list[str] = []  # what the diver composed, as cards (the reference)
+    composed: list[tuple[str, str]] = []  # what the diver composed: cards and gestures taken at once
     unresolved = False  # a refusal left open: from there on, only the prefix may run
     for (kind, what), (how, k, noise) in plan:
         if noise:
             stray(s)
         if kind == "card":
             cards(s, what)
-            composed.append(what)
+            composed.append(("card", what))
             continue
         words = GESTURES[what]
         if unresolved:
@@ -252,26 +278,29 @@ def test_nothing_runs_that_the_diver_did_not_compose(plan: list[tuple[tuple[str,
             if s.hole is not None:  # its tokens do not fit: the diver leaves them out
                 cards(s, "DELETE")
             else:
-                composed.extend(words.split())
+                composed.append((what, words))
             cards(s, " ".join(shown))
-            composed.extend(shown)
+            composed.extend(("card", w) for w in shown)
         elif how == 3:
             unsure(s, what)
             cards(s, " ".join(shown) + " DELETE")
-            composed.extend(shown)
+            composed.extend(("card", w) for w in shown)
         elif how == 4:
             unsure(s, what)
             cards(s, " ".join(shown) + " CLEAR")
-            composed.extend([*shown, "CLEAR"])
+            composed.extend(("card", w) for w in [*shown, "CLEAR"])
         else:
             unsure(s, what)
             cards(s, " ".join(shown))
-            composed.extend(shown)
+            composed.extend(("card", w) for w in shown)
         unresolved = s.hole is not None
     got = ran(s)
     ref = TokenStream(Session())
-    for i, w in enumerate(composed):
-        ref.card(float(i), w)
+    for i, (what, w) in enumerate(composed):
+        if what == "card":
+            ref.card(float(i), w)
+        else:  # a gesture taken at once: what the diver meant, shown as one unit
+            ref.gesture(float(i), i - 0.5, OBS, Recognition(what, best=what), tuple(w.split()))
     ref.finish(10_000.0)
     want = list(ref.programs)
     # Never a program the diver did not compose: what ran is what the composition runs, or the
