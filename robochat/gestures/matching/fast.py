@@ -21,6 +21,37 @@ from robochat.gestures.matching.candidates import MatchBatch, survivors
 __all__ = ["match_windows_numpy"]
 
 
+def _correspond(z: np.ndarray, rp: np.ndarray, r2: np.ndarray, flat_r: np.ndarray, offs: np.ndarray) -> np.ndarray:
+    """Stage *correspond* (IV-B): each point of ``z`` (C, N) complex takes its reference point
+    minimising |r|^2 + penalty - 2 z . r (|z|^2 dropped: the same for every r), from ``rp``
+    (C, N, M: |r|^2 + penalty) and ``r2`` (C, 2, M: 2 r); returns the matches (C, N) complex,
+    read from the references ``flat_r`` (C * M,) at the row offsets ``offs`` (C, 1)."""
+    c_n, n = z.shape
+    j = (rp - z.view(np.float64).reshape(c_n, n, 2) @ r2).argmin(axis=2) + offs
+    return flat_r[j]
+
+
+def _rotate_scale(
+    z: np.ndarray, q: np.ndarray, pose: np.ndarray, move: np.ndarray, prm: MatchParams, avg: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Stage *rotate and scale* (IV-D/E in one closed form): the similarity taking the posed
+    points ``z`` (C, N) complex nearest their matches ``q``, clamped so that the whole pose
+    stays within the rotation and scale bounds, composed on top of the pose z -> pose * z + move
+    (C,) complex; returns the new (pose, move)."""
+    zb, qb = z @ avg, q @ avg
+    p = z - zb[:, None]
+    pv = p.view(np.float64)
+    # Procrustes with scale in one complex sum: sum conj(p) q = (a + i b) of IV-D/E.
+    num = np.einsum("cn,cn->c", p.conj(), q)
+    inn = np.einsum("cn,cn->c", pv, pv) + 1e-12
+    cur_th, cur_s = np.angle(pose), np.abs(pose)
+    dth = np.clip(cur_th + np.angle(num), -prm.max_rot, prm.max_rot) - cur_th
+    dsc = np.clip(np.abs(num) / inn, prm.lo_s / cur_s, prm.hi_s / cur_s)
+    step = dsc * np.exp(1j * dth)
+    # Compose z -> step (z - zb) + qb on top of the current pose.
+    return step * pose, step * (move - zb) + qb
+
+
 def _stretch(
     z0: np.ndarray,
     rp: np.ndarray,
@@ -48,7 +79,7 @@ def _stretch(
 
     Returns the points (C, N) complex, the maps (C, 2, 2) and
     shifts (C, 2) taking ``z0`` to them (x' = A x + b)."""
-    c_n, n = z0.shape
+    c_n = len(z0)
     zb = z0 @ avg
     p = z0 - zb[:, None]
     pv = p.view(np.float64)
@@ -61,8 +92,7 @@ def _stretch(
     z = z0
     bound = (max_stretch - 1.0) / (max_stretch + 1.0)
     for _ in range(steps):
-        j = (rp - z.view(np.float64).reshape(c_n, n, 2) @ r2).argmin(axis=2) + offs
-        q = flat_r[j]
+        q = _correspond(z, rp, r2, flat_r, offs)
         a1 = np.einsum("cn,cn->c", p.conj(), q)
         b1 = np.einsum("cn,cn->c", p, q)
         alpha = np.where(ok, (a1 * s_ - b1 * t_.conj()) / det, 1.0)
@@ -100,29 +130,15 @@ def _refine_numpy(
     # Points as complex numbers x + iy: a similarity is one complex product, and the
     # (C, N, 2) float view of a complex array is free, so the distance matrix stays one
     # batched real product.
-    iterations, max_rot, lo_s, hi_s = prm.iterations, prm.max_rot, prm.lo_s, prm.hi_s
     n_live, n = ox.shape
     flat_r = (rx + 1j * ry).ravel()
     offs = (np.arange(n_live) * n)[:, None]
     obs_c = ox + 1j * oy
     pose = cs + 1j * sn
     move = tx + 1j * ty
-    for _ in range(iterations):
+    for _ in range(prm.iterations):
         z = pose[:, None] * obs_c + move[:, None]
-        j = (rp - z.view(np.float64).reshape(n_live, n, 2) @ r2).argmin(axis=2) + offs
-        q = flat_r[j]
-        zb, qb = z @ avg, q @ avg
-        p = z - zb[:, None]
-        pv = p.view(np.float64)
-        # Procrustes with scale in one complex sum: sum conj(p) q = (a + i b) of IV-D/E.
-        num = np.einsum("cn,cn->c", p.conj(), q)
-        inn = np.einsum("cn,cn->c", pv, pv) + 1e-12
-        cur_th, cur_s = np.angle(pose), np.abs(pose)
-        dth = np.clip(cur_th + np.angle(num), -max_rot, max_rot) - cur_th
-        dsc = np.clip(np.abs(num) / inn, lo_s / cur_s, hi_s / cur_s)
-        step = dsc * np.exp(1j * dth)
-        # Compose z -> step (z - zb) + qb on top of the current pose.
-        pose, move = step * pose, step * (move - zb) + qb
+        pose, move = _rotate_scale(z, _correspond(z, rp, r2, flat_r, offs), pose, move, prm, avg)
     z_sim = pose[:, None] * obs_c + move[:, None]
     z = z_sim
     aff = np.broadcast_to(np.eye(2), (n_live, 2, 2)).copy()
