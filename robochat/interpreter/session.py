@@ -37,8 +37,9 @@ from robochat.language.profile import Profile, default_profile
 __all__ = ["ProgramLike", "Session"]
 
 #: What :meth:`Session.run` accepts: program text (one program), a parsed
-#: :class:`~robochat.language.nodes.Program`, or the composer's output (anything with a
-#: ``program`` attribute holding one, e.g. :class:`robochat.language.Feedback`).
+#: :class:`~robochat.language.nodes.Program`, a checked one
+#: (:class:`~robochat.language.checker.CheckedProgram`), or the composer's output (anything with
+#: a ``program`` attribute holding one, e.g. :class:`robochat.language.Feedback`).
 ProgramLike = str | Program | Any
 
 
@@ -168,9 +169,18 @@ class Session:
         self, program: ProgramLike, *, source: str | None = None, filename: str | None = None
     ) -> tuple[Program, str | None]:
         """The :class:`Program` in ``program`` (parsed and checked against this session's
-        macros when it is text), and its source text if any."""
+        macros when it is text), and its source text if any. A
+        :class:`~robochat.language.checker.CheckedProgram` (what the live composer hands back)
+        is not checked again while this session's profile and macros are those it was checked
+        against."""
         from robochat.language import check_program, parse_program
+        from robochat.language.checker import CheckedProgram
 
+        checked = program if isinstance(program, CheckedProgram) else getattr(program, "checked", None)
+        if isinstance(checked, CheckedProgram):
+            if checked.holds_for(self.profile, self.macros):
+                return checked.program, source
+            program = checked.program
         if isinstance(program, str):
             source = program
             program = parse_program(program, profile=self.profile, filename=filename)

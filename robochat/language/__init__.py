@@ -4,7 +4,7 @@ May import: :mod:`robochat.errors` and the shared root modules only; nothing els
 """
 
 from robochat.language.checker import check_program, check_script
-from robochat.language.composer import Composer, Feedback, MacroSource
+from robochat.language.composer import Composer, Feedback, MacroSource, MacroTable
 from robochat.language.format import format_source
 from robochat.language.lexer import Tok, tokenize, tokenize_words
 from robochat.language.nodes import (
@@ -28,6 +28,7 @@ __all__ = [
     "Composer",
     "Feedback",
     "MacroSource",
+    "MacroTable",
     "MacroDef",
     "Pos",
     "Profile",

@@ -19,6 +19,7 @@ from robochat.language.profile import Profile, default_profile
 
 __all__ = [
     "MAX_DIGITS",
+    "CheckedProgram",
     "Finding",
     "FindingKind",
     "MacroGraph",
@@ -251,6 +252,25 @@ def check_program(
     checker = _Checker(prof, macros or {}, ctx)
     checker.body(program.body, None, None)
     return checker.macros
+
+
+@dataclass(frozen=True, eq=False)
+class CheckedProgram:
+    """A program :func:`check_program` passed: the ``profile`` and the macro table (``before``)
+    it was checked against, and the table after it (``macros``). The live composer hands one
+    back on EXECUTE, and a :class:`~robochat.interpreter.Session` whose profile and macros are
+    still those takes it without checking it again (:meth:`holds_for`)."""
+
+    program: Program
+    profile: Profile
+    before: Mapping[int, MacroDef]
+    macros: Mapping[int, MacroDef]
+
+    def holds_for(self, profile: Profile, macros: Mapping[int, MacroDef]) -> bool:
+        """Whether the check still holds: the same profile and the same macros (a program
+        defining a macro may have ended, or been cut, since the composer checked this one)."""
+        same_profile = profile is self.profile or profile == self.profile
+        return same_profile and (macros is self.before or dict(macros) == dict(self.before))
 
 
 def check_script(

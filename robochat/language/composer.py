@@ -4,12 +4,16 @@ Every token is checked the moment it arrives: syntax through Lark's interactive 
 the checks that need no robot (ranges, REPEAT limit, unknown macros, recursion) through the
 same rules as :mod:`robochat.language.checker`. A rejected token changes nothing, and the
 diver is told why and which tokens would fit. DELETE undoes the last token, CLEAR discards
-the unfinished program, EXECUTE hands back the checked program.
+the unfinished program, EXECUTE hands back the checked program. The program's tree is built
+as the tokens arrive (nothing is parsed again on EXECUTE), and EXECUTE runs the batch checker on
+it once: the :class:`~robochat.language.checker.CheckedProgram` it hands back reaches a session
+that runs it without checking it again.
 
 The macros defined by earlier programs come from a :class:`MacroSource`. In a live session
-that is the :class:`~robochat.interpreter.Session`, which keeps only what programs that ran
-defined: a program the robot refused leaves no macro behind, here either. A composer on its
-own (no source) keeps its own table and counts every program it hands back as run.
+that is a :class:`MacroTable` the live layer keeps up to date with the
+:class:`~robochat.interpreter.Session`, which keeps only what programs that ran defined: a
+program the robot refused leaves no macro behind, here either. A composer on its own (no source)
+keeps its own table and counts every program it hands back as run.
 """
 
 from __future__ import annotations
@@ -17,12 +21,14 @@ from __future__ import annotations
 import copy
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
+from decimal import Decimal
 from typing import Protocol
 
 from lark.exceptions import UnexpectedToken
 
 from robochat.errors import RoboChatError, RoboChatSemanticError, RoboChatSyntaxError
 from robochat.language.checker import (
+    CheckedProgram,
     Finding,
     check_program,
     macro_calls,
@@ -34,13 +40,12 @@ from robochat.language.checker import (
     rule_run,
 )
 from robochat.language.explain import expand_expected, explain_unexpected, number_text
-from robochat.language.grammar import lark_parser
+from robochat.language.grammar import lark_parser, to_lark
 from robochat.language.lexer import Tok, canonical_word, describe_word
-from robochat.language.nodes import MacroDef, Pos, Program
-from robochat.language.parser import parse_toks, to_lark
+from robochat.language.nodes import Action, MacroDef, Pos, Program, Repeat, Reset, RunMacro, SetParam, Stmt
 from robochat.language.profile import EDITING, OUT_OF_BAND, Profile, default_profile
 
-__all__ = ["Composer", "Feedback", "MacroSource"]
+__all__ = ["Composer", "Feedback", "MacroSource", "MacroTable"]
 
 
 class MacroSource(Protocol):
@@ -51,8 +56,10 @@ class MacroSource(Protocol):
 
 
 @dataclass
-class _OwnMacros:
-    """The table of a composer without a session: every program handed back counts as run."""
+class MacroTable:
+    """A macro table held as a value: the composer's own when it has no source (every program
+    handed back counts as run), or the live layer's copy of its session's, which it refreshes
+    before it feeds the composer (so the composer never calls back into the interpreter)."""
 
     macros: Mapping[int, MacroDef]
 
@@ -70,6 +77,8 @@ class Feedback:
     error: RoboChatError | None = None
     #: The checker's finding when a check rule refused the token (kind, token, position, facts).
     finding: Finding | None = None
+    #: On EXECUTE: ``program`` as the checker passed it, with what it was checked against.
+    checked: CheckedProgram | None = None
 
     def __bool__(self) -> bool:
         return self.accepted
@@ -80,6 +89,8 @@ class _Block:
     kind: str  # REPEAT or MACRO
     number: int
     runs: frozenset[int] = frozenset()
+    pos: Pos = Pos(0)  # its number's first digit
+    keyword_pos: Pos = Pos(0)
 
 
 @dataclass(frozen=True)
@@ -91,6 +102,8 @@ class _State:
     words: tuple[str, ...] = ()
     blocks: tuple[_Block, ...] = ()
     graph: Mapping[int, frozenset[int]] = field(default_factory=dict)  # macros this program defines
+    # The tree so far: the program's statements, then those of each open block (innermost last).
+    bodies: tuple[tuple[Stmt, ...], ...] = ((),)
 
 
 class Composer:
@@ -111,9 +124,9 @@ class Composer:
         if source is not None and macros is not None:
             raise ValueError("give the composer macros or a source of macros, not both")
         self.profile = profile or default_profile()
-        self._own: _OwnMacros | None = None
+        self._own: MacroTable | None = None
         if source is None:
-            source = self._own = _OwnMacros(dict(macros or {}))
+            source = self._own = MacroTable(dict(macros or {}))
         self.source: MacroSource = source
         self._accepts: dict[tuple[object, ...], tuple[str, ...]] = {}
         self._stack: list[_State] = [self._fresh()]
@@ -130,9 +143,9 @@ class Composer:
 
     def _fresh(self) -> _State:
         parser = lark_parser().parse_interactive(start="live")
-        # The composer only asks Lark whether tokens fit; the program is built on EXECUTE by the
-        # batch parser. Without callbacks Lark builds no trees (it reduces into fresh lists),
-        # so parser copies can share the value stack: tree building mutates children in place.
+        # The composer only asks Lark whether tokens fit; it builds the program's tree itself
+        # (_grown). Without callbacks Lark builds no trees (it reduces into fresh lists), so
+        # parser copies can share the value stack: tree building mutates children in place.
         conf = copy.copy(parser.parser_state.parse_conf)
         conf.callbacks = {}
         parser.parser_state.parse_conf = conf
@@ -260,35 +273,70 @@ class Composer:
             problem = rule_nesting(len(blocks) + 1, self.profile)
         if problem:
             return None, problem
+        head = Pos(tok.index - len(num))  # where the number before the keyword starts
         if tok.kind == "REPEAT":
             problem = rule_repeat(int(num), self.profile)
-            blocks = blocks + (_Block("REPEAT", int(num)),)
+            blocks = blocks + (_Block("REPEAT", int(num), pos=head, keyword_pos=Pos(tok.index)),)
         elif tok.kind == "MACRO":
             inside = None
             if blocks:
                 inside = "a REPEAT" if blocks[0].kind == "REPEAT" else f"MACRO {blocks[0].number}"
             problem = rule_macro_def(int(num), inside)
-            blocks = blocks + (_Block("MACRO", int(num)),)
+            blocks = blocks + (_Block("MACRO", int(num), pos=head, keyword_pos=Pos(tok.index)),)
         elif tok.kind == "RUN":
             problem = rule_run(int(num), {**self._known(), **graph}, defining)
             blocks = tuple(replace(b, runs=b.runs | {int(num)}) if b.kind == "MACRO" else b for b in blocks)
-        elif tok.kind == "END" and blocks:
+        closed = None
+        if tok.kind == "END" and blocks:
             closed, blocks = blocks[-1], blocks[:-1]
             if closed.kind == "MACRO":
                 graph = {**graph, closed.number: closed.runs}
         if problem:
             return None, problem
-        return _State(state.parser, toks, state.words + (tok.word,), blocks, graph), None
+        bodies = _grown(state.bodies, tok, num, head, closed)
+        return _State(state.parser, toks, state.words + (tok.word,), blocks, graph, bodies), None
 
     def _execute(self, word: str, state: _State) -> Feedback:
-        script = parse_toks(state.toks, profile=self.profile)
-        program = script.programs[0] if script.programs else Program((), Pos(0))
+        program = Program(state.bodies[0], Pos(0))
         tokens = [t.word for t in state.toks]
+        before = self.macros
         try:  # the incremental rules already passed; this is the batch checker's word on it
-            macros = check_program(program, profile=self.profile, macros=self.macros, tokens=tokens)
+            macros = check_program(program, profile=self.profile, macros=before, tokens=tokens)
         except RoboChatSemanticError as err:
             return self._reject(word, err.message, err)
         if self._own is not None:
             self._own.macros = macros
         self._stack = [self._fresh()]
-        return Feedback(word, True, "program complete", self.expected(), (), program)
+        checked = CheckedProgram(program, self.profile, before, macros)
+        return Feedback(word, True, "program complete", self.expected(), (), program, checked=checked)
+
+
+def _grown(
+    bodies: tuple[tuple[Stmt, ...], ...], tok: Tok, num: str, head: Pos, closed: _Block | None
+) -> tuple[tuple[Stmt, ...], ...]:
+    """The tree after ``tok`` (it parsed, and the rules passed): the node it completes appended
+    to the innermost open body, as the batch parser builds it (``num``: the number written just
+    before it, starting at ``head``; ``closed``: the block an END closes)."""
+    kind = tok.kind
+    at = Pos(tok.index)
+    node: Stmt
+    if kind in ("DIGIT", "POINT", "EXECUTE"):
+        return bodies
+    if kind in ("REPEAT", "MACRO"):
+        return bodies + ((),)
+    if kind == "END":
+        assert closed is not None
+        cls = Repeat if closed.kind == "REPEAT" else MacroDef
+        node = cls(closed.number, bodies[-1], closed.pos, closed.keyword_pos)
+        bodies = bodies[:-1]
+    elif kind == "PARAM":
+        whole, point, frac = num.partition(".")
+        value = float(Decimal(f"{int(whole)}.{frac}")) if point else float(int(whole))
+        node = SetParam(tok.word, value, head, at)
+    elif kind == "ACTION":
+        node = Action(tok.word, at)
+    elif kind == "RESET":
+        node = Reset(at)
+    else:  # RUN
+        node = RunMacro(int(num), head, at)
+    return bodies[:-1] + (bodies[-1] + (node,),)

@@ -8,14 +8,17 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Iterator
 from functools import cache
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from lark import Lark, Token
 from lark.lexer import Lexer
 
 from robochat._resources import shared_file
 
-__all__ = ["TERMINALS", "grammar_text", "lark_parser"]
+if TYPE_CHECKING:  # pragma: no cover
+    from robochat.language.lexer import Tok
+
+__all__ = ["TERMINALS", "grammar_text", "lark_parser", "to_lark"]
 
 #: Token classes the grammar declares.
 TERMINALS = ("DIGIT", "POINT", "PARAM", "ACTION", "RESET", "REPEAT", "MACRO", "RUN", "END", "EXECUTE")
@@ -48,3 +51,8 @@ def lark_parser() -> Lark:
         propagate_positions=False,
         maybe_placeholders=False,
     )
+
+
+def to_lark(t: Tok) -> Token:
+    """A lark Token carrying our token's index in ``start_pos``."""
+    return Token(t.kind, t.word, start_pos=t.index, line=t.line, column=t.column)

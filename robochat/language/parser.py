@@ -15,7 +15,7 @@ from lark.exceptions import UnexpectedInput, UnexpectedToken
 from robochat.errors import EnvelopeError, PositionalError, RoboChatSyntaxError
 from robochat.language.checker import rule_digits, rule_nesting
 from robochat.language.explain import expand_expected, explain_unexpected
-from robochat.language.grammar import lark_parser
+from robochat.language.grammar import lark_parser, to_lark
 from robochat.language.lexer import Tok, tokenize, tokenize_words
 from robochat.language.nodes import (
     Action,
@@ -32,11 +32,6 @@ from robochat.language.nodes import (
 from robochat.language.profile import Profile, default_profile
 
 __all__ = ["parse", "parse_program", "parse_tokens", "parse_toks", "to_lark"]
-
-
-def to_lark(t: Tok) -> Token:
-    """A lark Token carrying our token's index in ``start_pos``."""
-    return Token(t.kind, t.word, start_pos=t.index, line=t.line, column=t.column)
 
 
 def _pos(tok: Tree | Token) -> Pos:

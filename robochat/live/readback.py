@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING
 from robochat.errors import RoboChatError
 from robochat.interpreter import Session, Signal
 from robochat.language import Program, render_text
+from robochat.language.checker import CheckedProgram
 from robochat.live.feedback import (
     FeedbackEvent,
     ProgramAwaiting,
@@ -23,7 +24,16 @@ from robochat.live.feedback import (
     ProgramRefused,
 )
 
-__all__ = ["ReadBack", "describe"]
+__all__ = ["Handed", "ReadBack", "bare", "describe"]
+
+#: What an EXECUTE hands the robot: the program as the composer checked it (it reaches the
+#: session, which does not check it again while its macros are those it was checked against).
+Handed = CheckedProgram | Program
+
+
+def bare(program: Handed) -> Program:
+    """The program itself."""
+    return program.program if isinstance(program, CheckedProgram) else program
 
 
 def describe(err: RoboChatError) -> str:
@@ -37,23 +47,24 @@ class ReadBack:
 
     session: Session
     confirm: float | None
-    _awaiting: tuple[float, Program] | None
+    _awaiting: tuple[float, Handed] | None
 
     if TYPE_CHECKING:
 
         def _emit(self, ev: FeedbackEvent) -> None: ...
         def _signal(self, t: float, signal: Signal, detail: str = "") -> None: ...
-        def _run(self, t: float, program: Program) -> None: ...
+        def _run(self, t: float, program: Handed) -> None: ...
 
     @property
     def awaiting(self) -> Program | None:
         """The program read back and waiting for the diver's confirmation (``confirm``)."""
-        return self._awaiting[1] if self._awaiting is not None else None
+        return bare(self._awaiting[1]) if self._awaiting is not None else None
 
-    def _execute(self, t: float, program: Program) -> None:
+    def _execute(self, t: float, program: Handed) -> None:
         """A program EXECUTE handed back at ``t``: run it, or read it back first."""
+        text = render_text(bare(program))
         if self.confirm is None:
-            self._signal(t, Signal.READY, render_text(program))
+            self._signal(t, Signal.READY, text)
             self._run(t, program)
             return
         if self._awaiting is not None:  # a newer program replaces one never confirmed
@@ -61,19 +72,19 @@ class ReadBack:
         try:
             plan = self.session.plan(program)
         except RoboChatError as err:
-            self._emit(ProgramRefused(t=t, text=render_text(program), message=describe(err)))
+            self._emit(ProgramRefused(t=t, text=text, message=describe(err)))
             return
         summary = f"{len(plan)} actions, {plan.duration:g} s"
         self._awaiting = (t, program)
         how = f"show EXECUTE or OK within {self.confirm:g} s to run it, CLEAR to cancel"
-        self._emit(ProgramAwaiting(t=t, text=render_text(program), message=f"{summary}; {how}"))
+        self._emit(ProgramAwaiting(t=t, text=text, message=f"{summary}; {how}"))
         self._signal(t, Signal.READY, f"{summary}: {how}")
 
     def _confirmed(self, t: float, word: str) -> None:
         assert self._awaiting is not None
         _t0, program = self._awaiting
         self._awaiting = None
-        self._emit(ProgramConfirmed(t=t, text=render_text(program), message=f"confirmed by {word}"))
+        self._emit(ProgramConfirmed(t=t, text=render_text(bare(program)), message=f"confirmed by {word}"))
         self._signal(t, Signal.ACCEPTED, f"{word}: confirmed")
         self._run(t, program)
 
@@ -81,7 +92,7 @@ class ReadBack:
         assert self._awaiting is not None
         _t0, program = self._awaiting
         self._awaiting = None
-        self._emit(ProgramCancelled(t=t, text=render_text(program), message=why))
+        self._emit(ProgramCancelled(t=t, text=render_text(bare(program)), message=why))
         if signal is not None:
             self._signal(t, signal, f"program {why}")
 

@@ -35,7 +35,7 @@ from robochat.interpreter import (
 )
 from robochat.language import Program, render_text
 from robochat.live.feedback import FeedbackEvent, ProgramQueued, ProgramRefused, RobotActionEvent
-from robochat.live.readback import describe
+from robochat.live.readback import Handed, bare, describe
 
 __all__ = ["Running"]
 
@@ -51,7 +51,7 @@ class Running:
     pace: bool
     t: float
     programs: list[Program]
-    _queue: deque[tuple[float, Program]]
+    _queue: deque[tuple[float, Handed]]
     _current: Execution | None
     _inbox: deque[ActionFinished]
     _told: set[int]
@@ -63,23 +63,23 @@ class Running:
         def _emit(self, ev: FeedbackEvent) -> None: ...
         def _expire(self, t: float) -> None: ...
 
-    def _run(self, t: float, program: Program) -> None:
-        self.programs.append(program)
+    def _run(self, t: float, program: Handed) -> None:
+        self.programs.append(bare(program))
         cur = self._current
         if cur is not None and not cur.done:
             self._queue.append((t, program))
-            self._emit(ProgramQueued(t=t, text=render_text(program)))
+            self._emit(ProgramQueued(t=t, text=render_text(bare(program))))
             return
         self._start(t, program)
 
-    def _start(self, t: float, program: Program) -> None:
+    def _start(self, t: float, program: Handed) -> None:
         try:
             if self.stepped:
                 ex = self.session.start(program, t0=t)
             else:
                 ex = self.session.run_async(program)
         except RoboChatError as err:
-            self._emit(ProgramRefused(t=t, text=render_text(program), message=describe(err)))
+            self._emit(ProgramRefused(t=t, text=render_text(bare(program)), message=describe(err)))
             return
         self._current = ex
         if self.stepped:

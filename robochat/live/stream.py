@@ -38,7 +38,7 @@ from robochat.interpreter import (
     Signal,
     SignalEvent,
 )
-from robochat.language import Composer, Program
+from robochat.language import Composer, MacroTable, Program
 from robochat.language.checker import FindingKind
 from robochat.language.composer import Feedback
 from robochat.language.nodes import MacroDef
@@ -55,7 +55,7 @@ from robochat.live.feedback import (
     topic,
 )
 from robochat.live.holes import Held, Hole, HoleKeeper
-from robochat.live.readback import ReadBack
+from robochat.live.readback import Handed, ReadBack, bare
 from robochat.live.running import Running
 
 __all__ = ["Hole", "TokenStream"]
@@ -126,11 +126,13 @@ class TokenStream(HoleKeeper, ReadBack, Running):
         if confirm is not None and not (math.isfinite(confirm) and confirm > 0):
             raise ValueError(f"confirm must be a number of seconds > 0, got {confirm!r}")
         self.confirm = confirm
-        self._awaiting: tuple[float, Program] | None = None
+        self._awaiting: tuple[float, Handed] | None = None
         # A :class:`~.choice.GrammarChoice`: gestures are decided against the composer's state.
         self.chooser = chooser
-        # The session owns the macros; the composer reads them (a refused program leaves none).
-        self.composer = composer or Composer(session.profile, source=session)
+        # The session owns the macros; the composer reads them (a refused program leaves none)
+        # from a copy we refresh before each feed, so it never calls back into the session.
+        self._macros = MacroTable(session.macros)
+        self.composer = composer or Composer(session.profile, source=self._macros)
         self._subs: list[Subscriber] = list(subscribers)
         fb = getattr(session.backend, "feedback", None)
         if callable(fb):
@@ -150,7 +152,7 @@ class TokenStream(HoleKeeper, ReadBack, Running):
         self.t = 0.0
         self.programs: list[Program] = []
         self.events: list[FeedbackEvent] = []
-        self._queue: deque[tuple[float, Program]] = deque()
+        self._queue: deque[tuple[float, Handed]] = deque()
         self._current: Execution | None = None
         self._hole: Hole | None = None
         self._held: list[Held] = []
@@ -225,6 +227,7 @@ class TokenStream(HoleKeeper, ReadBack, Running):
         self.advance(t)
         choice = None
         if self.chooser is not None:
+            self._macros.macros = self.session.macros
             choice = self.chooser.choose(recognition, self.composer)
             recognition = choice.recognition if choice.recognition is not None else recognition
             tokens = choice.tokens
@@ -274,7 +277,7 @@ class TokenStream(HoleKeeper, ReadBack, Running):
         """Offer ``words`` as one unit; whether all were accepted (``signal``: answer the diver)."""
         # A gesture is all or nothing: the composer takes all its tokens back if one is rejected.
         # Programs handed back on an EXECUTE are run once the unit's answer is out.
-        handed: list[Program] = []
+        handed: list[Handed] = []
         ok = True
         before = self.composer.pending
         detail = " ".join(words)
@@ -282,6 +285,7 @@ class TokenStream(HoleKeeper, ReadBack, Running):
             # DELETE takes back the last thing shown: a card, or all of a gesture's tokens.
             n = self._units[-1]
             words, detail = ["DELETE"] * n, f"DELETE took back {' '.join(before[-n:])}"
+        self._macros.macros = self.session.macros
         for word, fb in zip(words, self.composer.feed_all(words), strict=False):
             if not fb.accepted:
                 what = f"{word} (from the gesture {' '.join(words)})" if source == "gesture" else word
@@ -296,7 +300,7 @@ class TokenStream(HoleKeeper, ReadBack, Running):
                 break
             self._emit(TokenEvent(t=t, token=word, source=source, accepted=True, reason=fb.reason, pending=fb.pending))
             if fb.program is not None:
-                handed.append(fb.program)
+                handed.append(fb.checked or fb.program)
         self._units = _units_after(self._units, before, self.composer.pending)
         if ok and signal and not handed:
             self._signal(t, Signal.ACCEPTED, detail)
@@ -310,7 +314,7 @@ class TokenStream(HoleKeeper, ReadBack, Running):
         reason = fb.reason
         if fb.finding is None or fb.finding.kind is not FindingKind.MACRO_UNDEFINED:
             return reason
-        waiting = [p for _, p in self._queue]
+        waiting = [bare(p) for _, p in self._queue]
         cur = self._current
         if cur is not None and not cur.done:
             waiting.insert(0, cur.plan.program)

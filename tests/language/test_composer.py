@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+from hypothesis import given, settings
+
 from robochat.errors import RoboChatSemanticError, RoboChatSyntaxError
-from robochat.language import Action, Composer, MacroDef, parse_program
+from robochat.language import Action, Composer, MacroDef, Pos, Program, Script, parse_program, parse_tokens, render
+from robochat.testing import scripts
 
 
 def feed_all(c: Composer, text: str) -> list:  # type: ignore[type-arg]
@@ -87,3 +90,40 @@ def test_feed_all_is_all_or_nothing() -> None:
     assert c.pending == ("2", "DURATION")
     fbs = c.feed_all(["HOVER", "EXECUTE", "END"])  # a program handed back is not taken back
     assert fbs[1].program is not None and not fbs[2].accepted and c.pending == ()
+
+
+def _with_positions(node: object) -> object:
+    """A node as nested tuples, positions included (they take no part in ``==``)."""
+    import dataclasses
+
+    if isinstance(node, tuple):
+        return tuple(_with_positions(n) for n in node)
+    if dataclasses.is_dataclass(node):
+        return (type(node).__name__, *(_with_positions(getattr(node, f.name)) for f in dataclasses.fields(node)))
+    return node
+
+
+@settings(max_examples=80)
+@given(scripts())
+def test_the_tree_built_token_by_token_is_the_batch_parsers_positions_included(script: Script) -> None:
+    """EXECUTE parses nothing again: the composer's tree is the batch parser's (issue 23)."""
+    composer = Composer()
+    for program in script.programs:
+        words = list(render(program))  # its tokens, EXECUTE last
+        fbs = composer.feed_all(words)
+        assert all(fbs), [fb.reason for fb in fbs if not fb]
+        got = fbs[-1].program
+        want = parse_tokens(words).programs
+        assert got == (want[0] if want else Program(()))
+        assert _with_positions(got) == _with_positions(want[0] if want else Program((), Pos(0)))
+        checked = fbs[-1].checked
+        assert checked is not None and checked.program is got and checked.profile is composer.profile
+
+
+def test_a_checked_program_holds_only_for_the_macros_it_was_checked_against() -> None:
+    composer = Composer()
+    defined = composer.feed_all("1 MACRO MOVE_FORWARD END EXECUTE".split())[-1].checked
+    assert defined is not None and defined.holds_for(composer.profile, {})
+    runs = composer.feed_all("1 RUN EXECUTE".split())[-1].checked
+    assert runs is not None and runs.holds_for(composer.profile, defined.macros)
+    assert not runs.holds_for(composer.profile, {})  # the macro's program was cut: check again
