@@ -14,6 +14,7 @@ Tracks are float64 arrays (M, 3) t, x, y with increasing t, as pre-processing ma
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -336,34 +337,60 @@ def terminal_cuts(
         return starts, ends
     arc = np.zeros(m)
     np.cumsum(seg, out=arc[1:])
-    total = float(arc[-1]) if arc[-1] > 0 else 1.0
-    boxes = _Boxes(xy)
+    track = _Track(arc, float(arc[-1]) if arc[-1] > 0 else 1.0, _Boxes(xy), speed, moving)
+    groups = _slowdowns(marks, speed, moving, arc, track.total)
+    _start_cuts(starts, groups, track, per_end)
+    _end_cuts(ends, groups, track, per_end)
+    return starts, ends
 
-    def one_movement(part: slice) -> bool:
-        return count_strokes(speed[part], moving) <= 1
 
-    groups = _slowdowns(marks, speed, moving, arc, total)
+class _Track(NamedTuple):
+    """What the cuts of one track are chosen from: the arc length at each sample (M,), its
+    total (1 for a track that does not move), the boxes of its heads and tails, the card's
+    speed (M,) over STROKE_SPAN and its moving speed."""
+
+    arc: np.ndarray
+    total: float
+    boxes: _Boxes
+    speed: np.ndarray
+    moving: float
+
+    def one_movement(self, part: slice) -> bool:
+        return count_strokes(self.speed[part], self.moving) <= 1
+
+
+def _start_cuts(
+    starts: list[tuple[int, float, float]], groups: list[tuple[int, int, bool]], track: _Track, per_end: int
+) -> None:
+    """Stage of :func:`terminal_cuts`: the candidate starts after the track's own, from the
+    first slow-down ``groups`` inwards, appended to ``starts``."""
     for _a, b, pause in groups:
-        f = float(arc[b]) / total
+        f = float(track.arc[b]) / track.total
         if f >= MAX_APPROACH or len(starts) > per_end:
             break
-        outside = boxes.head_outside(b)
+        outside = track.boxes.head_outside(b)
         if not (pause or outside):
             continue
         # Past MAX_CUT only the approach: the first cut, after one movement from outside.
-        if f >= MAX_CUT and not (len(starts) == 1 and outside and one_movement(slice(0, b + 1))):
+        if f >= MAX_CUT and not (len(starts) == 1 and outside and track.one_movement(slice(0, b + 1))):
             break
         inside = 0.0 if outside else f
         starts.append((b, inside, inside))
+
+
+def _end_cuts(
+    ends: list[tuple[int, float, float]], groups: list[tuple[int, int, bool]], track: _Track, per_end: int
+) -> None:
+    """Stage of :func:`terminal_cuts`: the candidate ends before the track's own, from the
+    last slow-down ``groups`` inwards, appended to ``ends``."""
     for a, _b, pause in groups[::-1]:
-        f = (total - float(arc[a])) / total
+        f = (track.total - float(track.arc[a])) / track.total
         if f >= MAX_APPROACH or len(ends) > per_end:
             break
-        outside = boxes.tail_outside(a)
+        outside = track.boxes.tail_outside(a)
         if not (pause or outside):
             continue
-        if f >= MAX_CUT and not (len(ends) == 1 and outside and one_movement(slice(a, None))):
+        if f >= MAX_CUT and not (len(ends) == 1 and outside and track.one_movement(slice(a, None))):
             break
         inside = 0.0 if outside else f
         ends.append((a, inside, inside))
-    return starts, ends
