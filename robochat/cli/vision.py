@@ -277,7 +277,7 @@ def _cmd_record(args: argparse.Namespace) -> int:
 
     try:
         for frame in src:
-            got = capture.update(detector.detect(frame.image, frame.t))
+            got = capture.update(detector.detect(frame.pixels, frame.t))
             if got is not None:
                 keep(got)
             progress(frame.index + 1, src.frame_count, frame.t)

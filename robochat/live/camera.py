@@ -111,7 +111,7 @@ def watch(
     last = None
     try:
         for frame in src:
-            info = front.process(frame.image, frame.t)
+            info = front.process(frame.pixels, frame.t)
             frames += 1
             if annotator is not None and annotate is not None:
                 if writer is None:

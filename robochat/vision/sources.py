@@ -12,8 +12,7 @@ from __future__ import annotations
 
 import logging
 import os
-from collections.abc import Iterator
-from dataclasses import dataclass
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from urllib.parse import unquote, urlparse
 
@@ -21,6 +20,7 @@ import cv2
 import numpy as np
 
 from robochat.errors import SourceError
+from robochat.vision.decoder import AvCapture, Picture, use_pyav
 
 __all__ = ["IMAGE_SUFFIXES", "FolderSource", "Frame", "Source", "VideoSource", "quiet_opencv", "read_image"]
 
@@ -39,13 +39,57 @@ def quiet_opencv() -> None:
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp")
 
 
-@dataclass(frozen=True, eq=False)
 class Frame:
-    """One frame: ``image`` (H, W, 3) BGR uint8 at source time ``t`` (s)."""
+    """One frame at source time ``t`` (s): ``image`` (H, W, 3) BGR uint8 and ``grey`` (H, W)
+    uint8. A decoder that hands the grey image itself (PyAV's luma plane,
+    :mod:`robochat.vision.decoder`) gives ``bgr``, called the first time ``image`` is read;
+    otherwise ``grey`` is converted from ``image`` the first time it is read. ``pixels`` is
+    what the marker detector reads: the grey image when the decoder gave it, else the BGR one
+    (the detector converts only what it reads)."""
 
-    index: int
-    t: float
-    image: np.ndarray
+    __slots__ = ("_bgr", "_grey", "_image", "index", "t")
+
+    def __init__(
+        self,
+        index: int,
+        t: float,
+        image: np.ndarray | None = None,
+        *,
+        grey: np.ndarray | None = None,
+        bgr: Callable[[], np.ndarray] | None = None,
+    ) -> None:
+        if image is None and bgr is None:
+            raise ValueError("a Frame needs its image, or a way to convert to it (bgr)")
+        self.index, self.t = index, t
+        self._image, self._grey, self._bgr = image, grey, bgr
+
+    @classmethod
+    def of(cls, index: int, t: float, decoded: np.ndarray | Picture) -> Frame:
+        """A frame from what a capture's ``read`` gave: OpenCV's BGR image, or PyAV's picture."""
+        if isinstance(decoded, Picture):
+            return cls(index, t, grey=decoded.grey, bgr=decoded.bgr)
+        return cls(index, t, decoded)
+
+    @property
+    def image(self) -> np.ndarray:
+        if self._image is None:
+            assert self._bgr is not None
+            self._image, self._bgr = self._bgr(), None
+        return self._image
+
+    @property
+    def grey(self) -> np.ndarray:
+        if self._grey is None:
+            img = self.image
+            self._grey = cv2.cvtColor(img, cv2.COLOR_BGR2GRAY) if img.ndim == 3 else img
+        return self._grey
+
+    @property
+    def pixels(self) -> np.ndarray:
+        return self._grey if self._grey is not None else self.image
+
+    def __repr__(self) -> str:
+        return f"Frame(index={self.index}, t={self.t:.4f})"
 
 
 class Source:
@@ -69,38 +113,47 @@ class Source:
 
 
 class VideoSource(Source):
-    """A video file, or a ``file://`` URL (given to OpenCV as it is), on its frames' clock."""
+    """A video file, or a ``file://`` URL, on its frames' clock. ``decoder`` (one of
+    :data:`~robochat.vision.decoder.DECODERS`): PyAV when installed (``auto``), falling back
+    to OpenCV for a file PyAV cannot open; ``decoded_by`` says which one reads it."""
 
-    def __init__(self, path: Path | str, fps: float | None = None) -> None:
+    def __init__(self, path: Path | str, fps: float | None = None, *, decoder: str = "auto") -> None:
         self.name = str(path)
         local = Path(unquote(urlparse(path).path)) if isinstance(path, str) else path
         if not local.is_file():
             raise SourceError(f"{path}: no such video file")
-        self._cap = cv2.VideoCapture(str(path))
+        self._cap: cv2.VideoCapture | AvCapture = cv2.VideoCapture()
+        if use_pyav(decoder):
+            self._cap = AvCapture(str(local))
+            if not self._cap.isOpened() and decoder == "pyav":
+                raise SourceError(f"{path}: cannot open as a video with PyAV ({self._cap.error})")
+        self.decoded_by = "pyav" if self._cap.isOpened() else "opencv"
+        if not self._cap.isOpened():
+            self._cap = cv2.VideoCapture(str(path))
         if not self._cap.isOpened():
             raise SourceError(f"{path}: cannot open as a video (corrupt, or not a format OpenCV reads)")
         ok, first = self._cap.read()
         if not ok or first is None:
             self._cap.release()
             raise SourceError(f"{path}: no frame can be decoded (corrupt or empty video)")
-        self._first: np.ndarray | None = first
+        self._first: Frame | None = Frame.of(0, 0.0, first)
         native = float(self._cap.get(cv2.CAP_PROP_FPS) or 0.0)
         self.fps = float(fps) if fps else (native if 0 < native < 1000 else 30.0)
-        self.size = (int(first.shape[1]), int(first.shape[0]))
+        self.size = (int(self._first.pixels.shape[1]), int(self._first.pixels.shape[0]))
         count = int(self._cap.get(cv2.CAP_PROP_FRAME_COUNT) or 0)
         self.frame_count = count if count > 0 else None
 
     def __iter__(self) -> Iterator[Frame]:
         index = 0
         if self._first is not None:
-            yield Frame(0, 0.0, self._first)
+            yield self._first
             self._first = None
             index = 1
         while True:
             ok, image = self._cap.read()
             if not ok or image is None:
                 return
-            yield Frame(index, index / self.fps, image)
+            yield Frame.of(index, index / self.fps, image)
             index += 1
 
     def close(self) -> None:

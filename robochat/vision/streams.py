@@ -39,6 +39,7 @@ from typing import Any
 import cv2
 
 from robochat.errors import SourceError
+from robochat.vision.decoder import AvCapture, stream_options, use_pyav
 from robochat.vision.sources import FolderSource, Frame, Source, VideoSource, quiet_opencv
 from robochat.vision.urls import (
     BLUEROV2_PORT,
@@ -133,7 +134,7 @@ class LiveSource(Source):
     that gets nothing for that long counts as a drop). ``clock`` and ``sleep`` are injectable
     so that the reconnection can be tested;
     ``threaded=False`` reads in the consumer's thread (no frame is ever dropped, and a slow
-    consumer lets the network buffers overflow instead).
+    consumer lets the network buffers overflow instead). ``decoder``: see :mod:`.decoder`.
     """
 
     live = True
@@ -151,6 +152,7 @@ class LiveSource(Source):
         threaded: bool = True,
         open_timeout: float = OPEN_TIMEOUT_MS / 1000,
         read_timeout: float = READ_TIMEOUT_MS / 1000,
+        decoder: str = "auto",
     ) -> None:
         self.target = target
         self.open_timeout, self.read_timeout = open_timeout, read_timeout
@@ -160,6 +162,7 @@ class LiveSource(Source):
         self.clock, self.sleep = clock, sleep or self._stop.wait
         self.kind = kind if kind is not None else (stream_kind(target) if isinstance(target, str) else None)
         self.name = f"camera {target}" if isinstance(target, int) else str(target)
+        self.decoded_by = "pyav" if self.kind in NETWORK_KINDS and use_pyav(decoder) else "opencv"
         self.gaps: list[StreamGap] = []
         self.dropped = 0  # frames dropped because the consumer fell behind
         self.threaded = threaded
@@ -170,7 +173,7 @@ class LiveSource(Source):
         self._tmp: Path | None = None
         self._spec: int | str = self._capture_spec()
         try:
-            self._cap = self._first_open()
+            self._cap: cv2.VideoCapture | AvCapture = self._first_open()
         except BaseException:
             self._remove_tmp()
             raise
@@ -190,7 +193,10 @@ class LiveSource(Source):
         path.write_text(rtp_sdp(addr), encoding="ascii")
         return str(path)
 
-    def _open(self) -> cv2.VideoCapture:
+    def _open(self) -> cv2.VideoCapture | AvCapture:
+        if self.decoded_by == "pyav":
+            opts = stream_options(str(self._spec), sdp=self.kind != "url")
+            return AvCapture(str(self._spec), options=opts, timeout=(self.open_timeout, self.read_timeout), live=True)
         if self.kind == "gstreamer":
             return cv2.VideoCapture(self._spec, cv2.CAP_GSTREAMER)
         if self.kind in NETWORK_KINDS:
@@ -211,7 +217,7 @@ class LiveSource(Source):
             return cap
         return cv2.VideoCapture(self._spec)
 
-    def _first_open(self) -> cv2.VideoCapture:
+    def _first_open(self) -> cv2.VideoCapture | AvCapture:
         """Open; a network stream that is not up yet is retried with the backoff."""
         start = self.clock()
         cap = self._open()
@@ -281,7 +287,7 @@ class LiveSource(Source):
             ok, image = self._cap.read()
             if ok and image is not None:
                 last = self.clock() - t0
-                yield Frame(index, last, image)
+                yield Frame.of(index, last, image)
                 index += 1
                 continue
             if self._stop.is_set():
@@ -400,6 +406,7 @@ def open_source(
     backoff: Backoff | None = None,
     on_gap: Callable[[StreamGap], None] | None = None,
     topic: str | None = None,
+    decoder: str = "auto",
 ) -> Source:
     """The source a spec names:
 
@@ -411,7 +418,7 @@ def open_source(
       ``rtp://0.0.0.0:5600``, ``bluerov2``: BlueOS's default); an SDP file; another stream
       URL (``rtsp://``, ``http(s)://`` ..., given to OpenCV untouched); a GStreamer pipeline.
       Live ones reconnect with ``backoff`` when they drop (and wait for a network stream that
-      is not up yet), reporting each gap to ``on_gap``.
+      is not up yet), reporting each gap to ``on_gap``. ``decoder``: see :mod:`.decoder`.
     """
     quiet_opencv()
     if isinstance(spec, int) or (isinstance(spec, str) and spec.strip().isdigit()):
@@ -421,11 +428,11 @@ def open_source(
     if isinstance(spec, str) and not Path(spec).exists():
         kind = stream_kind(spec)
         if kind == "url" and spec.strip().lower().startswith("file://"):
-            return VideoSource(spec.strip(), fps)
+            return VideoSource(spec.strip(), fps, decoder=decoder)
         if kind is not None:
             if topic is not None:
                 raise SourceError(f"{spec}: --topic is for a recorded ROS 2 bag, and this is a live stream")
-            return LiveSource(spec.strip(), kind=kind, backoff=backoff, on_gap=on_gap)
+            return LiveSource(spec.strip(), kind=kind, backoff=backoff, on_gap=on_gap, decoder=decoder)
     path = Path(spec)
     if _is_bag(path) or topic is not None:
         from robochat.vision.rosbag import BagSource
@@ -439,5 +446,5 @@ def open_source(
             "a stream URL such as udp://:5600 or rtsp://host:8554/cam, or a GStreamer pipeline)"
         )
     if path.suffix.lower() == ".sdp":
-        return LiveSource(str(path), kind="sdp", backoff=backoff, on_gap=on_gap)
-    return VideoSource(path, fps)
+        return LiveSource(str(path), kind="sdp", backoff=backoff, on_gap=on_gap, decoder=decoder)
+    return VideoSource(path, fps, decoder=decoder)

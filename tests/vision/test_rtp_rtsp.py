@@ -1,6 +1,7 @@
 """A BlueROV2's camera on loopback: real H.264 (encoded by PyAV's libx264), sent as RTP over UDP
-the way BlueOS sends it, and served over RTSP, read through the FFmpeg inside OpenCV's wheel.
-Every stream is on 127.0.0.1, started and stopped by the test; every wait is bounded."""
+the way BlueOS sends it, and served over RTSP, read through PyAV (the default when installed) and
+through the FFmpeg inside OpenCV's wheel. Every stream is on 127.0.0.1, started and stopped by
+the test; every wait is bounded."""
 
 from __future__ import annotations
 
@@ -62,12 +63,17 @@ def test_the_urls_a_bluerov2_owner_types() -> None:
         assert str(exc.value).startswith(bad + ": ")
 
 
-def test_rtp_h264_over_udp_is_read_like_blueos_sends_it(clip: loopback.H264Clip) -> None:
+def _grey_of(frame: object) -> np.ndarray:
+    return cv2.cvtColor(frame.image, cv2.COLOR_BGR2GRAY)  # type: ignore[attr-defined]
+
+
+@pytest.mark.parametrize("decoder", ["pyav", "opencv"])
+def test_rtp_h264_over_udp_is_read_like_blueos_sends_it(clip: loopback.H264Clip, decoder: str) -> None:
     port = loopback.free_port(pair=True)
     with loopback.RtpSender(clip, port) as sender:
         sender.start()
-        src = open_source(f"rtp://127.0.0.1:{port}", backoff=Backoff(give_up=0))
-        assert isinstance(src, LiveSource) and src.live and src.size == SIZE
+        src = open_source(f"rtp://127.0.0.1:{port}", backoff=Backoff(give_up=0), decoder=decoder)
+        assert isinstance(src, LiveSource) and src.live and src.size == SIZE and src.decoded_by == decoder
         try:
             frames = list(_take(src, 20))
         finally:
@@ -77,6 +83,11 @@ def test_rtp_h264_over_udp_is_read_like_blueos_sends_it(clip: loopback.H264Clip)
     assert _looks_like_the_clip(frames[-1].image, clip)  # type: ignore[attr-defined]
     ts = [f.t for f in frames]  # type: ignore[attr-defined]
     assert ts == sorted(ts)
+    # PyAV hands the luma plane as the detector's grey image: what OpenCV's BGR, then grey, gives.
+    pixels = frames[-1].pixels  # type: ignore[attr-defined]
+    assert pixels.ndim == (2 if decoder == "pyav" else 3)
+    grey = frames[-1].grey  # type: ignore[attr-defined]
+    assert grey.shape == (SIZE[1], SIZE[0]) and np.percentile(np.abs(grey.astype(int) - _grey_of(frames[-1])), 99) <= 3
 
 
 def test_rtp_waits_for_a_camera_that_is_not_sending_yet_and_resumes_after_an_outage(
@@ -135,9 +146,13 @@ def test_rtsp_that_never_comes_up_gives_up_when_told(clip: loopback.H264Clip) ->
     assert "kept trying" not in str(exc.value)
 
 
-def test_rtsp_resumes_after_the_camera_restarts(clip: loopback.H264Clip) -> None:
+@pytest.mark.parametrize("decoder", ["pyav", "opencv"])
+def test_rtsp_resumes_after_the_camera_restarts(clip: loopback.H264Clip, decoder: str) -> None:
     with loopback.RtspServer(clip) as server:
-        src = LiveSource(server.url, backoff=Backoff(first=0.1, longest=0.3, give_up=15), read_timeout=2)
+        src = LiveSource(
+            server.url, backoff=Backoff(first=0.1, longest=0.3, give_up=15), read_timeout=2, decoder=decoder
+        )
+        assert src.decoded_by == decoder
         seen = []
         try:
             for frame in _take(src, 10_000, limit=25):

@@ -95,12 +95,17 @@ QUICK = Backoff(first=0.05, factor=2.0, longest=0.2, give_up=0.6)
         "v4l2src device=/dev/video0 ! videoconvert ! appsink",
     ],
 )
-def test_urls_and_pipelines_reach_opencv_untouched(monkeypatch: pytest.MonkeyPatch, spec: str) -> None:
+@pytest.mark.parametrize("decoder", ["opencv", "pyav"])
+def test_urls_and_pipelines_reach_the_decoder_untouched(
+    monkeypatch: pytest.MonkeyPatch, spec: str, decoder: str
+) -> None:
     seen: list[tuple[object, ...]] = []
 
     class Refused:
-        def __init__(self, *args: object) -> None:
-            seen.append(args)
+        error = "refused"
+
+        def __init__(self, *args: object, **kwargs: object) -> None:
+            seen.append((*args, kwargs))
 
         def isOpened(self) -> bool:  # noqa: N802 - OpenCV's API
             return False
@@ -109,12 +114,18 @@ def test_urls_and_pipelines_reach_opencv_untouched(monkeypatch: pytest.MonkeyPat
             pass
 
     monkeypatch.setattr(streams.cv2, "VideoCapture", Refused)
+    monkeypatch.setattr(streams, "AvCapture", Refused)
     with pytest.raises(SourceError) as exc:
-        open_source(spec, backoff=Backoff(give_up=0))  # one attempt: the retry is tested in test_rtp_rtsp
+        # One attempt: the retry is tested in test_rtp_rtsp.
+        open_source(spec, backoff=Backoff(give_up=0), decoder=decoder)
     assert seen and seen[0][0] == spec  # not rtsp:/192.168... as Path would make it
     assert str(exc.value).startswith(spec + ": ")
     if "!" in spec:
-        assert seen[0][1] == cv2.CAP_GSTREAMER
+        assert seen[0][1] == cv2.CAP_GSTREAMER  # a pipeline is OpenCV's, whatever the decoder
+    elif decoder == "pyav":
+        # RTSP over TCP, as OpenCV's reader has it: a lossy tether does not corrupt frames.
+        options = {"rtsp_transport": "tcp"} if spec.startswith("rtsp") else {}
+        assert seen[0][-1] == {"options": options, "timeout": (10.0, 5.0), "live": True}
 
 
 def test_what_counts_as_a_stream(tmp_path: Path) -> None:
@@ -219,12 +230,15 @@ def test_open_source_lives_in_streams_and_its_old_home_still_answers() -> None:
         sources.no_such_name  # noqa: B018
 
 
-def test_udp_and_rtp_urls_reach_ffmpeg_as_a_session_description(monkeypatch: pytest.MonkeyPatch) -> None:
+@pytest.mark.parametrize("decoder", ["opencv", "pyav"])
+def test_udp_and_rtp_urls_reach_ffmpeg_as_a_session_description(monkeypatch: pytest.MonkeyPatch, decoder: str) -> None:
     seen: list[tuple[object, ...]] = []
 
     class Refused:
-        def __init__(self, *args: object) -> None:
-            seen.append(args)
+        error = "refused"
+
+        def __init__(self, *args: object, **kwargs: object) -> None:
+            seen.append((*args, kwargs))
             if args:
                 seen.append((Path(str(args[0])).read_text(),))
 
@@ -235,9 +249,15 @@ def test_udp_and_rtp_urls_reach_ffmpeg_as_a_session_description(monkeypatch: pyt
             pass
 
     monkeypatch.setattr(streams.cv2, "VideoCapture", Refused)
+    monkeypatch.setattr(streams, "AvCapture", Refused)
     with pytest.raises(SourceError, match="no RTP/H.264 stream arrived on UDP port 5600") as exc:
-        open_source("udp://0.0.0.0:5600", backoff=Backoff(give_up=0))
+        open_source("udp://0.0.0.0:5600", backoff=Backoff(give_up=0), decoder=decoder)
     assert str(exc.value).startswith("udp://0.0.0.0:5600: ")
-    assert str(seen[0][0]).endswith(".sdp") and seen[0][1] == cv2.CAP_FFMPEG
+    assert str(seen[0][0]).endswith(".sdp")
+    if decoder == "opencv":
+        assert seen[0][1] == cv2.CAP_FFMPEG
+    else:  # FFmpeg reads an SDP file that names network addresses only with the protocols whitelisted
+        options = seen[0][-1]["options"]  # type: ignore[index]
+        assert options["protocol_whitelist"] == "file,udp,rtp"  # type: ignore[index]
     assert "m=video 5600 RTP/AVP 96" in str(seen[1][0])
     assert not Path(str(seen[0][0])).exists()  # the description is removed with the source
