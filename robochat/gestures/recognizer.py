@@ -19,8 +19,10 @@ import numpy as np
 from robochat.gestures.acceptance import DEPTH, AcceptanceModel, evidence, passes_ratio, walk
 from robochat.gestures.config import ConfigError, ICPConfig
 from robochat.gestures.database import GestureDatabase
+from robochat.gestures.diver import is_own, own_best
 from robochat.gestures.features import measure
-from robochat.gestures.matching.candidates import MatchBatch, window_cost
+from robochat.gestures.geometry import stretch_ratio
+from robochat.gestures.matching.candidates import MatchBatch, first_least, window_cost
 from robochat.gestures.matching.icp import match_batch, match_windows
 from robochat.gestures.observation import Observation
 from robochat.gestures.prepare.preprocess import Prepared, Rejected, prepare, prepare_windows
@@ -28,29 +30,6 @@ from robochat.gestures.result import Candidate, Recognition, Refusal, verdict_of
 from robochat.gestures.variants import stack_variants
 
 __all__ = ["Candidate", "Recognition", "Recognizer"]
-
-
-def _first_least(e: np.ndarray) -> int:
-    """The index of the first value within rounding of the least of ``e`` (shape (C,)).
-
-    Symmetric gestures (a two, a five) tie in several variants; the first of the tied ones
-    wins, so that rounding (a saved database) does not flip the reported variant.
-    """
-    least = float(e.min())
-    if not math.isfinite(least):
-        return int(np.argmin(e))
-    return int(np.argmax(e <= least + 1e-6 * abs(least) + 1e-9))
-
-
-def _stretch(a: np.ndarray) -> float:
-    """The ratio of the singular values of a 2x2 map (1: no stretch; inf: singular)."""
-    (p, q), (r, t) = (float(v) for v in a[0]), (float(v) for v in a[1])
-    # The singular values of a 2x2 map in closed form: sqrt(e +- f), e the half squared norm.
-    e = 0.5 * (p * p + q * q + r * r + t * t)
-    det = p * t - q * r
-    f = math.sqrt(max(e * e - det * det, 0.0))
-    small = e - f
-    return math.sqrt((e + f) / small) if small > 0 else math.inf
 
 
 #: The decision's word for a refusal (:func:`robochat.gestures.acceptance.judge`), as a value.
@@ -118,6 +97,7 @@ class Recognizer:
         self._variants = var_names
         gi = {g: k for k, g in enumerate(db.gestures)}
         self._groups = np.array([gi[db.references[i].gesture] for i in ref_idx])
+        self._own = np.array([is_own(db.references[i].source) for i in ref_idx], dtype=bool)
         self._layouts: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = {}
 
     def _layout(self, n_windows: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -197,8 +177,25 @@ class Recognizer:
             if passed_over and reason:
                 reason = "; ".join([*notes, reason])
             refusal = _REFUSALS.get(verdict) if reason else None
-            return self._result(m, cand, None if reason else g, reason, ev, passed_over, refusal, margin)
+            got = self._result(m, cand, None if reason else g, reason, ev, passed_over, refusal, margin)
+            return got if got or db.diver is None or not self._own_thresholds else self._own_route(m, got)
         raise AssertionError("unreachable: the walk yields the best candidate first")  # pragma: no cover
+
+    def _own_route(self, m: _Matched, refused: Recognition) -> Recognition:
+        """The enrolled diver's own route on a refused observation (:mod:`robochat.gestures.diver`)."""
+        diver = self.database.diver
+        c = own_best(m.err, np.tile(self._own, len(m.wins)))
+        if diver is None or c is None:
+            return refused
+        g, error = self.database.gestures[int(m.groups[c])], float(m.err[c])
+        rival, rival_err, runner, runner_err = self._rivals(m, g, c, ())
+        # Against any other gesture's best match, in any window: the route skips the model.
+        other = min(rival_err, runner_err)
+        if not diver.accepts(g, error, other):
+            return refused
+        ev = {"own_error": error, "own_ratio": error / other if other > 0 else math.inf}
+        cand = Candidate(g, error, True, ev, rival, rival_err, runner, runner_err, 0, c)
+        return self._result(m, cand, g, "", ev, (), None, diver.margin(g, error))
 
     @staticmethod
     def _margin(cand: Candidate, model: AcceptanceModel | None, limit: float) -> float:
@@ -270,7 +267,7 @@ class Recognizer:
         scores = {db.gestures[k]: v for k, v in zip(present.tolist(), best_per.tolist(), strict=True)}
         for g in db.gestures:
             scores.setdefault(g, math.inf)
-        b = _first_least(err)
+        b = first_least(err)
         if not math.isfinite(float(err[b])):
             return Recognition(
                 gesture=None, scores=scores, reason="no reference could be matched", refusal=Refusal.NO_MATCH
@@ -295,7 +292,7 @@ class Recognizer:
                 c = m.best
             else:
                 mine = np.flatnonzero(m.groups == db.gestures.index(g))
-                c = int(mine[_first_least(m.err[mine])])
+                c = int(mine[first_least(m.err[mine])])
             rival, rival_err, runner, runner_err = self._rivals(m, g, c, passed)
             error = float(m.err[c])
             ev: dict[str, float] = {}
@@ -305,7 +302,7 @@ class Recognizer:
                     gap=float(m.got.gap[c]) if m.got.gap is not None else math.inf,
                     runner_error=runner_err,
                     reversed_variant="reverse" in self._variants[c % c0],
-                    stretch=_stretch(m.got.transform[c]),
+                    stretch=stretch_ratio(m.got.transform[c]),
                 )
             yield Candidate(
                 gesture=g,

@@ -7,13 +7,14 @@ whichever matcher made it.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from robochat.gestures.config import ICPConfig
 
-__all__ = ["MatchBatch", "empty_batch", "survivors", "window_cost"]
+__all__ = ["MatchBatch", "empty_batch", "first_least", "survivors", "window_cost"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -68,3 +69,15 @@ def empty_batch() -> MatchBatch:
     """The result for no candidates (or an empty observation or reference)."""
     z = np.zeros(0)
     return MatchBatch(z, z, z, z, z, np.zeros((0, 2, 2)), np.zeros((0, 2)), np.zeros((0, 2), int), z, z)
+
+
+def first_least(e: np.ndarray) -> int:
+    """The index of the first value within rounding of the least of ``e`` (shape (C,)).
+
+    Symmetric gestures (a two, a five) tie in several variants; the first of the tied ones
+    wins, so that rounding (a saved database) does not flip the reported variant.
+    """
+    least = float(e.min())
+    if not math.isfinite(least):
+        return int(np.argmin(e))
+    return int(np.argmax(e <= least + 1e-6 * abs(least) + 1e-9))
