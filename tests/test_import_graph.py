@@ -248,10 +248,6 @@ MAX_FUNCTION_LINES = 60
 # Over a limit still, each to be split into named stages (issue 23). The list may only shrink:
 # the test fails when an entry is no longer over, so that it is taken off.
 PENDING: set[str] = {
-    "robochat/gestures/prepare/normalise.py: normalise_windows",
-    "robochat/gestures/sim/families.py",
-    "robochat/gestures/sim/motion.py: render",
-    "robochat/gestures/sim/simulate.py: simulate",
     "robochat/gestures/training/train.py: train_database",
     "robochat/interpreter/execution.py",
     "robochat/interpreter/execution.py: advance",

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import functools
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -80,14 +81,9 @@ def normalise_windows(
     """
     n = max(int(opts.points or MIN_POINTS), MIN_POINTS)
     time_mode, aspect, min_aspect = opts.time_mode, opts.aspect, opts.min_aspect
-    if len(rel) < MIN_POINTS:
-        return Rejected(f"too few points ({len(rel)}); need at least {MIN_POINTS}")
-    if rel[-1, 0] - rel[0, 0] <= 0:
-        return Rejected("the drawing has no duration")
-    xy = rel[:, 1:3]
-    xs, ys = xy[:, 0], xy[:, 1]
-    if float(xs.max() - xs.min()) == 0 and float(ys.max() - ys.min()) == 0:
-        return Rejected("the drawing marker does not move relative to the origin")
+    refused = _refused(rel)
+    if refused is not None:
+        return refused
     rest = [spans[0]] + [(a, b, c) for a, b, c in spans[1:] if b - a + 1 >= MIN_POINTS]
     a_idx = np.array([a for a, _, _ in rest])
     b_idx = np.array([b for _, b, _ in rest])
@@ -112,26 +108,55 @@ def normalise_windows(
     pts[:, :, 2] = tn
     secs = t - t[:, :1]
     angles = np.degrees(np.arctan2(ey, ex)).tolist()
-    ext_u, ext_v = (k * su).tolist(), (k * sv).tolist()
-    iso = (lam2 / lam1_safe).tolist()
-    durations = dur.tolist()
-    side_f = float(side) if side else None
+    extents = list(zip((k * su).tolist(), (k * sv).tolist(), strict=True))
+    found = _Found(pts, secs, angles, extents, (lam2 / lam1_safe).tolist(), dur.tolist())
+    return _as_prepared(rest, good, found, origin, cm, float(side) if side else None)
+
+
+def _refused(rel: np.ndarray) -> Rejected | None:
+    """Why the cloud (M, 3) t, x, y cannot be normalised at all, or None."""
+    if len(rel) < MIN_POINTS:
+        return Rejected(f"too few points ({len(rel)}); need at least {MIN_POINTS}")
+    if rel[-1, 0] - rel[0, 0] <= 0:
+        return Rejected("the drawing has no duration")
+    xs, ys = rel[:, 1], rel[:, 2]
+    if float(xs.max() - xs.min()) == 0 and float(ys.max() - ys.min()) == 0:
+        return Rejected("the drawing marker does not move relative to the origin")
+    return None
+
+
+class _Found(NamedTuple):
+    """What normalisation found for each of W windows: the points (W, n, 3), the seconds
+    (W, n), and per window the principal axis' angle, the extents, isotropy and duration."""
+
+    points: np.ndarray
+    seconds: np.ndarray
+    angles: list[float]
+    extents: list[tuple[float, float]]
+    isotropy: list[float]
+    durations: list[float]
+
+
+def _as_prepared(
+    spans: list[tuple[int, int, float]], good: np.ndarray, found: _Found, origin: int, cm: int, side: float | None
+) -> tuple[Prepared, ...]:
+    """One :class:`Prepared` per window (a, b, trim cost) that normalisation kept (``good``)."""
     return tuple(
         Prepared(
-            points=pts[w],
-            seconds=secs[w],
-            angle=angles[w],
-            extent=(ext_u[w], ext_v[w]),
-            duration=durations[w],
+            points=found.points[w],
+            seconds=found.seconds[w],
+            angle=found.angles[w],
+            extent=found.extents[w],
+            duration=found.durations[w],
             origin=origin,
             cloud_marker=cm,
-            side=side_f,
-            isotropy=iso[w],
+            side=side,
+            isotropy=found.isotropy[w],
             raw_count=b - a + 1,
             window=(a, b),
             trim_cost=cost,
         )
-        for w, (a, b, cost) in enumerate(rest)
+        for w, (a, b, cost) in enumerate(spans)
         if good[w]
     )
 

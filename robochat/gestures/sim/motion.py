@@ -1,5 +1,6 @@
 """How a simulated diver moves the cards: strokes become a timed trajectory, then an
-observation with tremor, drift, drop-outs, lead-in and lead-out (:func:`render`).
+observation with tremor, drift, drop-outs, lead-in and lead-out (:func:`render`), and with
+its ground truth (:func:`film`).
 
 The building blocks: minimum-jerk strokes with a sideways bow (:func:`bowed`), pauses
 (:class:`Timeline`), band-limited tremor, slow drift, an entry from the frame edge, and the
@@ -10,13 +11,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
 from robochat.gestures.observation import Observation
-from robochat.gestures.sim.divers import SimulatedDiver
+from robochat.gestures.sim.divers import Drawing, SimulatedDiver
 
-__all__ = ["Timeline", "along", "bbox_centre", "bowed", "place", "render"]
+__all__ = ["Timeline", "along", "bbox_centre", "bowed", "film", "place", "render"]
 
 
 def _min_jerk(tau: np.ndarray) -> np.ndarray:
@@ -181,6 +183,91 @@ def render(
     seg_speed_px: float,
 ) -> tuple[Observation, float, float]:
     """Turn strokes (dense pixel polylines) into an observation; returns (obs, start, duration)."""
+    leads, markers = (lead_in, lead_out), (origin_marker, free_marker)
+    tl, start, duration = _timeline(
+        rng,
+        diver,
+        strokes,
+        corners=corners,
+        clean=clean,
+        frame=frame,
+        origin=origin,
+        leads=leads,
+        seg_speed_px=seg_speed_px,
+    )
+    obs = _filmed(rng, diver, tl, clean=clean, fps=fps, frame=frame, origin=origin, t0=t0, markers=markers)
+    return obs, start + t0, duration
+
+
+def film(
+    rng: np.random.Generator,
+    diver: SimulatedDiver,
+    strokes: list[np.ndarray],
+    pixels: np.ndarray,
+    *,
+    origin: np.ndarray,
+    size_px: float,
+    corners: bool,
+    clean: bool,
+    leads: tuple[bool, bool],
+    fps: float,
+    frame: tuple[int, int],
+    t0: float,
+    markers: tuple[int, int],
+    **truth: Any,
+) -> Drawing:
+    """The strokes of a shape placed at ``pixels`` (its vertices, K x 2 px) rendered
+    (:func:`render`) into a :class:`Drawing`, with the ground truth the caller knows
+    (``truth``: gesture, kind, handedness ...) and the rest measured here; ``markers``
+    (origin, free)."""
+    origin_marker, free_marker = markers
+    obs, start, duration = render(
+        rng,
+        diver,
+        strokes,
+        corners=corners,
+        clean=clean,
+        fps=fps,
+        frame=frame,
+        origin=origin,
+        t0=t0,
+        lead_in=leads[0],
+        lead_out=leads[1],
+        origin_marker=origin_marker,
+        free_marker=free_marker,
+        seg_speed_px=diver.speed * size_px,
+    )
+    return Drawing(
+        observation=obs,
+        size_px=float(size_px),
+        centre=bbox_centre(pixels),
+        duration_s=duration,
+        card_side_px=diver.card_side_px,
+        fps=fps,
+        origin_marker=origin_marker,
+        free_marker=free_marker,
+        vertices_px=pixels,
+        start_s=start,
+        **truth,
+    )
+
+
+def _timeline(
+    rng: np.random.Generator,
+    diver: SimulatedDiver,
+    strokes: list[np.ndarray],
+    *,
+    corners: bool,
+    clean: bool,
+    frame: tuple[int, int],
+    origin: np.ndarray,
+    leads: tuple[bool, bool],
+    seg_speed_px: float,
+) -> tuple[Timeline, float, float]:
+    """Stage *draw* of :func:`render`: the free card's path in time, the lead-in from the
+    frame's edge or the origin card (``leads[0]``), the strokes with the diver's pauses at
+    corners, the lead-out (``leads[1]``). Returns it with the gesture's start and duration (s)."""
+    lead_in, lead_out = leads
     tl = Timeline()
     start_pt = strokes[0][0]
     end_pt = strokes[-1][-1]
@@ -216,7 +303,25 @@ def render(
             else end_pt + rng.normal(0.0, 1.5 * diver.card_side_px, 2)
         )
         tl.move(bowed(end_pt, dst, float(rng.normal(0.0, 0.1))), float(rng.uniform(0.25, 0.7)))
+    return tl, start, duration
 
+
+def _filmed(
+    rng: np.random.Generator,
+    diver: SimulatedDiver,
+    tl: Timeline,
+    *,
+    clean: bool,
+    fps: float,
+    frame: tuple[int, int],
+    origin: np.ndarray,
+    t0: float,
+    markers: tuple[int, int],
+) -> Observation:
+    """Stage *film* of :func:`render`: the timeline sampled at ``fps`` beside the origin card,
+    with the camera's imperfections unless ``clean``, the cards outside the frame lost, from
+    ``t0`` on; ``markers`` (origin, free)."""
+    origin_marker, free_marker = markers
     n = int(math.floor(tl.t * fps)) + 1
     times = np.arange(n) / fps
     free = tl.sample(times)
@@ -229,14 +334,13 @@ def render(
     keep_free &= (free[:, 0] >= 0) & (free[:, 0] < w) & (free[:, 1] >= 0) & (free[:, 1] < h)
     keep_org &= (org[:, 0] >= 0) & (org[:, 0] < w) & (org[:, 1] >= 0) & (org[:, 1] < h)
     tt = times + t0
-    obs = Observation.from_tracks(
+    return Observation.from_tracks(
         {
             origin_marker: np.column_stack([tt[keep_org], org[keep_org]]),
             free_marker: np.column_stack([tt[keep_free], free[keep_free]]),
         },
         side={origin_marker: diver.card_side_px, free_marker: diver.card_side_px},
     )
-    return obs, start + t0, duration
 
 
 def _imperfect(

@@ -19,7 +19,9 @@ are never mirrored (reversing them equals a 180 degree rotation, which is allowe
 ``triangle``, ``square`` and ``hourglass`` may be mirrored freely.
 
 Ground truth of each sample (handedness, rotation, size, duration ...) is in
-:class:`Drawing`; :func:`generate_dataset` also writes it to ``<root>/manifest.csv``.
+:class:`Drawing`; :func:`generate_dataset` also writes it to ``<root>/manifest.csv``. The
+non-gestures (:func:`simulate_noise`, :func:`draw_noise`) are drawn by
+:mod:`robochat.gestures.sim.noise`, and exported here too.
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ from __future__ import annotations
 import csv
 import math
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -34,7 +37,8 @@ from robochat.gestures.geometry import rotate
 from robochat.gestures.observation import Observation, write_csv
 from robochat.gestures.shapes import GESTURE_PATHS, NO_MIRROR
 from robochat.gestures.sim.divers import FRAME, Drawing, SimulatedDiver
-from robochat.gestures.sim.motion import bbox_centre, bowed, place, render
+from robochat.gestures.sim.motion import bowed, film, place
+from robochat.gestures.sim.noise import NOISE_KINDS, draw_noise, simulate_noise
 
 __all__ = [
     "FRAME",
@@ -50,8 +54,6 @@ __all__ = [
     "simulate",
     "simulate_noise",
 ]
-
-NOISE_KINDS: tuple[str, ...] = ("scribble", "near_line", "circle", "spiral", "wander")
 
 MANIFEST_FIELDS: tuple[str, ...] = (
     "path",
@@ -103,7 +105,55 @@ def simulate(
         raise ValueError(f"unknown gesture {gesture!r}; expected one of {', '.join(GESTURE_PATHS)}")
     if diver is None:
         diver = SimulatedDiver.random(rng)
-    shape = np.asarray(GESTURE_PATHS[gesture], dtype=float)
+    how = _how(gesture, rng, diver, mirror, handedness, reverse, rotation_deg, size_px, clean=clean)
+    pixels, origin, size_px, strokes, (li, lo) = _laid_out(
+        gesture, rng, diver, how, frame, centre, clean=clean, leads=(lead_in, lead_out)
+    )
+    return film(
+        rng,
+        diver,
+        strokes,
+        pixels,
+        origin=origin,
+        size_px=size_px,
+        corners=True,
+        clean=clean,
+        leads=(bool(li and not clean), bool(lo and not clean)),
+        fps=fps,
+        frame=frame,
+        t0=t0,
+        markers=(origin_marker, free_marker),
+        gesture=gesture,
+        handedness=how.handedness,
+        mirrored=bool(how.mirror),
+        reversed=bool(how.reverse),
+        rotation_deg=float(how.rotation_deg) % 360.0,
+    )
+
+
+class _How(NamedTuple):
+    """How a diver draws one sample: mirrored, its handedness, reversed, rotation, size."""
+
+    mirror: bool
+    handedness: str | None
+    reverse: bool
+    rotation_deg: float
+    size_px: float
+
+
+def _how(
+    gesture: str,
+    rng: np.random.Generator,
+    diver: SimulatedDiver,
+    mirror: bool | None,
+    handedness: str | None,
+    reverse: bool | None,
+    rotation_deg: float | None,
+    size_px: float | None,
+    *,
+    clean: bool,
+) -> _How:
+    """Stage *choose* of :func:`simulate`: the options left unset, drawn at random."""
     mirror, handedness = _mirror_of(gesture, rng, mirror, handedness)
     if reverse is None:
         reverse = bool(rng.random() < diver.reverse_prob)
@@ -111,46 +161,34 @@ def simulate(
         rotation_deg = float(rng.uniform(0.0, 360.0))
     if size_px is None:
         size_px = diver.size_px * (1.0 if clean else math.exp(rng.normal(0.0, 0.15)))
+    return _How(mirror, handedness, reverse, rotation_deg, size_px)
 
-    shape = _shaped(shape, diver, rng, mirror=mirror, reverse=reverse, clean=clean, rotation_deg=rotation_deg)
-    pixels, origin, size_px = place(rng, shape, size_px, diver.card_side_px, frame, centre)
+
+def _laid_out(
+    gesture: str,
+    rng: np.random.Generator,
+    diver: SimulatedDiver,
+    how: _How,
+    frame: tuple[int, int],
+    centre: tuple[float, float] | None,
+    *,
+    clean: bool,
+    leads: tuple[bool | None, bool | None],
+) -> tuple[np.ndarray, np.ndarray, float, list[np.ndarray], tuple[bool, bool]]:
+    """Stage *lay out* of :func:`simulate`: the shape as the diver draws it, placed in the
+    frame, its strokes bowed, and whether a lead-in and a lead-out come (drawn when None).
+    Returns the vertices (K, 2) px, the origin card, the size px, the strokes and the leads."""
+    shape = np.asarray(GESTURE_PATHS[gesture], dtype=float)
+    shape = _shaped(
+        shape, diver, rng, mirror=how.mirror, reverse=how.reverse, clean=clean, rotation_deg=how.rotation_deg
+    )
+    pixels, origin, size_px = place(rng, shape, how.size_px, diver.card_side_px, frame, centre)
     bows = np.zeros(len(pixels) - 1) if clean else rng.normal(0.0, diver.bow, len(pixels) - 1)
     strokes = [bowed(pixels[i], pixels[i + 1], float(bows[i])) for i in range(len(pixels) - 1)]
+    lead_in, lead_out = leads
     li = (rng.random() < diver.lead_in_prob) if lead_in is None else lead_in
     lo = (rng.random() < diver.lead_out_prob) if lead_out is None else lead_out
-    obs, start, duration = render(
-        rng,
-        diver,
-        strokes,
-        corners=True,
-        clean=clean,
-        fps=fps,
-        frame=frame,
-        origin=origin,
-        t0=t0,
-        lead_in=bool(li and not clean),
-        lead_out=bool(lo and not clean),
-        origin_marker=origin_marker,
-        free_marker=free_marker,
-        seg_speed_px=diver.speed * size_px,
-    )
-    return Drawing(
-        observation=obs,
-        gesture=gesture,
-        handedness=handedness,
-        mirrored=bool(mirror),
-        reversed=bool(reverse),
-        rotation_deg=float(rotation_deg) % 360.0,
-        size_px=float(size_px),
-        centre=bbox_centre(pixels),
-        duration_s=duration,
-        card_side_px=diver.card_side_px,
-        fps=fps,
-        origin_marker=origin_marker,
-        free_marker=free_marker,
-        vertices_px=pixels,
-        start_s=start,
-    )
+    return pixels, origin, size_px, strokes, (li, lo)
 
 
 def _shaped(
@@ -207,113 +245,6 @@ def draw(
         free_marker=free_marker,
         **options,  # type: ignore[arg-type]
     ).observation
-
-
-def _noise_shape(kind: str, rng: np.random.Generator) -> tuple[list[np.ndarray], bool]:
-    """A non-gesture in the unit box (y up): (strokes, has corners)."""
-    if kind == "circle":
-        turns = rng.uniform(0.9, 1.4)
-        a = rng.uniform(0, 2 * math.pi) + np.linspace(0.0, 2 * math.pi * turns, 80) * rng.choice([-1, 1])
-        ecc = rng.uniform(0.75, 1.0)
-        return [np.column_stack([np.cos(a), ecc * np.sin(a)])], False
-    if kind == "spiral":
-        a = np.linspace(0.0, 2 * math.pi * rng.uniform(1.5, 2.5), 120)
-        r = np.linspace(0.2, 1.0, len(a))
-        return [np.column_stack([r * np.cos(a), r * np.sin(a)])], False
-    if kind == "near_line":
-        # A nearly straight stroke, sometimes there and back again.
-        a, b = np.array([0.0, 0.0]), np.array([1.0, rng.normal(0.0, 0.04)])
-        strokes = [bowed(a, b, float(rng.normal(0.0, 0.05)))]
-        if rng.random() < 0.5:
-            strokes.append(bowed(b, a + rng.normal(0.0, 0.04, 2), float(rng.normal(0.0, 0.05))))
-        return strokes, True
-    if kind == "wander":
-        # Aimless, tangled movement: many short random steps, so that the whole is no shape
-        # of the vocabulary (a walk of a few long steps could be a half arrow or a two).
-        knots = int(rng.integers(24, 36))
-        steps = np.cumsum(rng.normal(0.0, 1.0, (knots, 2)), axis=0)
-        t = np.linspace(0, knots - 1, 8 * knots)
-        k = np.arange(knots)
-        return [np.column_stack([np.interp(t, k, steps[:, 0]), np.interp(t, k, steps[:, 1])])], False
-    # scribble: a smooth curve through many random points (Catmull-Rom)
-    ctrl = rng.uniform(0.0, 1.0, (int(rng.integers(7, 12)), 2))
-    p = np.vstack([ctrl[:1], ctrl, ctrl[-1:]])
-    s = np.linspace(0.0, 1.0, 12)[:, None]
-    out = []
-    for i in range(1, len(p) - 2):
-        p0, p1, p2, p3 = p[i - 1], p[i], p[i + 1], p[i + 2]
-        out.append(
-            0.5
-            * ((2 * p1) + (-p0 + p2) * s + (2 * p0 - 5 * p1 + 4 * p2 - p3) * s**2 + (-p0 + 3 * p1 - 3 * p2 + p3) * s**3)
-        )
-    return [np.vstack(out)], False
-
-
-def simulate_noise(
-    rng: np.random.Generator,
-    diver: SimulatedDiver | None = None,
-    *,
-    kind: str | None = None,
-    origin_marker: int = 0,
-    free_marker: int = 1,
-    fps: float = 30.0,
-    frame: tuple[int, int] = FRAME,
-    centre: tuple[float, float] | None = None,
-    size_px: float | None = None,
-    t0: float = 0.0,
-) -> Drawing:
-    """A non-gesture (scribble, near-line, circle, spiral, wander) with the same imperfections."""
-    if diver is None:
-        diver = SimulatedDiver.random(rng)
-    if kind is None:
-        kind = str(rng.choice(NOISE_KINDS))
-    if kind not in NOISE_KINDS:
-        raise ValueError(f"unknown non-gesture {kind!r}; expected one of {', '.join(NOISE_KINDS)}")
-    strokes, corners = _noise_shape(kind, rng)
-    rot = float(rng.uniform(0.0, 360.0))
-    allpts, lengths = np.vstack(strokes), [len(s) for s in strokes]
-    allpts = (allpts - allpts.min(axis=0)) / max(float(np.ptp(allpts, axis=0).max()), 1e-9)
-    rotated = rotate(allpts, rot)
-    if size_px is None:
-        size_px = diver.size_px * math.exp(rng.normal(0.0, 0.15))
-    pixels, origin, size_px = place(rng, rotated, size_px, diver.card_side_px, frame, centre)
-    parts = np.split(pixels, np.cumsum(lengths)[:-1])
-    obs, start, duration = render(
-        rng,
-        diver,
-        parts,
-        corners=corners,
-        clean=False,
-        fps=fps,
-        frame=frame,
-        origin=origin,
-        t0=t0,
-        lead_in=bool(rng.random() < diver.lead_in_prob),
-        lead_out=bool(rng.random() < diver.lead_out_prob),
-        origin_marker=origin_marker,
-        free_marker=free_marker,
-        seg_speed_px=diver.speed * size_px,
-    )
-    return Drawing(
-        observation=obs,
-        gesture="_noise",
-        kind=kind,
-        rotation_deg=rot,
-        size_px=float(size_px),
-        centre=bbox_centre(pixels),
-        duration_s=duration,
-        card_side_px=diver.card_side_px,
-        fps=fps,
-        origin_marker=origin_marker,
-        free_marker=free_marker,
-        vertices_px=pixels,
-        start_s=start,
-    )
-
-
-def draw_noise(rng: np.random.Generator, diver: SimulatedDiver | None = None, **options: object) -> Observation:
-    """Just the observation of :func:`simulate_noise` (same options)."""
-    return simulate_noise(rng, diver, **options).observation  # type: ignore[arg-type]
 
 
 def _manifest_row(d: Drawing, rel: str, user: str) -> dict[str, str]:
