@@ -38,7 +38,15 @@ from robochat.gestures.prepare.preprocess import Prepared
 from robochat.gestures.recognizer import Recognizer
 from robochat.gestures.shapes import GESTURE_PATHS, canonical_observation
 from robochat.gestures.training.pairwise import error_matrix, error_tensor, k_medoids, mirror_distance
-from robochat.gestures.training.select import Templates, collect, pick_medoids, prepare_samples, settle_windows
+from robochat.gestures.training.select import (
+    Selection,
+    Templates,
+    TrainingSet,
+    collect,
+    pick_medoids,
+    prepare_samples,
+    settle_windows,
+)
 from robochat.gestures.training.variants import (
     cross_check_variants,
     handedness,
@@ -160,56 +168,80 @@ def train_database(
     stay, and the cross-check then disables those that merge two gestures. ``templates``:
     canonical vertex paths that define orientation (default: the six gestures of issue 4,
     :data:`robochat.gestures.shapes.GESTURE_PATHS`). Raises :class:`InputError` when no
-    gesture has a usable sample. ``orientation="auto"``: when the rotation-invariant frame
-    makes two gestures of the vocabulary nearly identical (references of different gestures
-    within MERGE_FLOOR in the identity variant, or two gestures that are straight lines, as a
-    left and a right swipe), the vocabulary tells gestures by direction and the database is
-    trained with :meth:`ICPConfig.oriented` and the identity variant instead (recorded in
-    ``meta``); "invariant" never switches.
+    gesture has a usable sample. ``orientation="auto"``: trained in the image frame instead
+    when the vocabulary tells gestures by direction (:func:`_oriented`); "invariant" never
+    switches.
     """
     tpls = GESTURE_PATHS if templates is None else templates
     if not isinstance(samples, Mapping):
         samples = list(samples)  # may be needed twice (orientation)
-
-    def oriented(why: dict[str, object]) -> GestureDatabase:
-        """Train again in the image frame (:meth:`ICPConfig.oriented`, identity variant), with
-        ``why`` the vocabulary needs it recorded in ``meta["oriented"]``."""
-        again = {"per_gesture": per_gesture, "threshold": threshold, "max_ratio": max_ratio, "templates": templates}
-        again.update(learn_variants=learn_variants, cross_check=cross_check, variants=ORIENTED_VARIANTS)
-        config_o = ICPConfig.oriented(method=(config or ICPConfig()).method)
-        meta_o = {**(meta or {}), "oriented": why}
-        return train_database(samples, config=config_o, meta=meta_o, orientation="invariant", **again)  # type: ignore[arg-type]
-
+    again: dict[str, Any] = {"per_gesture": per_gesture, "threshold": threshold, "max_ratio": max_ratio}
+    again.update(templates=templates, learn_variants=learn_variants, cross_check=cross_check, config=config, meta=meta)
     # 1. prepare
-    data = prepare_samples(
-        collect(samples),
-        (config or ICPConfig()).resolved(),
-        auto_lines=config is None or config.min_aspect is None,
-        may_orient=orientation == "auto",
-    )
+    data = _prepared(samples, config, orientation)
     if data.orient:
-        return oriented({"lines": list(data.line_gestures)})
+        return _oriented(samples, {"lines": list(data.line_gestures)}, again)
     if not data.by_gesture:
         raise InputError("no usable training sample (every sample was rejected or none given)")
     var_all = tuple(v for v in VARIANTS if v in set(variants)) or ("identity",)
-    # 2. medoids
-    sel = pick_medoids(data, per_gesture, tpls, var_all)
-    # 3. windows
-    auto = {"auto_aligned": config is None or config.aligned_weight is None}
-    auto["auto_direction"] = config is None or config.direction_weight is None
-    data, sel, share = settle_windows(data, sel, per_gesture, tpls, var_all, **auto)
+    # 2. medoids and 3. windows
+    data, sel, share = _medoids_and_windows(data, per_gesture, tpls, var_all, config)
     gestures, cfg = data.gestures, data.cfg
     ref_list = reference_list(data, sel)
     # 4. orientation
     if orientation == "auto" and cfg.rotate and len(gestures) > 1:
         merged = merged_by_rotation(ref_list, data.train_cfg)
         if merged is not None:
-            return oriented({"merged": list(merged[:2]), "error": round(merged[2], 6)})
+            return _oriented(samples, {"merged": list(merged[:2]), "error": round(merged[2], 6)}, again)
     # 5. variants (those the samples show, then the cross-check) and 6. handedness
     allowed, handed, decisions = _variants_and_hands(data, sel, ref_list, var_all, learn_variants, cross_check)
     # 7. calibration
     info = {"per_gesture": per_gesture, "trimmed_share": round(share, 4)}
     return _calibrated(data, sel, ref_list, allowed, handed, decisions, tpls, threshold, max_ratio, info, meta)
+
+
+def _prepared(
+    samples: list[Sample] | Mapping[str, Sequence[Observation]], config: ICPConfig | None, orientation: str
+) -> TrainingSet:
+    """Training phase 1: every sample pre-processed, lines let in when the vocabulary draws
+    them (unless the caller's config sets ``min_aspect``)."""
+    return prepare_samples(
+        collect(samples),
+        (config or ICPConfig()).resolved(),
+        auto_lines=config is None or config.min_aspect is None,
+        may_orient=orientation == "auto",
+    )
+
+
+def _oriented(
+    samples: list[Sample] | Mapping[str, Sequence[Observation]], why: dict[str, object], again: dict[str, Any]
+) -> GestureDatabase:
+    """Train again in the image frame (:meth:`ICPConfig.oriented`, identity variant), with
+    ``why`` the vocabulary needs it recorded in ``meta["oriented"]``; ``again``: the caller's
+    other arguments.
+
+    When the rotation-invariant frame makes two gestures of the vocabulary nearly identical
+    (references of different gestures within MERGE_FLOOR in the identity variant, or two
+    gestures that are straight lines, as a left and a right swipe), the vocabulary tells
+    gestures by direction."""
+    config, meta = again["config"], again["meta"]
+    options = {k: v for k, v in again.items() if k not in ("config", "meta")}
+    config_o = ICPConfig.oriented(method=(config or ICPConfig()).method)
+    meta_o = {**(meta or {}), "oriented": why}
+    return train_database(
+        samples, config=config_o, meta=meta_o, orientation="invariant", variants=ORIENTED_VARIANTS, **options
+    )
+
+
+def _medoids_and_windows(
+    data: TrainingSet, per_gesture: int, tpls: Templates, var_all: tuple[str, ...], config: ICPConfig | None
+) -> tuple[TrainingSet, Selection, float]:
+    """Training phases 2 and 3: the medoids, then the trimming windows settled (the shape
+    terms chosen with them where the caller's config leaves them to training)."""
+    sel = pick_medoids(data, per_gesture, tpls, var_all)
+    auto = {"auto_aligned": config is None or config.aligned_weight is None}
+    auto["auto_direction"] = config is None or config.direction_weight is None
+    return settle_windows(data, sel, per_gesture, tpls, var_all, **auto)
 
 
 def _variants_and_hands(
