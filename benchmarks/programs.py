@@ -205,7 +205,9 @@ def dictate(
     rec: Recognizer,
     vocab: Vocabulary,
     folder: Path,
-    confirm: tuple[int, float] | None = None,
+    meant: tuple[int, float],
+    confirm: bool = False,
+    attentive: bool = True,
 ) -> Outcome:
     """A diver who reads the robot's signals (issue 21) dictates ``steps`` live.
 
@@ -216,14 +218,17 @@ def dictate(
     misread; the signal says what was taken) -> the DELETE card (which takes back the whole
     gesture), then a redraw the same way; after a stray movement it meant nothing by -> the
     DELETE card when a hole opened; NOT UNDERSTOOD or HELD after a card -> CLEAR, given up.
-    With ``confirm`` (the actions and seconds it meant) the robot reads each program back
-    (``--confirm``): the diver shows OK when the summary is what it meant, else CLEAR.
+    With ``confirm`` the robot reads each program back (``--confirm``): the diver shows OK when
+    the summary is ``meant`` (the actions and seconds it meant), else CLEAR.
+    Not ``attentive``, the diver reads no signal but READY: it never redraws nor deletes, shows
+    every card, and when the robot reads back the program without a hole after EXECUTE, shows
+    OK when that is what it meant (actions and seconds), else CLEAR.
     The session is journalled, and the journal replayed with ``--trace`` as
     ``robochat replay`` does: the actions are those of the replay's trace (which must match
     the live session's)."""
     journal, live_trace, trace = folder / "j.jsonl", folder / "live.jsonl", folder / "t.jsonl"
     session = Session(trace=TraceWriter(live_trace))
-    stream = TokenStream(session, confirm=CONFIRM if confirm is not None else None)
+    stream = TokenStream(session, confirm=CONFIRM if confirm else None)
     jr = Journal(journal)
     jr.header(source="benchmarks/programs.py (closed loop)", confirm=stream.confirm)
     stream.subscribe(jr.event, first=True)
@@ -253,20 +258,34 @@ def dictate(
         took = [e.token for e in stream.events[n:] if isinstance(e, TokenEvent) and e.accepted]
         return answer(n), took
 
+    def summary(program: object) -> tuple[int, float]:
+        plan = session.plan(program)  # type: ignore[arg-type]
+        return len(plan), plan.duration
+
     drawn = 0
     for step in steps:
         if isinstance(step, str):
-            if card(step) in (Signal.NOT_UNDERSTOOD, Signal.HELD):
+            got = card(step)
+            if not attentive:
+                without = stream.without
+                if without is not None:
+                    card("OK" if summary(without) == meant else "CLEAR")
+                elif got is Signal.NOT_UNDERSTOOD:
+                    card("CLEAR")
+                    break
+                continue
+            if got in (Signal.NOT_UNDERSTOOD, Signal.HELD):
                 card("CLEAR")  # given up: the rest is not shown
                 break
             read_back = stream.awaiting
-            if read_back is not None and confirm is not None:
-                plan = session.plan(read_back)
-                card("OK" if (len(plan), plan.duration) == confirm else "CLEAR")
+            if read_back is not None and confirm:
+                card("OK" if summary(read_back) == meant else "CLEAR")
             continue
         what, _opts = _what(step)
         got, took = gesture(next(shown))
         drawn += 1
+        if not attentive:
+            continue
         if what == "_noise":
             if stream.hole is not None:
                 card("DELETE")
@@ -324,13 +343,14 @@ def run(db: GestureDatabase, divers: int) -> dict[str, dict[str, float]]:
                 again = {(i, k): obs for k, (_p, d) in enumerate(others, start=1)
                          for i, obs in enumerate(drawings(steps, d))}  # fmt: skip
                 base = None
-                for mode, redraws in ((m, r) for m in ("", "confirm") for r in REDRAWS):
-                    conf = meant[name] if mode else None
-                    out = dictate(steps, first, again, redraws, rec, vocab, root, conf)
+                modes = [(m, r) for m in ("", "confirm") for r in REDRAWS] + [("inattentive", 0)]
+                for mode, redraws in modes:
+                    out = dictate(steps, first, again, redraws, rec, vocab, root, meant[name],
+                                  confirm=mode == "confirm", attentive=mode != "inattentive")  # fmt: skip
                     base = out.seconds if base is None else base
                     verdict = "ok" if out.actions == wanted[name] else ("none" if not out.actions else "wrong")
-                    col = f"{redraws}{mode and ' confirm'}"
-                    keys = [f"{pop}|{col}", f"{name}|{col}", f"all|{col}"] if not mode else [f"all|{col}"]
+                    col = f"{redraws}{mode and ' ' + mode}"
+                    keys = [f"{pop}|{col}", f"{name}|{col}", f"all|{col}"] if mode != "confirm" else [f"all|{col}"]
                     for key in keys:
                         row = tally.setdefault(key, {"n": 0, "ok": 0, "wrong": 0, "none": 0, "extra": 0.0})
                         row["n"] += 1
@@ -367,11 +387,15 @@ def main(argv: list[str] | None = None) -> int:
 
     rows = [[f"all, {label(r)}", *cells(tally[f"all|{r}"])] for r in REDRAWS]
     rows += [[f"all, {label(r)}, --confirm", *cells(tally[f"all|{r} confirm"])] for r in REDRAWS]
+    rows += [["all, a diver who reads only READY", *cells(tally["all|0 inattentive"])]]
     for who in ["test families", "old simulator"] + [name for name, _s, _t in SCRIPTS]:
         for r in REDRAWS:
             got = tally.get(f"{who}|{r}")
             if got:
                 rows.append([f"{who}, {label(r)}", *cells(got)])
+        got = tally.get(f"{who}|0 inattentive")
+        if got:
+            rows.append([f"{who}, a diver who reads only READY", *cells(got)])
     body = markdown_table(["programs dictated by, redraws allowed", "programs", "run as meant", "run WRONG",
                            "not run", "mean extra s per program"], rows)  # fmt: skip
     body += "\n\nScripts: " + "; ".join(f"{name} (`{text}`)" for name, _s, text in SCRIPTS) + "."
@@ -387,6 +411,10 @@ def main(argv: list[str] | None = None) -> int:
         " (what its redraws cost). With `--confirm` the robot reads each program back (actions,"
         " seconds) and the diver shows OK when that is what it meant, else CLEAR; its rows count the"
         " OK card's second in the extra seconds. Rows by population and script: without `--confirm`."
+        " A diver who reads only READY never redraws nor deletes and shows every card; when EXECUTE is"
+        " held and the robot reads back the program without the hole, it shows OK if that is what it"
+        " meant (actions, seconds), else CLEAR: its stray movements must not block, and a refused"
+        " gesture of its must never run wrong (extra seconds: over the attentive diver's, 0 redraws)."
     )
     where = machine()  # one reading of the load for the printed and the written copy
     print(f"Machine: {where}\n\n{body}")

@@ -4,12 +4,15 @@
 
 Divers no training used and the program benchmark does not use either: the test families
 (``robochat.gestures.sim.families.TEST_FAMILIES``) of the given seeds (300-307), and the old simulator's
-divers of seed 11. Each draws every gesture three times and eight stray movements. Among the
-rejected drawings, the table counts, for each rule (a gesture's error factor F over its
-threshold, a margin M under acceptance), the refused gestures it would call NOT_A_GESTURE
-(ignored: the dangerous side, a gesture silently missing from the program) and the stray
-movements it would call UNSURE (a hole: the diver deletes it). The shipped rule is
-``robochat.gestures.result.FAR_ERROR_FACTOR`` and ``FAR_MARGIN``.
+divers of seed 11; each draws every gesture three times and eight stray movements. And real pen
+strokes of people no training used: the $1 logs' subjects s05 and s06 (their triangles and
+rectangles are gestures, their 14 other shapes stray movements; skipped when the shared data
+is absent). Among the rejected drawings, the table counts, for each rule (a gesture's error
+factor F over its threshold, a margin M under acceptance), the refused gestures it would call
+NOT_A_GESTURE (ignored: the dangerous side, a gesture silently missing from the program) and
+the stray movements it would ignore (the others leave a hole: the diver deletes it, or runs the
+program read back without it). The shipped rule is ``robochat.gestures.result.FAR_ERROR_FACTOR``
+and ``FAR_MARGIN``.
 """
 
 from __future__ import annotations
@@ -27,28 +30,34 @@ from _machine import machine  # noqa: E402
 from _report import add_write_option, invocation, markdown_table, write_section  # noqa: E402
 from programs import classic_drawer, family_drawer  # noqa: E402
 
+from robochat.errors import SourceError  # noqa: E402
 from robochat.gestures import default_database  # noqa: E402
 from robochat.gestures.recognizer import Recognizer  # noqa: E402
 from robochat.gestures.result import FAR_ALONE, FAR_ERROR_FACTOR, FAR_MARGIN  # noqa: E402
 from robochat.gestures.sim.families import TEST_FAMILIES  # noqa: E402
+from robochat.gestures.training.corpus import PEN_TEST_SUBJECTS, load_pen  # noqa: E402
 
 GESTURES = ("two", "five", "hourglass", "half_arrow", "triangle", "square")
-FACTORS = (2.0, 3.0, 4.0, 6.0)
+FACTORS = (4.0, 6.0, 8.0, 12.0, 20.0)
 MARGINS = (0.0, 4.0, 6.0, 8.0)
 
 
-def measure(seeds: list[int]) -> tuple[list[tuple[float, float]], list[tuple[float, float]], int, int]:
-    """(nearest error factor, margin) of each rejected gesture and stray movement; the counts drawn."""
+Point = tuple[str, float, float]  # (population, nearest error factor, margin)
+
+
+def measure(seeds: list[int]) -> tuple[list[Point], list[Point], int, int]:
+    """(population, nearest error factor, margin) of each rejected gesture and stray movement;
+    the counts drawn."""
     db = default_database()
     rec = Recognizer(db)
-    gest: list[tuple[float, float]] = []
-    noise: list[tuple[float, float]] = []
+    gest: list[Point] = []
+    noise: list[Point] = []
     n_g = n_n = 0
 
-    def point(r: object) -> tuple[float, float]:
+    def point(r: object, who: str = "sim") -> Point:
         q = min((e / db.threshold_for(g) for g, e in r.scores.items()), default=math.inf)  # type: ignore[attr-defined]
         m = r.margin  # type: ignore[attr-defined]
-        return q, (-math.inf if math.isnan(m) else m)
+        return who, q, (-math.inf if math.isnan(m) else m)
 
     for s in seeds:
         drawers = [family_drawer(f, s) for f in TEST_FAMILIES] + [classic_drawer(s % 50, 11)]
@@ -64,6 +73,21 @@ def measure(seeds: list[int]) -> tuple[list[tuple[float, float]], list[tuple[flo
                 r = rec.recognize(d("_noise", None))
                 if not r:
                     noise.append(point(r))
+    try:
+        pen = load_pen(PEN_TEST_SUBJECTS)
+    except SourceError as err:
+        print(f"pen strokes left out: {err}", file=sys.stderr)
+        pen = []
+    for smp in pen:
+        r = rec.recognize(smp.observation)
+        if smp.is_gesture:
+            n_g += 1
+            if not r:
+                gest.append(point(r, "pen"))
+        else:
+            n_n += 1
+            if not r:
+                noise.append(point(r, "pen"))
     return gest, noise, n_g, n_n
 
 
@@ -78,23 +102,33 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     gest, noise, n_g, n_n = measure(args.seeds)
     rows = []
-    lone = sum(m <= -FAR_ALONE for _q, m in gest)
-    worst = min((m for _q, m in gest), default=math.nan)
+    lone = sum(m <= -FAR_ALONE for _w, _q, m in gest)
+    worst = min((m for _w, _q, m in gest), default=math.nan)
+    pen_q = max((q for w, q, _m in gest if w == "pen"), default=math.nan)
+
+    def count(points: list[Point], who: str, f: float, mg: float) -> str:
+        mine = [(q, m) for w, q, m in points if w == who]
+        return f"{sum(far(q, m, f, mg) for q, m in mine)} of {len(mine)}"
+
     for f in FACTORS:
         for mg in MARGINS:
-            lost = sum(far(q, m, f, mg) for q, m in gest)
-            held = sum(not far(q, m, f, mg) for q, m in noise)
             mark = " (shipped)" if (f, mg) == (FAR_ERROR_FACTOR, FAR_MARGIN) else ""
-            rows.append([f"F {f:g}, M {mg:g}{mark}", f"{lost} of {len(gest)}", f"{held} of {len(noise)}"])
+            rows.append([f"F {f:g}, M {mg:g}{mark}", count(gest, "sim", f, mg), count(gest, "pen", f, mg),
+                         count(noise, "sim", f, mg), count(noise, "pen", f, mg)])  # fmt: skip
     body = markdown_table(
         [f"rule: NOT_A_GESTURE when margin <= -{FAR_ALONE:g}, or every error > F x threshold and margin <= -M",
-         "refused gestures called NOT_A_GESTURE (ignored)", "stray movements called UNSURE (a hole)"], rows,
+         "refused gestures ignored, divers", "refused gestures ignored, pen (s05-s06)",
+         "stray movements ignored, divers", "stray movements ignored, pen"], rows,
     )  # fmt: skip
     body += (
         f"\n\n{n_g} gestures and {n_n} stray movements drawn; {len(gest)} gestures and {len(noise)} stray"
-        " movements rejected (every stray movement should be). The shipped rule is the one that ignores"
-        " no refused gesture with the fewest holes for stray movements. The margin alone puts"
-        f" {lone} refused gestures beyond -{FAR_ALONE:g} (the farthest: {worst:.1f})."
+        " movements rejected (every stray movement should be). No rule on these figures ignores most"
+        " stray movements without ignoring real refused gestures (the pen's rectangles, the farthest at an"
+        f" error factor of {pen_q:.1f}). The shipped rule ignores none, a step in F and in M away from the"
+        " first rules that ignore none (the dangerous side is a gesture missing from the program)."
+        f" The margin alone puts {lone} refused gestures beyond -{FAR_ALONE:g} (the"
+        f" farthest: {worst:.1f}). A stray movement that leaves a hole does not block: after EXECUTE the"
+        " robot reads back the program without it, for the diver's OK (docs/dialogue.md)."
     )
     where = machine()
     print(f"Machine: {where}\n\n{body}")

@@ -17,10 +17,12 @@ over error for a gesture without a model); or when every gesture's best error is
 :data:`FAR_ERROR_FACTOR` times its threshold *and* the margin is at least :data:`FAR_MARGIN`
 under acceptance. Otherwise it is UNSURE. An UNSURE stray movement costs the diver a DELETE;
 a gesture taken for NOT_A_GESTURE is ignored and can change the program, so the rule leans
-to UNSURE: on held-out divers (families rushed, slanted and lowfps of seeds 300-307, and the
-old simulator's divers of seed 11; never the benchmark's seeds) no refused gesture is
-NOT_A_GESTURE (the farthest has a margin of -14.1) and about a third of the stray movements
-are (``python benchmarks/verdict_rule.py``, docs/performance.md).
+to UNSURE (and the live layer makes an UNSURE stray cheap: after EXECUTE it reads back the
+program without it, for the diver's OK). Chosen on people and divers no training used and the
+program benchmark does not use (families rushed, slanted and lowfps of seeds 300-307, the old
+simulator's divers of seed 11, the $1 pen subjects s05-s06): no refused gesture is
+NOT_A_GESTURE, and about 1 stray movement in 20 is; the former factor 4 and margin 6 ignored
+4 of the 8 refused pen rectangles (``python benchmarks/verdict_rule.py``, docs/performance.md).
 """
 
 from __future__ import annotations
@@ -51,10 +53,10 @@ __all__ = [
 FAR_ALONE = 18.0
 #: Otherwise it is far only when that gesture's best error is above this many
 #: times its threshold (for every gesture) ...
-FAR_ERROR_FACTOR = 4.0
+FAR_ERROR_FACTOR = 12.0
 #: ... and the best weighed candidate's margin is at least this far under acceptance (logit
 #: units of the acceptance model's score).
-FAR_MARGIN = 6.0
+FAR_MARGIN = 8.0
 
 
 class Verdict(Enum):

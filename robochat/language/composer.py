@@ -179,14 +179,17 @@ class Composer:
     def would_accept(self, words: Sequence[str]) -> bool:
         """Whether :meth:`feed_all` would accept every one of ``words`` now (none: False). The
         composer is left as it was, its macro table included (a trial EXECUTE defines nothing)."""
-        if not words:
-            return False
+        return bool(words) and all(fb.accepted for fb in self.trial(words))
+
+    def trial(self, words: Sequence[str]) -> tuple[Feedback, ...]:
+        """What :meth:`feed_all` would answer to ``words`` now (the programs an EXECUTE would
+        hand back included), the composer left as it was, its macro table included."""
         trial = copy.copy(self)
         # The states are immutable (the parser is copied before every feed): the trial gets its
         # own stack, and no macro table of its own to update on EXECUTE.
         trial._stack = list(self._stack)
         trial._own = None
-        return all(fb.accepted for fb in trial.feed_all([str(w).upper() for w in words]))
+        return trial.feed_all([str(w).upper() for w in words])
 
     def feed_all(self, words: Sequence[str]) -> tuple[Feedback, ...]:
         """Feed several tokens as one unit (say, all a gesture emits): all or nothing.

@@ -185,11 +185,14 @@ class HoleStatus(Enum):
     the diver resolves it; cards shown meanwhile are held."""
     FILLED = "filled"
     """The next accepted gesture took its place (an hourglass: deleting the token before it);
-    the held cards follow it."""
+    it comes only with nothing held."""
     REMOVED = "removed"
-    """The DELETE card took it out; the held cards follow what came before it."""
+    """The DELETE card took it out; it comes only with nothing held."""
     CLEARED = "cleared"
     """CLEAR discarded the unfinished program, the hole and the held cards."""
+    SKIPPED = "skipped"
+    """After a held EXECUTE the robot read back the program without it, and the diver ran that
+    with the OK card: the held cards follow what came before it (a stray movement)."""
 
 
 @dataclass(frozen=True)

@@ -11,9 +11,15 @@ The gesture's :class:`~robochat.gestures.result.Verdict` decides what the stream
   appended. Gestures after held tokens are held too (they may belong after them).
 * While tokens are held, DELETE takes back the last held one, as DELETE always does, and the
   hole stays: removing the hole would run the token the diver deleted. Only with nothing held
-  does DELETE remove the hole, and only then does a gesture fill it. So held tokens never
-  reach the composer: the diver takes them back (DELETE) or starts again (CLEAR), and EXECUTE
-  never runs a program with an unresolved refusal.
+  does DELETE remove the hole, and only then does a gesture fill it.
+* A stray movement the recogniser was unsure of must not block the program, and a real
+  gesture must never be left out unasked. So when EXECUTE is held and the program *without*
+  the hole (what came before it, then the held tokens) is complete and plans, the robot reads
+  that back (READY: its actions and seconds, "without the gesture not understood after ..."):
+  the OK card runs it (the hole SKIPPED, the held tokens fed in order); anything else leaves
+  the offer (a DELETE takes back the held EXECUTE, CLEAR starts again). Otherwise held tokens
+  never reach the composer. EXECUTE never runs a program with an unresolved refusal that the
+  diver did not leave out.
 
 :class:`HoleKeeper` is the part of :class:`~robochat.live.stream.TokenStream` that does this.
 """
@@ -23,11 +29,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-from robochat.interpreter import Signal
+from robochat.errors import RoboChatError
+from robochat.interpreter import Session, Signal
 from robochat.live.feedback import FeedbackEvent, HeldEvent, HoleEvent, HoleStatus
 
 if TYPE_CHECKING:
-    from robochat.language import Composer
+    from robochat.language import Composer, Program
 
 __all__ = ["RESOLVE", "Held", "Hole", "HoleKeeper"]
 
@@ -66,19 +73,30 @@ class HoleKeeper:
     """The hole and the held tokens of a :class:`~robochat.live.stream.TokenStream`."""
 
     composer: Composer
+    session: Session
     _hole: Hole | None
     _held: list[Held]
+    # The program without the hole, read back after a held EXECUTE: (how many were held then, it).
+    _without: tuple[int, Program] | None = None
 
     if TYPE_CHECKING:
 
         def _emit(self, ev: FeedbackEvent) -> None: ...
         def _signal(self, t: float, signal: Signal, detail: str = "") -> None: ...
-        def _feed(self, t: float, words: list[str], source: str, *, signal: bool = True) -> bool: ...
+        def _feed(
+            self, t: float, words: list[str], source: str, *, signal: bool = True, confirmed: bool = False
+        ) -> bool: ...
 
     @property
     def hole(self) -> Hole | None:
         """The open refusal (None: the program has none)."""
         return self._hole
+
+    @property
+    def without(self) -> Program | None:
+        """The program read back without the hole after a held EXECUTE, which OK would run."""
+        offer = self._without
+        return offer[1] if offer is not None and offer[0] == len(self._held) else None
 
     @property
     def held(self) -> tuple[str, ...]:
@@ -135,6 +153,8 @@ class HoleKeeper:
             self._signal(t, Signal.ACCEPTED, "DELETE: the hole is gone")
         elif word == "CLEAR":
             self._clear(t, "card")
+        elif word == "OK":
+            self._ok_without(t)
         else:
             self._hold(t, Held((word,), "card", None))
 
@@ -150,11 +170,44 @@ class HoleKeeper:
             what = "a gesture not understood after held tokens: held as ?"
         self._emit(HeldEvent(t=t, token=" ".join(unit.words) or "?", held=self.held, reason=f"{what}; {RESOLVE}"))
         self._signal(t, Signal.HELD, what)
+        if unit.words == ("EXECUTE",):
+            self._offer_without(t)
+
+    def _offer_without(self, t: float) -> None:
+        """A held EXECUTE: read back the program without the hole, if it is one (module docstring)."""
+        hole = self._hole
+        assert hole is not None
+        words = [w for unit in self._held for w in unit.words]
+        if any(not unit.words for unit in self._held):
+            return  # a gesture not understood is held too: nothing to read back
+        answers = self.composer.trial(words)
+        handed = [fb.program for fb in answers if fb.program is not None]
+        if len(answers) != len(words) or not all(fb.accepted for fb in answers) or len(handed) != 1:
+            return
+        try:
+            plan = self.session.plan(handed[0])
+        except RoboChatError:
+            return  # it would be refused: the hole stays the thing to resolve
+        self._without = (len(self._held), handed[0])
+        where = f"after [{' '.join(hole.after)}]" if hole.after else "at the start"
+        self._signal(t, Signal.READY, f"without the gesture not understood {where}: {len(plan)} actions,"
+                     f" {plan.duration:g} s; show OK to run it so, or CLEAR")  # fmt: skip
+
+    def _ok_without(self, t: float) -> None:
+        """The OK card while a hole is open: runs the program read back without it, if any."""
+        if self.without is None or self._held[-1].words != ("EXECUTE",):
+            self._feed(t, ["OK"], "card")  # nothing to confirm: the composer says so
+            return
+        held, self._held = self._held, []
+        self._resolve(t, HoleStatus.SKIPPED, "OK: the diver ran the program read back without it")
+        self._signal(t, Signal.ACCEPTED, "OK: the program runs without the gesture not understood")
+        for unit in held:  # they fit (the read-back checked): the EXECUTE at the end runs it
+            self._feed(t, list(unit.words), "held", signal=False, confirmed=True)
 
     def _clear(self, t: float, source: str) -> None:
         hole = self._hole
         assert hole is not None
-        dropped, self._held, self._hole = self.held, [], None
+        dropped, self._held, self._hole, self._without = self.held, [], None, None
         self._emit(HoleEvent(t=t, status=HoleStatus.CLEARED, after=hole.after, gesture=hole.gesture,
                              candidates=hole.candidates, held=dropped,
                              reason="CLEAR discarded the program, the hole and the held tokens"))  # fmt: skip
@@ -164,6 +217,6 @@ class HoleKeeper:
         """The hole filled or removed; only ever with nothing held (see the module docstring)."""
         hole = self._hole
         assert hole is not None and not self._held
-        self._hole = None
+        self._hole, self._without = None, None
         self._emit(HoleEvent(t=t, status=status, after=hole.after, gesture=hole.gesture,
                              candidates=hole.candidates, held=(), reason=reason))  # fmt: skip

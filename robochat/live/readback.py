@@ -60,10 +60,11 @@ class ReadBack:
         """The program read back and waiting for the diver's confirmation (``confirm``)."""
         return bare(self._awaiting[1]) if self._awaiting is not None else None
 
-    def _execute(self, t: float, program: Handed) -> None:
-        """A program EXECUTE handed back at ``t``: run it, or read it back first."""
+    def _execute(self, t: float, program: Handed, *, confirmed: bool = False) -> None:
+        """A program EXECUTE handed back at ``t``: run it, or read it back first (unless it
+        was read back and ``confirmed`` already)."""
         text = render_text(bare(program))
-        if self.confirm is None:
+        if self.confirm is None or confirmed:
             self._signal(t, Signal.READY, text)
             self._run(t, program)
             return

@@ -205,8 +205,6 @@ class TokenStream(HoleKeeper, ReadBack, Running):
             self._confirmed(t, word)
         elif self._awaiting is not None and word == "CLEAR":
             self._cancel(t, "cancelled by CLEAR", Signal.ACCEPTED)
-        elif word == "OK":
-            self._feed(t, [word], "card")  # nothing to confirm: the composer says so
         elif self._hole is not None:
             self._while_open(t, word)
         else:
@@ -273,8 +271,9 @@ class TokenStream(HoleKeeper, ReadBack, Running):
                 self._tell(cur)
 
     # -- composing ---------------------------------------------------------------------------
-    def _feed(self, t: float, words: list[str], source: str, *, signal: bool = True) -> bool:
-        """Offer ``words`` as one unit; whether all were accepted (``signal``: answer the diver)."""
+    def _feed(self, t: float, words: list[str], source: str, *, signal: bool = True, confirmed: bool = False) -> bool:
+        """Offer ``words`` as one unit; whether all were accepted (``signal``: answer the diver;
+        ``confirmed``: a program they hand back was read back and confirmed already)."""
         # A gesture is all or nothing: the composer takes all its tokens back if one is rejected.
         # Programs handed back on an EXECUTE are run once the unit's answer is out.
         handed: list[Handed] = []
@@ -305,7 +304,7 @@ class TokenStream(HoleKeeper, ReadBack, Running):
         if ok and signal and not handed:
             self._signal(t, Signal.ACCEPTED, detail)
         for program in handed:
-            self._execute(t, program)
+            self._execute(t, program, confirmed=confirmed)
         return ok
 
     def _explain(self, fb: Feedback) -> str:

@@ -126,9 +126,12 @@ def test_repeated_card_must_leave_the_view_to_count_twice(scenes, database) -> N
 
 
 @pytest.mark.slow
-def test_non_gesture_is_rejected_and_leaves_the_program_unchanged(scenes, shipped_database) -> None:
-    script = Script().cards("3 DURATION").noise("spiral").cards("HOVER EXECUTE")
-    scene = scenes.get("noise", script)
+@pytest.mark.parametrize("kind", ["spiral", "scribble"])
+def test_a_stray_non_gesture_between_cards_does_not_block_the_program(scenes, shipped_database, kind) -> None:
+    # Ignored, or a hole: then EXECUTE is held, the robot reads back the program without it
+    # (READY) and the diver's OK runs it. Either way the stray changes nothing.
+    script = Script().cards("3 DURATION").noise(kind).cards("HOVER EXECUTE OK")
+    scene = scenes.get(f"noise-{kind}", script)
     assert any(isinstance(s, GestureShot) for s in scene.shots)
     res = watch(scene.path, database=shipped_database)
     gestures = res.of("gesture")

@@ -5,6 +5,7 @@ with an unresolved refusal; stray movements are ignored."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
@@ -188,6 +189,56 @@ def test_delete_takes_back_held_cards_last_first_and_the_hole_stays_until_none_i
     assert s.hole is None and ran(s) == []
 
 
+def stray_unsure(s: TokenStream) -> None:
+    """A stray movement the recogniser is unsure of (most are): it leaves a hole."""
+    unsure(s, "five")
+
+
+def test_a_stray_hole_does_not_block_ok_runs_the_program_read_back_without_it() -> None:
+    s = stream()
+    cards(s, "2 DURATION HOVER")
+    stray_unsure(s)
+    cards(s, "MOVE_FORWARD EXECUTE")
+    assert ran(s) == [] and s.hole is not None
+    ready = [e for e in s.events if e.kind == "signal"][-1]
+    assert ready.signal.value == "ready" and "2 actions" in ready.detail and "OK" in ready.detail
+    cards(s, "OK")
+    assert s.hole is None and s.held == ()
+    assert ran(s) == [parse_program("2 DURATION HOVER MOVE_FORWARD EXECUTE")]
+    assert [e.status for e in s.events if e.kind == "hole"] == [HoleStatus.OPENED, HoleStatus.SKIPPED]
+
+
+def test_a_refused_gesture_the_program_needs_is_never_read_back_without_it() -> None:
+    # The issue's case: without the 2, DURATION cannot follow ANGLE: nothing to offer, OK runs nothing.
+    s = stream()
+    cards(s, "4 REPEAT 9 0 ANGLE")
+    unsure(s)
+    cards(s, "DURATION TURN_LEFT MOVE_FORWARD END EXECUTE OK")
+    assert ran(s) == [] and s.hole is not None
+    assert not any(e.kind == "signal" and e.signal.value == "ready" for e in s.events)
+
+
+def test_the_offer_goes_with_the_held_execute() -> None:
+    s = stream()
+    cards(s, "HOVER")
+    stray_unsure(s)
+    cards(s, "MOVE_FORWARD EXECUTE DELETE OK")  # DELETE took back the EXECUTE: no offer left
+    assert ran(s) == [] and s.held == ("MOVE_FORWARD",)
+    cards(s, "EXECUTE")
+    accepted(s, "two", "2")  # held after held cards: the offer is gone too
+    cards(s, "OK")
+    assert ran(s) == [] and s.hole is not None
+
+
+def test_with_confirm_the_ok_without_the_hole_is_the_confirmation() -> None:
+    T[0] = 0.0
+    s = TokenStream(Session(), confirm=20.0)
+    cards(s, "HOVER")
+    stray_unsure(s)
+    cards(s, "MOVE_FORWARD EXECUTE OK")
+    assert s.awaiting is None and ran(s) == [parse_program("HOVER MOVE_FORWARD EXECUTE")]
+
+
 def test_accepted_tokens_that_do_not_fit_leave_a_hole() -> None:
     s = stream()
     cards(s, "3 REPEAT")
@@ -310,6 +361,30 @@ def test_nothing_runs_that_the_diver_did_not_compose(plan: list[tuple[tuple[str,
         assert got == want
 
 
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.tuples(st.sampled_from(CARDS), st.booleans()), max_size=16))
+@example([("HOVER", False), ("MOVE_FORWARD", True), ("EXECUTE", False), ("2", True), ("REPEAT", False)])
+def test_a_diver_who_only_answers_the_read_back_never_runs_what_it_did_not_compose(
+    shown: list[tuple[str, bool]],
+) -> None:
+    # Unsure stray movements anywhere; the diver never deletes them, and shows OK whenever the
+    # robot reads back a program without its hole. What runs is what the cards alone run, or
+    # the part of it before a hole it could not leave out.
+    s = stream()
+    for word, stray_before in shown:
+        if stray_before:
+            stray_unsure(s)
+        cards(s, word)
+        if s.without is not None:
+            cards(s, "OK")
+    got = ran(s)
+    ref = TokenStream(Session())
+    for i, (word, _) in enumerate(shown):
+        ref.card(float(i), word)
+    ref.finish(10_000.0)
+    assert got == list(ref.programs)[: len(got)]
+
+
 # -- with the shipped recogniser: the verdict, the journal and replay ---------------------------
 def _noise(seed: int, kind: str) -> Observation:
     from robochat.gestures.sim.families import draw_family_noise, family_traits
@@ -326,12 +401,19 @@ def _noise(seed: int, kind: str) -> Observation:
 FAMILY_NOISE_ORDER = ("zigzag", "wave", "loop", "arc")
 
 
+def _coil() -> Observation:
+    t = np.linspace(0, 3, 90)
+    still = np.column_stack([t, np.full_like(t, 100.0), np.full_like(t, 100.0)])
+    coil = np.column_stack([t, 320 + 60 * np.cos(12 * t) + 20 * t, 240 + 60 * np.sin(12 * t)])
+    return Observation.from_tracks({0: still, 1: coil})
+
+
 def test_the_recogniser_gives_a_verdict_from_its_own_decision(shipped_database) -> None:
     from robochat.gestures import Recognizer
 
     rec = Recognizer(shipped_database)
     unsure_one = rec.recognize(_noise(0, "zigzag"))  # a zigzag close enough to look like a gesture
-    far_one = rec.recognize(_noise(0, "loop"))  # a loop far from every gesture
+    far_one = rec.recognize(_coil())  # a coil of a dozen turns, far from every gesture
     assert not unsure_one and unsure_one.verdict is Verdict.UNSURE and unsure_one.refusal is not None
     assert not far_one and far_one.verdict is Verdict.NOT_A_GESTURE and far_one.margin < 0
     assert rec.recognize(Observation(points=np.zeros((0, 4)))).verdict is Verdict.NOT_A_GESTURE
@@ -339,7 +421,8 @@ def test_the_recogniser_gives_a_verdict_from_its_own_decision(shipped_database) 
     assert js["verdict"] == "unsure" and js["refusal"] == unsure_one.refusal.value and "margin" in js
 
 
-def test_replay_reproduces_holes_and_held_cards(tmp_path, shipped_database) -> None:
+@pytest.mark.parametrize("ok", [(), ("OK",)])
+def test_replay_reproduces_holes_and_held_cards(tmp_path, shipped_database, ok: tuple[str, ...]) -> None:
     from robochat.live.feedback import CardEvent, GestureEvent
     from robochat.live.journal import Journal, read_journal
     from robochat.live.replay import replay
@@ -355,15 +438,19 @@ def test_replay_reproduces_holes_and_held_cards(tmp_path, shipped_database) -> N
         obs = Observation(points=obs.points + np.array([t + 0.5, 0, 0, 0]), side=obs.side)
         t = float(obs.points[:, 0].max())
         jr.event(GestureEvent(t=t, t_start=t - 1.0, observation=obs))
-        for w in ("MOVE_FORWARD", "EXECUTE"):
+        for w in ("MOVE_FORWARD", "EXECUTE", *ok):
             t += 1.0
             jr.event(CardEvent(t=t, token=w, since=t))
         jr.write({"type": "end", "t": t + 1.0, "frames": 0})
     out1, out2 = tmp_path / "r1.jsonl", tmp_path / "r2.jsonl"
     res = replay(src, database=shipped_database, journal=out1)
-    assert res.programs == ()  # the zigzag left a hole: EXECUTE is held, nothing ran
     kinds = [r["type"] for r in read_journal(out1)]
     assert "hole" in kinds and kinds.count("held") == 2
+    if ok:  # the zigzag's hole, skipped by the diver's OK to the read-back: the program ran
+        assert res.programs == (parse_program("2 DURATION HOVER MOVE_FORWARD EXECUTE"),)
+        assert [r["status"] for r in read_journal(out1) if r["type"] == "hole"] == ["opened", "skipped"]
+    else:  # the zigzag left a hole: EXECUTE is held, nothing ran
+        assert res.programs == ()
     replay(out1, database=shipped_database, journal=out2)
 
     def told(path):

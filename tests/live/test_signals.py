@@ -54,7 +54,9 @@ def test_a_refused_gesture_is_answered_not_understood_and_the_cards_held() -> No
     rec = Recognition(None, best="two", verdict=Verdict.UNSURE, refusal=Refusal.MODEL)
     s.gesture(t + 1, t + 0.5, OBS, rec, ())
     cards(s, "HOVER END EXECUTE", t + 1)
-    assert signals(s) == [Signal.ACCEPTED] * 2 + [Signal.NOT_UNDERSTOOD] + [Signal.HELD] * 3
+    # The held EXECUTE: the program without the hole is read back (READY), for the diver's OK.
+    assert signals(s) == [Signal.ACCEPTED] * 2 + [Signal.NOT_UNDERSTOOD] + [Signal.HELD] * 3 + [Signal.READY]
+    assert s.programs == []
     stray = Recognition(None, best="five", verdict=Verdict.NOT_A_GESTURE)
     s.gesture(t + 9, t + 8, OBS, stray, ())
     last = [e for e in s.events if isinstance(e, SignalEvent)][-1]
