@@ -17,8 +17,7 @@ from __future__ import annotations
 import functools
 import threading
 from collections.abc import Callable
-from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from robochat.errors import EmergencyStopped, ExecutionError
 from robochat.interpreter.estop import EStop
@@ -33,6 +32,7 @@ from robochat.interpreter.events import (
     ProgramStarted,
 )
 from robochat.interpreter.model import Command, Pose, advance
+from robochat.interpreter.outcome import ESTOPPED, FAILED, FINISHED, PENDING, RUNNING, RunResult, _Waitable
 from robochat.interpreter.plan import Plan
 from robochat.interpreter.trace import TraceWriter
 from robochat.language.render import render_text
@@ -42,55 +42,8 @@ if TYPE_CHECKING:  # pragma: no cover
 
 __all__ = ["Execution", "RunResult", "FINISHED", "FAILED", "ESTOPPED", "PENDING", "RUNNING"]
 
-PENDING, RUNNING, FINISHED, FAILED, ESTOPPED = "pending", "running", "finished", "failed", "estopped"
 
-
-@dataclass(frozen=True)
-class RunResult:
-    """How a program ended. ``status`` is ``finished``, ``failed`` or ``estopped``;
-    ``n_done`` counts the actions completed in full, ``cut`` is the seq (within the program,
-    from 1) of the action the e-stop cut short (0: none was running); ``error`` is set unless
-    finished. Times are on the session clock."""
-
-    program: int
-    status: str
-    n_planned: int
-    n_done: int
-    t_start: float
-    t_end: float
-    pose: Pose
-    cut: int = 0
-    error: ExecutionError | None = None
-
-    @property
-    def ok(self) -> bool:
-        return self.status == FINISHED
-
-    @property
-    def n_started(self) -> int:
-        return self.n_done + (1 if self.cut else 0)
-
-    def to_json(self) -> dict[str, Any]:
-        """This result as a JSON object (``error``: its message, or None)."""
-        return {
-            "program": self.program,
-            "status": self.status,
-            "n_planned": self.n_planned,
-            "n_done": self.n_done,
-            "t_start": self.t_start,
-            "t_end": self.t_end,
-            "pose": Pose(*self.pose).as_dict(),
-            "cut": self.cut,
-            "error": str(self.error) if self.error is not None else None,
-        }
-
-    def raise_for_status(self) -> RunResult:
-        if self.error is not None:
-            raise self.error
-        return self
-
-
-class Execution:
+class Execution(_Waitable):
     """One program running (or about to run) on a backend. Built by
     :class:`~robochat.interpreter.session.Session`; use :meth:`run` (blocking), or
     :meth:`advance` / :meth:`emergency_stop` for the externally clocked mode, or
@@ -175,9 +128,7 @@ class Execution:
             self._emit(ProgramFailed(p, t, result.n_done + 1, str(result.error), self.text), out)
         else:
             seq = self.seq_offset + result.cut if result.cut else 0
-            self._emit(
-                ProgramEmergencyStopped(p, t, seq, result.n_done, self._reason(), result.pose, self.text), out
-            )
+            self._emit(ProgramEmergencyStopped(p, t, seq, result.n_done, self._reason(), result.pose, self.text), out)
         self._on_done(self, result)
         self._done.set()
         return result
@@ -309,36 +260,6 @@ class Execution:
             ts = te
         return RunResult(prog, FINISHED, len(plan), len(plan), t0, ts, self._backend_pose(plan.end_pose))
 
-    def wait(self, timeout: float | None = None) -> RunResult | None:
-        """Block until the program ends (or ``timeout`` s); its result, or None on timeout."""
-        self._done.wait(timeout)
-        return self._result
-
-    @property
-    def outcome(self) -> RunResult | None:
-        """How the program ended, or None while it runs (never blocks)."""
-        return self._result
-
-    def result(self, timeout: float | None = None) -> RunResult:
-        """How the program ended, waiting for it as :meth:`concurrent.futures.Future.result`
-        does: raises :class:`TimeoutError` when it has not ended within ``timeout`` seconds
-        (None: wait as long as it takes). A program that failed or was e-stopped is not an
-        exception here, as with :meth:`Session.run`: its :class:`RunResult` says so, and
-        ``result().raise_for_status()`` raises its error. An externally clocked execution ends
-        only when another thread advances it past its end."""
-        if not self._done.wait(timeout):
-            raise TimeoutError(f"program {self.program} has not ended within {timeout} s")
-        assert self._result is not None
-        return self._result
-
-    def exception(self, timeout: float | None = None) -> ExecutionError | None:
-        """The error the program ended with (None when it finished), waiting as :meth:`result`."""
-        return self.result(timeout).error
-
-    @property
-    def done(self) -> bool:
-        return self._done.is_set()
-
     # -- externally clocked ------------------------------------------------------------------
     def advance(self, t: float) -> list[Event]:
         """Move the program on to source time ``t`` (seconds, the same clock as the ``t0``
@@ -360,6 +281,18 @@ class Execution:
             at = self.estop.at if self.estop.is_set() else self.estop.last_at
             stop_t = self._t_last if at is None else min(max(at, self._t_last), t)
         horizon = stop_t if stop_t is not None else t
+        if not self._complete_due(horizon, out):
+            return out
+        if stop_t is not None:
+            self._cut(stop_t, horizon, out)
+        else:
+            self._step(horizon, out)
+        self._t_last = t
+        return out
+
+    def _complete_due(self, horizon: float, out: list[Event]) -> bool:
+        """Stage of :meth:`advance`: perform, trace and report every action that ends by
+        source time ``horizon``. False when one failed (the program has ended)."""
         t0 = self.t0
         plan, n = self.plan, len(self.plan)
         # Compare absolute times, t0 + planned offset, exactly as they are reported: an action
@@ -375,56 +308,60 @@ class Execution:
                 self.backend.perform(cmd)
             except Exception as exc:  # noqa: BLE001
                 self._finish(self._failed(i, cmd, exc, ts, self._pose_before(i)), out)
-                return out
+                return False
             pose = self._backend_pose(plan.poses[i])
             if self.trace is not None:
                 try:
                     self.trace.write(seq, cmd, ts, te, pose, pose_source=self._pose_source())
                 except (OSError, ValueError) as exc:  # disk full, closed: stop rather than lose it
                     self._finish(self._failed(i, cmd, exc, te, pose), out)
-                    return out
+                    return False
             self._emit(ActionFinished(self.program, te, seq, cmd.name, cmd.params, ts, pose), out)
             self._i += 1
             self._started_i = False
-        i = self._i
-        if stop_t is not None:
-            running = i < n and horizon > t0 + self._t_start(i)
-            if running:
-                cmd = plan.commands[i]
-                seq = self.seq_offset + i + 1
-                ts = self.t0 + self._t_start(i)
-                if not self._started_i:
-                    self._emit(ActionStarted(self.program, ts, seq, cmd.name, cmd.params), out)
-                elapsed = horizon - ts
-                frac = min(1.0, elapsed / cmd.duration) if cmd.duration > 0 else 1.0
-                planned = advance(self._pose_before(i), cmd, frac)
-                partial = getattr(self.backend, "perform_partial", None)
-                if partial is not None:
-                    partial(cmd, elapsed)
-                pose = self._backend_pose(planned)
-                if self.trace is not None:
-                    try:
-                        self.trace.write(seq, cmd, ts, stop_t, pose, aborted=True, pose_source=self._pose_source())
-                    except (OSError, ValueError):  # the e-stop result matters more than its record
-                        pass
-                self._finish(self._estopped(i, i + 1, stop_t, pose), out)
-            else:
-                self._finish(self._estopped(i, 0, stop_t, self._backend_pose(self._pose_before(i))), out)
-            self._t_last = t
-            return out
+        return True
+
+    def _cut(self, stop_t: float, horizon: float, out: list[Event]) -> None:
+        """Stage of :meth:`advance` under a latched e-stop: end the program at source time
+        ``stop_t``, the running action (if one has begun by ``horizon``) cut short there."""
+        i, plan, n = self._i, self.plan, len(self.plan)
+        running = i < n and horizon > self.t0 + self._t_start(i)
+        if not running:
+            self._finish(self._estopped(i, 0, stop_t, self._backend_pose(self._pose_before(i))), out)
+            return
+        cmd = plan.commands[i]
+        seq = self.seq_offset + i + 1
+        ts = self.t0 + self._t_start(i)
+        if not self._started_i:
+            self._emit(ActionStarted(self.program, ts, seq, cmd.name, cmd.params), out)
+        elapsed = horizon - ts
+        frac = min(1.0, elapsed / cmd.duration) if cmd.duration > 0 else 1.0
+        planned = advance(self._pose_before(i), cmd, frac)
+        partial = getattr(self.backend, "perform_partial", None)
+        if partial is not None:
+            partial(cmd, elapsed)
+        pose = self._backend_pose(planned)
+        if self.trace is not None:
+            try:
+                self.trace.write(seq, cmd, ts, stop_t, pose, aborted=True, pose_source=self._pose_source())
+            except (OSError, ValueError):  # the e-stop result matters more than its record
+                pass
+        self._finish(self._estopped(i, i + 1, stop_t, pose), out)
+
+    def _step(self, horizon: float, out: list[Event]) -> None:
+        """Stage of :meth:`advance` with no e-stop: finish the program when every action is
+        done, else start the next action once source time ``horizon`` reaches its start."""
+        i, plan, n = self._i, self.plan, len(self.plan)
         if i == n:
-            self._finish(
-                RunResult(self.program, FINISHED, n, n, self.t0, self.t0 + plan.duration,
-                          self._backend_pose(plan.end_pose)),
-                out,
-            )  # fmt: skip
-        elif not self._started_i and horizon >= t0 + self._t_start(i):
+            end = RunResult(
+                self.program, FINISHED, n, n, self.t0, self.t0 + plan.duration, self._backend_pose(plan.end_pose)
+            )
+            self._finish(end, out)
+        elif not self._started_i and horizon >= self.t0 + self._t_start(i):
             cmd = plan.commands[i]
             ts = self.t0 + self._t_start(i)
             self._emit(ActionStarted(self.program, ts, self.seq_offset + i + 1, cmd.name, cmd.params), out)
             self._started_i = True
-        self._t_last = t
-        return out
 
     def emergency_stop(self, t: float, reason: str = "emergency stop") -> list[Event]:
         """Externally clocked e-stop at source time ``t``: advance to ``t``, trigger the
