@@ -90,13 +90,22 @@ def token_to_vehicle(url: str, n: int) -> list[float]:
 
 
 def estops(url: str, n: int, rng: random.Random) -> dict[str, list[float]]:
-    """Alternating trials with and without the lights blinking: trigger -> stop returned, and
-    trigger -> the disarm's ACK (without the wait for the next HEARTBEAT)."""
+    """Trials in pairs, one with the lights blinking and one without (in random order): trigger
+    -> stop returned, and trigger -> the disarm's ACK (without the wait for the next HEARTBEAT).
+
+    The stop ends with the next HEARTBEAT (10 Hz), and the trial sees the vehicle armed on a
+    HEARTBEAT: so the trigger's phase in the HEARTBEAT period, and the stop's time, is set by
+    the random wait before it. Both trials of a pair wait the same, so the two columns see the
+    same phases (drawn apart, their medians differed by the luck of the draws)."""
     out: dict[str, list[float]] = {"lights blinking": [], "no signals": [], "ack lights": [], "ack none": []}
     backend = MavlinkBackend(url)
+    order: list[tuple[bool, float]] = []
+    for _ in range(n):
+        wait = rng.uniform(0.2, 0.6)
+        first = rng.random() < 0.5
+        order += [(first, wait), (not first, wait)]
     with Session(backend) as s:
-        for k in range(2 * n):
-            busy = k % 2 == 0
+        for busy, wait in order:
             if s.estop.latched:
                 s.release()
             done = threading.Event()
@@ -111,7 +120,7 @@ def estops(url: str, n: int, rng: random.Random) -> dict[str, list[float]]:
                 time.sleep(0.005)
             if th is not None:
                 th.start()
-            time.sleep(rng.uniform(0.2, 0.6))
+            time.sleep(wait)
             t0 = time.monotonic()
             s.estop.trigger("benchmark")
             out["lights blinking" if busy else "no signals"].append(time.monotonic() - t0)
@@ -171,9 +180,12 @@ def main(argv: list[str] | None = None) -> int:
         " lights blink servo output 9 by MAV_CMD_DO_SET_SERVO from their own thread (docs/dialogue.md);"
         " the second row adds the loopback round trip of the DO_SET_SERVO and its ACK on a shared machine."
         f" Medians of stop() returned: {statistics.median(stops['lights blinking']) * 1000:.0f} ms with the"
-        f" lights, {statistics.median(stops['no signals']) * 1000:.0f} ms without: the disarm reaches the"
-        " vehicle as fast (its ACK), and what differs is when the next HEARTBEAT shows it (0-100 ms at"
-        " 10 Hz); earlier runs saw the same gap in medians with equal p99s, not explained yet."
+        f" lights, {statistics.median(stops['no signals']) * 1000:.0f} ms without. A stop returns on the next"
+        " HEARTBEAT after the disarm (0-100 ms at 10 Hz), and a trial sees the vehicle armed on a HEARTBEAT,"
+        " so the random wait before the trigger sets its phase: each pair of trials (one with the lights,"
+        " one without) waits the same. Earlier runs drew the waits apart, always the same ones (a seeded"
+        " generator), and their medians differed (48-58 ms against 20-41 ms, equal p99s) by those draws"
+        " alone: the draws predict 46 against 27 ms."
     )
     print(body)
     if args.write:
