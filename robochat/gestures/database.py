@@ -22,8 +22,6 @@ Schema ``robochat.gestures/1``::
       "acceptance": {"depth": 2, "models": {"half_arrow": {   # optional: the acceptance
           "features": ["log_error", ...], "mean": [...], "scale": [...],   # model, per gesture
           "weights": [...], "bias": 0.1, "cut": 0.4}}},     # (robochat.gestures.acceptance)
-      "diver": {"name": "me", "ratio": 0.1,  # optional, an enrolled diver's own route
-                "limits": {"two": 0.002}},   # (robochat.gestures.diver)
       "meta": {...}                      # free-form: how the database was trained
     }
 
@@ -39,7 +37,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any
 
 import numpy as np
 
@@ -47,7 +45,6 @@ from robochat.errors import DataFileError, RoboChatError, SourceError
 from robochat.fileio import finite_number, read_text, write_text_atomic
 from robochat.gestures.acceptance import AcceptanceModel
 from robochat.gestures.config import ICPConfig
-from robochat.gestures.diver import DiverProfile
 from robochat.gestures.variants import VARIANTS
 
 __all__ = ["SCHEMA", "Decision", "GestureDatabase", "Reference"]
@@ -159,7 +156,6 @@ class GestureDatabase:
     decisions: tuple[Decision, ...] = ()
     meta: dict[str, Any] = field(default_factory=dict)
     acceptance: AcceptanceModel | None = None
-    diver: DiverProfile | None = None
 
     def __post_init__(self) -> None:
         if not self.gestures:
@@ -189,7 +185,6 @@ class GestureDatabase:
             "references": [r.to_json() for r in self.references],
             "decisions": [d.to_json() for d in self.decisions],
             **({"acceptance": self.acceptance.to_json()} if self.acceptance is not None else {}),
-            **({"diver": self.diver.to_json()} if self.diver is not None else {}),
             "meta": self.meta,
         }
 
@@ -256,7 +251,6 @@ class GestureDatabase:
             decisions=tuple(decisions),
             meta=dict(meta),
             acceptance=_acceptance_of(data, set(gestures) or {r.gesture for r in refs}, bad),
-            diver=_diver_of(data, set(gestures) or {r.gesture for r in refs}, bad),
         )
 
 
@@ -356,33 +350,13 @@ def _decisions_of(data: dict[str, Any], bad: _Bad) -> list[Decision]:
 
 
 def _acceptance_of(data: dict[str, Any], known_g: set[str], bad: _Bad) -> AcceptanceModel | None:
-    return _part(data, "acceptance", AcceptanceModel.from_json, lambda m: m.models, "acceptance models", known_g, bad)
-
-
-def _diver_of(data: dict[str, Any], known_g: set[str], bad: _Bad) -> DiverProfile | None:
-    return _part(data, "diver", DiverProfile.from_json, lambda d: d.limits, "diver limits", known_g, bad)
-
-
-_T = TypeVar("_T")
-
-
-def _part(
-    data: dict[str, Any],
-    key: str,
-    parse: Callable[[Any], _T],
-    names: Callable[[_T], Any],
-    what: str,
-    known_g: set[str],
-    bad: _Bad,
-) -> _T | None:
-    """An optional part of the file (``key``), parsed, naming only gestures the database has."""
-    if data.get(key) is None:
+    if data.get("acceptance") is None:
         return None
     try:
-        got = parse(data[key])
+        acceptance = AcceptanceModel.from_json(data["acceptance"])
     except ValueError as exc:
         raise bad(str(exc)) from None
-    stray = sorted(set(names(got)) - known_g)
+    stray = sorted(set(acceptance.models) - known_g)
     if stray:
-        raise bad(f"{what} of gestures {stray} that the database does not have")
-    return got
+        raise bad(f"acceptance models of gestures {stray} that the database does not have")
+    return acceptance

@@ -19,7 +19,6 @@ import numpy as np
 from robochat.gestures.acceptance import DEPTH, AcceptanceModel, evidence, passes_ratio, walk
 from robochat.gestures.config import ConfigError, ICPConfig
 from robochat.gestures.database import GestureDatabase
-from robochat.gestures.diver import is_own, own_best
 from robochat.gestures.features import measure
 from robochat.gestures.geometry import stretch_ratio
 from robochat.gestures.matching.candidates import MatchBatch, first_least, window_cost
@@ -97,7 +96,6 @@ class Recognizer:
         self._variants = var_names
         gi = {g: k for k, g in enumerate(db.gestures)}
         self._groups = np.array([gi[db.references[i].gesture] for i in ref_idx])
-        self._own = np.array([is_own(db.references[i].source) for i in ref_idx], dtype=bool)
         self._layouts: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = {}
 
     def _layout(self, n_windows: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -177,25 +175,8 @@ class Recognizer:
             if passed_over and reason:
                 reason = "; ".join([*notes, reason])
             refusal = _REFUSALS.get(verdict) if reason else None
-            got = self._result(m, cand, None if reason else g, reason, ev, passed_over, refusal, margin)
-            return got if got or db.diver is None or not self._own_thresholds else self._own_route(m, got)
+            return self._result(m, cand, None if reason else g, reason, ev, passed_over, refusal, margin)
         raise AssertionError("unreachable: the walk yields the best candidate first")  # pragma: no cover
-
-    def _own_route(self, m: _Matched, refused: Recognition) -> Recognition:
-        """The enrolled diver's own route on a refused observation (:mod:`robochat.gestures.diver`)."""
-        diver = self.database.diver
-        c = own_best(m.err, np.tile(self._own, len(m.wins)))
-        if diver is None or c is None:
-            return refused
-        g, error = self.database.gestures[int(m.groups[c])], float(m.err[c])
-        rival, rival_err, runner, runner_err = self._rivals(m, g, c, ())
-        # Against any other gesture's best match, in any window: the route skips the model.
-        other = min(rival_err, runner_err)
-        if not diver.accepts(g, error, other):
-            return refused
-        ev = {"own_error": error, "own_ratio": error / other if other > 0 else math.inf}
-        cand = Candidate(g, error, True, ev, rival, rival_err, runner, runner_err, 0, c)
-        return self._result(m, cand, g, "", ev, (), None, diver.margin(g, error))
 
     @staticmethod
     def _margin(cand: Candidate, model: AcceptanceModel | None, limit: float) -> float:

@@ -32,13 +32,12 @@ from pathlib import Path
 from robochat.errors import InputError, SourceError
 from robochat.gestures.acceptance import AcceptanceModel, GestureModel
 from robochat.gestures.database import GestureDatabase, Reference
-from robochat.gestures.diver import DiverProfile
 from robochat.gestures.observation import Observation, read_csv
 from robochat.gestures.prepare.preprocess import Prepared, Rejected
 from robochat.gestures.recognizer import Recognizer
 from robochat.gestures.training.collisions import check_collisions
 
-__all__ = ["MAX_RAISE", "OWN_LIMIT", "OWN_RATIO", "EnrolSample", "enrol", "read_enrolment"]
+__all__ = ["MAX_RAISE", "EnrolSample", "enrol", "read_enrolment"]
 
 # A diver's threshold is never raised past this factor of the base's: the base was calibrated
 # against non-gestures of many divers, enrolment sees only this diver's few gestures.
@@ -47,12 +46,6 @@ MAX_RAISE = 2.0
 MARGIN = 1.25
 # ... and the share of a non-gesture's error a threshold stays under (as training).
 NOISE_MARGIN = 0.95
-#: The own route (robochat.gestures.diver): a match to one of the diver's own references is
-#: accepted at most this many times the largest leave-one-out error of the diver's samples ...
-OWN_LIMIT = 3.0
-#: ... and only when it is this many times better than any other gesture's match. Both chosen
-#: on held-out divers (benchmarks/enrolment.py; docs/gestures.md, "Enrolment").
-OWN_RATIO = 0.1
 
 
 EnrolSample = tuple[str, str, Observation]  # (gesture or _noise, source name, observation)
@@ -127,9 +120,6 @@ def enrol(base: GestureDatabase, samples: Sequence[EnrolSample], *, diver: str =
     if noise:
         acceptance = _under_own_noise(db, thresholds, acceptance, noise, report, cuts)
     enrolled = replace(db, thresholds=thresholds, threshold=max(thresholds.values()), acceptance=acceptance)
-    enrolled = replace(enrolled, diver=_own_route(base, samples, added, diver))
-    if noise and enrolled.diver is not None:
-        enrolled = replace(enrolled, diver=_route_under_own_noise(enrolled, noise))
     meta = dict(base.meta)
     meta["enrolment"] = {
         "diver": diver,
@@ -139,44 +129,9 @@ def enrol(base: GestureDatabase, samples: Sequence[EnrolSample], *, diver: str =
         "noise": len(noise),
         "thresholds": report,
         **({"acceptance": cuts} if acceptance is not None else {}),
-        **({"own_route": enrolled.diver.to_json()} if enrolled.diver is not None else {}),
         "collisions": [p.to_json() for p in check_collisions(enrolled, samples).flagged],
     }
     return replace(enrolled, meta=meta)
-
-
-def _own_route(
-    base: GestureDatabase, samples: Sequence[EnrolSample], added: Sequence[Reference], diver: str
-) -> DiverProfile | None:
-    """The diver's own route (:mod:`robochat.gestures.diver`): per gesture with two samples or
-    more, :data:`OWN_LIMIT` times the largest error of a sample against the diver's other
-    samples of that gesture (leave one out); the base's own route kept for the others."""
-    worst: dict[str, float] = {}
-    drawn = [(g, obs) for g, _s, obs in samples if not g.startswith("_")]
-    for k, (g, obs) in enumerate(drawn):
-        others = tuple(r for j, r in enumerate(added) if j != k and r.gesture == g)
-        if not others:
-            continue
-        rec = Recognizer(replace(base, references=others, diver=None), threshold=math.inf, max_ratio=math.inf)
-        e = rec.recognize(obs).scores.get(g, math.inf)
-        if math.isfinite(e) and e > 0:
-            worst[g] = max(worst.get(g, 0.0), e)
-    limits = dict(base.diver.limits) if base.diver is not None else {}
-    limits.update({g: OWN_LIMIT * e for g, e in worst.items()})
-    if not limits:
-        return base.diver
-    return DiverProfile(diver or "diver", OWN_RATIO, limits)
-
-
-def _route_under_own_noise(db: GestureDatabase, noise: Sequence[tuple[str, Observation]]) -> DiverProfile:
-    """The own route's limits held under the diver's own non-gestures it would accept."""
-    assert db.diver is not None
-    limits = dict(db.diver.limits)
-    for _source, o in noise:
-        r = Recognizer(replace(db, diver=replace(db.diver, limits=limits))).recognize(o)
-        if r.gesture is not None and "own_error" in r.evidence:
-            limits[r.gesture] = r.evidence["own_error"] * NOISE_MARGIN
-    return replace(db.diver, limits=limits)
 
 
 def _added_references(base: GestureDatabase, samples: Sequence[EnrolSample], diver: str) -> list[Reference]:
