@@ -59,6 +59,7 @@ from robochat.interpreter import Session  # noqa: E402
 from robochat.interpreter.sim import SimRobot  # noqa: E402
 from robochat.live.camera import watch  # noqa: E402
 from robochat.live.demo import fig1_script  # noqa: E402
+from robochat.live.frames import Frames  # noqa: E402
 from robochat.live.stream import TokenStream  # noqa: E402
 from robochat.vision.deck import default_deck  # noqa: E402
 from robochat.vision.frontend import FrontEnd  # noqa: E402
@@ -99,7 +100,7 @@ def throughput(size: tuple[int, int], repeats: int, window: tuple[float, float])
     renderer = SceneRenderer(fig1_script(), size=size, fps=FPS, seed=2)
     frames = [(i / FPS, renderer.frame(i)) for i in range(int(window[0] * FPS), int(window[1] * FPS))]
     deck = default_deck()
-    recognize, tokens_for, _ = recognizer()
+    recognize, _tokens_for, _ = recognizer()
     det_ms: dict[str, list[float]] = {m: [] for m in MODES}
     front_ms: dict[str, list[float]] = {m: [] for m in MODES}
     searches: dict[str, float] = {}
@@ -114,17 +115,14 @@ def throughput(size: tuple[int, int], repeats: int, window: tuple[float, float])
             if mode == "tracking":
                 searches[mode] = getattr(detector, "full_searches", 0) / len(frames)
             stream = TokenStream(Session())
-            front = FrontEnd(
-                deck,
+            front = Frames(
+                FrontEnd(deck, detector=make_detector(deck.dictionary, mode), frame_interval=1 / FPS),
                 stream,
-                recognize,
-                tokens_for,
-                detector=make_detector(deck.dictionary, mode),  # type: ignore[arg-type]
-                frame_interval=1 / FPS,
+                recognize,  # type: ignore[arg-type]
             )
             t0 = time.perf_counter()
             for t, img in frames:
-                front.process(img, t)
+                front.frame(img, t)
             front_ms[mode].append((time.perf_counter() - t0) / len(frames) * 1e3)
             front.close()
     out: dict[str, dict[str, float]] = {}
@@ -353,18 +351,15 @@ def estop_latency(trials: int, card_side: float, modes: tuple[str, ...] = ("trac
         for mode in modes:
             robot = _StopClock()
             stream = TokenStream(Session(robot))
-            front = FrontEnd(
-                deck,
+            front = Frames(
+                FrontEnd(deck, detector=make_detector(deck.dictionary, mode), frame_interval=1 / FPS),
                 stream,
-                lambda o: None,
-                lambda r: (),
-                detector=make_detector(deck.dictionary, mode),  # type: ignore[arg-type, return-value]
-                frame_interval=1 / FPS,
+                lambda o: None,  # type: ignore[arg-type, return-value]
                 threaded=False,
             )
             for i, img in enumerate(frames):
                 t0 = time.perf_counter()
-                front.process(img, (start + i) / FPS)
+                front.frame(img, (start + i) / FPS)
                 if robot.stopped is not None:
                     lat[mode].append(max(0, i - first) / FPS + (robot.stopped - t0))
                     source_frames[mode].append(i - first)

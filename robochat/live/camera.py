@@ -1,8 +1,9 @@
 """The camera side of a dive: frames -> front end -> token stream -> robot.
 
-:func:`watch` opens a source, runs every frame through the :class:`~robochat.vision.frontend.FrontEnd`,
-the token stream and the robot (on the source's clock), and writes the optional annotated video,
-trace and journal. With :mod:`.annotate` and :mod:`.demo`, the only live modules that load OpenCV.
+:func:`watch` opens a source, runs every frame through the frame loop (:class:`~.frames.Frames`:
+the vision front end, the recogniser, the token stream) and the robot (on the source's clock),
+and writes the optional annotated video, trace and journal. With :mod:`.annotate` and
+:mod:`.demo`, the only live modules that load OpenCV.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from robochat.live.annotate import Annotator
 from robochat.live.choice import GrammarChoice
 from robochat.live.dive import SessionResult, load_database, make_session
 from robochat.live.feedback import FeedbackEvent
+from robochat.live.frames import Frames
 from robochat.live.journal import Journal
 from robochat.live.stream import TokenStream
 from robochat.live.telemetry import TelemetryRecorder
@@ -79,7 +81,7 @@ def watch(
     chooser = GrammarChoice(db, vocab) if grammar else None
     # A file is paced in real time for a real-time robot: the cards reach it when the diver showed them.
     confirm = prof.confirm if confirm is None else confirm  # the profile's read-back unless told
-    stream = TokenStream(session, chooser=chooser, pace=not src.live, confirm=confirm)
+    stream = TokenStream(session, chooser=chooser, vocabulary=vocab, pace=not src.live, confirm=confirm)
     jr = Journal(journal) if journal else None
     tele = TelemetryWriter(telemetry) if telemetry else None
     if tele is not None:
@@ -101,17 +103,17 @@ def watch(
         stream.subscribe(annotator.on_event)
     recognize = chooser.recognize if chooser is not None else Recognizer(db).recognize
     front = FrontEnd(
-        dk, stream, recognize, vocab.tokens_for,
-        detector=make_detector(dk.dictionary, detector_mode),
-        frame_interval=src.frame_interval, hold=hold, release=release, timeout=timeout, threaded=threaded,
+        dk, detector=make_detector(dk.dictionary, detector_mode),
+        frame_interval=src.frame_interval, hold=hold, release=release, timeout=timeout,
     )  # fmt: skip
+    frames_in = Frames(front, stream, recognize, threaded=threaded)
     total = getattr(src, "frame_count", None)
     started = time.perf_counter()
     frames = 0
     last = None
     try:
         for frame in src:
-            info = front.process(frame.pixels, frame.t)
+            info = frames_in.frame(frame.pixels, frame.t)
             frames += 1
             if annotator is not None and annotate is not None:
                 if writer is None:
@@ -120,7 +122,7 @@ def watch(
                 last = frame.image
             if progress is not None:
                 progress(frames, total, frame.t)
-        front.drain()
+        frames_in.drain()
         if jr is not None:
             jr.write({"type": "end", "t": float(front.t), "frames": frames})
         stream.finish(front.t)

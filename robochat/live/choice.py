@@ -14,9 +14,11 @@ next. :class:`GrammarChoice` puts the two together when the token stream feeds a
 
 The decision depends only on the observation, the database and the composer's state, so a
 replay of the journal reproduces it; the journal's gesture record carries it
-(``recognition["choice"]``). Runner-up recognitions come from a recogniser restricted to that
-gesture (the same references, thresholds and windows), which measures its features (the
-runner-up's angle, size and duration) for its tokens.
+(``recognition["choice"]``). :meth:`GrammarChoice.recognize` prepares the observation once:
+the recogniser decides on it, and the runner-up's own recognition comes from the same windows
+matched against that gesture's references alone (the same thresholds; none of them pruned, as
+the whole database's match may prune them), which measures its features (the runner-up's
+angle, size and duration) for its tokens.
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ from dataclasses import dataclass, fields, replace
 
 from robochat.gestures import GestureDatabase, Recognition, Recognizer, Vocabulary
 from robochat.gestures.observation import Observation
+from robochat.gestures.prepare.prepared import Rejected
 from robochat.gestures.result import Refusal, Verdict
 from robochat.language import Composer
 
@@ -103,11 +106,16 @@ class GrammarChoice:
         return rec
 
     def recognize(self, obs: Observation) -> Candidates:
-        best = self.recognizer.recognize(obs)
+        """The recogniser's decision on ``obs`` and the runner-up's own recognition (thread-safe),
+        from one preparation of the observation (module docstring)."""
+        windows = self.recognizer.prepare(obs)
+        if isinstance(windows, Rejected):
+            return Candidates.of(Recognition(gesture=None, reason=windows.reason, refusal=Refusal.NO_MATCH), None)
+        best = self.recognizer.recognize_prepared(windows)
         other = best.runner_up
         if best.best is None or other is None or not math.isfinite(best.runner_up_error):
             return Candidates.of(best, None)
-        return Candidates.of(best, self._only(other).recognize(obs))
+        return Candidates.of(best, self._only(other).recognize_prepared(windows))
 
     def tokens(self, r: Recognition | None) -> tuple[str, ...]:
         return tuple(self.vocabulary.tokens_for(r)) if r else ()

@@ -59,8 +59,9 @@ def replay(
     if wait is None and confirm is None and "confirm" not in head:  # journals from before it: the profile's
         wait = session.profile.confirm
     stream = TokenStream(
-        session, chooser=chooser, pace=True, confirm=None if wait is None or wait is False else float(wait)
-    )  # a real-time robot gets the diver's timing
+        session, chooser=chooser, vocabulary=vocab, pace=True,
+        confirm=None if wait is None or wait is False else float(wait),
+    )  # a real-time robot gets the diver's timing  # fmt: skip
     jr = Journal(journal) if journal else None
     tele = TelemetryWriter(telemetry) if telemetry else None
     if tele is not None:
@@ -86,9 +87,7 @@ def replay(
             elif item.type == "gesture":
                 if item.observation is None:
                     raise DataFileError(f"the gesture at t={item.t} has no observation", path=str(path))
-                result = recognize(item.observation)
-                tokens = tuple(vocab.tokens_for(result)) if result else ()
-                stream.gesture(item.t, float(rec.get("t_start", item.t)), item.observation, result, tokens)
+                stream.gesture(item.t, float(rec.get("t_start", item.t)), item.observation, recognize(item.observation))
             else:  # end
                 frames = int(rec.get("frames", 0))
                 if jr is not None:

@@ -26,8 +26,8 @@ from collections import deque
 from collections.abc import Callable, Sequence
 
 from robochat.gestures.observation import Observation
-from robochat.gestures.recognizer import Recognition
-from robochat.gestures.result import Verdict
+from robochat.gestures.result import Recognition, Verdict
+from robochat.gestures.vocabulary import Vocabulary, default_vocabulary
 from robochat.interpreter import (
     ActionFinished,
     Execution,
@@ -117,6 +117,7 @@ class TokenStream(HoleKeeper, ReadBack, Running):
         composer: Composer | None = None,
         subscribers: Sequence[Subscriber] = (),
         chooser: GrammarChoice | None = None,
+        vocabulary: Vocabulary | None = None,
         pace: bool = False,
         confirm: float | None = None,
     ) -> None:
@@ -129,6 +130,8 @@ class TokenStream(HoleKeeper, ReadBack, Running):
         self._awaiting: tuple[float, Handed] | None = None
         # A :class:`~.choice.GrammarChoice`: gestures are decided against the composer's state.
         self.chooser = chooser
+        # What a recognised gesture emits (without a chooser; the chooser has its own).
+        self._vocabulary = vocabulary if vocabulary is not None or chooser is None else chooser.vocabulary
         # The session owns the macros; the composer reads them (a refused program leaves none)
         # from a copy we refresh before each feed, so it never calls back into the session.
         self._macros = MacroTable(session.macros)
@@ -166,6 +169,11 @@ class TokenStream(HoleKeeper, ReadBack, Running):
         self._wall0: float | None = None
         if not self.stepped:
             session.subscribe(self._from_robot)
+
+    def advance(self, t: float) -> None:
+        """Move the robot on to source time ``t`` (never backwards); see :class:`Running`."""
+        super().advance(t)
+        self._macros.macros = self.session.macros  # the programs that ended by now left their macros
 
     def of(self, kind: str) -> list[FeedbackEvent]:
         """The events so far of one journal ``type`` (card, gesture, token, program, action, ...)."""
@@ -216,12 +224,13 @@ class TokenStream(HoleKeeper, ReadBack, Running):
         t_start: float,
         observation: Observation,
         recognition: Recognition,
-        tokens: Sequence[str],
+        tokens: Sequence[str] | None = None,
     ) -> None:
         """A recognised (or rejected: falsy ``recognition``) gesture that ended at ``t``.
 
         With a ``chooser`` the recognition (a :class:`~.choice.Candidates`) is decided against
-        the composer's state first (grammar-aware choice); the choice goes into the event."""
+        the composer's state first (grammar-aware choice) and the choice, which goes into the
+        event, says the tokens; without one they are the vocabulary's (``tokens`` overrides it)."""
         self.advance(t)
         choice = None
         if self.chooser is not None:
@@ -229,6 +238,10 @@ class TokenStream(HoleKeeper, ReadBack, Running):
             choice = self.chooser.choose(recognition, self.composer)
             recognition = choice.recognition if choice.recognition is not None else recognition
             tokens = choice.tokens
+        elif tokens is None:
+            if self._vocabulary is None:
+                self._vocabulary = default_vocabulary()
+            tokens = tuple(self._vocabulary.tokens_for(recognition)) if recognition else ()
         rec = recognition.to_json()
         ok = bool(recognition) if choice is None else choice.recognition is not None
         ask = choice is not None and choice.action == "ask"

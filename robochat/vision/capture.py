@@ -6,25 +6,20 @@ observation holds every sighting of either card from the start to the last frame
 both (what comes after is the diver lowering the cards), with each card's median apparent
 side length in :attr:`Observation.side`, so gesture size can be read in card units.
 
-:class:`RecognitionWorker` runs the recognizer on a worker thread so the frame loop never
-waits for it; results are handed back in submission order (the order of the source clock).
+The capture hands over the observation; recognising it is the live layer's
+(:mod:`robochat.live.frames`, on a worker thread, so the frame loop never waits for it).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
-from typing import Generic, TypeVar
 
 import numpy as np
 
 from robochat.gestures.observation import Observation
 from robochat.vision.markers import Detections
 
-__all__ = ["CapturedGesture", "GestureCapture", "RecognitionWorker"]
-
-R = TypeVar("R")
+__all__ = ["CapturedGesture", "GestureCapture"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -98,27 +93,3 @@ class GestureCapture:
 
     def _reset(self) -> None:
         self._rows, self._sides, self._start, self._frames = [], {}, None, 0
-
-
-class RecognitionWorker(Generic[R]):
-    """Runs ``recognize`` on one worker thread; :meth:`submit` returns a future at once.
-
-    One thread is enough (gestures end seconds apart) and keeps results in submission order.
-    Use as a context manager or call :meth:`close`.
-    """
-
-    def __init__(self, recognize: Callable[[Observation], R]) -> None:
-        self._recognize = recognize
-        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="robochat-recognize")
-
-    def submit(self, obs: Observation) -> Future[R]:
-        return self._pool.submit(self._recognize, obs)
-
-    def close(self) -> None:
-        self._pool.shutdown(wait=True)
-
-    def __enter__(self) -> RecognitionWorker[R]:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()

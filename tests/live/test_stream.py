@@ -12,6 +12,7 @@ from robochat.gestures.recognizer import Recognition
 from robochat.interpreter import ActionFinished, ProgramFinished, ProgramStarted, RecordingBackend, Session
 from robochat.language import parse_program
 from robochat.live.feedback import topic
+from robochat.live.frames import Frames, RecognitionWorker
 from robochat.live.stream import TokenStream
 from robochat.vision.deck import default_deck
 from robochat.vision.frontend import FrontEnd
@@ -128,13 +129,13 @@ def test_cards_and_a_slow_gesture_are_merged_in_source_time_order() -> None:
         return Recognition("two")
 
     stream = TokenStream(Session())
-    front = FrontEnd(deck, stream, slow, lambda r: ("2",), frame_interval=1 / 15)
+    front = Frames(FrontEnd(deck, frame_interval=1 / 15), stream, slow)
     frames = [_det(i / 15, four) for i in range(8)] + [_det((8 + i) / 15) for i in range(6)]
     frames += [_det((14 + i) / 15, o, f) for i in range(15)]  # a gesture, 1 s
     # REPEAT is raised 0.2 s after the gesture cards go down: counted before the capture closes.
     frames += [_det((29 + i) / 15) for i in range(3)] + [_det((32 + i) / 15, repeat) for i in range(12)]
     for d in frames:
-        front.process_detections(d)
+        front.detections(d)
     assert recognised == []  # the frame loop went on while the recognizer was busy: it never waited
     release.set()
     front.close()
@@ -168,10 +169,29 @@ def test_a_recognizer_crash_is_a_rejected_gesture_not_the_end_of_the_dive(thread
         raise RuntimeError("boom")
 
     stream = TokenStream(Session())
-    front = FrontEnd(deck, stream, broken, lambda r: ("2",), frame_interval=1 / 15, threaded=threaded)
+    front = Frames(FrontEnd(deck, frame_interval=1 / 15), stream, broken, threaded=threaded)
     for i in range(15):
-        front.process_detections(_det(i / 15, deck.origin, deck.free))
+        front.detections(_det(i / 15, deck.origin, deck.free))
     front.close()
     (g,) = [e for e in stream.events if e.kind == "gesture"]
     assert g.gesture is None and "the recognizer failed: boom" in g.reason
     assert g.to_json()["recognition"]["gesture"] is None
+
+
+def test_recognition_runs_off_the_calling_thread_in_submission_order() -> None:
+    threads = []
+    release = threading.Event()
+
+    def slow(obs):
+        threads.append(threading.current_thread().name)
+        release.wait(30)
+        return float(obs.points[0, 0])
+
+    from robochat.gestures.observation import Observation
+
+    with RecognitionWorker(slow) as w:
+        futs = [w.submit(Observation(points=np.array([[k, 0, 0, 0]], float))) for k in range(3)]
+        assert not any(f.done() for f in futs)  # submit returned while the recognizer is busy: no wait
+        release.set()
+        assert [f.result() for f in futs] == [0.0, 1.0, 2.0]
+    assert all(n.startswith("robochat-recognize") for n in threads)

@@ -2,11 +2,9 @@
 
 from __future__ import annotations
 
-import threading
-
 import numpy as np
 
-from robochat.vision.capture import GestureCapture, RecognitionWorker
+from robochat.vision.capture import GestureCapture
 from robochat.vision.markers import Detections, Marker
 
 FPS = 15.0
@@ -58,22 +56,3 @@ def test_source_end_closes_an_open_capture_and_abort_drops_it() -> None:
     cap.update(frame(1.0, origin=(0, 0), free=(5, 5)))
     cap.abort()
     assert cap.finish() is None
-
-
-def test_recognition_runs_off_the_calling_thread_in_submission_order() -> None:
-    threads = []
-    release = threading.Event()
-
-    def slow(obs):
-        threads.append(threading.current_thread().name)
-        release.wait(30)
-        return float(obs.points[0, 0])
-
-    from robochat.gestures.observation import Observation
-
-    with RecognitionWorker(slow) as w:
-        futs = [w.submit(Observation(points=np.array([[k, 0, 0, 0]], float))) for k in range(3)]
-        assert not any(f.done() for f in futs)  # submit returned while the recognizer is busy: no wait
-        release.set()
-        assert [f.result() for f in futs] == [0.0, 1.0, 2.0]
-    assert all(n.startswith("robochat-recognize") for n in threads)
