@@ -58,8 +58,9 @@ class MacroSource(Protocol):
 @dataclass
 class MacroTable:
     """A macro table held as a value: the composer's own when it has no source (every program
-    handed back counts as run), or the live layer's copy of its session's, which it refreshes
-    before it feeds the composer (so the composer never calls back into the interpreter)."""
+    handed back counts as run). The live layer gives the composer a read-only view of its
+    session's macros instead (any :class:`MacroSource`), so the language never imports the
+    interpreter."""
 
     macros: Mapping[int, MacroDef]
 

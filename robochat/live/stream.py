@@ -23,7 +23,7 @@ from __future__ import annotations
 import logging
 import math
 from collections import deque
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 
 from robochat.gestures.observation import Observation
 from robochat.gestures.result import Recognition, Verdict
@@ -38,7 +38,7 @@ from robochat.interpreter import (
     Signal,
     SignalEvent,
 )
-from robochat.language import Composer, MacroTable, Program
+from robochat.language import Composer, Program
 from robochat.language.checker import FindingKind
 from robochat.language.composer import Feedback
 from robochat.language.nodes import MacroDef
@@ -107,6 +107,17 @@ def _units_after(units: list[int], before: tuple[str, ...], after: tuple[str, ..
     return [1] * len(after)  # cleared, executed, or a composer fed elsewhere: tokens one by one
 
 
+class _SessionMacros:
+    """The composer's macro source: the session's macros as they are now (read-only)."""
+
+    def __init__(self, session: Session) -> None:
+        self._session = session
+
+    @property
+    def macros(self) -> Mapping[int, MacroDef]:
+        return self._session.macros
+
+
 class TokenStream(HoleKeeper, ReadBack, Running):
     """Feeds the composer and the robot from time-ordered inputs (see the module docstring)."""
 
@@ -133,9 +144,9 @@ class TokenStream(HoleKeeper, ReadBack, Running):
         # What a recognised gesture emits (without a chooser; the chooser has its own).
         self._vocabulary = vocabulary if vocabulary is not None or chooser is None else chooser.vocabulary
         # The session owns the macros; the composer reads them (a refused program leaves none)
-        # from a copy we refresh before each feed, so it never calls back into the session.
-        self._macros = MacroTable(session.macros)
-        self.composer = composer or Composer(session.profile, source=self._macros)
+        # through a read-only view, at each use: a program that ended since has replaced the
+        # session's state, and a copy taken before it ended would be stale.
+        self.composer = composer or Composer(session.profile, source=_SessionMacros(session))
         self._subs: list[Subscriber] = list(subscribers)
         fb = getattr(session.backend, "feedback", None)
         if callable(fb):
@@ -234,7 +245,6 @@ class TokenStream(HoleKeeper, ReadBack, Running):
         self.advance(t)
         choice = None
         if self.chooser is not None:
-            self._macros.macros = self.session.macros
             choice = self.chooser.choose(recognition, self.composer)
             recognition = choice.recognition if choice.recognition is not None else recognition
             tokens = choice.tokens
@@ -297,7 +307,6 @@ class TokenStream(HoleKeeper, ReadBack, Running):
             # DELETE takes back the last thing shown: a card, or all of a gesture's tokens.
             n = self._units[-1]
             words, detail = ["DELETE"] * n, f"DELETE took back {' '.join(before[-n:])}"
-        self._macros.macros = self.session.macros
         for word, fb in zip(words, self.composer.feed_all(words), strict=False):
             if not fb.accepted:
                 what = f"{word} (from the gesture {' '.join(words)})" if source == "gesture" else word
