@@ -181,11 +181,6 @@ class TokenStream(HoleKeeper, ReadBack, Running):
         if not self.stepped:
             session.subscribe(self._from_robot)
 
-    def advance(self, t: float) -> None:
-        """Move the robot on to source time ``t`` (never backwards); see :class:`Running`."""
-        super().advance(t)
-        self._macros.macros = self.session.macros  # the programs that ended by now left their macros
-
     def of(self, kind: str) -> list[FeedbackEvent]:
         """The events so far of one journal ``type`` (card, gesture, token, program, action, ...)."""
         return [e for e in self.events if topic(e) == kind]
