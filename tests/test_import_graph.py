@@ -248,7 +248,6 @@ MAX_FUNCTION_LINES = 60
 # Over a limit still, each to be split into named stages (issue 23). The list may only shrink:
 # the test fails when an entry is no longer over, so that it is taken off.
 PENDING: set[str] = {
-    "robochat/interpreter/expand.py",
     "robochat/interpreter/plot.py: trace_figure",
     "robochat/interpreter/plot.py: plot_telemetry",
 }

@@ -1,11 +1,8 @@
 """The planner's expansion: statements to commands, times and predicted poses, with the
 safety envelope checked on every action (see :mod:`robochat.interpreter.plan` for the
-semantics and the durations each motion gets).
-
-Limits are compared with a stated tolerance, :data:`TOLERANCE` (one part in 10^9 of the
-limit): the planned values are sums of floats, and ``0.1`` added 400 times is a little over
-40. A value is over its limit when it exceeds it by more than that; no depth a robot can
-reach, nor any time, differs by so little.
+semantics and the durations each motion gets). Each action's command, with its speed and depth
+limits, is made by :mod:`robochat.interpreter.commands`; limits are compared with the stated
+tolerance of :mod:`robochat.interpreter.limits`.
 """
 
 from __future__ import annotations
@@ -16,25 +13,14 @@ from operator import itemgetter
 from typing import Any, overload
 
 from robochat.errors import EnvelopeError, RoboChatSemanticError
-from robochat.interpreter import dynamics as _dyn
+from robochat.interpreter.commands import ActionCommands, located, where
 from robochat.interpreter.expansion import Expansion
+from robochat.interpreter.limits import TOLERANCE, allowed, exceeds
 from robochat.interpreter.model import Command, Pose, advance, cos_sin
 from robochat.language.nodes import Action, MacroDef, Pos, Repeat, Reset, RunMacro, SetParam, Stmt
 from robochat.language.profile import ActionSpec, Profile
 
 __all__ = ["TOLERANCE", "Expander", "Poses", "exceeds", "where"]
-
-TOLERANCE = 1e-9
-_SPEED_MOTIONS = frozenset({"forward", "backward", "ascend", "descend"})
-
-
-def _allowed(limit: float) -> float:
-    return limit + TOLERANCE * max(1.0, abs(limit))
-
-
-def exceeds(value: float, limit: float) -> bool:
-    """Whether a planned ``value`` breaks ``limit`` (beyond the tolerance)."""
-    return value > _allowed(limit)
 
 
 class Poses(Sequence[Pose]):
@@ -117,31 +103,24 @@ class Expander:
         self.max_time = self.env.max_mission_time
         # Limits are compared as the user reads them: 400 descents of 0.1 m reach 40 m, not
         # the 40.000000000000X m that summing floats gives (see TOLERANCE).
-        self.limit_depth = _allowed(self.env.max_depth)
-        self.limit_time = _allowed(self.max_time)
+        self.limit_depth = allowed(self.env.max_depth)
+        self.limit_time = allowed(self.max_time)
         self._append_cmd = self.commands.append
         self._append_t = self.t_end.append
         self._append_pose = self.poses.append
         self.expansion = Expansion(self.macros, self.params)
+        # Shares the warnings and set_at, and holds nothing of this expander (no reference cycle:
+        # a plan's expander is freed as soon as planning returns).
+        self._make = ActionCommands(profile, self.warnings, self.set_at, source, filename)
 
     # -- errors -------------------------------------------------------------------------
     def _where(self, pos: Pos, token: str, site: tuple[Pos, str] | None) -> dict[str, Any]:
-        if site is not None:  # inside a macro defined by an earlier program: point at the RUN
-            pos, token = site
-        return {
-            "token": token,
-            "index": pos.index,
-            "line": pos.line,
-            "column": pos.column,
-            "source": self.source,
-            "filename": self.filename,
-        }
+        return located(pos, token, site, self.source, self.filename)
 
     def envelope_error(
         self, msg: str, limit: str, value: float, pos: Pos, token: str, site: tuple[Pos, str] | None
     ) -> EnvelopeError:
-        inside = f" (inside {site[1]})" if site is not None else ""
-        return EnvelopeError(msg + inside, limit=limit, value=value, **self._where(pos, token, site))
+        return self._make.envelope_error(msg, limit, value, pos, token, site)
 
     def _semantic(self, msg: str, pos: Pos, token: str, site: tuple[Pos, str] | None) -> RoboChatSemanticError:
         return RoboChatSemanticError(msg, **self._where(pos, token, site))
@@ -324,7 +303,7 @@ class Expander:
         key = (st.name, values, pose[2]) if depth_motion else (st.name, values)
         cmd = self._cache.get(key)
         if cmd is None:
-            cmd = self._command(spec, values, pose[2], st, site)
+            cmd = self._make.command(spec, values, pose[2], st, site)
             self._cache[key] = cmd
         new = advance(pose, cmd)
         if new[2] > self.max_depth:
@@ -350,132 +329,3 @@ class Expander:
         self._append_cmd(cmd)
         self._append_t(self.t)
         self._append_pose(new)
-
-    def _param(self, spec: ActionSpec, values: tuple[float, ...], name: str) -> float:
-        if name in spec.reads:
-            return values[spec.reads.index(name)]
-        return self.defaults.get(name, 0.0)
-
-    def _command(
-        self, spec: ActionSpec, values: tuple[float, ...], depth: float, st: Action, site: tuple[Pos, str] | None
-    ) -> Command:
-        params = {r.lower(): float(v) for r, v in zip(spec.reads, values, strict=True)}
-        if self.dynamics is not None:
-            return self._dynamic(spec, values, params, depth, st, site)
-        motion = spec.motion
-        env = self.env
-        dur = self._param(spec, values, "DURATION") if "DURATION" in spec.reads else 0.0
-        kw: dict[str, Any] = {}
-        if motion in _SPEED_MOTIONS:
-            speed = self._param(spec, values, "SPEED")
-            dur = self._param(spec, values, "DURATION")
-            if exceeds(speed, env.max_speed):
-                raise self._speed_error(st.name, speed, env.max_speed, "max_speed", st, site)
-            signed = speed * dur
-            if motion == "forward":
-                kw["distance"] = signed
-            elif motion == "backward":
-                kw["distance"] = -signed
-            elif motion == "ascend":
-                kw["vertical"] = -signed
-            else:
-                kw["vertical"] = signed
-        elif motion in ("turn_left", "turn_right"):
-            angle = self._param(spec, values, "ANGLE")
-            dur = self._param(spec, values, "DURATION")
-            if dur <= 0.0:
-                dur = angle / env.turn_rate if env.turn_rate > 0 else 0.0
-            kw["turn"] = angle if motion == "turn_left" else -angle
-        elif motion in ("goto_depth", "surface"):
-            target = self._target(spec, values, st, site)
-            dur = abs(target - depth) / env.vertical_speed if env.vertical_speed > 0 else 0.0
-            kw["target_depth"] = target
-        elif motion == "hover":
-            dur = self._param(spec, values, "DURATION")
-        return Command(spec.name, motion, params, float(dur), **kw)
-
-
-    def _target(self, spec: ActionSpec, values: tuple[float, ...], st: Action, site: tuple[Pos, str] | None) -> float:
-        """The depth a goto_depth (DEPTH) or surface (0) goes to, within the envelope."""
-        target = self._param(spec, values, "DEPTH") if spec.motion == "goto_depth" else 0.0
-        if exceeds(target, self.env.max_depth):
-            raise self.envelope_error(
-                f"{st.name} to {target:g} m; limit max_depth = {self.env.max_depth:g} m",
-                "max_depth", target, st.pos, st.name, site,
-            )  # fmt: skip
-        return target
-
-    def _speed_error(self, name: str, speed: float, limit: float, key: str, st: Action,
-                     site: tuple[Pos, str] | None) -> EnvelopeError:  # fmt: skip
-        where_ = self.set_at.get("SPEED")
-        set_at = f" (SPEED set at {where(where_)})" if where_ is not None else ""
-        what = f"beyond the vehicle's top speed ({key} = {limit:g} m/s)" if key.startswith("dynamics") else (
-            f"limit {key} = {limit:g} m/s")  # fmt: skip
-        return self.envelope_error(
-            f"{name} would move at {speed:g} m/s{set_at}; {what}",
-            key.rsplit(".", 1)[-1], speed, st.pos, name, site,
-        )  # fmt: skip
-
-    def _dynamic(
-        self,
-        spec: ActionSpec,
-        values: tuple[float, ...],
-        params: dict[str, float],
-        depth: float,
-        st: Action,
-        site: tuple[Pos, str] | None,
-    ) -> Command:
-        """The command of one action on a vehicle with dynamics (see :mod:`robochat.interpreter.dynamics`)."""
-        dyn, env, motion = self.dynamics, self.env, spec.motion
-        assert dyn is not None
-        dur = self._param(spec, values, "DURATION") if "DURATION" in spec.reads else 0.0
-        if motion in _SPEED_MOTIONS:
-            speed = self._param(spec, values, "SPEED")
-            dur = self._param(spec, values, "DURATION")
-            vertical = motion in ("ascend", "descend")
-            top, key = (dyn.vertical_top_speed, "dynamics.vertical_top_speed") if vertical else (
-                dyn.top_speed, "dynamics.top_speed")  # fmt: skip
-            v = speed
-            if exceeds(speed, top):
-                if dyn.over_limit == "refuse":
-                    raise self._speed_error(st.name, speed, top, key, st, site)
-                v = top
-                self.warnings.append(
-                    f"{st.name} at {speed:g} m/s is beyond the vehicle's top speed ({key} = {top:g} m/s): "
-                    f"clamped to {top:g} m/s over the same {speed * dur:g} m"
-                    + (f" (at {where(self.set_at['SPEED'])})" if "SPEED" in self.set_at else "")
-                )
-            if exceeds(v, env.max_speed):
-                raise self._speed_error(st.name, speed, env.max_speed, "max_speed", st, site)
-            reach = speed * dur
-            drive = reach / v if v > 0 else 0.0
-            if vertical:
-                signed = -reach if motion == "ascend" else reach
-                change = max(0.0, depth + signed) - depth
-                return Command(spec.name, motion, params, _dyn.depth_time(change, v, dyn), vertical=signed,
-                               command_time=drive, command_distance=signed)  # fmt: skip
-            signed = reach if motion == "forward" else -reach
-            return Command(spec.name, motion, params, _dyn.move_time(reach, v, dyn),
-                           distance=_dyn.move_covered(signed, dyn), command_time=drive,
-                           command_distance=signed)  # fmt: skip
-        if motion in ("turn_left", "turn_right"):
-            angle = self._param(spec, values, "ANGLE")
-            turn = angle if motion == "turn_left" else -angle
-            return Command(spec.name, motion, params, _dyn.turn_time(angle, dyn), turn=turn, command_time=dur)
-        if motion in ("goto_depth", "surface"):
-            target = self._target(spec, values, st, site)
-            change = target - depth
-            drive = abs(change) / env.vertical_speed
-            speed = dyn.surface_speed if motion == "surface" else env.vertical_speed
-            return Command(spec.name, motion, params, _dyn.depth_time(change, speed, dyn), target_depth=target,
-                           command_time=drive)  # fmt: skip
-        if motion == "hover":
-            dur = self._param(spec, values, "DURATION")
-        return Command(spec.name, motion, params, float(dur))
-
-
-def where(pos: Pos) -> str:
-    """``line:column`` for text, ``token N`` for a token stream."""
-    if pos.line is not None and pos.column is not None:
-        return f"{pos.line}:{pos.column}"
-    return f"token {pos.index + 1}"
