@@ -3,6 +3,9 @@
     from robochat.live import watch
     result = watch("dive.mp4", journal="dive.jsonl", on_event=lambda e: print(e.describe()))
 
+* :class:`~robochat.live.frames.Frames`: the frame loop; the vision front end's cards and
+  observations, each gesture recognised once on a worker thread, into the token stream in
+  source-time order (vision hands over what it saw and never calls this layer).
 * :class:`TokenStream`: time-ordered cards and gestures -> composer -> robot, and the feedback
   events that come back (:mod:`.feedback`: the interpreter's program and action events, and
   the live layer's own card, gesture, token, queued, refused, e-stop and resume events).
