@@ -245,13 +245,6 @@ LIMITED = ("gestures", "interpreter")
 MAX_MODULE_LINES = 400
 MAX_FUNCTION_LINES = 60
 
-# Over a limit still, each to be split into named stages (issue 23). The list may only shrink:
-# the test fails when an entry is no longer over, so that it is taken off.
-PENDING: set[str] = {
-    "robochat/interpreter/plot.py: trace_figure",
-    "robochat/interpreter/plot.py: plot_telemetry",
-}
-
 
 def oversized(package: Path = PACKAGE, parts: tuple[str, ...] = LIMITED) -> dict[str, int]:
     """Every module over MAX_MODULE_LINES (``path``) and function over MAX_FUNCTION_LINES
@@ -273,10 +266,7 @@ def oversized(package: Path = PACKAGE, parts: tuple[str, ...] = LIMITED) -> dict
 
 
 def test_no_module_or_function_over_the_limits_in_gestures_and_interpreter() -> None:
-    found = oversized()
-    over = {k: v for k, v in found.items() if k not in PENDING}
-    assert over == {}, "over the limits (lines): split into named stages"
-    assert PENDING - set(found) == set(), "no longer over the limits: take these off PENDING"
+    assert oversized() == {}, "over the limits (lines): split into named stages whose names say what they hold"
 
 
 def test_a_long_function_and_a_long_module_are_found(tmp_path: Path) -> None:

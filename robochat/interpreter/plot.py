@@ -6,6 +6,7 @@ of :mod:`robochat.interpreter.trace`) and the pose the robot started from.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -80,48 +81,46 @@ def trace_figure(
     stopped_at: float | None = None,
 ) -> Any:
     """The matplotlib figure of :func:`plot_trace` (Agg backend; close it when done)."""
+    poses = [Pose(*start)] + [Pose(**{k: float(r["pose"][k]) for k in ("x", "y", "depth", "heading")}) for r in records]
+    t0 = float(records[0]["t_start"]) if records else 0.0
+    fig, top, side = _panels()
+    fig.patch.set_facecolor("white")
+    for ax in (top, side):
+        for spine in ax.spines.values():
+            spine.set_visible(False)
+    _top_view(top, records, poses, stopped=stopped_at is not None)
+    end = _depth_view(side, records, poses, t0, stopped_at)
+    dist = sum(math.dist((a.x, a.y, a.depth), (b.x, b.y, b.depth)) for a, b in zip(poses, poses[1:], strict=False))
+    fig.suptitle(f"{title}: {len(records)} actions, {end - t0:.1f} s, {dist:.2f} m travelled", fontsize=12)
+    return fig
+
+
+def _panels() -> tuple[Any, Any, Any]:
+    """A figure (Agg backend) with its two panels side by side, the top view and depth over
+    time, on a light background with a white grid: (figure, top, side)."""
     import matplotlib
 
     matplotlib.use("Agg", force=True)
     import matplotlib.pyplot as plt
-    from matplotlib.lines import Line2D
-    from matplotlib.patches import Patch
-
-    poses = [Pose(*start)] + [Pose(**{k: float(r["pose"][k]) for k in ("x", "y", "depth", "heading")}) for r in records]
-    t0 = float(records[0]["t_start"]) if records else 0.0
 
     fig = plt.figure(figsize=(13, 5.6), dpi=110, layout="constrained")
     grid = fig.add_gridspec(1, 2, width_ratios=[1.0, 1.35])
-    top = fig.add_subplot(grid[0])
-    side = fig.add_subplot(grid[1])
-    fig.patch.set_facecolor("white")
+    top, side = fig.add_subplot(grid[0]), fig.add_subplot(grid[1])
     for ax in (top, side):
         ax.set_facecolor("#f4f8fb")
         ax.grid(True, color="white", linewidth=1.2)
-        for spine in ax.spines.values():
-            spine.set_visible(False)
+    return fig, top, side
 
-    # -- top view -------------------------------------------------------------------------
+
+def _top_view(top: Any, records: Sequence[Mapping[str, Any]], poses: list[Pose], *, stopped: bool) -> None:
+    """Stage of :func:`trace_figure`: the path seen from above, each swim an arrow and each
+    depth change a dot, labelled (repeats of one spot counted, not stacked), the heading after
+    each action, the start and the end (and the e-stop there when ``stopped``)."""
+    from matplotlib.lines import Line2D
+
     xs = [p.x for p in poses]
     ys = [p.y for p in poses]
-    # Label where something visible happens: each swim at its midpoint, each depth change at
-    # its spot; repeats of the same spot are counted, not stacked.
-    labelled: dict[tuple[float, float], list[str]] = {}
-    for i, rec in enumerate(records):
-        a, b = poses[i], poses[i + 1]
-        kind = _kind(a, b)
-        if kind == "swim":
-            top.annotate(
-                "", xy=(b.x, b.y), xytext=(a.x, a.y),
-                arrowprops={"arrowstyle": "-|>", "color": _KIND_COLOURS["swim"], "lw": 2.2,
-                            "shrinkA": 0, "shrinkB": 0, "mutation_scale": 14},
-            )  # fmt: skip
-            spot = (round((a.x + b.x) / 2, 3), round((a.y + b.y) / 2, 3))
-            labelled.setdefault(spot, []).append(f"{rec['seq']} {_short(str(rec['action']))}")
-        elif kind == "vertical":
-            top.plot(b.x, b.y, "o", ms=7, color=_KIND_COLOURS["vertical"], zorder=4)
-            spot = (round(b.x, 3), round(b.y, 3))
-            labelled.setdefault(spot, []).append(f"{rec['seq']} {_short(str(rec['action']))} {b.depth:g} m")
+    labelled = _top_marks(top, records, poses)
     span = max(max(xs) - min(xs), max(ys) - min(ys), 1.0)
     spots = list(labelled.items())
     step = max(1, len(spots) // _MAX_LABELS)
@@ -132,8 +131,6 @@ def trace_figure(
             bbox={"boxstyle": "round,pad=0.2", "fc": "white", "ec": "#c9d6e2", "alpha": 0.85},
         )  # fmt: skip
     # heading ticks after each action: where the robot faces
-    import math
-
     tick = 0.05 * span
     for p in poses[:: max(1, len(poses) // 60)] + [poses[-1]]:
         r = math.radians(p.heading)
@@ -154,8 +151,43 @@ def trace_figure(
         ],
         loc="best", fontsize=8, framealpha=0.9,
     )  # fmt: skip
+    if stopped:
+        top.annotate("E-STOP", (xs[-1], ys[-1]), xytext=(8, -12), textcoords="offset points", color="#d62728",
+                     fontsize=9, fontweight="bold")  # fmt: skip
 
-    # -- depth over time ------------------------------------------------------------------
+
+def _top_marks(
+    top: Any, records: Sequence[Mapping[str, Any]], poses: list[Pose]
+) -> dict[tuple[float, float], list[str]]:
+    """Each swim's arrow and each depth change's dot on the top view; returns the labels of the
+    spots where something visible happens (a swim at its midpoint, a depth change at its spot)."""
+    labelled: dict[tuple[float, float], list[str]] = {}
+    for i, rec in enumerate(records):
+        a, b = poses[i], poses[i + 1]
+        kind = _kind(a, b)
+        if kind == "swim":
+            top.annotate(
+                "", xy=(b.x, b.y), xytext=(a.x, a.y),
+                arrowprops={"arrowstyle": "-|>", "color": _KIND_COLOURS["swim"], "lw": 2.2,
+                            "shrinkA": 0, "shrinkB": 0, "mutation_scale": 14},
+            )  # fmt: skip
+            spot = (round((a.x + b.x) / 2, 3), round((a.y + b.y) / 2, 3))
+            labelled.setdefault(spot, []).append(f"{rec['seq']} {_short(str(rec['action']))}")
+        elif kind == "vertical":
+            top.plot(b.x, b.y, "o", ms=7, color=_KIND_COLOURS["vertical"], zorder=4)
+            spot = (round(b.x, 3), round(b.y, 3))
+            labelled.setdefault(spot, []).append(f"{rec['seq']} {_short(str(rec['action']))} {b.depth:g} m")
+    return labelled
+
+
+def _depth_view(
+    side: Any, records: Sequence[Mapping[str, Any]], poses: list[Pose], t0: float, stopped_at: float | None
+) -> float:
+    """Stage of :func:`trace_figure`: depth over time, each action's span shaded by what it
+    does and named along the top, the surface, and the e-stop at ``stopped_at``. Returns the
+    time the last action ends."""
+    from matplotlib.patches import Patch
+
     ts = [t0] + [float(r["t_end"]) for r in records]
     ds = [p.depth for p in poses]
     tmax = max(ts[-1], t0 + 1e-9)
@@ -170,10 +202,29 @@ def trace_figure(
     side.set_ylim(dmax * 1.15, -0.08 * dmax)
     side.axhline(0.0, color="#5fa8d3", lw=1.5, ls="--")
     side.text(t0, 0.0, " surface", va="bottom", fontsize=8, color="#2a7ab0")
-    n = len(records)
+    _action_names(side, records, (tmax - t0) / 45)  # labels closer than that would overlap
+    if stopped_at is not None:
+        side.axvline(stopped_at, color="#d62728", lw=2)
+        side.text(stopped_at, 0.5 * dmax, "E-STOP ", color="#d62728", fontsize=9, fontweight="bold",
+                  ha="right", rotation=90, va="center")  # fmt: skip
+    side.set_xlim(t0, tmax + 0.02 * (tmax - t0))
+    side.set_xlabel("time (s)")
+    side.set_ylabel("depth (m)")
+    # Matplotlib lifts the title above the action labels on the top axis by itself; an extra pad
+    # would float it up to the figure's title, away from its own panel.
+    side.set_title("Depth over time (shaded: what each action does)", fontsize=10)
+    side.legend(
+        handles=[Patch(color=c, alpha=0.35, label=k) for k, c in _KIND_COLOURS.items()],
+        loc="upper center", bbox_to_anchor=(0.5, -0.11), ncol=4, fontsize=8, frameon=False,
+    )  # fmt: skip
+    return ts[-1]
+
+
+def _action_names(side: Any, records: Sequence[Mapping[str, Any]], gap: float) -> None:
+    """The actions' names along the top of the depth panel, at their midpoints, skipping any
+    closer than ``gap`` seconds to the one before."""
     ticks: list[float] = []
     names: list[str] = []
-    gap = (tmax - t0) / 45  # labels closer than this would overlap
     for rec in records:
         mid = (float(rec["t_start"]) + float(rec["t_end"])) / 2
         if ticks and mid - ticks[-1] < gap:
@@ -185,26 +236,6 @@ def trace_figure(
     labels.tick_params(length=0, pad=2)
     for spine in labels.spines.values():
         spine.set_visible(False)
-    if stopped_at is not None:
-        side.axvline(stopped_at, color="#d62728", lw=2)
-        side.text(stopped_at, 0.5 * dmax, "E-STOP ", color="#d62728", fontsize=9, fontweight="bold",
-                  ha="right", rotation=90, va="center")  # fmt: skip
-        top.annotate("E-STOP", (xs[-1], ys[-1]), xytext=(8, -12), textcoords="offset points", color="#d62728",
-                     fontsize=9, fontweight="bold")  # fmt: skip
-    side.set_xlim(t0, tmax + 0.02 * (tmax - t0))
-    side.set_xlabel("time (s)")
-    side.set_ylabel("depth (m)")
-    # Matplotlib lifts the title above the action labels on the top axis by itself; an extra pad
-    # would float it up to the figure's title, away from its own panel.
-    side.set_title("Depth over time (shaded: what each action does)", fontsize=10)
-    side.legend(
-        handles=[Patch(color=c, alpha=0.35, label=k) for k, c in _KIND_COLOURS.items()],
-        loc="upper center", bbox_to_anchor=(0.5, -0.11), ncol=4, fontsize=8, frameon=False,
-    )  # fmt: skip
-
-    dist = sum(math.dist((a.x, a.y, a.depth), (b.x, b.y, b.depth)) for a, b in zip(poses, poses[1:], strict=False))
-    fig.suptitle(f"{title}: {n} actions, {ts[-1] - t0:.1f} s, {dist:.2f} m travelled", fontsize=12)
-    return fig
 
 
 def plot_telemetry(
@@ -218,13 +249,6 @@ def plot_telemetry(
     """Write a PNG of the sampled path against the planned one (top view) and of depth over time
     (:mod:`robochat.interpreter.telemetry` records; ``actions`` are trace records, whose end
     poses are marked). Returns the path. :class:`SourceError` if there is nothing to draw."""
-    import math
-
-    import matplotlib
-
-    matplotlib.use("Agg", force=True)
-    import matplotlib.pyplot as plt
-
     from robochat.interpreter.telemetry import rows
 
     got = rows(samples)
@@ -233,12 +257,35 @@ def plot_telemetry(
                   for a in actions)  # fmt: skip
     if not (got or plan or ends):
         raise SourceError(f"{path}: nothing to draw (no samples, plan or trace records)")
-    fig = plt.figure(figsize=(13, 5.6), dpi=110, layout="constrained")
-    grid = fig.add_gridspec(1, 2, width_ratios=[1.0, 1.35])
-    top, side = fig.add_subplot(grid[0]), fig.add_subplot(grid[1])
-    for ax in (top, side):
-        ax.set_facecolor("#f4f8fb")
-        ax.grid(True, color="white", linewidth=1.2)
+    fig, top, side = _panels()
+    import matplotlib.pyplot as plt  # after _panels has chosen the Agg backend
+
+    _sampled_against_planned(top, side, got, plan, ends)
+    rate = (len(got) - 1) / (got[-1][0] - got[0][0]) if len(got) > 1 and got[-1][0] > got[0][0] else 0.0
+    miss = math.dist(got[-1][1:3], plan[-1][1:3]) if got and plan else None
+    bits = [f"{len(got)} samples" + (f" ({rate:.1f} Hz)" if rate else "")]
+    if miss is not None:
+        bits.append(f"end {miss:.2f} m from the plan's")
+    fig.suptitle(f"{title}: {', '.join(bits)}", fontsize=12)
+    out = Path(path)
+    try:
+        fig.savefig(out, facecolor="white")
+    except OSError as exc:
+        raise SourceError(f"{out}: cannot write the plot ({exc.strerror or exc})") from exc
+    finally:
+        plt.close(fig)
+    return out
+
+
+def _sampled_against_planned(
+    top: Any,
+    side: Any,
+    got: Sequence[Sequence[float]],
+    plan: Sequence[Sequence[float]],
+    ends: Sequence[Sequence[float]],
+) -> None:
+    """Stage of :func:`plot_telemetry`: the sampled path (``got``, rows t, x, y, depth ...)
+    against the planned one, and the action ends, in the top view and over time."""
     if plan:
         top.plot([r[1] for r in plan], [r[2] for r in plan], "--", color="#7f7f7f", lw=1.8, label="planned")
         side.plot([r[0] for r in plan], [r[3] for r in plan], "--", color="#7f7f7f", lw=1.8, label="planned")
@@ -262,17 +309,3 @@ def plot_telemetry(
     side.set_ylabel("depth (m)")
     side.set_title("Depth over time", fontsize=10)
     side.legend(loc="best", fontsize=8, framealpha=0.9)
-    rate = (len(got) - 1) / (got[-1][0] - got[0][0]) if len(got) > 1 and got[-1][0] > got[0][0] else 0.0
-    miss = math.dist(got[-1][1:3], plan[-1][1:3]) if got and plan else None
-    bits = [f"{len(got)} samples" + (f" ({rate:.1f} Hz)" if rate else "")]
-    if miss is not None:
-        bits.append(f"end {miss:.2f} m from the plan's")
-    fig.suptitle(f"{title}: {', '.join(bits)}", fontsize=12)
-    out = Path(path)
-    try:
-        fig.savefig(out, facecolor="white")
-    except OSError as exc:
-        raise SourceError(f"{out}: cannot write the plot ({exc.strerror or exc})") from exc
-    finally:
-        plt.close(fig)
-    return out
