@@ -31,11 +31,12 @@ from typing import Any
 
 from robochat.errors import ExecutionError, SourceError
 from robochat.interpreter.model import ORIGIN, Command, Pose
-from robochat.interpreter.signals import SignalEvent
+from robochat.interpreter.signals import AnswerEvent, SignalEvent
 
 try:
     from robochat.backends import _mavlink_lights as _lights
     from robochat.backends import _mavlink_link as _ml
+    from robochat.backends import _mavlink_motion as _motion
     from robochat.backends._mavlink_ids import (  # the ids by their pymavlink names
         ALT_HOLD,  # noqa: F401 - the backend's names, as before (tests compare them)
         CMD_ARM,
@@ -52,6 +53,7 @@ except ImportError as exc:  # pragma: no cover - exercised without pymavlink onl
         raise
     _ml = None  # type: ignore[assignment]
     _lights = None  # type: ignore[assignment]
+    _motion = None  # type: ignore[assignment]
 from robochat.backends import _mavlink_actions as _actions
 from robochat.backends._mavlink_errors import PilotTakeover, VehicleError
 from robochat.backends._mavlink_failsafe import FAILSAFE_PARAMS, Failsafes, FailsafeVerdict, judge
@@ -130,6 +132,7 @@ class MavlinkBackend:
         self._time_scale = 1.0
         self.last_stop: StopReport | None = None
         self.lights: _lights.Lights | None = None  # the signals' blinker (issue 21), from connect
+        self.motion: _motion.Motion | None = None  # motion answers (issue 21), from connect
 
     @classmethod
     def from_options(cls, options: Mapping[str, Any], *, connect: str | None = None) -> MavlinkBackend:
@@ -195,6 +198,7 @@ class MavlinkBackend:
                 raise
             st = self.settings
             self.lights = _lights.open_lights(link, st.lights_servo, system=st.system, component=st.component)
+            self.motion = _motion.Motion(lambda r, z: link.set_sticks(z=z, r=r), self._may_answer)
         except BaseException:
             self._link = None
             link.close()
@@ -347,6 +351,9 @@ class MavlinkBackend:
         if link is None:
             return
         self._halt.set()
+        motion, self.motion = self.motion, None
+        if motion is not None:
+            motion.close(timeout=0.0)  # blocked at once, not waited for: the disarm comes first
         lights, self.lights = self.lights, None
         if lights is not None:
             lights.close(timeout=0.0)  # told to stop, not waited for: the disarm comes first
@@ -500,13 +507,25 @@ class MavlinkBackend:
     def feedback(self, event: object) -> None:
         """A signal to the diver blinks the lights (:mod:`._mavlink_lights`): queued for the
         lights' own thread, so it never delays an action or the e-stop. Other events: nothing."""
-        lights = self.lights
+        lights, motion = self.lights, self.motion
         if lights is not None and isinstance(event, SignalEvent):
             lights.show(event.signal)
+        elif motion is not None and isinstance(event, AnswerEvent):
+            motion.answer(event.answer)  # queued: made only while idle and armed (_mavlink_motion)
+
+    def _may_answer(self) -> bool:
+        """Whether a motion answer may move the vehicle now: armed by RoboChat (it never arms to
+        answer), no stop latched, no pilot in charge."""
+        link = self._link
+        return (link is not None and self._arm_state is ArmState.ARMED and link.tel.armed and not link.held
+                and link.streaming and not self._halt.is_set() and not self._pilot_has_it)  # fmt: skip
 
     def stop(self) -> None:
         """Neutral at once, then disarm and confirm it in HEARTBEAT (bounded by ``stop_timeout``)."""
         self._halt.set()
+        motion = self.motion
+        if motion is not None:
+            motion.block()  # at most one stick message in flight: then the neutral below is the last
         link = self._link
         if link is None:
             return
@@ -572,6 +591,9 @@ class MavlinkBackend:
 
     # -- actions -------------------------------------------------------------------------------
     def perform(self, command: Command) -> None:
+        motion = self.motion
+        if motion is not None:
+            motion.block()  # a motion answer under way ends here: the action has the sticks
         if self._halt.is_set():
             return
         if self._link is None:

@@ -84,7 +84,7 @@ def _cmd_watch(args: argparse.Namespace) -> int:
                 on_event=_printer(args.quiet),
                 progress=progress, fps=args.fps, hold=args.hold, timeout=args.timeout, detector_mode=args.detector,
                 reconnect=args.reconnect, topic=args.topic,
-                grammar=args.grammar, confirm=args.confirm,
+                grammar=args.grammar, confirm=args.confirm, motion=args.motion_answers,
             )  # fmt: skip
         except KeyboardInterrupt as exc:
             return _interrupted(exc)
@@ -140,7 +140,7 @@ def _cmd_replay(args: argparse.Namespace) -> int:
                 args.journal_file, database=args.db, backend=backend, profile=profile,
                 trace=args.trace, journal=args.journal, telemetry=args.telemetry, on_event=_printer(args.quiet),
                 grammar=args.grammar,
-                confirm=args.confirm,
+                confirm=args.confirm, motion=args.motion_answers,
             )  # fmt: skip
         except KeyboardInterrupt as exc:
             return _interrupted(exc)
@@ -329,6 +329,9 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--confirm", nargs="?", const=CONFIRM_SECONDS, default=None, type=positive("seconds"), metavar="S",
                    help=f"read each program back before it runs: EXECUTE again or the OK card within S s "
                         f"(default {CONFIRM_SECONDS:g}) runs it, CLEAR cancels (default off)")  # fmt: skip
+    p.add_argument("--motion-answers", action="store_true",
+                   help="the idle robot also answers by motion: a heave bob for ACCEPTED, a yaw wiggle for NOT "
+                        "UNDERSTOOD (default off)")  # fmt: skip
     add_profile_option(p)
     p.set_defaults(func=_cmd_watch)
 
@@ -363,6 +366,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--confirm", nargs="?", const=CONFIRM_SECONDS, default=None, type=positive("seconds"), metavar="S",
                    help="read each program back and wait S s for EXECUTE or OK (default: as the journaled "
                         "session did)")  # fmt: skip
+    p.add_argument("--motion-answers", action=argparse.BooleanOptionalAction, default=None,
+                   help="motion answers of the idle robot (default: as the journaled session did)")  # fmt: skip
     add_profile_option(p)
     p.set_defaults(func=_cmd_replay)
 

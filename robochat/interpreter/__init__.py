@@ -36,7 +36,7 @@ from robochat.interpreter.plan import Plan, PlannedAction, plan_program
 from robochat.interpreter.recording import Call, FailingBackend, RecordingBackend
 from robochat.interpreter.script import plan_script
 from robochat.interpreter.session import Session
-from robochat.interpreter.signals import SIGNALS, Signal, SignalEvent
+from robochat.interpreter.signals import SIGNALS, AnswerEvent, MotionAnswer, Signal, SignalEvent
 from robochat.interpreter.sim import SimRobot
 from robochat.interpreter.state import DiveState
 from robochat.interpreter.trace import TRACE_KEYS, TraceWriter, read_trace, trace_record
@@ -44,6 +44,7 @@ from robochat.interpreter.trace import TRACE_KEYS, TraceWriter, read_trace, trac
 __all__ = [
     "ActionFinished",
     "ActionStarted",
+    "AnswerEvent",
     "Backend",
     "Call",
     "Command",
@@ -53,6 +54,7 @@ __all__ = [
     "EventBus",
     "Execution",
     "FailingBackend",
+    "MotionAnswer",
     "ORIGIN",
     "Plan",
     "PlannedAction",

@@ -28,7 +28,7 @@ import threading
 import time
 
 from robochat.interpreter.model import ORIGIN, Command, Pose, advance
-from robochat.interpreter.signals import SignalEvent
+from robochat.interpreter.signals import AnswerEvent, SignalEvent
 
 __all__ = ["SimRobot"]
 
@@ -45,6 +45,7 @@ class SimRobot:
         self.time = 0.0
         self.performed = 0
         self.signals: list[SignalEvent] = []
+        self.answers: list[AnswerEvent] = []
         self._halt = threading.Event()
 
     @property
@@ -97,10 +98,13 @@ class SimRobot:
         self._halt.clear()
 
     def feedback(self, event: object) -> None:
-        """Keep the robot's signals to the diver (:attr:`signals`, in order); the live session
-        also writes them into the trace and the journal. Instant: nothing to wait for."""
+        """Keep the robot's signals to the diver (:attr:`signals`, in order) and its motion
+        answers (:attr:`answers`: a bob and a wiggle end where they began, so the pose stays);
+        the live session also writes them into the trace and the journal. Instant."""
         if isinstance(event, SignalEvent):
             self.signals.append(event)
+        elif isinstance(event, AnswerEvent):
+            self.answers.append(event)
 
     def connect(self) -> None:
         """Nothing to open: a simulator."""

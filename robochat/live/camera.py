@@ -64,11 +64,13 @@ def watch(
     grammar: bool = True,
     topic: str | None = None,
     confirm: float | None = None,
+    motion: bool = False,
 ) -> SessionResult:
     """Run a source through the whole pipeline; see the module docstring. ``reconnect``: how
     long (s) a dropped live stream is retried (default 60, 0: the session ends with it).
     ``on_tail(i, n)``: progress of the annotated video's frames after the source ended.
-    ``topic``: the image topic of a recorded ROS 2 bag."""
+    ``topic``: the image topic of a recorded ROS 2 bag. ``motion``: motion answers (a heave bob
+    for ACCEPTED, a yaw wiggle for NOT UNDERSTOOD) while the robot is idle (docs/dialogue.md)."""
     prof = profile or default_profile()
     backoff = Backoff(give_up=reconnect) if reconnect is not None else None
     src = source if isinstance(source, Source) else open_source(source, fps=fps, backoff=backoff, topic=topic)
@@ -81,7 +83,9 @@ def watch(
     chooser = GrammarChoice(db, vocab) if grammar else None
     # A file is paced in real time for a real-time robot: the cards reach it when the diver showed them.
     confirm = prof.confirm if confirm is None else confirm  # the profile's read-back unless told
-    stream = TokenStream(session, chooser=chooser, vocabulary=vocab, pace=not src.live, confirm=confirm)
+    stream = TokenStream(
+        session, chooser=chooser, vocabulary=vocab, pace=not src.live, confirm=confirm, motion=motion
+    )
     jr = Journal(journal) if journal else None
     tele = TelemetryWriter(telemetry) if telemetry else None
     if tele is not None:
@@ -94,7 +98,7 @@ def watch(
         jr.header(
             source=src.name, fps=src.fps, deck=dk.path, dictionary=dk.dictionary,
             database=str(database) if database is not None and not isinstance(database, GestureDatabase) else None,
-            hold=hold, release=release, timeout=timeout, grammar=grammar, confirm=confirm,
+            hold=hold, release=release, timeout=timeout, grammar=grammar, confirm=confirm, motion_answers=motion,
         )  # fmt: skip
         stream.subscribe(jr.event, first=True)
         if isinstance(src, LiveSource):

@@ -34,7 +34,7 @@ from robochat.interpreter.events import (
     ProgramStarted,
 )
 from robochat.interpreter.model import Pose
-from robochat.interpreter.signals import SignalEvent
+from robochat.interpreter.signals import AnswerEvent, SignalEvent
 
 __all__ = [
     "FeedbackEvent",
@@ -353,7 +353,7 @@ class RobotActionEvent(LiveEvent):
 
 
 #: What a live session emits: its own events and the interpreter's program and action events.
-FeedbackEvent = LiveEvent | Event | SignalEvent
+FeedbackEvent = LiveEvent | Event | SignalEvent | AnswerEvent
 #: What happened to a program; every one has ``status``, ``program`` (0 until started) and ``text``.
 ProgramNews = (
     ProgramStarted
@@ -398,7 +398,7 @@ def topic(ev: FeedbackEvent) -> str:
 
 def describe(ev: FeedbackEvent) -> str:
     """The line the diver's console shows for ``ev``."""
-    if isinstance(ev, LiveEvent | SignalEvent):
+    if isinstance(ev, LiveEvent | SignalEvent | AnswerEvent):
         return ev.describe()
     if isinstance(ev, ActionFinished):
         p = " ".join(f"{k.lower()}={v:g}" for k, v in (ev.params or {}).items())
@@ -411,7 +411,7 @@ def describe(ev: FeedbackEvent) -> str:
 
 def to_json(ev: FeedbackEvent) -> dict[str, Any]:
     """The journal record of ``ev`` (the keys the journal has always had)."""
-    if isinstance(ev, LiveEvent | SignalEvent):
+    if isinstance(ev, LiveEvent | SignalEvent | AnswerEvent):
         return ev.to_json()
     if isinstance(ev, ActionFinished):
         return {

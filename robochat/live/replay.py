@@ -39,13 +39,15 @@ def replay(
     on_event: Callable[[FeedbackEvent], None] | None = None,
     grammar: bool | None = None,
     confirm: float | bool | None = None,
+    motion: bool | None = None,
 ) -> SessionResult:
     """Re-run a journal: its cards as counted, its gestures re-recognised (see the module docstring).
 
     ``grammar``: grammar-aware choice (:mod:`.choice`); None does as the session did (its
     journal header's ``grammar``; journals written before it did not use it). ``confirm``:
     seconds a program read back waits for EXECUTE or OK (:class:`~.stream.TokenStream`); None
-    does as the session did (its header's ``confirm``), False: never."""
+    does as the session did (its header's ``confirm``), False: never. ``motion``: motion
+    answers; None does as the session did (its header's ``motion_answers``)."""
     records = read_journal(path)
     head = records[0]
     db = load_database(database)
@@ -58,9 +60,10 @@ def replay(
     wait = (head_confirm if isinstance(head_confirm, int | float) else None) if confirm is None else confirm
     if wait is None and confirm is None and "confirm" not in head:  # journals from before it: the profile's
         wait = session.profile.confirm
+    moving = bool(head.get("motion_answers", False)) if motion is None else bool(motion)
     stream = TokenStream(
         session, chooser=chooser, vocabulary=vocab, pace=True,
-        confirm=None if wait is None or wait is False else float(wait),
+        confirm=None if wait is None or wait is False else float(wait), motion=moving,
     )  # a real-time robot gets the diver's timing  # fmt: skip
     jr = Journal(journal) if journal else None
     tele = TelemetryWriter(telemetry) if telemetry else None
@@ -69,8 +72,9 @@ def replay(
     if on_event is not None:
         stream.subscribe(on_event)
     if jr is not None:
-        info = {k: v for k, v in head.items() if k not in ("type", "version", "grammar", "replay_of", "confirm")}
-        jr.header(**info, grammar=use_grammar, replay_of=str(path), confirm=stream.confirm)
+        skip = ("type", "version", "grammar", "replay_of", "confirm", "motion_answers")
+        info = {k: v for k, v in head.items() if k not in skip}
+        jr.header(**info, grammar=use_grammar, replay_of=str(path), confirm=stream.confirm, motion_answers=moving)
         stream.subscribe(jr.event, first=True)
     started = time.perf_counter()
     t_end = 0.0

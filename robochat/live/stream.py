@@ -38,6 +38,7 @@ from robochat.interpreter import (
     Signal,
     SignalEvent,
 )
+from robochat.interpreter.signals import BOB_DEPTH, MOTION_FOR, AnswerEvent, MotionAnswer
 from robochat.language import Composer, Program
 from robochat.language.checker import FindingKind
 from robochat.language.composer import Feedback
@@ -131,8 +132,12 @@ class TokenStream(HoleKeeper, ReadBack, Running):
         vocabulary: Vocabulary | None = None,
         pace: bool = False,
         confirm: float | None = None,
+        motion: bool = False,
     ) -> None:
         self.session = session
+        # Motion answers (off by default): a heave bob for ACCEPTED, a yaw wiggle for NOT
+        # UNDERSTOOD, offered to the backend only while the robot is idle and inside the envelope.
+        self.motion = bool(motion)
         # Read-back (issue 21): a program EXECUTE hands back waits this many source seconds for
         # EXECUTE again or OK before it runs; CLEAR cancels it. None: it runs at once.
         if confirm is not None and not (math.isfinite(confirm) and confirm > 0):
@@ -155,7 +160,7 @@ class TokenStream(HoleKeeper, ReadBack, Running):
         if trace is not None:  # the robot's answers go into the trace, between its actions
 
             def note(ev: FeedbackEvent) -> None:
-                if isinstance(ev, SignalEvent):
+                if isinstance(ev, SignalEvent | AnswerEvent):
                     try:
                         trace.note(ev.to_json())
                     except (OSError, ValueError) as exc:  # the next action's record reports it
@@ -202,8 +207,26 @@ class TokenStream(HoleKeeper, ReadBack, Running):
             self._signal(ev.t, *answer)
 
     def _signal(self, t: float, signal: Signal, detail: str = "") -> None:
-        """Tell the diver (docs/dialogue.md): one :class:`SignalEvent` to every subscriber."""
+        """Tell the diver (docs/dialogue.md): one :class:`SignalEvent` to every subscriber, and
+        with ``motion`` the motion answer that goes with it, when the robot may move."""
         self._emit(SignalEvent(t=t, signal=signal, detail=detail))
+        answer = MOTION_FOR.get(signal) if self.motion else None
+        if answer is not None and self._may_answer(answer):
+            self._emit(AnswerEvent(t=t, answer=answer, signal=signal))
+
+    def _may_answer(self, answer: MotionAnswer) -> bool:
+        """Idle (no program running or waiting, no e-stop latched) and inside the envelope: a
+        bob's lowest point no deeper than the envelope's maximum depth (a wiggle only turns)."""
+        if not self.done or self.session.estop.latched:
+            return False
+        pose = getattr(self.session.backend, "pose", None)
+        try:
+            depth = float(pose[2])  # type: ignore[index]
+        except (TypeError, ValueError, IndexError):
+            return False  # a robot that cannot say where it is does not move to answer
+        limit = self.session.profile.envelope.max_depth
+        low = depth + (BOB_DEPTH if answer is MotionAnswer.YES else 0.0)
+        return math.isfinite(depth) and 0.0 <= depth and low <= limit
 
     # -- inputs ------------------------------------------------------------------------------
     def card(self, t: float, token: str, marker: int = -1, since: float | None = None) -> None:

@@ -88,3 +88,61 @@ def test_signals_go_into_the_trace_between_the_actions_and_into_the_journal(tmp_
     (tmp_path / "j.jsonl").write_text(out.getvalue())
     recs = read_journal(tmp_path / "j.jsonl")
     assert [r["signal"] for r in recs if r["type"] == "signal"] == ["accepted", "ready", "running", "finished"]
+
+
+# -- motion answers (off by default) -----------------------------------------------------------
+def _answers(s: TokenStream) -> list[tuple[str, str]]:
+    return [(e.answer.value, e.signal.value) for e in s.events if e.kind == "answer"]
+
+
+def test_motion_answers_are_off_by_default() -> None:
+    s = TokenStream(Session())
+    cards(s, "HOVER OK", 0.0)
+    assert _answers(s) == [] and s.session.backend.answers == []
+
+
+def test_the_idle_robot_bobs_for_yes_and_wiggles_for_no_and_stays_where_it_was() -> None:
+    s = TokenStream(Session(), motion=True)
+    cards(s, "HOVER OK", 0.0)  # OK with nothing to confirm: NOT UNDERSTOOD
+    assert _answers(s) == [("yes", "accepted"), ("no", "not_understood")]
+    robot = s.session.backend
+    assert [a.answer.value for a in robot.answers] == ["yes", "no"] and robot.pose == (0.0, 0.0, 0.0, 0.0)
+
+
+def test_no_motion_answer_while_a_program_runs() -> None:
+    s = TokenStream(Session(), motion=True)
+    for k, w in enumerate("2 0 DURATION HOVER EXECUTE".split(), start=1):
+        s.card(float(k), w)  # a 20 s HOVER from 5 s
+    n = len(_answers(s))
+    s.card(10.0, "MOVE_FORWARD")
+    assert len(_answers(s)) == n  # running: answered by the lights alone
+    s.card(30.0, "TURN_LEFT")
+    assert len(_answers(s)) == n + 1  # idle again: the bob
+
+
+def test_no_bob_that_would_leave_the_envelope() -> None:
+    from robochat.interpreter import Pose
+
+    deepest = Session().profile.envelope.max_depth
+    session = Session(SimRobot(pose=Pose(0.0, 0.0, deepest, 0.0)))
+    s = TokenStream(session, motion=True)
+    cards(s, "HOVER OK", 0.0)
+    assert _answers(s) == [("no", "not_understood")]  # no bob below the deepest; the wiggle only turns
+
+
+def test_answers_go_into_the_journal_and_replay_makes_them_again(tmp_path) -> None:
+    from robochat.live.journal import Journal, read_journal
+    from robochat.live.replay import replay
+
+    j = tmp_path / "dive.jsonl"
+    s = TokenStream(Session(), motion=True)
+    with Journal(j) as jr:
+        jr.header(source="test", motion_answers=True)
+        s.subscribe(jr.event, first=True)
+        cards(s, "HOVER OK", 0.0)
+        jr.write({"type": "end", "t": 10.0, "frames": 0})
+    kinds = [r["type"] for r in read_journal(j)]
+    assert kinds.count("answer") == 2
+    out = tmp_path / "again.jsonl"
+    replay(j, journal=out)
+    assert [r["answer"] for r in read_journal(out) if r["type"] == "answer"] == ["yes", "no"]
