@@ -83,9 +83,7 @@ def watch(
     chooser = GrammarChoice(db, vocab) if grammar else None
     # A file is paced in real time for a real-time robot: the cards reach it when the diver showed them.
     confirm = prof.confirm if confirm is None else confirm  # the profile's read-back unless told
-    stream = TokenStream(
-        session, chooser=chooser, vocabulary=vocab, pace=not src.live, confirm=confirm, motion=motion
-    )
+    stream = TokenStream(session, chooser=chooser, vocabulary=vocab, pace=not src.live, confirm=confirm, motion=motion)
     jr = Journal(journal) if journal else None
     tele = TelemetryWriter(telemetry) if telemetry else None
     if tele is not None:
