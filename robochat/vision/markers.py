@@ -152,6 +152,8 @@ class MarkerDetector:
     * ``"aruco3"``: OpenCV's ArUco3 mode, fastest, but it works on a downscaled image and misses
       markers smaller than ``min_side_ratio`` of the image's long side (and, measured, very
       large ones too).
+
+    ``windows`` (first, last; px) overrides the adaptive threshold windows (every 10 px).
     """
 
     def __init__(
@@ -162,6 +164,7 @@ class MarkerDetector:
         min_marker_distance_rate: float = 0.025,
         min_side_ratio: float = 0.02,
         error_correction_rate: float | None = None,
+        windows: tuple[int, int] | None = None,
     ) -> None:
         if mode not in MODES:
             raise InputError(f"unknown detector mode {mode!r}; expected one of {', '.join(MODES)}")
@@ -174,6 +177,8 @@ class MarkerDetector:
         if mode == "fast":
             # Windows 3 and 13: the 23 px window adds a third pass and found nothing more.
             params.adaptiveThreshWinSizeMax = 13
+        if windows is not None:  # adaptive threshold windows (px) from the first to the last, step 10
+            params.adaptiveThreshWinSizeMin, params.adaptiveThreshWinSizeMax = windows
         if mode == "aruco3":
             params.useAruco3Detection = True
             params.minMarkerLengthRatioOriginalImg = float(min_side_ratio)
@@ -182,12 +187,17 @@ class MarkerDetector:
 
     def detect(self, image: np.ndarray, t: float = 0.0) -> Detections:
         """Markers in ``image`` (H, W) grey or (H, W, 3) BGR uint8, stamped with time ``t``."""
+        return self.detect_candidates(image, t)[0]
+
+    def detect_candidates(self, image: np.ndarray, t: float = 0.0) -> tuple[Detections, tuple[np.ndarray, ...]]:
+        """:meth:`detect`, and the candidates (4, 2) that were square enough but could not be
+        read: a marker too small or too blurred at this resolution, or a card's outline."""
         img = np.asarray(image)
         if img.ndim == 3:
             img = cv2.cvtColor(img, cv2.COLOR_BGR2GRAY)
         if img.ndim != 2 or img.size == 0:
-            return Detections(t=float(t), markers=())
-        corners, ids, _ = self._detector.detectMarkers(img)
+            return Detections(t=float(t), markers=()), ()
+        corners, ids, rejected = self._detector.detectMarkers(img)
         found: dict[int, Marker] = {}
         for marker_id, quad in zip(_as_ids(ids), corners, strict=True):
             c = np.asarray(quad, dtype=float).reshape(4, 2)
@@ -196,7 +206,8 @@ class MarkerDetector:
             # The same id twice in one frame: keep the larger (the nearer, surer) one.
             if m.id not in found or found[m.id].side < m.side:
                 found[m.id] = m
-        return Detections(t=float(t), markers=tuple(found[k] for k in sorted(found)))
+        unread = tuple(np.asarray(q, dtype=float).reshape(4, 2) for q in rejected)
+        return Detections(t=float(t), markers=tuple(found[k] for k in sorted(found))), unread
 
 
 def marker_cells(marker_id: int, dictionary: str = DEFAULT_DICTIONARY) -> np.ndarray:

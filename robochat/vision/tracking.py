@@ -5,16 +5,21 @@
 three stages, each cheaper than searching the whole frame at full resolution:
 
 1. **Coarse search** of the whole frame downscaled to ``COARSE_SIDE`` px on its long side (a
-   1920x1080 frame is read at 640x360): it finds every card whose side is at least about
-   ``COARSE_SIDE``/ 20 px in the small image (about 100 px at 1080p) anywhere in the frame, on
-   every frame, an ESTOP card included.
+   1920x1080 frame is read at 640x360, sampled, not averaged: the colour frame is downscaled
+   before it is converted to grey): it finds every card whose side is at least about
+   ``COARSE_SIDE`` / 20 px in the small image (about 100 px at 1080p) anywhere in the frame,
+   on every frame, an ESTOP card included. The squares it saw but could not read (a card too
+   small or too blurred at that scale) become regions of stage 2 in the same frame, at most
+   ``CANDIDATES`` of them: so a card of about 32 px or more at 1080p (measured: the squares
+   then include every card the classic detector reads) is read at full resolution on the
+   first frame it shows.
 2. **Regions** around the cards seen last, at their position predicted from their motion
    (constant velocity from the last two sightings). A region's half-width is
    ``REGION_SIDES`` card sides plus ``SPEED_GAIN`` times the card's predicted displacement
    since it was last seen, so it grows with speed and with the time the card has been
    missing. Small cards are read at full resolution with OpenCV's classic settings (hence the
    classic detector's small-marker rate); a large card is read downscaled to about
-   ``REGION_CARD_SIDE`` px.
+   ``REGION_CARD_SIDE`` px. Only the regions are converted to grey.
 3. **Full search** at full resolution (the ``fast`` settings) every ``interval`` seconds of
    source time (default ``FULL_SEARCH_INTERVAL``, 200 ms), and at once, in the same frame,
    when a card seen on the previous frame is missing from the coarse search and its region.
@@ -22,8 +27,9 @@ three stages, each cheaper than searching the whole frame at full resolution:
 So a card that is not tracked yet is found on the first frame of the full search that follows
 its appearance: within ``interval`` of source time (plus the wait for the next frame),
 whatever the frame rate. That bound holds for the ESTOP card anywhere in the frame; one large
-enough for the coarse search is seen on its first frame. A card missing from its region keeps
-it (growing) for ``COAST`` seconds before it is dropped.
+enough for the coarse search, or for its candidates, is seen on its first frame. A card
+missing from its region keeps it (growing) for ``COAST`` seconds before it is dropped, or
+until the region would cover more than ``REGION_SHARE`` of the frame.
 
 A frame at most ``COARSE_SIDE`` px on its long side (320x240 in the tests) is searched whole
 on every frame: tracking then only adds regions for the cards that search missed.
@@ -42,11 +48,13 @@ from robochat.errors import InputError
 from robochat.vision.markers import DEFAULT_DICTIONARY, MODES, Detections, Detector, Marker, MarkerDetector, _centre
 
 __all__ = [
+    "CANDIDATES",
     "COARSE_SIDE",
     "DETECTORS",
     "COAST",
     "FULL_SEARCH_INTERVAL",
     "REGION_CARD_SIDE",
+    "REGION_SHARE",
     "REGION_SIDES",
     "SPEED_GAIN",
     "Region",
@@ -71,8 +79,14 @@ DETECTORS: tuple[str, ...] = ("tracking", *MODES)
 """What ``watch --detector`` takes: tracking (the default), or one mode on every whole frame."""
 REGION_CARD_SIDE = 64.0
 """Cards larger than about 1.5 times this side (px) are read downscaled to it in their region."""
-COAST = 0.5
-"""Seconds a card that is no longer seen keeps its region before it is dropped."""
+COAST = 1.5
+"""Seconds a card that is no longer seen keeps its region before it is dropped (a card at the
+limit of detection, blurred or far, is read only now and then: its region keeps looking)."""
+REGION_SHARE = 0.25
+"""A lost card whose region would cover more of the frame than this is left to the searches."""
+CANDIDATES = 6
+"""At most this many of the coarse search's unread squares are read at full resolution."""
+_MIN_CANDIDATE = 4.0  # coarse px: a smaller square is noise, and no card the classic detector reads
 
 
 @dataclass(frozen=True)
@@ -169,20 +183,59 @@ _SUBPIX = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 10, 0.05)
 """Corner refinement: at most 10 iterations, or until a corner moves less than 0.05 px."""
 
 
-def _refined(grey: np.ndarray, m: Marker, scale: float) -> Marker:
-    """``m``, found in a downscaled image, with its corners refined on the full-resolution
-    ``grey`` (H, W) (``cv2.cornerSubPix``, a window of about ``scale`` px, well inside one
-    marker cell), so a card read coarsely is placed as precisely as at full resolution."""
+class _Pixels:
+    """One frame, (H, W) grey or (H, W, 3) BGR, converted to grey only where it is read: the
+    whole frame for a full search, else the coarse image and the regions."""
+
+    def __init__(self, image: np.ndarray) -> None:
+        self.image = image
+        self._grey = image if image.ndim == 2 else None
+        self.size = (int(image.shape[1]), int(image.shape[0]))
+
+    def grey(self) -> np.ndarray:
+        if self._grey is None:
+            self._grey = cv2.cvtColor(self.image, cv2.COLOR_BGR2GRAY)
+        return self._grey
+
+    def crop(self, x0: int, y0: int, x1: int, y1: int) -> np.ndarray:
+        """The grey crop ``[y0:y1, x0:x1]`` (clipped to the frame)."""
+        x0, y0 = max(0, x0), max(0, y0)
+        if self._grey is not None:
+            return self._grey[y0:y1, x0:x1]
+        return cv2.cvtColor(self.image[y0:y1, x0:x1], cv2.COLOR_BGR2GRAY)
+
+    def coarse(self, scale: float) -> tuple[np.ndarray, float, float]:
+        """The frame downscaled by 1 / ``scale`` (bilinear: at a whole factor, a sample of the
+        pixels; colour is downscaled before it is converted), grey, and the exact scales."""
+        w, h = self.size
+        sw, sh = max(1, round(w / scale)), max(1, round(h / scale))
+        # At an odd whole factor (3 at 1080p) bilinear samples one pixel of each block: the
+        # nearest-exact resize gives the same image at half the cost.
+        k = w / sw
+        odd = k == h / sh and k == int(k) and int(k) % 2 == 1
+        small = cv2.resize(self.image, (sw, sh), interpolation=cv2.INTER_NEAREST_EXACT if odd else cv2.INTER_LINEAR)
+        return (cv2.cvtColor(small, cv2.COLOR_BGR2GRAY) if small.ndim == 3 else small), w / sw, h / sh
+
+
+def _refined(px: _Pixels, m: Marker, scale: float) -> Marker:
+    """``m``, found in a downscaled image, with its corners refined at full resolution
+    (``cv2.cornerSubPix`` on the grey around them, a window of about ``scale`` px, well inside
+    one marker cell), so a card read coarsely is placed as precisely as at full resolution."""
     if scale <= 1.0:
         return m
     half = int(math.ceil(scale)) + 1
     if m.side / 10.0 < half:  # the window would reach the next cell's corners
         return m
-    pts = np.ascontiguousarray(m.corners, dtype=np.float32).reshape(4, 1, 2)
-    corners = cv2.cornerSubPix(grey, pts, (half, half), (-1, -1), _SUBPIX).reshape(4, 2).astype(float)
-    if not np.all(np.isfinite(corners)) or np.abs(corners - m.corners).max() > 2.0 * scale:
+    margin = 2 * half + 2  # the crop holds every corner's window: the same pixels as the whole frame
+    lo = np.floor(m.corners.min(axis=0)).astype(int) - margin
+    hi = np.ceil(m.corners.max(axis=0)).astype(int) + margin
+    x0, y0 = max(0, int(lo[0])), max(0, int(lo[1]))
+    grey = px.crop(x0, y0, int(hi[0]), int(hi[1]))
+    pts = np.ascontiguousarray(m.corners - (x0, y0), dtype=np.float32).reshape(4, 1, 2)
+    out = cv2.cornerSubPix(grey, pts, (half, half), (-1, -1), _SUBPIX).reshape(4, 2).astype(float) + (x0, y0)
+    if not np.all(np.isfinite(out)) or np.abs(out - m.corners).max() > 2.0 * scale:
         return m
-    return _with_corners(m, corners)
+    return _with_corners(m, out)
 
 
 def _with_corners(m: Marker, corners: np.ndarray) -> Marker:
@@ -204,7 +257,8 @@ class TrackingDetector:
     time goes back, or whose size changes, starts afresh (:meth:`reset`).
 
     ``interval`` is the longest time (s, source clock) between two full-resolution searches,
-    ``coarse_side`` the long side (px) of the whole frame's downscaled search.
+    ``coarse_side`` the long side (px) of the whole frame's downscaled search, ``candidates``
+    how many of its unread squares are read at full resolution (0: none).
     """
 
     mode = "tracking"
@@ -216,6 +270,7 @@ class TrackingDetector:
         interval: float = FULL_SEARCH_INTERVAL,
         coarse_side: int = COARSE_SIDE,
         coast: float = COAST,
+        candidates: int = CANDIDATES,
     ) -> None:
         if not (math.isfinite(interval) and interval >= 0):
             raise InputError(f"the full-search interval must be a finite number of seconds >= 0, not {interval}")
@@ -225,7 +280,10 @@ class TrackingDetector:
         self.interval = float(interval)
         self.coarse_side = int(coarse_side)
         self.coast = float(coast)
+        self.candidates = int(candidates)
         self._full = MarkerDetector(dictionary, mode="fast")
+        # The coarse image's cards are 24 px and more: the 3 px window finds none of them.
+        self._coarse = MarkerDetector(dictionary, mode="fast", windows=(13, 13))
         self._fine = MarkerDetector(dictionary, mode="classic")
         self.tracks: dict[int, Track] = {}
         self.full_searches = 0
@@ -246,11 +304,11 @@ class TrackingDetector:
     def detect(self, image: np.ndarray, t: float = 0.0) -> Detections:
         """Markers in ``image`` (H, W) grey or (H, W, 3) BGR uint8 at source time ``t`` (s)."""
         img = np.asarray(image)
-        grey = cv2.cvtColor(img, cv2.COLOR_BGR2GRAY) if img.ndim == 3 else img
-        if grey.ndim != 2 or grey.size == 0:
+        if img.size == 0 or not (img.ndim == 2 or (img.ndim == 3 and img.shape[2] == 3)):
             return Detections(t=float(t), markers=())
+        px = _Pixels(img)
         t = float(t)
-        size = (int(grey.shape[1]), int(grey.shape[0]))
+        size = px.size
         if size != self._size or t < self._t:
             self.reset()
             self._size = size
@@ -265,33 +323,55 @@ class TrackingDetector:
 
         long_side = max(size)
         due = t - self._t_full >= self.interval - 1e-9
+        unread: list[Track] = []
         if long_side <= self.coarse_side or due:
-            self._search_full(grey, t, keep)
+            self._search_full(px, t, keep)
         else:
-            small, sx, sy = _downscaled(grey, long_side / self.coarse_side)
-            for m in self._full.detect(small, t).markers:
-                keep(_refined(grey, _to_frame(m, sx, sy), sx), 2)
-        regions = [r for tr in self.tracks.values() if tr.id not in found
-                   for r in [region_for(tr, t, size)] if r is not None]  # fmt: skip
+            small, sx, sy = px.coarse(long_side / self.coarse_side)
+            dets, squares = self._coarse.detect_candidates(small, t)
+            for m in dets.markers:
+                keep(_refined(px, _to_frame(m, sx, sy), sx), 2)
+            unread = self._candidates(squares, sx, sy, t, [m for _, m in found.values()])[: self.candidates]
+        lost = [tr for tr in self.tracks.values() if tr.id not in found]
+        regions = [r for tr in (*lost, *unread) for r in [region_for(tr, t, size)]
+                   if r is not None and r.area <= REGION_SHARE * size[0] * size[1]]  # fmt: skip
         for r in _merge(regions):
-            crop = grey[r.y0 : r.y1, r.x0 : r.x1]
+            crop = px.crop(r.x0, r.y0, r.x1, r.y1)
             sx = sy = 1.0
             if r.scale > 1.0:
                 crop, sx, sy = _downscaled(crop, r.scale)
             for m in self._fine.detect(crop, t).markers:
-                keep(_refined(grey, _to_frame(m, sx, sy, r.x0, r.y0), sx), 1)
+                keep(_refined(px, _to_frame(m, sx, sy, r.x0, r.y0), sx), 1)
         # A card seen on the previous frame and missing now: search the whole frame at once.
         if self._t_full < t and any(tr.t == self._prev and tr.id not in found for tr in self.tracks.values()):
-            self._search_full(grey, t, keep)
+            self._search_full(px, t, keep)
         self._update(t, found)
         return Detections(t=t, markers=tuple(found[k][1] for k in sorted(found)))
 
     # -- stages --------------------------------------------------------------------------------
-    def _search_full(self, grey: np.ndarray, t: float, keep: Callable[[Marker, int], None]) -> None:
+    def _search_full(self, px: _Pixels, t: float, keep: Callable[[Marker, int], None]) -> None:
         self._t_full = t
         self.full_searches += 1
-        for m in self._full.detect(grey, t).markers:
+        for m in self._full.detect(px.grey(), t).markers:
             keep(m, 0)
+
+    @staticmethod
+    def _candidates(squares: tuple[np.ndarray, ...], sx: float, sy: float, t: float, seen: list[Marker]) -> list[Track]:
+        """The coarse search's unread squares (coarse px) as still, untracked cards in frame px:
+        the largest ``CANDIDATES`` of them that are not the outline of a card already read."""
+        out: list[tuple[float, Track]] = []
+        for q in squares:
+            side_c = float(np.mean(np.linalg.norm(q - np.roll(q, -1, axis=0), axis=1)))
+            if side_c < _MIN_CANDIDATE:
+                continue
+            cx, cy = _centre(q)
+            centre = ((cx + 0.5) * sx - 0.5, (cy + 0.5) * sy - 0.5)
+            side = side_c * sx
+            if any(math.dist(centre, m.centre) < 0.75 * max(m.side, side) for m in seen):
+                continue
+            out.append((side, Track(-1 - len(out), t, centre, side)))
+        out.sort(key=lambda st: -st[0])
+        return [tr for _, tr in out[:CANDIDATES]]
 
     def _update(self, t: float, found: dict[int, tuple[int, Marker]]) -> None:
         for marker_id, (_, m) in found.items():

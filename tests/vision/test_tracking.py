@@ -124,7 +124,7 @@ def test_a_large_card_is_found_by_the_coarse_search_on_every_frame() -> None:
 
 
 def test_a_card_that_leaves_its_region_triggers_a_full_search_in_the_same_frame() -> None:
-    det = TrackingDetector()
+    det = TrackingDetector(candidates=0)  # the coarse search's unread squares would find it: not them
     det.detect(_frame({5: (300.0, 300.0, 16)}), 0.0)
     det.detect(_frame({5: (300.0, 300.0, 16)}), 1 / FPS)
     assert det.full_searches == 1
@@ -133,6 +133,18 @@ def test_a_card_that_leaves_its_region_triggers_a_full_search_in_the_same_frame(
     got = det.detect(_frame({5: (1600.0, 900.0, 16)}), 2 / FPS)
     assert got.ids == {5} and det.full_searches == 2
     assert _centre(got, 5) == pytest.approx((1600.0, 900.0), abs=2.0)
+
+
+def test_a_small_card_the_coarse_search_sees_but_cannot_read_is_read_in_the_same_frame() -> None:
+    det = TrackingDetector()
+    det.detect(_frame({}), 0.0)  # the first frame's full search: nothing
+    cards: dict[int, tuple[float, float, int]] = {}
+    for k, (x, y) in enumerate(((300.0, 700.0), (1500.0, 200.0), (960.0, 540.0))):
+        # 40 px: 13 px in the coarse image, too small to read there; its square is read whole.
+        cards[k + 10] = (x, y, 40)
+        got = det.detect(_frame(cards), (k + 1) / FPS)
+        assert got.ids == set(cards) and det.full_searches == 1
+        assert _centre(got, k + 10) == pytest.approx((x, y), abs=1.0)
 
 
 @settings(max_examples=25)
@@ -215,3 +227,22 @@ def test_make_detector_and_the_cli_choices() -> None:
     assert make_detector(mode="classic").mode == "classic"  # type: ignore[attr-defined]
     with pytest.raises(InputError, match="tracking"):
         make_detector(mode="nope")
+
+
+@pytest.mark.slow
+def test_a_720p_scene_yields_the_same_tokens_and_programs_as_the_whole_frame_search(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """Above 640 px tracking engages (coarse search, regions, full searches): what the diver
+    showed must read the same as with every whole frame searched (``fast``)."""
+    from robochat.live.camera import watch
+    from robochat.vision.render import render_video
+    from robochat.vision.script import Script
+
+    path = tmp_path / "scene.avi"
+    script = Script().cards("4 DURATION MOVE_FORWARD EXECUTE")
+    render_video(script, path, size=(1280, 720), fps=15.0, seed=5)
+    runs = {m: watch(str(path), detector_mode=m) for m in ("fast", "tracking")}
+    sig = {m: ([(e.token, e.accepted) for e in r.of("token")], [str(p) for p in r.programs]) for m, r in runs.items()}
+    assert sig["tracking"] == sig["fast"] and len(sig["fast"][1]) == 1
+    # A card may be read a frame sooner (a region reads it while it is still being raised).
+    times = [[e.t for e in runs[m].of("token")] for m in ("fast", "tracking")]
+    assert all(abs(a - b) <= 1 / 15 + 1e-9 for a, b in zip(*times, strict=True))
