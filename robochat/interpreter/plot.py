@@ -59,13 +59,19 @@ def plot_trace(
 
     ``stopped_at`` (session time, s) marks an emergency stop on the depth panel.
     """
+    fig = trace_figure(records, start=start, title=title, stopped_at=stopped_at)
+    return _save(fig, path, fig.get_facecolor())
+
+
+def _save(fig: Any, path: str | Path, facecolor: Any) -> Path:
+    """Write ``fig`` to ``path`` in the format its suffix names (PNG without one), atomically
+    (the old plot stays, or the whole new one is there), and close it."""
     import matplotlib.pyplot as plt
 
-    fig = trace_figure(records, start=start, title=title, stopped_at=stopped_at)
     out = Path(path)
     try:
-        with atomic_write(out, binary=True) as f:  # the old plot, or the whole new one
-            fig.savefig(f, facecolor=fig.get_facecolor(), format=out.suffix.lstrip(".").lower() or "png")
+        with atomic_write(out, binary=True) as f:
+            fig.savefig(f, facecolor=facecolor, format=out.suffix.lstrip(".").lower() or "png")
     except OSError as exc:
         raise SourceError(f"{out}: cannot write the plot ({exc.strerror or exc})") from exc
     finally:
@@ -258,8 +264,6 @@ def plot_telemetry(
     if not (got or plan or ends):
         raise SourceError(f"{path}: nothing to draw (no samples, plan or trace records)")
     fig, top, side = _panels()
-    import matplotlib.pyplot as plt  # after _panels has chosen the Agg backend
-
     _sampled_against_planned(top, side, got, plan, ends)
     rate = (len(got) - 1) / (got[-1][0] - got[0][0]) if len(got) > 1 and got[-1][0] > got[0][0] else 0.0
     miss = math.dist(got[-1][1:3], plan[-1][1:3]) if got and plan else None
@@ -267,14 +271,7 @@ def plot_telemetry(
     if miss is not None:
         bits.append(f"end {miss:.2f} m from the plan's")
     fig.suptitle(f"{title}: {', '.join(bits)}", fontsize=12)
-    out = Path(path)
-    try:
-        fig.savefig(out, facecolor="white")
-    except OSError as exc:
-        raise SourceError(f"{out}: cannot write the plot ({exc.strerror or exc})") from exc
-    finally:
-        plt.close(fig)
-    return out
+    return _save(fig, path, "white")
 
 
 def _sampled_against_planned(
