@@ -118,7 +118,8 @@ def test_replay_writes_telemetry_for_a_real_time_robot(tmp_path: Path) -> None:
     assert (len(ts) - 1) / (ts[-1] - ts[0]) >= 5.0  # robot seconds
     # The real-time simulator moves its pose at each action's end (the MAVLink backend's is
     # measured all along): the samples span the run and end where it ended.
-    assert ts[-1] - ts[0] >= 3.0 - 0.1
+    # Under load the first sample can come a few sample periods late (seen 2.897 s at load 8).
+    assert ts[-1] - ts[0] >= 3.0 - 0.3
     assert samples[-1]["pose"]["x"] == pytest.approx(3.0)
 
 
