@@ -10,6 +10,9 @@ together. The main entry points are here too::
 
 ``import robochat`` itself loads only the errors: each name below loads its part on first use
 (module ``__getattr__``), so that a script that plans programs never pays for OpenCV or numba.
+
+May import: :mod:`robochat.errors`; each part's names are looked up by name on first use (this
+surface sits above every part, and nothing inside the package but the CLI's ``__version__`` reads it).
 """
 
 import importlib as _importlib

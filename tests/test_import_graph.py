@@ -199,8 +199,7 @@ def test_every_package_says_what_it_is_for_and_what_it_may_import() -> None:
     silent = [
         str(p.relative_to(PACKAGE.parent))
         for p in inits
-        if p.parent != PACKAGE
-        and "May import" not in (ast.get_docstring(ast.parse(p.read_text(encoding="utf-8"))) or "")
+        if "May import" not in (ast.get_docstring(ast.parse(p.read_text(encoding="utf-8"))) or "")
     ]
     assert silent == []
 
