@@ -59,9 +59,7 @@ def _where(t: Tok) -> str:
     return f"{t.line}:{t.column}" if t.line is not None else f"token {t.index + 1}"
 
 
-def explain_unexpected(
-    tokens: Sequence[Tok], index: int, expected: Iterable[str], profile: Profile
-) -> tuple[str, int]:
+def explain_unexpected(tokens: Sequence[Tok], index: int, expected: Iterable[str], profile: Profile) -> tuple[str, int]:
     """Why ``tokens[index]`` (or the end, when ``index == len(tokens)``) cannot come here.
 
     Returns the message and the index of the token the error should point at.

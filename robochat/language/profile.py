@@ -17,7 +17,13 @@ from typing import Any
 
 from robochat._resources import data_file
 from robochat.errors import DataFileError
-from robochat.fileio import finite_number, read_text
+from robochat.fileio import read_text
+from robochat.language._profile_values import backend_tables as _backend_tables
+from robochat.language._profile_values import limit as _limit
+from robochat.language._profile_values import num as _num
+from robochat.language._profile_values import table as _table
+from robochat.language._profile_values import text as _text
+from robochat.language._profile_values import word as _word
 
 __all__ = [
     "ACTION_MOTIONS",
@@ -180,13 +186,6 @@ class Profile:
         return self._words.get(word)
 
 
-def _num(table: Mapping[str, Any], key: str, where: str, path: str, default: float | None = None) -> float:
-    value = table.get(key, default)
-    if not finite_number(value):
-        raise DataFileError(f"{where}.{key} must be a finite number, got {value!r}", path=path)
-    return float(value)
-
-
 #: What each [envelope] value must be: (integer?, lowest allowed, lowest excluded?). A NaN or a
 #: zero speed would switch a check off (every comparison with NaN is false) or plan a 10 m
 #: dive in no time; ``max_nesting`` is capped because the checks walk blocks recursively.
@@ -201,67 +200,6 @@ _ENVELOPE_RULES: dict[str, tuple[bool, float, bool, float]] = {
 }
 #: Parameters whose meaning in the motions forbids negative values.
 _NON_NEGATIVE = ("DURATION", "SPEED", "DEPTH")
-
-
-def _limit(value: Any, key: str, rule: tuple[bool, float, bool, float], path: str) -> float | int:
-    integer, low, open_low, high = rule
-    kind = "a whole number" if integer else "a finite number"
-    if not finite_number(value):
-        raise DataFileError(f"{key} must be {kind}, got {value!r}", path=path)
-    if integer and not float(value).is_integer():
-        raise DataFileError(f"{key} must be {kind}, got {value!r}", path=path)
-    if value < low or (open_low and value == low) or value > high:
-        bound = f"above {low:g}" if open_low else f"at least {low:g}"
-        if high != math.inf:
-            bound += f" and at most {high:g}"
-        raise DataFileError(f"{key} must be {bound}, got {value!r}", path=path)
-    return int(value) if integer else float(value)
-
-
-def _table(data: Mapping[str, Any], key: str, path: str) -> dict[str, Any]:
-    value = data.get(key, {})
-    if not isinstance(value, dict):
-        raise DataFileError(f"{key} must be a table ([{key}]), got {value!r}", path=path)
-    return value
-
-
-def _text(table: Mapping[str, Any], key: str, where: str, path: str, default: str = "") -> str:
-    value = table.get(key, default)
-    if not isinstance(value, str):
-        raise DataFileError(f"{where}.{key} must be a string, got {value!r}", path=path)
-    return value
-
-
-def _word(name: Any, where: str, what: str, path: str) -> None:
-    if not isinstance(name, str) or not name.isascii() or not name.isidentifier() or name.upper() != name:
-        raise DataFileError(f"{where}: {what} names are upper-case ASCII words", path=path)
-
-
-def _option_value(value: Any) -> bool:
-    """A backend setting: a string, a finite number, a boolean, or an array of them."""
-    if isinstance(value, list):
-        return all(_option_value(v) for v in value)
-    if isinstance(value, float):
-        return math.isfinite(value)
-    return isinstance(value, str | int | bool)
-
-
-def _backend_tables(data: Any, path: str) -> dict[str, dict[str, Any]]:
-    if not isinstance(data, dict):
-        raise DataFileError("backend must be a table of [backend.<name>] tables", path=path)
-    out: dict[str, dict[str, Any]] = {}
-    for name, table in data.items():
-        if not isinstance(table, dict):
-            raise DataFileError(f"backend.{name} must be a table ([backend.{name}])", path=path)
-        for key, value in table.items():
-            if not _option_value(value):
-                raise DataFileError(
-                    f"backend.{name}.{key}: expected a string, a finite number, a boolean or an array of them, "
-                    f"got {value!r}",
-                    path=path,
-                )
-        out[name] = dict(table)
-    return out
 
 
 #: Each [dynamics] number: (lowest, lowest excluded?, highest). All are required.
