@@ -10,8 +10,8 @@ and with the enrolled database. Divers: the test families of ``robochat.gestures
 (seed 1, never used in training), the old simulator's divers of seed 1, and the $1 subjects
 s05-s06 (their triangles and rectangles enrolled; their 14 other classes are the non-gestures).
 Every enrolled database also meets the real mid-air movements of 13 other people (3DTCGS, its
-24 classes that are neither triangle nor rectangle, every 3rd sample): non-gestures of people
-nobody enrolled.
+16 planar classes that are neither triangle nor rectangle, every other sample): non-gestures of
+people nobody enrolled.
 
 Beside it, the diver's own ceiling: the user-dependent protocol on the same divers (a database
 trained on the diver's samples alone, best match correct, no acceptance), with the same samples
@@ -122,8 +122,14 @@ def pen16_base() -> GestureDatabase | None:
     return train_database(got[::2], per_gesture=2) if got else None
 
 
-def midair_non_gestures(every: int = 3) -> list[Sample]:
-    """3DTCGS movements that are neither triangle nor rectangle (every ``every``-th)."""
+#: 3DTCGS classes that are deliberately 3-D: their x-y projections may be any planar shape (a
+#: projected 3-D polyline is often a half arrow), so they are no non-gestures (as in
+#: gesture_accuracy.py's ``midair-2d``).
+THREE_D = ("poly3d", "arc3d")
+
+
+def midair_non_gestures(every: int = 2) -> list[Sample]:
+    """3DTCGS planar movements that are neither triangle nor rectangle (every ``every``-th)."""
     from robochat.gestures.data.importers import import_midair_json
     from robochat.gestures.observation import iter_dataset
     from robochat.gestures.training.corpus import dollar_logs
@@ -138,7 +144,11 @@ def midair_non_gestures(every: int = 3) -> list[Sample]:
         return []
     with tempfile.TemporaryDirectory() as tmp:
         import_midair_json(archive, tmp)
-        got = [s for s in iter_dataset(tmp) if s.gesture not in ("triangle", "rectangle")]
+        got = [
+            s
+            for s in iter_dataset(tmp)
+            if s.gesture not in ("triangle", "rectangle") and not s.gesture.lower().startswith(THREE_D)
+        ]
     return got[::every]
 
 

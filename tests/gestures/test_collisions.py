@@ -11,7 +11,7 @@ import pytest
 
 from robochat.cli import main
 from robochat.errors import InputError
-from robochat.gestures import Recognizer, write_csv
+from robochat.gestures import GestureDatabase, Recognizer, write_csv
 from robochat.gestures.sim.families import family_samples
 from robochat.gestures.training.collisions import (
     WARN,
@@ -124,6 +124,27 @@ def test_check_cli(small, diver, tmp_path: Path, capsys: pytest.CaptureFixture[s
     assert "x apart" in text
     assert main(["gestures", "check", str(path)]) == 0
     assert "the database's references" in capsys.readouterr().out
+
+
+def test_enrol_cli_reports_the_collisions(small, diver, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:  # type: ignore[no-untyped-def]
+    db, _ = small
+    base = tmp_path / "base.json"
+    db.save(base)
+    folder = _write(diver, tmp_path / "me")
+    capsys.readouterr()
+    assert main(["gestures", "enrol", str(folder), "--out", str(tmp_path / "me.json"), "--db", str(base)]) == 0
+    out = capsys.readouterr().out
+    mine = GestureDatabase.load(tmp_path / "me.json")
+    flagged = mine.meta["enrolment"]["collisions"]
+    # The printed report is the one recorded: each flagged pair named with its margin.
+    for p in flagged[:5]:
+        assert f"{p['first'].replace('_', ' ')} and your {p['second'].replace('_', ' ')}" in out
+        assert f"{p['margin']:.2f}x apart" in out
+    if not flagged:
+        assert "no gestures collide" in out
+    assert main(["gestures", "check", str(tmp_path / "me.json"), str(folder), "--json"]) == 0
+    again = json.loads(capsys.readouterr().out)["flagged"]
+    assert [(p["first"], p["second"]) for p in again] == [(p["first"], p["second"]) for p in flagged]
 
 
 def test_check_cli_errors(small, diver, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:  # type: ignore[no-untyped-def]
