@@ -128,6 +128,9 @@ def main(argv: list[str] | None = None) -> int:
         print("numba is not installed: every row is the numpy loop (pip install '.[fast]')")
     learnt = Recognizer(base)
     rows.append(("default db, learnt variants (fast)", median_ms(learnt.recognize, test, reps), len(learnt._refs)))
+    # ICP re-weighed by the vertex chains of its three best gestures (ICPConfig.vertex_weight).
+    vert = Recognizer(replace(base, config=replace(base.config, vertex_weight=2.0, vertex_top=3)))
+    rows.append(("  same, vertex re-weighing (top 3)", median_ms(vert.recognize, test, reps), len(vert._refs)))
     no_win = Recognizer(all_variants(replace(base, config=replace(base.config, windows=False))))
     rows.append(("  same, no trimming windows", median_ms(no_win.recognize, test, reps), len(no_win._refs)))
     paper_db = all_variants(train_database(train, per_gesture=2, config=ICPConfig(method="paper"), threshold=1.0))

@@ -56,6 +56,7 @@ RUNS: tuple[Run, ...] = (
     Run("signal_trials", "signal_trials.py", quick=False),
     Run("camera_stream", "camera_stream.py", quick=False),
     Run("unseen_divers", "unseen_divers.py", quick=False),
+    Run("generalisation", "generalisation.py", quick=False),
     Run("programs", "programs.py", ("--divers", "3"), quick=False),
     Run("verdict", "verdict_rule.py", quick=False),
     Run("signals", "signals.py"),

@@ -145,7 +145,9 @@ class ICPConfig:
     near-isotropic shapes (square, triangle, hourglass). ``max_rotation`` (degrees) bounds the
     rotation ICP may add to the PCA frame, so that the 180° variants, not ICP, decide
     orientation; ``max_scale`` bounds the scale likewise. Fields left at None take the method's
-    default from :data:`METHOD_DEFAULTS` (see :meth:`resolved`).
+    default from :data:`METHOD_DEFAULTS` (see :meth:`resolved`). ``vertex_weight`` > 0 re-weighs
+    the errors of ICP's ``vertex_top`` best gestures by how unlike their vertex chains are
+    (:mod:`robochat.gestures.matching.vertex_rank`); 0, the default, is ICP alone.
     """
 
     method: Method = "fast"
@@ -173,6 +175,8 @@ class ICPConfig:
     max_stretch: float | None = None
     stretch_steps: int = 2
     min_aspect: float | None = None
+    vertex_weight: float = 0.0
+    vertex_top: int = 3
 
     @classmethod
     def oriented(cls, **fields: object) -> ICPConfig:

@@ -1,0 +1,59 @@
+"""ICP's ranking re-weighed by vertex chains (ICPConfig.vertex_weight, matching/vertex_rank.py)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from robochat.gestures import GestureDatabase, Recognizer
+from robochat.gestures.matching.vertex_rank import VertexRanker
+from robochat.gestures.matching.vertices import CAP
+from robochat.gestures.shapes import GESTURE_PATHS
+
+from ._helpers import gesture_observation, move
+
+
+def _with_vertices(db: GestureDatabase, weight: float, top: int = 3) -> Recognizer:
+    return Recognizer(db, config=replace(db.config, vertex_weight=weight, vertex_top=top))
+
+
+def test_weight_zero_is_icp_alone(small: tuple[GestureDatabase, list]) -> None:  # type: ignore[type-arg]
+    db, samples = small
+    plain, off = Recognizer(db), _with_vertices(db, 0.0)
+    assert off._vertex is None
+    for s in samples[::7]:
+        a, b = plain.recognize(s.observation), off.recognize(s.observation)
+        assert (a.gesture, a.best, a.error) == (b.gesture, b.best, b.error)
+
+
+@pytest.mark.parametrize("name", sorted(GESTURE_PATHS))
+def test_clean_gestures_are_still_recognised(small: tuple[GestureDatabase, list], name: str) -> None:  # type: ignore[type-arg]
+    db, _ = small
+    rec = _with_vertices(db, 1.0)
+    got = rec.recognize(move(gesture_observation(name), angle_deg=35.0, scale=0.8))
+    assert got.best == name
+
+
+def test_errors_are_icps_times_the_vertex_factor(small: tuple[GestureDatabase, list]) -> None:  # type: ignore[type-arg]
+    db, samples = small
+    plain, rec = Recognizer(db), _with_vertices(db, 0.7, top=2)
+    s = next(s for s in samples if s.gesture == "two")
+    icp = plain._match(plain.prepare(s.observation))
+    got = rec._match(rec.prepare(s.observation))
+    assert rec._vertex is not None
+    d = rec._vertex.distances(icp.err, icp.groups, icp.wins)
+    assert len(d) == 2  # the two best gestures by ICP, nothing else
+    for g, name in enumerate(db.gestures):
+        factor = math.exp(0.7 * d.get(g, CAP))
+        assert got.scores[name] == pytest.approx(icp.scores[name] * factor, rel=1e-9)
+
+
+def test_nothing_finite_means_nothing_compared() -> None:
+    refs = [np.column_stack([np.linspace(0, 1, 8), np.zeros(8), np.linspace(0, 1, 8)])]
+    vr = VertexRanker(refs, np.array([0]), ["identity"], weight=1.0, top=3)
+    err = np.array([np.inf])
+    assert vr.distances(err, np.array([0]), ()) == {}
+    assert np.isinf(vr.reweigh(err, np.array([0]), ())).all()
