@@ -239,7 +239,12 @@ class ICPConfig:
         )
 
     def to_dict(self) -> dict[str, object]:
-        return {k: getattr(self, k) for k in self.__dataclass_fields__}
+        """The fields as a dict; the vertex fields only when the vertex chains are on, so that
+        a database without them is written as it was before they existed."""
+        out = {k: getattr(self, k) for k in self.__dataclass_fields__}
+        if not self.vertex_weight:
+            del out["vertex_weight"], out["vertex_top"]
+        return out
 
 
 def _is_unset(value: object) -> bool:

@@ -98,12 +98,7 @@ class Recognizer:
         gi = {g: k for k, g in enumerate(db.gestures)}
         self._groups = np.array([gi[db.references[i].gesture] for i in ref_idx])
         self._layouts: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = {}
-        cfg = self.config
-        self._vertex = (
-            VertexRanker([r.points for r in refs], ref_idx, var_names, cfg.vertex_weight, cfg.vertex_top)
-            if cfg.vertex_weight > 0
-            else None
-        )
+        self._vertex = VertexRanker.for_config([r.points for r in refs], ref_idx, var_names, self.config)
 
     def _layout(self, n_windows: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Candidate bookkeeping for ``n_windows`` windows (cached): the window and gesture of
@@ -247,8 +242,7 @@ class Recognizer:
             # end, pays for it (past IV-C).
             got = replace(got, error=window_cost(got.error, cand_cost, self.config))
         err = np.where(got.coarse, np.inf, got.error)
-        if self._vertex is not None:
-            err = self._vertex.reweigh(err, groups, wins)
+        err = self._vertex.reweigh(err, groups, wins) if self._vertex is not None else err
         # Best error per gesture in one call; pruning keeps every gesture's best candidate.
         # Pruned candidates carry only their coarse error, not comparable with the refined
         # ones: the scores are the refined errors (every gesture keeps one survivor).

@@ -57,3 +57,14 @@ def test_nothing_finite_means_nothing_compared() -> None:
     err = np.array([np.inf])
     assert vr.distances(err, np.array([0]), ()) == {}
     assert np.isinf(vr.reweigh(err, np.array([0]), ())).all()
+
+
+def test_a_database_keeps_its_vertex_settings(small: tuple[GestureDatabase, list], tmp_path) -> None:  # type: ignore[no-untyped-def, type-arg]
+    db, _ = small
+    on = replace(db, config=replace(db.config, vertex_weight=1.5, vertex_top=4))
+    on.save(tmp_path / "on.json")
+    back = GestureDatabase.load(tmp_path / "on.json")
+    assert (back.config.vertex_weight, back.config.vertex_top) == (1.5, 4)
+    db.save(tmp_path / "off.json")  # off: written without the vertex keys, as before they existed
+    assert "vertex" not in (tmp_path / "off.json").read_text()
+    assert GestureDatabase.load(tmp_path / "off.json").config.vertex_weight == 0.0

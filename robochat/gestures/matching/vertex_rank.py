@@ -17,6 +17,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from robochat.gestures.config import ICPConfig
 from robochat.gestures.matching.vertices import CAP, VertexChain, chain_distance, extract
 from robochat.gestures.prepare.prepared import Prepared
 from robochat.gestures.variants import variant
@@ -52,6 +53,16 @@ class VertexRanker:
         for r, name in zip(self.ref_of.tolist(), variants, strict=True):
             v = variant(name)
             self._chains.append(chains[r].flipped(mirror=v.mirror, reverse=v.reverse))
+
+    @classmethod
+    def for_config(
+        cls, refs: Sequence[np.ndarray], ref_of: np.ndarray, variants: Sequence[str], config: ICPConfig
+    ) -> VertexRanker | None:
+        """The ranker ``config`` asks for (``vertex_weight``, ``vertex_top``); None when it asks
+        for ICP alone (``vertex_weight`` 0)."""
+        if config.vertex_weight <= 0:
+            return None
+        return cls(refs, ref_of, variants, config.vertex_weight, config.vertex_top)
 
     def distances(self, err: np.ndarray, groups: np.ndarray, wins: Sequence[Prepared]) -> dict[int, float]:
         """Shapes (C,), (C,) -> the chain distance of the best candidate of each of the
