@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 from robochat.gestures.matching.vertices import (
     CAP,
     VertexChain,
+    align,
     chain_distance,
     dwell,
     extract,
@@ -160,3 +161,16 @@ def test_stages_on_short_input() -> None:
     assert dwell(np.array([0.0, 0.0])).tolist() == [1.0, 1.0]
     assert pick_vertices(np.zeros(1), np.ones(1)).tolist() == [0]
     assert len(vertex_chain(np.zeros((0, 2))).points) == 2
+
+
+def test_the_compiled_alignment_gives_the_python_numbers(monkeypatch: pytest.MonkeyPatch) -> None:
+    from robochat.gestures.matching import _vertex_kernel
+
+    pytest.importorskip("numba")
+    assert _vertex_kernel.build(align) is not None
+    chains = [extract(_dense(_path(g))) for g in sorted(GESTURE_PATHS)]
+    chains.append(extract(_rounded(_path("square"), 0.3)))
+    compiled = [[chain_distance(a, b) for b in chains] for a in chains]
+    monkeypatch.setattr(_vertex_kernel, "ready", lambda: None)
+    python = [[chain_distance(a, b) for b in chains] for a in chains]
+    assert np.allclose(compiled, python, rtol=0, atol=1e-12)

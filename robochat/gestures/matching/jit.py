@@ -40,8 +40,9 @@ NOTICE_AFTER = 3.0
 
 def _build() -> Kernel | None:
     """Compile (or load) the kernel; None without numba or when it cannot compile here."""
-    from robochat.gestures.matching import _kernels
+    from robochat.gestures.matching import _kernels, _vertex_kernel, vertices
 
+    _vertex_kernel.build(vertices.align)  # small: the vertex chains' alignment
     return _kernels.match()
 
 

@@ -24,8 +24,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
+
+from robochat.gestures.matching import _vertex_kernel
 
 __all__ = [
     "MAX_LEAD",
@@ -33,6 +36,7 @@ __all__ = [
     "MIN_TURN",
     "MIN_TURN_PAUSED",
     "VertexChain",
+    "align",
     "chain_distance",
     "dwell",
     "extract",
@@ -82,6 +86,11 @@ class VertexChain:
     turns: np.ndarray
     closure: float
 
+    @cached_property
+    def plain(self) -> _Plain:
+        """The chain as plain float lists, for the alignment's loops (computed once)."""
+        return _Plain.of(self)
+
     def flipped(self, *, mirror: bool, reverse: bool) -> VertexChain:
         """The chain drawn mirrored (turns change sign) and/or backwards (order reversed, and
         turns change sign)."""
@@ -91,6 +100,43 @@ class VertexChain:
         if mirror:
             pts, turns = pts * np.array([1.0, -1.0]), -turns
         return VertexChain(pts, lengths, turns, self.closure)
+
+
+@dataclass(frozen=True, eq=False)
+class _Plain:
+    """A chain per vertex, as lists: ``cum`` the length share before it, ``turn`` its signed
+    turn (0 at the ends), ``skip`` the running sum of |turn|, ``run`` the length before it (in
+    the chain's units) and ``x``, ``y`` its position."""
+
+    cum: list[float]
+    turn: list[float]
+    skip: list[float]
+    run: list[float]
+    x: list[float]
+    y: list[float]
+
+    @classmethod
+    def of(cls, c: VertexChain) -> _Plain:
+        turn = np.concatenate([[0.0], c.turns, [0.0]])
+        seg = np.hypot(*np.diff(c.points, axis=0).T)
+        return cls(
+            np.concatenate([[0.0], np.cumsum(c.lengths)]).tolist(),
+            turn.tolist(),
+            np.cumsum(np.abs(turn)).tolist(),
+            np.concatenate([[0.0], np.cumsum(seg)]).tolist(),
+            c.points[:, 0].tolist(),
+            c.points[:, 1].tolist(),
+        )
+
+    @cached_property
+    def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``cum``, ``turn`` and ``skip`` as arrays (the compiled alignment's arguments)."""
+        return np.array(self.cum), np.array(self.turn), np.array(self.skip)
+
+    def closure(self, i0: int, i1: int) -> float:
+        """The closure of vertices ``i0``..``i1``: end-to-start distance over their length."""
+        length = self.run[i1] - self.run[i0]
+        return math.hypot(self.x[i1] - self.x[i0], self.y[i1] - self.y[i0]) / length if length > 0 else 0.0
 
 
 def resample(xy: np.ndarray, seconds: np.ndarray | None = None, n: int = SAMPLES) -> tuple[np.ndarray, np.ndarray]:
@@ -191,65 +237,63 @@ def extract(xy: np.ndarray, seconds: np.ndarray | None = None) -> VertexChain:
     return vertex_chain(path[idx])
 
 
-def _angle(a: float, b: float) -> float:
-    """The absolute difference of two angles (radians), in [0, pi]."""
-    d = abs(a - b) % (2 * math.pi)
-    return min(d, 2 * math.pi - d)
-
-
 def chain_distance(a: VertexChain, b: VertexChain) -> float:
     """How unlike two vertex chains are (0: the same polygon up to similarity; capped at
-    :data:`CAP`): the cheapest alignment of their vertices (module docstring, stage 6)."""
-    ca, cb = np.concatenate([[0.0], np.cumsum(a.lengths)]), np.concatenate([[0.0], np.cumsum(b.lengths)])
-    na, nb = len(ca), len(cb)
-    ta, tb = np.abs(np.concatenate([[0.0], a.turns, [0.0]])), np.abs(np.concatenate([[0.0], b.turns, [0.0]]))
-    cost = _align(ca.tolist(), cb.tolist(), a.turns.tolist(), b.turns.tolist(), ta.tolist(), tb.tolist())
+    :data:`CAP`): the cheapest alignment of their vertices (module docstring, stage 6). The
+    alignment's loops run compiled once :mod:`robochat.gestures.matching.jit` has built them."""
+    pa, pb = a.plain, b.plain
+    na, nb = len(pa.cum), len(pb.cum)
+    kernel = _vertex_kernel.ready()
+    if kernel is not None:
+        cost, start = np.full(na * nb, math.inf), np.zeros(na * nb, dtype=np.int64)
+        kernel(pa.arrays[0], pa.arrays[1], pa.arrays[2], pb.arrays[0], pb.arrays[1], pb.arrays[2], cost, start)
+        cost_l, start_l = cost.tolist(), start.tolist()
+    else:
+        cost_l, start_l = [math.inf] * (na * nb), [0] * (na * nb)
+        align(pa.cum, pa.turn, pa.skip, pb.cum, pb.turn, pb.skip, cost_l, start_l)
     best = CAP
     for i in range(na):
+        if 1.0 - pa.cum[i] > MAX_LEAD:
+            continue
         for j in range(nb):
-            c, (i0, j0) = cost.get((i, j), (math.inf, (0, 0)))
-            tail = (1.0 - ca[i]) + (1.0 - cb[j])
-            if c >= best or 1.0 - ca[i] > MAX_LEAD or 1.0 - cb[j] > MAX_LEAD:
+            c = cost_l[i * nb + j]
+            if c >= best or 1.0 - pb.cum[j] > MAX_LEAD:
                 continue
-            close = abs(_span_closure(a, i0, i) - _span_closure(b, j0, j))
-            best = min(best, c + W_LEAD * tail + W_CLOSURE * close)
+            i0, j0 = divmod(start_l[i * nb + j], nb)
+            close = abs(pa.closure(i0, i) - pb.closure(j0, j))
+            best = min(best, c + W_LEAD * (2.0 - pa.cum[i] - pb.cum[j]) + W_CLOSURE * close)
     return float(best)
 
 
-def _span_closure(c: VertexChain, i0: int, i1: int) -> float:
-    """The closure of the chain's vertices ``i0``..``i1``."""
-    length = float(np.hypot(*np.diff(c.points[i0 : i1 + 1], axis=0).T).sum())
-    return float(np.hypot(*(c.points[i1] - c.points[i0]))) / length if length > 0 else 0.0
-
-
-def _align(ca: list[float], cb: list[float], turn_a: list[float], turn_b: list[float], ta: list[float],
-           tb: list[float]) -> dict[tuple[int, int], tuple[float, tuple[int, int]]]:  # fmt: skip
-    """The alignment's table: for each pair of matched vertices (i, j), the cheapest cost of
-    a path ending there and where that path started. ``ca``, ``cb``: cumulative length shares
-    at the vertices; ``turn_*``: signed interior turns; ``t*``: |turn| per vertex (0 at ends)."""
-    na, nb = len(ca), len(cb)
-    table: dict[tuple[int, int], tuple[float, tuple[int, int]]] = {}
+def align(cum_a, turn_a, skip_a, cum_b, turn_b, skip_b, cost, start):  # type: ignore[no-untyped-def]  # noqa: ANN001, ANN201
+    """Fill the alignment's tables (flat, row i of chain a, column j of chain b): ``cost`` the
+    cheapest path ending with vertices (i, j) matched, ``start`` where it began (i0 * nb + j0,
+    after a dropped lead-in). Per vertex: ``cum_*`` the length share before it, ``turn_*`` its
+    signed turn (0 at the ends), ``skip_*`` the running sum of |turn|. Lists in Python, arrays
+    when compiled (:mod:`robochat.gestures.matching._vertex_kernel`): one body for both."""
+    na, nb = len(cum_a), len(cum_b)
     for i in range(na):
-        if ca[i] <= MAX_LEAD:
-            table[(i, 0)] = (W_LEAD * ca[i], (i, 0))
+        if cum_a[i] <= MAX_LEAD:
+            cost[i * nb], start[i * nb] = W_LEAD * cum_a[i], i * nb
     for j in range(1, nb):
-        if cb[j] <= MAX_LEAD:
-            table[(0, j)] = (W_LEAD * cb[j], (0, j))
+        if cum_b[j] <= MAX_LEAD:
+            cost[j], start[j] = W_LEAD * cum_b[j], j
     for i in range(1, na):
         for j in range(1, nb):
-            best, start = math.inf, (0, 0)
+            best, came = math.inf, 0
             for di in range(1, min(MAX_MERGE, i) + 1):
-                skip_a = sum(ta[i - di + 1 : i])
+                la = cum_a[i] - cum_a[i - di]
+                sa = skip_a[i - 1] - skip_a[i - di]  # the turns of the vertices merged away
                 for dj in range(1, min(MAX_MERGE, j) + 1):
-                    prev = table.get((i - di, j - dj))
-                    if prev is None:
+                    prev = cost[(i - di) * nb + j - dj]
+                    if prev == math.inf:
                         continue
-                    step = W_LENGTH * abs((ca[i] - ca[i - di]) - (cb[j] - cb[j - dj]))
-                    step += W_SKIP * (skip_a + sum(tb[j - dj + 1 : j]))
-                    if 0 < i < na - 1 and 0 < j < nb - 1:
-                        step += W_TURN * _angle(turn_a[i - 1], turn_b[j - 1])
-                    if prev[0] + step < best:
-                        best, start = prev[0] + step, prev[1]
+                    v = prev + W_LENGTH * abs(la - (cum_b[j] - cum_b[j - dj]))
+                    v += W_SKIP * (sa + skip_b[j - 1] - skip_b[j - dj])
+                    if v < best:
+                        best, came = v, (i - di) * nb + j - dj
             if best < math.inf:
-                table[(i, j)] = (best, start)
-    return table
+                if 0 < i < na - 1 and 0 < j < nb - 1:
+                    d = abs(turn_a[i] - turn_b[j]) % (2 * math.pi)
+                    best += W_TURN * min(d, 2 * math.pi - d)
+                cost[i * nb + j], start[i * nb + j] = best, start[came]
