@@ -65,13 +65,16 @@ from robochat.vision.deck import default_deck  # noqa: E402
 from robochat.vision.frontend import FrontEnd  # noqa: E402
 from robochat.vision.markers import MarkerDetector  # noqa: E402
 from robochat.vision.render import SceneRenderer, Script, Water, render_video  # noqa: E402
+from robochat.vision.streams import Backoff, open_source  # noqa: E402
 from robochat.vision.tracking import FULL_SEARCH_INTERVAL, make_detector  # noqa: E402
 
 MODES = ("classic", "fast", "aruco3", "tracking")
+GREY_RUNS = ("fast", "tracking")  # also timed on grey frames, as the PyAV decoder hands them
 SIZES = ((640, 480), (1280, 720), (1920, 1080))
 FPS = 30.0
 WINDOW = (4.0, 10.0)  # seconds of the Fig. 1 scene timed per frame: the gesture, then cards
 ESTOP_TARGET = 1 / FPS + 0.005  # the issue's bound: one frame interval + 5 ms at 30 fps
+NEVER = 10_000  # an ESTOP trial in which the card was never found (sorts last)
 
 
 class _NoGesture:
@@ -99,10 +102,12 @@ def recognizer() -> tuple[object, object, str]:
 def throughput(size: tuple[int, int], repeats: int, window: tuple[float, float]) -> dict[str, dict[str, float]]:
     renderer = SceneRenderer(fig1_script(), size=size, fps=FPS, seed=2)
     frames = [(i / FPS, renderer.frame(i)) for i in range(int(window[0] * FPS), int(window[1] * FPS))]
+    greys = [(t, cv2.cvtColor(img, cv2.COLOR_BGR2GRAY)) for t, img in frames]  # what PyAV's luma plane gives
     deck = default_deck()
     recognize, _tokens_for, _ = recognizer()
     det_ms: dict[str, list[float]] = {m: [] for m in MODES}
     front_ms: dict[str, list[float]] = {m: [] for m in MODES}
+    grey_ms: dict[str, list[float]] = {m: [] for m in GREY_RUNS}
     searches: dict[str, float] = {}
     # Detectors interleaved within each repeat, so a busy spell of the machine hits them alike.
     for _ in range(repeats):
@@ -114,17 +119,19 @@ def throughput(size: tuple[int, int], repeats: int, window: tuple[float, float])
             det_ms[mode].append((time.perf_counter() - t0) / len(frames) * 1e3)
             if mode == "tracking":
                 searches[mode] = getattr(detector, "full_searches", 0) / len(frames)
-            stream = TokenStream(Session())
-            front = Frames(
-                FrontEnd(deck, detector=make_detector(deck.dictionary, mode), frame_interval=1 / FPS),
-                stream,
-                recognize,  # type: ignore[arg-type]
-            )
-            t0 = time.perf_counter()
-            for t, img in frames:
-                front.frame(img, t)
-            front_ms[mode].append((time.perf_counter() - t0) / len(frames) * 1e3)
-            front.close()
+            for inputs, times in ((frames, front_ms), (greys, grey_ms)):
+                if mode not in times:
+                    continue
+                front = Frames(
+                    FrontEnd(deck, detector=make_detector(deck.dictionary, mode), frame_interval=1 / FPS),
+                    TokenStream(Session()),
+                    recognize,  # type: ignore[arg-type]
+                )
+                t0 = time.perf_counter()
+                for t, img in inputs:
+                    front.frame(img, t)
+                times[mode].append((time.perf_counter() - t0) / len(inputs) * 1e3)
+                front.close()
     out: dict[str, dict[str, float]] = {}
     for mode in MODES:
         d, f = statistics.median(det_ms[mode]), statistics.median(front_ms[mode])
@@ -135,6 +142,8 @@ def throughput(size: tuple[int, int], repeats: int, window: tuple[float, float])
             "frames": len(frames),
             "full_search_share": round(searches.get(mode, 1.0), 3),
         }
+        if mode in grey_ms:
+            out[mode]["frontend_grey_ms"] = round(statistics.median(grey_ms[mode]), 3)
     for r in out.values():
         r["vs_classic"] = round(out["classic"]["frontend_ms"] / r["frontend_ms"], 2)
         r["vs_aruco3"] = round(out["aruco3"]["frontend_ms"] / r["frontend_ms"], 2)
@@ -162,16 +171,16 @@ def write_h264(frames: Iterable[np.ndarray], path: Path, fps: float, size: tuple
     return n
 
 
-def decode_fps(path: str, threads: int | None = None) -> float:
-    """Frames per second of OpenCV's FFmpeg reader alone (``threads``: CAP_PROP_N_THREADS;
-    0 or None: FFmpeg's choice)."""
-    params = [cv2.CAP_PROP_N_THREADS, threads] if threads is not None else []
-    cap = cv2.VideoCapture(path, cv2.CAP_FFMPEG, params)
+def decode_fps(path: str, decoder: str = "opencv") -> float:
+    """Frames per second of decoding alone: OpenCV's FFmpeg reader to BGR (``opencv``, as
+    ``watch`` read files before), or PyAV to the grey luma plane (``pyav``, as it reads them now)."""
+    src = open_source(path, decoder=decoder)
     n, t0 = 0, time.perf_counter()
-    while cap.read()[0]:
+    for frame in src:
+        frame.pixels  # noqa: B018 - what the detector would read
         n += 1
     dt = time.perf_counter() - t0
-    cap.release()
+    src.close()
     return n / dt
 
 
@@ -181,22 +190,24 @@ def _signature(res: object) -> dict[str, object]:
     return {"tokens": tokens, "programs": [str(p) for p in res.programs], "token_times": times}  # type: ignore[attr-defined]
 
 
-WATCH_RUNS = MODES
+# (label, detector, decoder): every detector on the default decoder (PyAV), and tracking on
+# OpenCV's reader as the decoder's peer.
+WATCH_RUNS = (*((m, m, "auto") for m in MODES), ("tracking, OpenCV decoding", "tracking", "opencv"))
 
 
-def watch_runs(path: str, modes: Iterable[str], repeats: int) -> dict[str, dict[str, object]]:
-    """``watch`` of ``path`` per detector: fps (frames / elapsed, decoding included, median of
-    ``repeats``) and what it yielded."""
+def watch_runs(path: str, repeats: int) -> dict[str, dict[str, object]]:
+    """``watch`` of ``path`` per detector and decoder: fps (frames / elapsed, decoding
+    included, median of ``repeats``) and what it yielded."""
     out: dict[str, dict[str, object]] = {}
-    fps: dict[str, list[float]] = {m: [] for m in modes}
+    fps: dict[str, list[float]] = {label: [] for label, _, _ in WATCH_RUNS}
     for _ in range(repeats):
-        for mode in modes:
-            res = watch(path, detector_mode=mode, reconnect=0)
-            fps[mode].append(res.frames / res.elapsed)
-            out[mode] = {"frames": res.frames, **_signature(res)}
-    for mode in modes:
-        out[mode]["fps"] = round(statistics.median(fps[mode]), 1)
-        out[mode]["ms"] = round(1e3 / statistics.median(fps[mode]), 2)
+        for label, mode, decoder in WATCH_RUNS:
+            res = watch(open_source(path, decoder=decoder), detector_mode=mode, reconnect=0)
+            fps[label].append(res.frames / res.elapsed)
+            out[label] = {"frames": res.frames, **_signature(res)}
+    for label in fps:
+        out[label]["fps"] = round(statistics.median(fps[label]), 1)
+        out[label]["ms"] = round(1e3 / statistics.median(fps[label]), 2)
     return out
 
 
@@ -213,8 +224,8 @@ def _pinned_main(path: str, repeats: int, out: str) -> int:
     jit.warm_up()
     report: dict[str, object] = {"cores": sorted(os.sched_getaffinity(0)), "opencv_threads": cv2.getNumThreads()}
     report["decode_fps"] = round(statistics.median(decode_fps(path) for _ in range(repeats)), 1)
-    report["decode_fps_1_thread"] = round(decode_fps(path, threads=1), 1)
-    report["watch"] = watch_runs(path, WATCH_RUNS, repeats)
+    report["decode_fps_pyav"] = round(statistics.median(decode_fps(path, "pyav") for _ in range(repeats)), 1)
+    report["watch"] = watch_runs(path, repeats)
     Path(out).write_text(json.dumps(report))
     return 0
 
@@ -228,11 +239,13 @@ def loopback_watch(renderer: SceneRenderer, frames: int) -> dict[str, object]:
     clip = encode_clip(frames, renderer.size, FPS, source=lambda i, size: renderer.frame(i))
     with RtspServer(clip, frames=frames) as server:
         cpu0, wall0 = time.process_time(), time.perf_counter()
-        res = watch(server.url, detector_mode="tracking", reconnect=0)
+        src = open_source(server.url, backoff=Backoff(give_up=0))
+        res = watch(src, detector_mode="tracking")
         cpu, wall = time.process_time() - cpu0, time.perf_counter() - wall0
     n = max(1, res.frames)
     return {
         "sent": frames,
+        "decoder": getattr(src, "decoded_by", "opencv"),
         "frames": res.frames,
         "cpu_ms": round(cpu / n * 1e3, 2),
         "capacity_fps": round(n / cpu, 1),
@@ -366,16 +379,18 @@ def estop_latency(trials: int, card_side: float, modes: tuple[str, ...] = ("trac
                     break
             else:
                 lat[mode].append(float("inf"))
-                source_frames[mode].append(-1)
+                source_frames[mode].append(NEVER)
             front.close()
     out: dict[str, object] = {"card_side_px": card_side, "trials": len(lat[modes[0]])}
+    if not lat[modes[0]]:  # the classic detector never found the card: nothing to time
+        return out
     for mode in modes:
-        xs = lat[mode]
+        xs, late = lat[mode], source_frames[mode]
         out[mode] = {
             "p50_ms": round(pct(xs, 50) * 1e3, 1),
             "p99_ms": round(pct(xs, 99) * 1e3, 1),
             "max_ms": round(max(xs) * 1e3, 1),
-            "late_frames": {str(d): source_frames[mode].count(d) for d in sorted(set(source_frames[mode]))},
+            "late_frames": {"never" if d == NEVER else str(d): late.count(d) for d in sorted(set(late))},
         }
     return out
 
@@ -421,6 +436,7 @@ def _write(report: dict[str, object], args: argparse.Namespace) -> Path:
             "**tracking** (default)" if mode == "tracking" else mode,
             f"{r['detect_ms']:.2f}",
             f"{r['frontend_ms']:.2f}",
+            f"{r['frontend_grey_ms']:.2f}" if "frontend_grey_ms" in r else "",
             f"{r['fps']:.0f}",
             f"{r['full_search_share']:.2f}",
             f"{r['vs_classic']:.2f}",
@@ -436,7 +452,8 @@ def _write(report: dict[str, object], args: argparse.Namespace) -> Path:
         f"first (decoding excluded): {WINDOW[1] - WINDOW[0]:.0f} s of the rendered Fig. 1 scene at 30 fps (the two "
         f"gesture cards drawing `two`, then cards: a card in view throughout), medians of {args.repeats} runs with "
         "the detectors interleaved. Peers in the same run: `classic` (OpenCV's default settings) and `aruco3`; "
-        "`fast` was the default before tracking. `full searches` is the share of frames searched whole at full "
+        "`fast` was the default before tracking. `grey frames`: the same frames as grey images, as the PyAV decoder "
+        "hands them (the luma plane; no conversion). `full searches` is the share of frames searched whole at full "
         "resolution; `speed vs X` is X's time over this row's. The machine was shared with other developers' "
         "work: read the ratios.\n",
         markdown_table(
@@ -445,6 +462,7 @@ def _write(report: dict[str, object], args: argparse.Namespace) -> Path:
                 "detector",
                 "detection ms",
                 "front end ms",
+                "front end ms, grey frames",
                 "fps",
                 "full searches",
                 "speed vs classic",
@@ -456,50 +474,36 @@ def _write(report: dict[str, object], args: argparse.Namespace) -> Path:
     ]
     wat = report["watch"]
     assert isinstance(wat, dict)
-    wrows = []
-    for size, w in wat.items():
-        runs = w["runs"]
-        wrows.append(
-            [
-                size,
-                f"{w['decode_fps']:.0f}",
-                f"{w['decode_fps_1_thread']:.0f}",
-                *(f"{runs[m]['fps']:.0f}" for m in WATCH_RUNS),
-                f"{runs['tracking']['ms']:.2f}",
-                ", ".join(
-                    _yes(
-                        runs[m]["tokens"] == runs["fast"]["tokens"] and runs[m]["programs"] == runs["fast"]["programs"]
-                    )
-                    for m in MODES
-                ),
-            ]
+    labels = [label for label, _, _ in WATCH_RUNS]
+
+    def watch_row(name: str, w: dict[str, object], runs: dict[str, dict[str, object]]) -> list[object]:
+        same = ", ".join(
+            _yes(runs[m]["tokens"] == runs["fast"]["tokens"] and runs[m]["programs"] == runs["fast"]["programs"])
+            for m in labels
         )
+        return [
+            name, f"{w['decode_fps']:.0f}", f"{w['decode_fps_pyav']:.0f}", *(f"{runs[m]['fps']:.0f}" for m in labels),
+            f"{runs['tracking']['ms']:.2f}", same,
+        ]  # fmt: skip
+
+    wrows = [watch_row(size, w, w["runs"]) for size, w in wat.items()]
     pinned = report.get("pinned")
     if isinstance(pinned, dict):
-        runs = pinned["watch"]
-        wrows.append(
-            [
-                "1920x1080, **one core**",
-                f"{pinned['decode_fps']:.0f}",
-                f"{pinned['decode_fps_1_thread']:.0f}",
-                *(f"{runs[m]['fps']:.0f}" for m in WATCH_RUNS),
-                f"{runs['tracking']['ms']:.2f}",
-                ", ".join(_yes(runs[m]["tokens"] == runs["fast"]["tokens"]) for m in MODES),
-            ]
-        )
+        wrows.append(watch_row("1920x1080, **one core**", pinned, pinned["watch"]))
     body += [
         "\n`watch` of the whole Fig. 1 scene (30 fps) as an H.264 file (libx264 through PyAV, yuv420p, `veryfast`, "
-        "CRF 23, a keyframe a second), decoding included (OpenCV's FFmpeg reader to BGR, as `watch` reads a file): "
-        f"frames over `watch`'s elapsed time, median of {args.watch_repeats} runs. Peer: decoding alone, with FFmpeg's "
-        "threads and with one. `one core`: the same file in a process pinned to one core (`os.sched_setaffinity`), "
-        "the companion-computer estimate. Last column: tokens and programs of classic, fast, aruco3, tracking, "
-        "against fast's.\n",
+        "CRF 23, a keyframe a second), decoding included: frames over `watch`'s elapsed time, median of "
+        f"{args.watch_repeats} runs. `watch` decodes with PyAV (`robochat.vision.decoder`: the luma plane is the grey "
+        "image, no BGR); `tracking, OpenCV decoding` is the same with OpenCV's FFmpeg reader to BGR (the decoder "
+        "before). Peers: decoding alone, OpenCV to BGR and PyAV to grey. `one core`: the same file in a process "
+        "pinned to one core (`os.sched_setaffinity`), the companion-computer estimate. Last column: tokens and "
+        "programs of each run against fast's.\n",
         markdown_table(
             [
                 "video",
-                "decode alone fps",
-                "decode alone fps, 1 thread",
-                *(f"watch fps, {m}" for m in WATCH_RUNS),
+                "decode alone fps, OpenCV (BGR)",
+                "decode alone fps, PyAV (grey)",
+                *(f"watch fps, {m}" for m in labels),
                 "watch ms/frame, tracking",
                 "tokens and programs vs fast",
             ],
@@ -511,7 +515,7 @@ def _write(report: dict[str, object], args: argparse.Namespace) -> Path:
         body.append(
             f"\nLoopback stream: the 1080p scene as a real RTSP/H.264 stream on 127.0.0.1, paced at 30 fps like a "
             f"camera (`robochat.vision.loopback`, libx264 `ultrafast`, zero latency), read by `watch` as a live source "
-            f"with tracking (decoded to BGR: live sources are): {loop['frames']} of {loop['sent']} frames received, "
+            f"with tracking (decoded by PyAV, {loop['decoder']}): {loop['frames']} of {loop['sent']} frames received, "
             f"{loop['cpu_ms']:.1f} ms of the process's CPU time per frame (decoding, front end, the sender's thread), "
             f"that is {loop['capacity_fps']:.0f} fps of capacity.\n"
         )
@@ -575,12 +579,13 @@ def _write(report: dict[str, object], args: argparse.Namespace) -> Path:
         "finds it) to the robot's `stop()` called: the source time to the frame that found it plus that frame's "
         "wall time. Each trial starts the detector at a random frame, so the full searches fall at any phase. "
         f"Target with tracking: p99 ≤ {ESTOP_TARGET * 1e3:.1f} ms (one frame interval + 5 ms). A card of the "
-        "rendered scenes' size (216 px), and a small one (too small for the coarse search: found by the full search, "
-        f"at most {FULL_SEARCH_INTERVAL * 1e3:.0f} ms of source time after it appears). `frames late`: frames "
-        "after the first, and how many trials (negative: found before the classic detector; -1: not found within "
-        "the trial's 30 frames). Trials count only when the classic detector finds the card at all: the small card "
-        "is blurred as the scenes are (σ 2.7 px at 1080p), at the limit of detection, and shows in a few frames "
-        "only; the tracker looks for a card it has not seen only in its full searches, and can miss those frames.\n",
+        "rendered scenes' size (216 px: the coarse search reads it), and smaller ones (64 and 40 px: too small to "
+        "read in the coarse search, read at full resolution where it saw their squares, in the same frame; the "
+        f"full search, every {FULL_SEARCH_INTERVAL * 1e3:.0f} ms of source time, is the bound for smaller cards "
+        "still). `frames late`: frames after the first, and how many trials (negative: found before the classic "
+        "detector; never: not found within the trial's 30 frames). Trials count only when the classic detector finds "
+        "the card at all: the small cards are blurred as the scenes are (σ 2.7 px at 1080p), the 40 px one at the "
+        "limit of detection, shown in a few frames only.\n",
         markdown_table(["card", "detector", "trials", "p50 ms", "p99 ms", "max ms", "frames late: trials"], erows),
     ]
     photos = report.get("photographs") or []
@@ -627,16 +632,17 @@ def main() -> int:
             r = SceneRenderer(script, size=size, fps=FPS, seed=2)
             path = Path(tmp) / f"fig1-{size[0]}x{size[1]}.mp4"
             write_h264((r.frame(i) for i in range(r.frames)), path, FPS, size)
+            reps = range(args.watch_repeats)
             w = {
-                "decode_fps": round(statistics.median(decode_fps(str(path)) for _ in range(args.watch_repeats)), 1),
-                "decode_fps_1_thread": round(decode_fps(str(path), threads=1), 1),
-                "runs": watch_runs(str(path), WATCH_RUNS, args.watch_repeats),
+                "decode_fps": round(statistics.median(decode_fps(str(path)) for _ in reps), 1),
+                "decode_fps_pyav": round(statistics.median(decode_fps(str(path), "pyav") for _ in reps), 1),
+                "runs": watch_runs(str(path), args.watch_repeats),
             }
             report["watch"][f"{size[0]}x{size[1]}"] = w  # type: ignore[index]
             print(
-                f"  {size[0]}x{size[1]}: decode {w['decode_fps']:.0f} fps ({w['decode_fps_1_thread']:.0f} on 1 "
-                "thread); watch fps "
-                + ", ".join(f"{m} {w['runs'][m]['fps']:.0f}" for m in WATCH_RUNS)
+                f"  {size[0]}x{size[1]}: decode {w['decode_fps']:.0f} fps OpenCV, {w['decode_fps_pyav']:.0f} PyAV; "
+                "watch fps "
+                + ", ".join(f"{m} {w['runs'][m]['fps']:.0f}" for m, _, _ in WATCH_RUNS)
                 + "; programs "
                 + "; ".join(w["runs"]["tracking"]["programs"])
             )
@@ -644,8 +650,8 @@ def main() -> int:
         report["pinned"] = pinned = pinned_watch(big, 1)
         print(
             f"  one core {pinned['cores']} (OpenCV {pinned['opencv_threads']} threads): decode "
-            f"{pinned['decode_fps']:.0f} fps; watch fps "
-            + ", ".join(f"{m} {pinned['watch'][m]['fps']:.0f}" for m in WATCH_RUNS)
+            f"{pinned['decode_fps']:.0f} fps OpenCV, {pinned['decode_fps_pyav']:.0f} PyAV; watch fps "
+            + ", ".join(f"{m} {pinned['watch'][m]['fps']:.0f}" for m, _, _ in WATCH_RUNS)
         )  # type: ignore[index]
         scene = SceneRenderer(script, size=(1920, 1080), fps=FPS, seed=2)
         report["loopback"] = loop = loopback_watch(scene, min(scene.frames, 150 if args.quick else 300))
@@ -668,7 +674,7 @@ def main() -> int:
                     + "  ".join(f"{m} {row[m]:4.2f}" for m in MODES)
                 )
     print("\nESTOP latency at 1920x1080, 30 fps")
-    report["estop"] = est = [estop_latency(trials, 216.0), estop_latency(trials, 40.0)]
+    report["estop"] = est = [e for side in (216.0, 64.0, 40.0) if (e := estop_latency(trials, side))["trials"]]
     for e in est:
         print(
             f"  card {e['card_side_px']:.0f} px, {e['trials']} trials: "

@@ -21,7 +21,7 @@ three stages, each cheaper than searching the whole frame at full resolution:
    classic detector's small-marker rate); a large card is read downscaled to about
    ``REGION_CARD_SIDE`` px. Only the regions are converted to grey.
 3. **Full search** at full resolution (the ``fast`` settings) every ``interval`` seconds of
-   source time (default ``FULL_SEARCH_INTERVAL``, 200 ms), and at once, in the same frame,
+   source time (default ``FULL_SEARCH_INTERVAL``, 300 ms), and at once, in the same frame,
    when a card seen on the previous frame is missing from the coarse search and its region.
 
 So a card that is not tracked yet is found on the first frame of the full search that follows
@@ -64,8 +64,10 @@ __all__ = [
     "region_for",
 ]
 
-FULL_SEARCH_INTERVAL = 0.2
-"""Seconds of source time between two full-resolution searches of the whole frame."""
+FULL_SEARCH_INTERVAL = 0.3
+"""Seconds of source time between two full-resolution searches of the whole frame: the bound
+on how late a card too small for the coarse search's squares (under about 32 px at 1080p)
+is first seen. A full search costs several frames' worth of the other stages at 1080p."""
 COARSE_SIDE = 640
 """Long side (px) of the downscaled whole frame searched on every frame."""
 REGION_SIDES = 1.5

@@ -109,7 +109,7 @@ def test_small_cards_are_tracked_between_full_searches() -> None:
     for i in range(12):
         got = det.detect(_frame(cards), i / FPS)
         assert got.ids == {3, 4}
-    # 12 frames at 30 fps span 0.37 s: a full search at 0 and at 0.2 s, regions in between.
+    # 12 frames at 30 fps span 0.37 s: a full search at 0 and at 0.3 s, regions in between.
     assert det.full_searches == 2
     assert np.allclose(_centre(got, 3), _centre(MarkerDetector().detect(_frame(cards)), 3), atol=0.01)
 
