@@ -47,10 +47,11 @@ ALLOWED: dict[str, set[str]] = _graph.ALLOWED
 SHARED: set[str] = _graph.SHARED
 
 # Issue 23's targets: a card reaches the robot through at most 12 modules and a gesture through
-# at most 16, without going back. Going back is held here; the counts are measured
-# (``python tests/test_event_paths.py``; docs/architecture.md quotes them) but not held to a
-# ceiling: they are above the targets (15 and 21 handed through, 26 and 44 entered at the last
-# count), and splitting a long module into named stages (issue 23's size targets) adds to them.
+# at most 16, without going back. Both are held here, on the modules the event is handed
+# through (``path``). The modules entered (helpers and stages included) are printed by
+# ``python tests/test_event_paths.py`` and not held: splitting a long module into named stages
+# (issue 23's size targets) adds to them, and their lines alone (5,514 for a card, 9,605 for a
+# gesture at the last count) need more than 12 and 16 modules of at most 400 lines.
 TARGET_CARD, TARGET_GESTURE = 12, 16
 # Reads through a protocol a lower part declares, which are not the event going back: the
 # composer reads the session's macros through its ``MacroSource`` (a value, at each token).
@@ -189,6 +190,7 @@ def test_a_card_reaches_the_robot_without_going_back(walks: dict[str, Walk]) -> 
     w = walks["card"]
     assert sorted(w.back) == []
     assert {"robochat.vision.frontend", "robochat.language.composer", "robochat.interpreter.session"} <= set(w.path)
+    assert len(w.path) <= TARGET_CARD, _over("card", w.path, TARGET_CARD)
 
 
 @pytest.mark.slow
@@ -196,6 +198,12 @@ def test_a_gesture_reaches_the_robot_without_going_back(walks: dict[str, Walk]) 
     w = walks["gesture"]
     assert sorted(w.back) == []
     assert "robochat.gestures.recognizer" in w.path and "robochat.language.composer" in w.path
+    assert len(w.path) <= TARGET_GESTURE, _over("gesture", w.path, TARGET_GESTURE)
+
+
+def _over(what: str, path: list[str], target: int) -> str:
+    names = " ".join(m.removeprefix("robochat.") for m in path)
+    return f"a {what} is handed through {len(path)} modules on its way to the robot (at most {target}): {names}"
 
 
 def test_a_call_back_up_is_reported() -> None:

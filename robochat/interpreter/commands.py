@@ -48,7 +48,7 @@ class ActionCommands:
     ) -> None:
         self.env = profile.envelope
         self.dynamics = profile.dynamics
-        self.defaults = profile.defaults()
+        self.defaults = profile.default_values
         self.warnings = warnings
         self.set_at = set_at
         self.source = source

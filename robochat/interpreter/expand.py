@@ -78,7 +78,7 @@ class Expander:
         self.env = profile.envelope
         self.dynamics = profile.dynamics
         self.warnings: list[str] = []
-        self.defaults = profile.defaults()
+        self.defaults = profile.default_values
         self.macros = dict(macros)
         self.params = dict(params)
         self.pose = pose

@@ -147,9 +147,16 @@ class Profile:
     #: diver's EXECUTE or OK before it runs (``watch --confirm``); None: programs run at once.
     confirm: float | None = None
 
+    #: Every parameter at its default value, worked out once (the planner reads it for every
+    #: program; :meth:`defaults` gives a copy).
+    default_values: Mapping[str, float] = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "default_values", {p.name: p.default for p in self.parameters.values()})
+
     def defaults(self) -> dict[str, float]:
         """Every parameter at its default value."""
-        return {p.name: p.default for p in self.parameters.values()}
+        return dict(self.default_values)
 
     def words(self) -> dict[str, str]:
         """Map each word of the vocabulary to its token class (grammar terminal)."""

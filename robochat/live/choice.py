@@ -91,18 +91,21 @@ class GrammarChoice:
         self.vocabulary = vocabulary
         self.margin = float(margin)
         self.recognizer = Recognizer(database)
-        self._alone: dict[str, Recognizer] = {}
+        # Each gesture's recogniser of its own references, for its recognition as the runner-up,
+        # is built here (about 1 ms each), not on the first gesture that needs it.
+        self._alone = {g: self._alone_recognizer(g) for g in database.gestures}
+
+    def _alone_recognizer(self, gesture: str) -> Recognizer:
+        db = self.database
+        # Alone, a gesture has no rival: its threshold decides (an acceptance model weighs how
+        # clearly a gesture beats the others).
+        one = replace(db, references=db.by_gesture(gesture), gestures=(gesture,), max_ratio=math.inf, acceptance=None)
+        return Recognizer(one)
 
     def _only(self, gesture: str) -> Recognizer:
         rec = self._alone.get(gesture)
-        if rec is None:
-            db = self.database
-            # Alone, a gesture has no rival: its threshold decides (an acceptance model weighs
-            # how clearly a gesture beats the others).
-            one = replace(
-                db, references=db.by_gesture(gesture), gestures=(gesture,), max_ratio=math.inf, acceptance=None
-            )
-            rec = self._alone[gesture] = Recognizer(one)
+        if rec is None:  # not one of the database's gestures (a recogniser given another database)
+            rec = self._alone[gesture] = self._alone_recognizer(gesture)
         return rec
 
     def recognize(self, obs: Observation) -> Candidates:

@@ -121,21 +121,23 @@ class HoleKeeper:
         self._emit(HoleEvent(t=t, status=HoleStatus.OPENED, after=self._hole.after, gesture=gesture,
                              candidates=candidates, reason=f"{self._hole.what()}; {reason}"))  # fmt: skip
 
-    def _take_gesture(self, t: float, words: list[str], gesture: str | None) -> None:
-        hole = self._hole
-        if hole is not None and self._held:
+    def _gesture_while_open(self, t: float, words: list[str], gesture: str | None) -> None:
+        """An accepted gesture's ``words`` while a hole is open (the stream feeds them itself
+        when none is)."""
+        if self._held:
             # After held tokens a gesture may belong after them, not in the hole: held too.
             self._hold(t, Held(tuple(words), "gesture", gesture))
             return
         # The gesture right after the refusal is its redraw and takes the hole's place, the
         # hourglass too (a refused DELETE drawn again must delete); the DELETE card leaves it out.
-        if hole is not None and words == ["CLEAR"]:
+        if words == ["CLEAR"]:
             self._clear(t, "gesture")
         elif self._feed(t, words, "gesture"):
-            if hole is not None:
-                self._resolve(t, HoleStatus.FILLED, f"filled by {gesture} ({' '.join(words)})")
-        elif hole is None:
-            self._open(t, gesture, (), f"its tokens do not fit the program: {RESOLVE}")
+            self._resolve(t, HoleStatus.FILLED, f"filled by {gesture} ({' '.join(words)})")
+
+    def _misfit(self, t: float, gesture: str | None) -> None:
+        """An accepted gesture whose tokens the composer refused, with no hole open: a hole."""
+        self._open(t, gesture, (), f"its tokens do not fit the program: {RESOLVE}")
 
     def _while_open(self, t: float, word: str) -> None:
         """A card while a hole is open: DELETE and CLEAR resolve it, any other is held.

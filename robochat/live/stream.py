@@ -288,8 +288,11 @@ class TokenStream(HoleKeeper, ReadBack, Running):
         if ask and choice is not None:
             self._emit(WhichEvent(t=t, candidates=tuple(c[0] for c in choice.candidates),
                                   tokens=tuple(c[1] for c in choice.candidates), reason=choice.reason))  # fmt: skip
-        if ok and tokens:
-            self._take_gesture(t, [w.upper() for w in tokens], recognition.gesture)
+        if ok and tokens and self._hole is not None:
+            self._gesture_while_open(t, [w.upper() for w in tokens], recognition.gesture)
+        elif ok and tokens:
+            if not self._feed(t, [w.upper() for w in tokens], "gesture"):
+                self._misfit(t, recognition.gesture)
         elif verdict is Verdict.UNSURE:
             self._refused(t, recognition.best, tuple(c[0] for c in choice.candidates) if ask and choice else ())
         elif verdict is Verdict.NOT_A_GESTURE:

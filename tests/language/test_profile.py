@@ -67,3 +67,19 @@ def test_bad_profiles_name_the_file_and_reason(tmp_path: Path, patch: str, needl
     with pytest.raises(DataFileError) as info:
         load_profile(path)
     assert needle in str(info.value) and str(path) in str(info.value)
+
+
+def test_the_defaults_are_a_value_of_the_profile_worked_out_once() -> None:
+    """The planner reads ``default_values`` for every program; ``defaults()`` is a copy of it,
+    and a profile made from another (``replace``) works out its own."""
+    from dataclasses import replace
+
+    p = default_profile()
+    assert p.default_values == {name: spec.default for name, spec in p.parameters.items()}
+    copy = p.defaults()
+    copy["SPEED"] = -1.0
+    assert p.default_values["SPEED"] != -1.0 and p.defaults() == dict(p.default_values)
+    speed = replace(p.parameters["SPEED"], default=0.25)
+    q = replace(p, parameters={**p.parameters, "SPEED": speed})
+    assert q.default_values["SPEED"] == 0.25 and p.default_values["SPEED"] != 0.25
+    assert q.defaults() == dict(q.default_values)
