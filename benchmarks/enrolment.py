@@ -1,7 +1,7 @@
 """Enrolment (issue 11 item 2, issue 24 items 3-4) on divers and people the base never saw.
 
-    python benchmarks/enrolment.py [--db BASE.json] [--divers families,classic,pen] [--per-gesture 2]
-                                   [--trials 3] [--no-midair] [--write]
+    python benchmarks/enrolment.py [--db BASE.json] [--divers families,classic,pen,pen16,...]
+                                   [--per-gesture 2] [--trials 3] [--no-midair] [--write]
 
 For each held-out diver and trial: enrol ``--per-gesture`` random samples of each gesture
 (``robochat.gestures.training.enrol.enrol``) into the base database (the shipped one by
@@ -11,7 +11,11 @@ and with the enrolled database. Divers: the test families of ``robochat.gestures
 s05-s06 (their triangles and rectangles enrolled; their 14 other classes are the non-gestures).
 Every enrolled database also meets the real mid-air movements of 13 other people (3DTCGS, its
 16 planar classes that are neither triangle nor rectangle, every other sample): non-gestures of
-people nobody enrolled.
+people nobody enrolled. ``pen16``: the $1 vocabulary itself (16 classes), a base trained on
+s01-s04, enrolling s05-s06. Leave one simulator out (``classic->families``,
+``families->classic``): a base trained and calibrated on one simulator only (as
+benchmarks/generalisation.py does), enrolling new divers of the other: divers whose style the
+base has never seen, the situation enrolment is for.
 
 Beside it, the diver's own ceiling: the user-dependent protocol on the same divers (a database
 trained on the diver's samples alone, best match correct, no acceptance), with the same samples
@@ -49,9 +53,11 @@ from robochat.gestures.training import train_database  # noqa: E402
 from robochat.gestures.training.collisions import check_collisions  # noqa: E402
 from robochat.gestures.training.enrol import enrol  # noqa: E402
 
-POPULATIONS = ("families", "classic", "pen", "pen16")
-#: Populations of the diver vocabulary (the others bring their own base and vocabulary).
+POPULATIONS = ("families", "classic", "pen", "pen16", "classic->families", "families->classic")
+#: Populations of the diver vocabulary and the shipped base.
 DIVER_VOCABULARY = ("families", "classic", "pen")
+#: Leave one simulator out: a base trained and calibrated on one simulator, the other's divers.
+CROSS = ("classic->families", "families->classic")
 #: The margin buckets of the collisions table (upper bounds).
 BUCKETS = (1.0, 1.25, 1.5, 2.0, 3.0, math.inf)
 
@@ -78,6 +84,9 @@ def held_out_divers(pen: bool = True, which: Sequence[str] = POPULATIONS) -> dic
                 by.setdefault(s.user, ("pen", []))[1].append(s)
         except SourceError as exc:
             print(f"no pen strokes: {exc}", file=sys.stderr)
+    for pop in (p for p in CROSS if p in which):
+        for s in _cross_divers(pop):
+            by.setdefault(f"{pop}-{s.user}", (pop, []))[1].append(s)
     if pen and "pen16" in which:
         for s in _pen_subjects(PEN16_TEST, ("slow", "medium", "fast")):
             by.setdefault("pen16-" + s.user, ("pen16", []))[1].append(s)
@@ -113,6 +122,32 @@ def _pen_subjects(subjects: Sequence[str], speeds: Sequence[str]) -> list[Sample
                 got = iter_dataset(Path(tmp) / sub / speed)
                 out += [_replace(s, user=f"{sub}-{speed}") for s in got]
     return out
+
+
+def _cross_divers(pop: str) -> list[Sample]:
+    """New divers (seed 1) of the simulator ``pop`` tests on."""
+    import _crosssource as cs
+
+    if pop.endswith("families"):
+        return cs.families(1, divers=1, per_gesture=6, noise=6)
+    return cs.classic(1, users=6, per_gesture=6, noise=6)
+
+
+def cross_base(pop: str) -> GestureDatabase:
+    """The base of ``pop`` (``<trained on>-><tested on>``): trained on the first simulator's
+    divers and calibrated on their held-out folds, as benchmarks/generalisation.py does."""
+    from dataclasses import replace as _replace
+
+    import _crosssource as cs
+
+    a = pop.split("->")[0]
+    if a == "classic":
+        train = cs.classic(0, users=6, per_gesture=5, noise=5)
+    else:
+        train = cs.families(0, divers=1, per_gesture=4, noise=4)
+    cal = cs.calibrated(train, a)
+    thr, model = cs.fit(cs.held_out(cal, lambda db: db), cal.db.gestures)
+    return _replace(cal.db, thresholds=thr, threshold=max(thr.values()), acceptance=model)
 
 
 def pen16_base() -> GestureDatabase | None:
@@ -189,18 +224,23 @@ def run(db: GestureDatabase, per_gesture: int, trials: int, pen: bool = True, wh
         pen16 = pen16_base()
         if pen16 is not None:
             bases["pen16"] = pen16
+    for pop in (p for p in CROSS if p in which):
+        bases[pop] = cross_base(pop)
     recs = {id(b): Recognizer(b) for b in bases.values()}
     tot: dict[str, dict[str, float]] = defaultdict(lambda: defaultdict(float))
     buckets = {g: {b: [0, 0, 0] for b in BUCKETS} for g in ("six gestures", "$1 16 classes")}
     drawings = {g: {b: [0, 0, 0] for b in BUCKETS} for g in buckets}
     seconds: list[float] = []
     far = midair_non_gestures() if midair else []
-    base_far = sum(bool(recs[id(db)].recognize(s.observation)) for s in far)
+    far_of: dict[str, int] = {}  # per population, the mid-air movements its base accepts
     for user, (pop, samples) in held_out_divers(pen, which).items():
         base = bases[pop]
         base_rec = recs[id(base)]
-        far_here = far if pop in DIVER_VOCABULARY else []
-        group = "six gestures" if pop in DIVER_VOCABULARY else "$1 16 classes"
+        far_here = far if pop != "pen16" else []
+        if pop not in far_of:
+            far_of[pop] = sum(bool(base_rec.recognize(s.observation)) for s in far_here)
+        base_far = far_of[pop]
+        group = "$1 16 classes" if pop == "pen16" else "six gestures"
         gest = defaultdict(list)
         for s in samples:
             if s.is_gesture:
@@ -310,8 +350,10 @@ def main(argv: list[str] | None = None) -> int:
     res = run(db, args.per_gesture, args.trials, pen=not args.no_pen, which=which, midair=not args.no_midair)
     body = tables(res, args.per_gesture)
     body += (
-        f"\n\n{args.per_gesture} samples per gesture enrolled, {args.trials} trials per diver, base "
-        f"{args.db or 'the shipped database'}; enrolment took {1000 * res['_seconds']['median']:.0f} ms "
+        f"\n\n{args.per_gesture} samples per gesture enrolled, {args.trials} trials per diver; base "
+        f"{args.db or 'the shipped database'} for families, classic and pen, its own for pen16 and the "
+        "leave-one-simulator-out rows (`<trained on>-><enrolled divers>`); enrolment took "
+        f"{1000 * res['_seconds']['median']:.0f} ms "
         f"(median; max {1000 * res['_seconds']['max']:.0f} ms). Non-gesture columns: accepted by the base, "
         "then by the enrolled databases (summed over trials). Second table "
         "(docs/gestures.md, \"Collisions\"): every pair of gestures of every enrolled database by its margin "
