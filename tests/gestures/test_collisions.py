@@ -123,7 +123,8 @@ def test_check_cli(small, diver, tmp_path: Path, capsys: pytest.CaptureFixture[s
     text = capsys.readouterr().out
     assert "x apart" in text
     assert main(["gestures", "check", str(path)]) == 0
-    assert "the database's references" in capsys.readouterr().out
+    text = capsys.readouterr().out
+    assert "the database's references" in text and "give the folder of samples" in text
 
 
 def test_enrol_cli_reports_the_collisions(small, diver, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:  # type: ignore[no-untyped-def]

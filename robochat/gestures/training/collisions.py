@@ -311,4 +311,9 @@ def render_collisions(report: CollisionReport, *, limit: int = 5) -> str:
         lines.append(f"... and {len(report.flagged) - limit} more close pairs (--json lists them all)")
     if report.unmeasured:
         lines.append(f"not measured (no sample): {', '.join(report.unmeasured)}")
+    if report.measured_from != "samples":
+        lines.append(
+            "(measured on the windows the references keep, without lead-ins or the parts of a drawing "
+            "another gesture may match: give the folder of samples for the full check)"
+        )
     return "\n".join(lines)
