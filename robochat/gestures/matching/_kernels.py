@@ -104,7 +104,7 @@ if njit is not None:
             ss[k] = s
         return px, py, xb, yb, ss
 
-    @njit(cache=True, nogil=True)
+    @njit(cache=True, nogil=True, inline="always")
     def _initial_poses(
         windows: np.ndarray, refs: np.ndarray, params: MatchParams
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -148,7 +148,7 @@ if njit is not None:
                 ty[c] = ryb[r] - (sn[c] * oxb[w] + cs[c] * oyb[w])
         return cs, sn, tx, ty, init_err
 
-    @njit(cache=True, nogil=True)
+    @njit(cache=True, nogil=True, inline="always")
     def _prune(init_err: np.ndarray, groups: np.ndarray, n_r: int, params: MatchParams) -> np.ndarray:
         """The candidates (C,) pruning leaves out (coarse): all but the ``keep`` best initial
         residuals and each group's best (``groups`` (R,), or empty for none)."""
@@ -170,7 +170,7 @@ if njit is not None:
             coarse = ~alive
         return coarse
 
-    @njit(cache=True, nogil=True)
+    @njit(cache=True, nogil=True, inline="always")
     def _gather(
         windows: np.ndarray, refs: np.ndarray, live: np.ndarray
     ) -> tuple[tuple[np.ndarray, np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]]:
@@ -190,7 +190,7 @@ if njit is not None:
             lrx[j], lry[j], lrt[j] = refs[r, :, 0], refs[r, :, 1], refs[r, :, 2]
         return (lox, loy, lot), (lrx, lry, lrt)
 
-    @njit(cache=True, nogil=True)
+    @njit(cache=True, nogil=True, inline="always")
     def _shape_terms(
         fwd: float,
         final: tuple[np.ndarray, np.ndarray],

@@ -11,8 +11,10 @@ stages of the numpy code of :mod:`.fast`, one candidate at a time:
   pose kept only where it lowers the symmetric error;
 - :func:`_refine`: the stages over every candidate.
 
-Each is compiled on its own and called from compiled code only (numba joins them into one
-machine-code call: the stages cost no Python overhead).
+The stages are called from compiled code only: no Python overhead between them. The small
+ones are ``inline="always"``, inlined into their caller before numba types it, so that the
+first compile takes no longer than that of the one long function they replace (compiled
+apart, they took some 30 % more); the results are the same to the bit.
 """
 
 from __future__ import annotations
@@ -102,7 +104,7 @@ if njit is not None:
             fwd += row
         return fwd / n, col.mean(), col.max()
 
-    @njit(cache=True, nogil=True)
+    @njit(cache=True, nogil=True, inline="always")
     def _pose_points(
         ox: np.ndarray, oy: np.ndarray, cc: float, ss: float, ttx: float, tty: float, x: np.ndarray, y: np.ndarray
     ) -> None:
@@ -111,7 +113,7 @@ if njit is not None:
             x[i] = cc * ox[i] - ss * oy[i] + ttx
             y[i] = ss * ox[i] + cc * oy[i] + tty
 
-    @njit(cache=True, nogil=True)
+    @njit(cache=True, nogil=True, inline="always")
     def _rotate_scale(
         x: np.ndarray,
         y: np.ndarray,
@@ -148,7 +150,7 @@ if njit is not None:
         ttx, tty = mc * (ttx - xb) - ms * (tty - yb) + qxb, ms * (ttx - xb) + mc * (tty - yb) + qyb
         return cc, ss, ttx, tty
 
-    @njit(cache=True, nogil=True)
+    @njit(cache=True, nogil=True, inline="always")
     def _similarity(
         ox: np.ndarray,
         oy: np.ndarray,
@@ -174,7 +176,7 @@ if njit is not None:
             cc, ss, ttx, tty = _rotate_scale(x, y, qx, qy, (cc, ss, ttx, tty), params.max_rot, params.lo_s, params.hi_s)
         return cc, ss, ttx, tty
 
-    @njit(cache=True, nogil=True)
+    @njit(cache=True, nogil=True, inline="always")
     def _affine_fit(
         x: np.ndarray,
         y: np.ndarray,
@@ -210,7 +212,7 @@ if njit is not None:
             b_im *= f
         return a_re, a_im, b_re, b_im
 
-    @njit(cache=True, nogil=True)
+    @njit(cache=True, nogil=True, inline="always")
     def _apply_affine(
         x: np.ndarray,
         y: np.ndarray,
@@ -229,7 +231,7 @@ if njit is not None:
             zx[i] = a_re * px - a_im * py + b_re * px + b_im * py + sh_x
             zy[i] = a_im * px + a_re * py + b_im * px - b_re * py + sh_y
 
-    @njit(cache=True, nogil=True)
+    @njit(cache=True, nogil=True, inline="always")
     def _stretch(
         x: np.ndarray,
         y: np.ndarray,
@@ -278,7 +280,7 @@ if njit is not None:
         sh_y = sh_y - (a_im * xb0 + a_re * yb0) - (b_im * xb0 - b_re * yb0)
         return a_re, a_im, b_re, b_im, sh_x, sh_y
 
-    @njit(cache=True, nogil=True)
+    @njit(cache=True, nogil=True, inline="always")
     def _score(
         xy: tuple[np.ndarray, np.ndarray],
         z: tuple[np.ndarray, np.ndarray],
