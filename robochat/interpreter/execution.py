@@ -63,6 +63,7 @@ class Execution(_Waitable):
         clock: Callable[[], float] | None,
         on_done: Callable[[Execution, RunResult], None],
         stepped: bool = False,
+        text: str | None = None,
     ) -> None:
         self.plan = plan
         self.backend = backend
@@ -75,6 +76,7 @@ class Execution(_Waitable):
         self._clock = clock  # None: planned times; else the real clock of the session
         self._on_done = on_done
         self.stepped = stepped  # externally clocked: advance() drives it, run() is refused
+        self._text = text  # the program's text when the composer rendered it already
         self.state = PENDING
         self._generation = estop.generation  # a trigger after this ends the program
         self._result: RunResult | None = None
@@ -88,7 +90,7 @@ class Execution(_Waitable):
     @functools.cached_property
     def text(self) -> str:
         """The program as text (its program-level events carry it)."""
-        return render_text(self.plan.program)
+        return self._text if self._text is not None else render_text(self.plan.program)
 
     # -- shared helpers ------------------------------------------------------------------
     def _emit(self, ev: Event, out: list[Event] | None = None) -> None:

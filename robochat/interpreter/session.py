@@ -43,6 +43,17 @@ __all__ = ["ProgramLike", "Session"]
 ProgramLike = str | Program | Any
 
 
+def _text_of(handed: object, plan: Plan) -> str | None:
+    """The text of the planned program when it came checked by the composer, which rendered it
+    (None: the execution renders it)."""
+    from robochat.language.checker import CheckedProgram
+
+    checked = handed if isinstance(handed, CheckedProgram) else getattr(handed, "checked", None)
+    if isinstance(checked, CheckedProgram) and checked.program is plan.program:
+        return checked.text
+    return None
+
+
 class Session:
     """A robot session. ``backend`` defaults to a dry-run :class:`SimRobot`; ``trace`` is a
     path or text stream that receives the JSON-lines trace of every program.
@@ -204,7 +215,7 @@ class Session:
             source=source, filename=filename,
         )  # fmt: skip
 
-    def _execution(self, plan: Plan, t0: float | None, *, stepped: bool) -> Execution:
+    def _execution(self, plan: Plan, t0: float | None, *, stepped: bool, handed: object = None) -> Execution:
         with self._lock:
             cur = self._current
             if cur is not None and not cur.done:
@@ -235,7 +246,7 @@ class Session:
             ex = Execution(
                 plan, backend=self.backend, estop=self.estop, bus=self.bus, trace=self.trace,
                 program=self.programs, seq_offset=self.actions, t0=start, clock=clock, on_done=self._commit,
-                stepped=stepped,
+                stepped=stepped, text=_text_of(handed, plan),
             )  # fmt: skip
             self._current = ex
             return ex
@@ -269,13 +280,13 @@ class Session:
         finished / failed / estopped; ``result.raise_for_status()`` raises the error). Input
         errors and a latched e-stop raise before anything moves."""
         plan = program if isinstance(program, Plan) else self.plan(program, filename=filename)
-        return self._execution(plan, None, stepped=False).run()
+        return self._execution(plan, None, stepped=False, handed=program).run()
 
     def run_async(self, program: ProgramLike | Plan, *, filename: str | None = None) -> Execution:
         """Plan ``program`` here (errors raise here), then run it on a worker thread; returns
         the :class:`Execution` (``.wait()`` for the result)."""
         plan = program if isinstance(program, Plan) else self.plan(program, filename=filename)
-        ex = self._execution(plan, None, stepped=False)
+        ex = self._execution(plan, None, stepped=False, handed=program)
         ex.thread = threading.Thread(target=ex.run, name=f"robochat-program-{ex.program}", daemon=True)
         ex.thread.start()
         return ex
@@ -286,7 +297,7 @@ class Session:
         times; ``execution.emergency_stop(t)`` (or ``session.estop.trigger(reason, at=t)``) cuts
         it at exactly ``t``. Nothing depends on the machine's clock."""
         plan = program if isinstance(program, Plan) else self.plan(program, filename=filename)
-        return self._execution(plan, t0, stepped=True)
+        return self._execution(plan, t0, stepped=True, handed=program)
 
     def run_script(self, programs: Script | str, *, filename: str | None = None) -> list[RunResult]:
         """Run every program of a script (a file's text, or a parsed Script) in order, stopping

@@ -265,6 +265,9 @@ class CheckedProgram:
     profile: Profile
     before: Mapping[int, MacroDef]
     macros: Mapping[int, MacroDef]
+    #: The program as text (:func:`~robochat.language.render.render_text`), rendered once by
+    #: the composer for the read-back and the program's events; None: not rendered.
+    text: str | None = None
 
     def holds_for(self, profile: Profile, macros: Mapping[int, MacroDef]) -> bool:
         """Whether the check still holds: the same profile and the same macros (a program

@@ -44,6 +44,7 @@ from robochat.language.grammar import lark_parser, to_lark
 from robochat.language.lexer import Tok, canonical_word, describe_word
 from robochat.language.nodes import Action, MacroDef, Pos, Program, Repeat, Reset, RunMacro, SetParam, Stmt
 from robochat.language.profile import EDITING, OUT_OF_BAND, Profile, default_profile
+from robochat.language.render import render_text
 
 __all__ = ["Composer", "Feedback", "MacroSource", "MacroTable"]
 
@@ -311,7 +312,7 @@ class Composer:
         if self._own is not None:
             self._own.macros = macros
         self._stack = [self._fresh()]
-        checked = CheckedProgram(program, self.profile, before, macros)
+        checked = CheckedProgram(program, self.profile, before, macros, render_text(program))
         return Feedback(word, True, "program complete", self.expected(), (), program, checked=checked)
 
 

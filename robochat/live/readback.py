@@ -24,7 +24,7 @@ from robochat.live.feedback import (
     ProgramRefused,
 )
 
-__all__ = ["Handed", "ReadBack", "bare", "describe"]
+__all__ = ["Handed", "ReadBack", "bare", "describe", "text_of"]
 
 #: What an EXECUTE hands the robot: the program as the composer checked it (it reaches the
 #: session, which does not check it again while its macros are those it was checked against).
@@ -34,6 +34,12 @@ Handed = CheckedProgram | Program
 def bare(program: Handed) -> Program:
     """The program itself."""
     return program.program if isinstance(program, CheckedProgram) else program
+
+
+def text_of(program: Handed) -> str:
+    """The program as text: the composer's, rendered once, when it handed it along."""
+    text = program.text if isinstance(program, CheckedProgram) else None
+    return text if text is not None else render_text(bare(program))
 
 
 def describe(err: RoboChatError) -> str:
@@ -63,7 +69,7 @@ class ReadBack:
     def _execute(self, t: float, program: Handed, *, confirmed: bool = False) -> None:
         """A program EXECUTE handed back at ``t``: run it, or read it back first (unless it
         was read back and ``confirmed`` already)."""
-        text = render_text(bare(program))
+        text = text_of(program)
         if self.confirm is None or confirmed:
             self._signal(t, Signal.READY, text)
             self._run(t, program)
@@ -85,7 +91,7 @@ class ReadBack:
         assert self._awaiting is not None
         _t0, program = self._awaiting
         self._awaiting = None
-        self._emit(ProgramConfirmed(t=t, text=render_text(bare(program)), message=f"confirmed by {word}"))
+        self._emit(ProgramConfirmed(t=t, text=text_of(program), message=f"confirmed by {word}"))
         self._signal(t, Signal.ACCEPTED, f"{word}: confirmed")
         self._run(t, program)
 
@@ -93,7 +99,7 @@ class ReadBack:
         assert self._awaiting is not None
         _t0, program = self._awaiting
         self._awaiting = None
-        self._emit(ProgramCancelled(t=t, text=render_text(bare(program)), message=why))
+        self._emit(ProgramCancelled(t=t, text=text_of(program), message=why))
         if signal is not None:
             self._signal(t, signal, f"program {why}")
 

@@ -33,9 +33,9 @@ from robochat.interpreter import (
     ProgramStarted,
     Session,
 )
-from robochat.language import Program, render_text
+from robochat.language import Program
 from robochat.live.feedback import FeedbackEvent, ProgramQueued, ProgramRefused, RobotActionEvent
-from robochat.live.readback import Handed, bare, describe
+from robochat.live.readback import Handed, bare, describe, text_of
 
 __all__ = ["Running"]
 
@@ -68,7 +68,7 @@ class Running:
         cur = self._current
         if cur is not None and not cur.done:
             self._queue.append((t, program))
-            self._emit(ProgramQueued(t=t, text=render_text(bare(program))))
+            self._emit(ProgramQueued(t=t, text=text_of(program)))
             return
         self._start(t, program)
 
@@ -79,7 +79,7 @@ class Running:
             else:
                 ex = self.session.run_async(program)
         except RoboChatError as err:
-            self._emit(ProgramRefused(t=t, text=render_text(bare(program)), message=describe(err)))
+            self._emit(ProgramRefused(t=t, text=text_of(program), message=describe(err)))
             return
         self._current = ex
         if self.stepped:

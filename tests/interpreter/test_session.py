@@ -29,3 +29,27 @@ def test_a_program_checked_by_the_composer_is_not_checked_again(monkeypatch) -> 
     with pytest.raises(RoboChatSemanticError, match="macro 1 is not defined"):
         again.run(runs)
     assert len(calls) == 1
+
+
+def test_the_composers_text_of_a_program_is_the_one_its_events_carry(monkeypatch) -> None:
+    """The composer renders a program once, on EXECUTE; the session hands that text to the
+    execution, whose program events carry it, instead of rendering it again. A program that
+    did not come through the composer is rendered by the execution, to the same text."""
+    import robochat.interpreter.execution as execution
+    from robochat.interpreter import ProgramFinished, ProgramStarted
+    from robochat.language import Composer, parse_program, render_text
+
+    session = Session()
+    checked = Composer(session.profile).feed_all("3 REPEAT 9 0 ANGLE TURN_LEFT END EXECUTE".split())[-1].checked
+    assert checked is not None and checked.text == render_text(checked.program)
+    renders: list[object] = []
+    monkeypatch.setattr(execution, "render_text", lambda p: renders.append(p) or render_text(p))
+    seen: list[object] = []
+    session.bus.subscribe(seen.append)
+    ex = session.start(checked, t0=0.0)
+    ex.advance(100.0)
+    assert ex.text is checked.text and renders == []
+    texts = [e.text for e in seen if isinstance(e, ProgramStarted | ProgramFinished)]
+    assert texts == [checked.text, checked.text]
+    plain = session.start(parse_program(checked.text), t0=100.0)
+    assert plain.text == checked.text and len(renders) == 1
