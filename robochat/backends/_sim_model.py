@@ -1,6 +1,7 @@
-"""The simulated vehicle's model: ArduSub's numbers (modes, flags, measured speeds and rates)
-and the state the simulator integrates. Sources: ``../shared/reference/ardusub-mavlink.md``
-("ref"), sections named at each number."""
+"""The simulated vehicle's model: ArduSub's numbers (modes, flags, measured speeds and rates),
+the state the simulator integrates and its physics (:func:`move`: one step of the sticks'
+motion). Sources: ``../shared/reference/ardusub-mavlink.md`` ("ref"), sections named at each
+number."""
 
 from __future__ import annotations
 
@@ -9,10 +10,11 @@ from dataclasses import dataclass, field
 
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
-from robochat.backends._mavlink_ids import MANUAL
+from robochat.backends._mavlink_ids import ALT_HOLD, MANUAL, SURFACE
 from robochat.backends.frame import DEPTH_ONLY
 
-__all__ = ["DEPTH_ONLY", "MODES", "SimConfig", "State", "default_params", "interp", "surge_accel"]
+__all__ = ["DEPTH_ONLY", "MODES", "SimConfig", "State", "climb_target", "default_params", "interp", "move",
+           "surge_accel"]  # fmt: skip
 
 MODES = {0: "STABILIZE", 1: "ACRO", 2: "ALT_HOLD", 3: "AUTO", 4: "GUIDED", 7: "CIRCLE", 9: "SURFACE",
          16: "POSHOLD", 19: "MANUAL", 21: "SURFTRAK"}  # fmt: skip
@@ -110,3 +112,40 @@ class State:
     servo9: int = 0  # the lights' output in us (ref "Lights": 0, no RC input, at boot)
     buttons: int = 0  # the last MANUAL_CONTROL buttons (a press is a rising bit)
     log: list[tuple[float, str]] = field(default_factory=list)
+
+
+def move(s: State, cfg: SimConfig, dt: float) -> None:
+    """One ``dt`` of motion under the sticks (neutral when disarmed or ``stuck``): speeds through
+    their lags, then position, depth and heading."""
+    x, y, z, r = s.sticks if s.armed and not cfg.stuck else (0, 0, 500, 0)
+    surge = interp(SURGE, x) * (SURGE_REVERSE if x < 0 else 1.0)
+    sway = interp(SURGE, y) * SWAY
+    yaw_rate = interp(YAW, r)
+    # Drag: 90 % of speed in 1.84 s at x = 200, 0.39 s at x = 1000; 0.4-0.8 m of coasting
+    # after x returns to 0 (ref "Moving"; surge_accel).
+    s.u += surge_accel(s.u, surge) * dt
+    s.v += (sway - s.v) * min(1.0, dt / (1.1 if abs(sway) < abs(s.v) else 0.5))
+    s.rate += (yaw_rate - s.rate) * min(1.0, dt / (0.5 if abs(yaw_rate) >= abs(s.rate) else 0.55))
+    s.w += (climb_target(s, z) - s.w) * min(1.0, dt / 0.3)
+    c, sn = math.cos(math.radians(s.yaw)), math.sin(math.radians(s.yaw))
+    s.n += (s.u * c - s.v * sn) * dt
+    s.e += (s.u * sn + s.v * c) * dt
+    s.d = max(0.0, s.d + s.w * dt)
+    s.yaw = (s.yaw + s.rate * dt) % 360.0
+
+
+def climb_target(s: State, z: int) -> float:
+    """The vertical speed (m/s, down positive) the vehicle heads for with throttle ``z``; a
+    climb or dive stick moves the depth-holding modes' target along (ref "Depth")."""
+    if not s.armed:
+        return 0.0  # neutrally buoyant
+    if s.mode == SURFACE:
+        return -1.0
+    stick = z - 500
+    if abs(stick) > 100:  # outside the dead band 400..600
+        w = -interp(CLIMB, stick) if stick > 0 else interp(DIVE, -stick)
+        s.target = s.d
+        return w
+    if s.mode in (ALT_HOLD, 4, 16, 21):
+        return max(-1.25, min(1.25, 2.0 * (s.target - s.d)))
+    return 0.0
