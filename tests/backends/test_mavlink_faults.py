@@ -263,6 +263,7 @@ def test_stop_while_connecting_to_an_autopilot_that_never_acks_intervals(vehicle
 
 
 # -- readiness: the heading --------------------------------------------------------------------
+@pytest.mark.slow
 def test_a_cold_boot_waits_for_the_heading_and_turns_the_commanded_way(vehicle, backend, caplog) -> None:
     sim = vehicle(align_after=5.3, ready_after=3.0, yaw=200.0)  # the firmware's cold boot: yaw 0.0 until 5.3 s
     b = backend(sim.tcp_url)

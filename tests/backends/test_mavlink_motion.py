@@ -53,6 +53,7 @@ def test_an_answer_is_queued_made_and_ends_neutral() -> None:
     assert motion.made == [MotionAnswer.YES]
 
 
+@pytest.mark.slow
 def test_block_cuts_the_answer_and_nothing_is_sent_after_it() -> None:
     sticks = Sticks()
     motion = Motion(sticks, lambda: True)

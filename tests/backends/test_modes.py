@@ -34,6 +34,7 @@ def _run(tmp_path: Path, sim, program: str, table: str) -> int:  # type: ignore[
                  "--connect", sim.tcp_url, "-q"])  # fmt: skip
 
 
+@pytest.mark.slow
 def test_poshold_without_a_position_estimate_is_refused_before_arming(vehicle, tmp_path: Path, capsys) -> None:
     sim = vehicle(position_after=math.inf)  # a BlueROV2 with neither DVL nor GPS
     assert _run(tmp_path, sim, "1 DURATION HOVER EXECUTE\n", 'mode = "POSHOLD"\n') == 1

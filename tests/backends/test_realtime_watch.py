@@ -14,6 +14,7 @@ from robochat.interpreter.trace import read_trace
 DELAY = 2.5  # vehicle seconds from EXECUTE to the ESTOP card
 
 
+@pytest.mark.slow
 def test_an_estop_card_cuts_the_vehicles_program_when_the_diver_showed_it(
     vehicle, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -51,6 +52,7 @@ def test_an_estop_card_cuts_the_vehicles_program_when_the_diver_showed_it(
     assert {x["mode"] for x in samples} == {"ALT_HOLD"} and any(x["armed"] for x in samples)
 
 
+@pytest.mark.slow
 def test_watch_a_video_on_the_vehicle_prints_actions_and_cuts_on_time(vehicle, backend, scenes, database,
                                                                       tmp_path: Path) -> None:  # fmt: skip
     from robochat.live.camera import watch

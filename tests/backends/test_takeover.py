@@ -49,6 +49,7 @@ def test_the_pilots_sticks_take_over_and_leave_the_vehicle_to_them(vehicle, tmp_
     assert not any(text == "Disarming motors" for _, text in sim.events())
 
 
+@pytest.mark.slow
 def test_a_program_waits_for_the_hand_back(vehicle, backend) -> None:
     pytest.importorskip("pymavlink")
     from robochat.backends.mavlink import PilotTakeover

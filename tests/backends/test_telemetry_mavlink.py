@@ -5,10 +5,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import pytest
+
 from robochat.cli import main
 from robochat.interpreter.telemetry import read_telemetry
 
 
+@pytest.mark.slow
 def test_samples_while_the_vehicle_runs(vehicle, tmp_path: Path) -> None:
     sim = vehicle(speedup=4.0)
     prog = tmp_path / "p.rc"

@@ -184,6 +184,7 @@ def test_real_dollar_logs(datasets: Path, tmp_path: Path) -> None:
         assert free[-1, 0] == pytest.approx(int(root.attrib["Millseconds"]) / 1000.0, abs=0.0015)
 
 
+@pytest.mark.slow
 def test_real_midair_archive(datasets: Path, tmp_path: Path) -> None:
     summary = import_midair_json(datasets / "midair-3d-trajectories/3DTCGS.tar.xz", tmp_path)
     assert len(summary.users) == 13

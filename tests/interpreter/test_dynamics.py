@@ -153,6 +153,7 @@ def test_the_simulator_ends_where_the_plan_says() -> None:
 
 
 # -- without dynamics: exactly as before --------------------------------------------------------
+@pytest.mark.slow
 @given(programs())
 def test_profiles_without_dynamics_plan_speed_times_duration(program) -> None:  # type: ignore[no-untyped-def]
     prof = default_profile()

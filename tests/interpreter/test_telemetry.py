@@ -16,6 +16,7 @@ from robochat.interpreter.telemetry import TelemetryWriter, read_telemetry
 SQUARE = Path(__file__).parents[2] / "examples" / "square.rc"
 
 
+@pytest.mark.slow
 def test_run_samples_the_simulator_at_10_hz_beside_the_plan(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     tel, trace = tmp_path / "t.jsonl", tmp_path / "trace.jsonl"
     argv = ["run", str(SQUARE), "--profile", "bluerov2", "--telemetry", str(tel), "--trace", str(trace), "-q"]

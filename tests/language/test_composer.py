@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import pytest
 from hypothesis import given, settings
 
 from robochat.errors import RoboChatSemanticError, RoboChatSyntaxError
@@ -103,6 +104,7 @@ def _with_positions(node: object) -> object:
     return node
 
 
+@pytest.mark.slow
 @settings(max_examples=80)
 @given(scripts())
 def test_the_tree_built_token_by_token_is_the_batch_parsers_positions_included(script: Script) -> None:

@@ -46,6 +46,7 @@ def test_an_estop_card_cuts_the_program_when_the_diver_showed_it(tmp_path: Path)
     assert 1.6 - 0.05 <= ran <= 1.6 + 1.5
 
 
+@pytest.mark.slow
 def test_each_action_is_told_as_it_ends_with_both_clocks(tmp_path: Path) -> None:
     journal(tmp_path / "j.jsonl", ["1", "SPEED", "1", "DURATION", "MOVE_FORWARD", "TURN_LEFT", "EXECUTE"])
     out = tmp_path / "out.jsonl"
@@ -91,6 +92,7 @@ def test_a_simulated_robot_is_not_paced(tmp_path: Path) -> None:
     assert not res.failures()
 
 
+@pytest.mark.slow
 def test_watch_paces_a_video_file_for_a_real_time_robot(scenes, database, tmp_path: Path) -> None:
     from robochat.live.camera import watch
     from robochat.vision.render import Script
@@ -106,6 +108,7 @@ def test_watch_paces_a_video_file_for_a_real_time_robot(scenes, database, tmp_pa
     assert [p.status for p in res.of("program")] == ["running", "estopped"]
 
 
+@pytest.mark.slow
 def test_replay_writes_telemetry_for_a_real_time_robot(tmp_path: Path) -> None:
     from robochat.interpreter.telemetry import read_telemetry
 

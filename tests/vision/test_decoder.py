@@ -136,6 +136,7 @@ def test_a_truncated_file_ends_where_the_data_ends(h264: Path, tmp_path: Path) -
     assert 1 <= len(frames) <= 20
 
 
+@pytest.mark.slow
 def test_watch_of_an_h264_scene_yields_the_same_with_either_decoder(tmp_path: Path) -> None:
     from robochat.live.camera import watch
     from robochat.vision.render import SceneRenderer

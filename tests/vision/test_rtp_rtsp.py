@@ -67,6 +67,7 @@ def _grey_of(frame: object) -> np.ndarray:
     return cv2.cvtColor(frame.image, cv2.COLOR_BGR2GRAY)  # type: ignore[attr-defined]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("decoder", ["pyav", "opencv"])
 def test_rtp_h264_over_udp_is_read_like_blueos_sends_it(clip: loopback.H264Clip, decoder: str) -> None:
     port = loopback.free_port(pair=True)
@@ -90,6 +91,7 @@ def test_rtp_h264_over_udp_is_read_like_blueos_sends_it(clip: loopback.H264Clip,
     assert grey.shape == (SIZE[1], SIZE[0]) and np.percentile(np.abs(grey.astype(int) - _grey_of(frames[-1])), 99) <= 3
 
 
+@pytest.mark.slow
 def test_rtp_waits_for_a_camera_that_is_not_sending_yet_and_resumes_after_an_outage(
     clip: loopback.H264Clip,
 ) -> None:
@@ -117,6 +119,7 @@ def test_rtp_waits_for_a_camera_that_is_not_sending_yet_and_resumes_after_an_out
     assert after and _looks_like_the_clip(after[-1].image, clip)  # type: ignore[attr-defined]
 
 
+@pytest.mark.slow
 def test_rtsp_not_up_yet_is_retried_from_the_first_attempt(clip: loopback.H264Clip) -> None:
     server = loopback.RtspServer(clip)
     threading.Timer(1.0, server.start).start()  # the camera boots after RoboChat started
@@ -146,6 +149,7 @@ def test_rtsp_that_never_comes_up_gives_up_when_told(clip: loopback.H264Clip) ->
     assert "kept trying" not in str(exc.value)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("decoder", ["pyav", "opencv"])
 def test_rtsp_resumes_after_the_camera_restarts(clip: loopback.H264Clip, decoder: str) -> None:
     with loopback.RtspServer(clip) as server:
@@ -178,6 +182,7 @@ def test_watch_reads_an_rtsp_camera(clip: loopback.H264Clip, capsys: pytest.Capt
     assert 1 <= n <= 30, out  # a slow start (the gesture kernels) may drop the oldest of them
 
 
+@pytest.mark.slow
 def test_cards_shown_to_the_rovs_camera_over_rtp_run_a_program() -> None:
     from robochat.live.camera import watch
     from robochat.vision.render import SceneRenderer
