@@ -25,7 +25,8 @@ before any acceptance (what ranking alone achieves), beside the decisions: accep
 correct, rejected, accepted as another gesture, non-gestures accepted. Methods: ``fast``
 (today's default matching), ``vertex`` (the same references, ICP's errors re-weighed by the
 vertex chains, ``ICPConfig(vertex_weight=2)``; ``vertex@W`` or ``vertex@W/T`` for other weights
-and numbers of gestures compared) and ``paper`` (``ICPConfig(method="paper")``: the paper's ICP
+and numbers of gestures compared), ``vertexicp`` (the same ranking, the acceptance model
+weighing ICP's own error: ``vertex_evidence="icp"``) and ``paper`` (``ICPConfig(method="paper")``: the paper's ICP
 on the same reference samples; it is hundreds of times slower, so it runs on every
 ``--paper-every``-th test sample of each class and decides by the thresholds its own training
 calibrates, without an acceptance
@@ -66,25 +67,35 @@ def _same(db: GestureDatabase) -> GestureDatabase:
     return db
 
 
-def _vertex(weight: float, top: int = VERTEX_TOP) -> Callable[[GestureDatabase], GestureDatabase]:
+Method = Callable[[GestureDatabase], GestureDatabase]
+
+
+def _vertex(weight: float, top: int = VERTEX_TOP, evidence: str = "weighed") -> Method:
     def method(db: GestureDatabase) -> GestureDatabase:
-        return replace(db, config=replace(db.config, vertex_weight=weight, vertex_top=top))
+        cfg = replace(db.config, vertex_weight=weight, vertex_top=top, vertex_evidence=evidence)
+        return replace(db, config=cfg)
 
     return method
 
 
 #: Matching methods that reuse the trained references as they are (they change only how an
 #: observation is matched and ranked); each maps a trained database to the one to score with.
-#: ``vertex@W``: ICP re-weighed by the vertex chains at weight W (``ICPConfig.vertex_weight``).
-METHODS: dict[str, Callable[[GestureDatabase], GestureDatabase]] = {"fast": _same, "vertex": _vertex(VERTEX_WEIGHT)}
+#: ``vertex``: ICP re-weighed by the vertex chains (``ICPConfig.vertex_weight``), the acceptance
+#: model weighing the re-weighed error; ``vertexicp``: the same, the model weighing ICP's own.
+METHODS: dict[str, Callable[[GestureDatabase], GestureDatabase]] = {
+    "fast": _same,
+    "vertex": _vertex(VERTEX_WEIGHT),
+    "vertexicp": _vertex(VERTEX_WEIGHT, evidence="icp"),
+}
 
 
 def method_of(name: str) -> Callable[[GestureDatabase], GestureDatabase]:
-    """The method called ``name`` (:data:`METHODS`, or ``vertex@W`` or ``vertex@W/T``: weight W,
-    the T best gestures compared); KeyError otherwise."""
-    if name.startswith("vertex@"):
-        w, _, t = name.removeprefix("vertex@").partition("/")
-        return _vertex(float(w), int(t) if t else VERTEX_TOP)
+    """The method called ``name`` (:data:`METHODS`, or ``vertex@W``, ``vertex@W/T``, and the same
+    for ``vertexicp``: weight W, the T best gestures compared); KeyError otherwise."""
+    base, at, spec = name.partition("@")
+    if at and base in ("vertex", "vertexicp"):
+        w, _, t = spec.partition("/")
+        return _vertex(float(w), int(t) if t else VERTEX_TOP, "icp" if base == "vertexicp" else "weighed")
     return METHODS[name]
 
 
@@ -239,7 +250,7 @@ def main(argv: list[str] | None = None) -> int:
     add_write_option(ap)
     args = ap.parse_args(argv)
     methods = [m.strip() for m in args.methods.split(",") if m.strip()]
-    unknown = [m for m in methods if m not in METHODS and not m.startswith("vertex@")]
+    unknown = [m for m in methods if m not in METHODS and not m.startswith(("vertex@", "vertexicp@"))]
     if unknown:
         ap.error(f"unknown method(s) {', '.join(unknown)}; expected some of {', '.join(METHODS)}")
     t0 = time.perf_counter()

@@ -147,7 +147,8 @@ class ICPConfig:
     orientation; ``max_scale`` bounds the scale likewise. Fields left at None take the method's
     default from :data:`METHOD_DEFAULTS` (see :meth:`resolved`). ``vertex_weight`` > 0 re-weighs
     the errors of ICP's ``vertex_top`` best gestures by how unlike their vertex chains are
-    (:mod:`robochat.gestures.matching.vertex_rank`); 0, the default, is ICP alone.
+    (:mod:`robochat.gestures.matching.vertex_rank`); 0, the default, is ICP alone. The acceptance
+    model then weighs the re-weighed error (``vertex_evidence="weighed"``) or ICP's own ("icp").
     """
 
     method: Method = "fast"
@@ -177,6 +178,7 @@ class ICPConfig:
     min_aspect: float | None = None
     vertex_weight: float = 0.0
     vertex_top: int = 3
+    vertex_evidence: Literal["weighed", "icp"] = "weighed"
 
     @classmethod
     def oriented(cls, **fields: object) -> ICPConfig:
@@ -243,7 +245,7 @@ class ICPConfig:
         a database without them is written as it was before they existed."""
         out = {k: getattr(self, k) for k in self.__dataclass_fields__}
         if not self.vertex_weight:
-            del out["vertex_weight"], out["vertex_top"]
+            del out["vertex_weight"], out["vertex_top"], out["vertex_evidence"]
         return out
 
 

@@ -57,7 +57,12 @@ _MAX_COORDINATE = 1e6
 #: Counts in the config (points, iterations, cap ...) beyond this would make one
 #: recognition take minutes: a file cannot ask for that.
 _MAX_COUNT = 100_000
-_CONFIG_WORDS = {"time_mode": ("time", "arclength"), "aspect": ("unit", "keep"), "init": ("none", "procrustes")}
+_CONFIG_WORDS = {
+    "time_mode": ("time", "arclength"),
+    "aspect": ("unit", "keep"),
+    "init": ("none", "procrustes"),
+    "vertex_evidence": ("weighed", "icp"),
+}
 
 
 def _number(value: Any, what: str, *, positive: bool = False, signed: bool = False) -> float:

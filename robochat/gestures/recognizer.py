@@ -50,6 +50,7 @@ class _Matched:
     best: int
     ranked: tuple[str, ...]  # the best candidate's gesture, then the others matched, by error
     order: tuple[str, ...]  # every gesture by error (unmatched ones last)
+    icp: np.ndarray | None = None  # ICP's own errors where the vertex chains re-weighed ``err``
 
 
 class Recognizer:
@@ -242,7 +243,7 @@ class Recognizer:
             # end, pays for it (past IV-C).
             got = replace(got, error=window_cost(got.error, cand_cost, self.config))
         err = np.where(got.coarse, np.inf, got.error)
-        err = self._vertex.reweigh(err, groups, wins) if self._vertex is not None else err
+        icp, err = err, self._vertex.reweigh(err, groups, wins) if self._vertex is not None else err
         # Best error per gesture in one call; pruning keeps every gesture's best candidate.
         # Pruned candidates carry only their coarse error, not comparable with the refined
         # ones: the scores are the refined errors (every gesture keeps one survivor).
@@ -259,7 +260,7 @@ class Recognizer:
         first = db.references[self._ref_idx[b % c0]].gesture
         order = tuple(g for g, _e in sorted(scores.items(), key=lambda kv: kv[1]))
         ranked = (first, *(g for g in order if g != first and math.isfinite(scores[g])))
-        return _Matched(tuple(wins), got, err, groups, cand_cost, cand_span, scores, b, ranked, order)
+        return _Matched(tuple(wins), got, err, groups, cand_cost, cand_span, scores, b, ranked, order, icp)
 
     def _walk(
         self, m: _Matched, depth: int, *, evidence_for: Mapping[str, object] | None, ratio: float | None = None
@@ -281,10 +282,13 @@ class Recognizer:
             error = float(m.err[c])
             ev: dict[str, float] = {}
             if evidence_for is None or g in evidence_for:
+                # With the vertex chains the model weighs ICP's own error, and the runner ratio
+                # of the re-weighed errors (the runner's scaled alike keeps that ratio).
+                own = float(m.icp[c]) if m.icp is not None and self.config.vertex_evidence == "icp" else error
                 ev = evidence(
-                    error=error,
+                    error=own,
                     gap=float(m.got.gap[c]) if m.got.gap is not None else math.inf,
-                    runner_error=runner_err,
+                    runner_error=runner_err * own / error if 0 < error < math.inf else runner_err,
                     reversed_variant="reverse" in self._variants[c % c0],
                     stretch=stretch_ratio(m.got.transform[c]),
                 )

@@ -68,3 +68,31 @@ def test_a_database_keeps_its_vertex_settings(small: tuple[GestureDatabase, list
     db.save(tmp_path / "off.json")  # off: written without the vertex keys, as before they existed
     assert "vertex" not in (tmp_path / "off.json").read_text()
     assert GestureDatabase.load(tmp_path / "off.json").config.vertex_weight == 0.0
+
+
+def test_the_model_may_weigh_icps_own_error(small: tuple[GestureDatabase, list]) -> None:  # type: ignore[type-arg]
+    db, samples = small
+    plain = Recognizer(db)
+    weighed = _with_vertices(db, 1.0)
+    own = Recognizer(db, config=replace(db.config, vertex_weight=1.0, vertex_evidence="icp"))
+    s = next(s for s in samples if s.gesture == "square")
+    (_, [a]), (_, [b]), (_, [c]) = (r.weigh(s.observation, 1) for r in (plain, weighed, own))
+    assert b.error == c.error > a.error  # the ranking's error is the re-weighed one either way
+    assert c.evidence["log_error"] == pytest.approx(a.evidence["log_error"])  # ICP's own, for the model
+    assert b.evidence["log_error"] > a.evidence["log_error"]
+    assert c.evidence["log_runner_ratio"] == pytest.approx(b.evidence["log_runner_ratio"])
+
+
+def test_a_database_refuses_an_unknown_vertex_evidence(small: tuple[GestureDatabase, list], tmp_path) -> None:  # type: ignore[no-untyped-def, type-arg]
+    import json
+
+    from robochat.errors import InputError
+
+    db, _ = small
+    replace(db, config=replace(db.config, vertex_weight=1.0, vertex_evidence="icp")).save(tmp_path / "db.json")
+    assert GestureDatabase.load(tmp_path / "db.json").config.vertex_evidence == "icp"
+    data = json.loads((tmp_path / "db.json").read_text())
+    data["config"]["vertex_evidence"] = "cloud"
+    (tmp_path / "bad.json").write_text(json.dumps(data))
+    with pytest.raises(InputError, match="vertex_evidence"):
+        GestureDatabase.load(tmp_path / "bad.json")
