@@ -236,11 +236,11 @@ def test_the_stages_of_gestures_import_only_what_they_may() -> None:
     assert sorted(bad) == []
 
 
-# --- size limits (issue 23): in gestures/ and interpreter/ no module is over 400 lines and no
-# function over 60, so that each stage reads on one screen. A function's lines run from its
+# --- size limits (issue 23): in gestures/, interpreter/ and backends/ no module is over 400 lines
+# and no function over 60, so that each stage reads on one screen. A function's lines run from its
 # ``def`` to its last statement (decorators aside), nested functions counted in their parent too.
 # Here, beside the import rules, because every landing runs this file.
-LIMITED = ("gestures", "interpreter")
+LIMITED = ("gestures", "interpreter", "backends")
 MAX_MODULE_LINES = 400
 MAX_FUNCTION_LINES = 60
 
@@ -264,7 +264,7 @@ def oversized(package: Path = PACKAGE, parts: tuple[str, ...] = LIMITED) -> dict
     return found
 
 
-def test_no_module_or_function_over_the_limits_in_gestures_and_interpreter() -> None:
+def test_no_module_or_function_over_the_limits_in_gestures_interpreter_and_backends() -> None:
     assert oversized() == {}, "over the limits (lines): split into named stages whose names say what they hold"
 
 

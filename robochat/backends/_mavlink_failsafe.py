@@ -19,8 +19,9 @@ import enum
 import math
 from dataclasses import dataclass
 
-__all__ = ["FAILSAFE_PARAMS", "FailsafeVerdict", "Failsafes", "judge"]
+__all__ = ["DEFAULT_PILOT_TIMEOUT", "FAILSAFE_PARAMS", "FailsafeVerdict", "Failsafes", "judge"]
 
+DEFAULT_PILOT_TIMEOUT = 3.0  # the firmware's FS_PILOT_TIMEOUT, when it could not be read (ref "Failsafes")
 FAILSAFE_PARAMS = ("FS_PILOT_INPUT", "FS_PILOT_TIMEOUT", "FS_GCS_ENABLE", "FS_GCS_TIMEOUT")
 _DISARM = 2  # FS_PILOT_INPUT / FS_GCS_ENABLE value that disarms
 
