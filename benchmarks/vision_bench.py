@@ -133,6 +133,7 @@ def throughput(size: tuple[int, int], repeats: int, window: tuple[float, float])
                 times[mode].append((time.perf_counter() - t0) / len(inputs) * 1e3)
                 front.close()
     out: dict[str, dict[str, float]] = {}
+    load = round(os.getloadavg()[0], 1)  # the machine is shared: the load while this row ran
     for mode in MODES:
         d, f = statistics.median(det_ms[mode]), statistics.median(front_ms[mode])
         out[mode] = {
@@ -141,6 +142,7 @@ def throughput(size: tuple[int, int], repeats: int, window: tuple[float, float])
             "fps": round(1e3 / f, 1),
             "frames": len(frames),
             "full_search_share": round(searches.get(mode, 1.0), 3),
+            "load": load,
         }
         if mode in grey_ms:
             out[mode]["frontend_grey_ms"] = round(statistics.median(grey_ms[mode]), 3)
@@ -171,17 +173,17 @@ def write_h264(frames: Iterable[np.ndarray], path: Path, fps: float, size: tuple
     return n
 
 
-def decode_fps(path: str, decoder: str = "opencv") -> float:
-    """Frames per second of decoding alone: OpenCV's FFmpeg reader to BGR (``opencv``, as
-    ``watch`` read files before), or PyAV to the grey luma plane (``pyav``, as it reads them now)."""
+def decode_fps(path: str, decoder: str = "opencv") -> str:
+    """Frames per second of decoding alone, "wall (CPU time)": OpenCV's FFmpeg reader to BGR
+    (``opencv``, as ``watch`` read files before), or PyAV to the grey luma plane (``pyav``)."""
     src = open_source(path, decoder=decoder)
-    n, t0 = 0, time.perf_counter()
+    n, t0, cpu0 = 0, time.perf_counter(), time.process_time()
     for frame in src:
         frame.pixels  # noqa: B018 - what the detector would read
         n += 1
-    dt = time.perf_counter() - t0
+    dt, cpu = time.perf_counter() - t0, time.process_time() - cpu0
     src.close()
-    return n / dt
+    return f"{n / dt:.0f} ({n / max(cpu, 1e-9):.0f})"
 
 
 def _signature(res: object) -> dict[str, object]:
@@ -200,13 +202,17 @@ def watch_runs(path: str, repeats: int) -> dict[str, dict[str, object]]:
     included, median of ``repeats``) and what it yielded."""
     out: dict[str, dict[str, object]] = {}
     fps: dict[str, list[float]] = {label: [] for label, _, _ in WATCH_RUNS}
+    cpu_fps: dict[str, list[float]] = {label: [] for label, _, _ in WATCH_RUNS}
     for _ in range(repeats):
         for label, mode, decoder in WATCH_RUNS:
+            cpu0 = time.process_time()
             res = watch(open_source(path, decoder=decoder), detector_mode=mode, reconnect=0)
+            cpu_fps[label].append(res.frames / max(1e-9, time.process_time() - cpu0))
             fps[label].append(res.frames / res.elapsed)
             out[label] = {"frames": res.frames, **_signature(res)}
     for label in fps:
         out[label]["fps"] = round(statistics.median(fps[label]), 1)
+        out[label]["cpu_fps"] = round(statistics.median(cpu_fps[label]), 1)
         out[label]["ms"] = round(1e3 / statistics.median(fps[label]), 2)
     return out
 
@@ -223,9 +229,10 @@ def pinned_watch(path: str, repeats: int) -> dict[str, object]:
 def _pinned_main(path: str, repeats: int, out: str) -> int:
     jit.warm_up()
     report: dict[str, object] = {"cores": sorted(os.sched_getaffinity(0)), "opencv_threads": cv2.getNumThreads()}
-    report["decode_fps"] = round(statistics.median(decode_fps(path) for _ in range(repeats)), 1)
-    report["decode_fps_pyav"] = round(statistics.median(decode_fps(path, "pyav") for _ in range(repeats)), 1)
+    report["decode_fps"] = decode_fps(path)
+    report["decode_fps_pyav"] = decode_fps(path, "pyav")
     report["watch"] = watch_runs(path, repeats)
+    report["load"] = round(os.getloadavg()[0], 1)
     Path(out).write_text(json.dumps(report))
     return 0
 
@@ -442,6 +449,7 @@ def _write(report: dict[str, object], args: argparse.Namespace) -> Path:
             f"{r['vs_classic']:.2f}",
             f"{r['vs_aruco3']:.2f}",
             f"{r['vs_fast']:.2f}",
+            f"{r['load']:.1f}",
         ]
         for size, res in thr.items()
         for mode, r in res.items()
@@ -468,6 +476,7 @@ def _write(report: dict[str, object], args: argparse.Namespace) -> Path:
                 "speed vs classic",
                 "speed vs aruco3",
                 "speed vs fast",
+                "load",
             ],
             rows,
         ),
@@ -482,8 +491,9 @@ def _write(report: dict[str, object], args: argparse.Namespace) -> Path:
             for m in labels
         )
         return [
-            name, f"{w['decode_fps']:.0f}", f"{w['decode_fps_pyav']:.0f}", *(f"{runs[m]['fps']:.0f}" for m in labels),
-            f"{runs['tracking']['ms']:.2f}", same,
+            name, w["decode_fps"], w["decode_fps_pyav"],
+            *(f"{runs[m]['fps']:.0f} ({runs[m]['cpu_fps']:.0f})" for m in labels),
+            f"{runs['tracking']['ms']:.2f}", same, f"{w.get('load', 0):.1f}",
         ]  # fmt: skip
 
     wrows = [watch_row(size, w, w["runs"]) for size, w in wat.items()]
@@ -496,8 +506,10 @@ def _write(report: dict[str, object], args: argparse.Namespace) -> Path:
         f"{args.watch_repeats} runs. `watch` decodes with PyAV (`robochat.vision.decoder`: the luma plane is the grey "
         "image, no BGR); `tracking, OpenCV decoding` is the same with OpenCV's FFmpeg reader to BGR (the decoder "
         "before). Peers: decoding alone, OpenCV to BGR and PyAV to grey. `one core`: the same file in a process "
-        "pinned to one core (`os.sched_setaffinity`), the companion-computer estimate. Last column: tokens and "
-        "programs of each run against fast's.\n",
+        "pinned to one core (`os.sched_setaffinity`), the companion-computer estimate. In brackets: frames per "
+        "second of the process's own CPU time (on one core, what the run would reach with the core to itself; the "
+        "machine was shared, so the wall-clock figure is lower). Last column: tokens and programs of each run "
+        "against fast's.\n",
         markdown_table(
             [
                 "video",
@@ -506,6 +518,7 @@ def _write(report: dict[str, object], args: argparse.Namespace) -> Path:
                 *(f"watch fps, {m}" for m in labels),
                 "watch ms/frame, tracking",
                 "tokens and programs vs fast",
+                "load",
             ],
             wrows,
         ),
@@ -632,17 +645,17 @@ def main() -> int:
             r = SceneRenderer(script, size=size, fps=FPS, seed=2)
             path = Path(tmp) / f"fig1-{size[0]}x{size[1]}.mp4"
             write_h264((r.frame(i) for i in range(r.frames)), path, FPS, size)
-            reps = range(args.watch_repeats)
             w = {
-                "decode_fps": round(statistics.median(decode_fps(str(path)) for _ in reps), 1),
-                "decode_fps_pyav": round(statistics.median(decode_fps(str(path), "pyav") for _ in reps), 1),
+                "decode_fps": decode_fps(str(path)),
+                "decode_fps_pyav": decode_fps(str(path), "pyav"),
                 "runs": watch_runs(str(path), args.watch_repeats),
+                "load": round(os.getloadavg()[0], 1),
             }
             report["watch"][f"{size[0]}x{size[1]}"] = w  # type: ignore[index]
             print(
-                f"  {size[0]}x{size[1]}: decode {w['decode_fps']:.0f} fps OpenCV, {w['decode_fps_pyav']:.0f} PyAV; "
+                f"  {size[0]}x{size[1]}: decode {w['decode_fps']} fps OpenCV, {w['decode_fps_pyav']} PyAV; "
                 "watch fps "
-                + ", ".join(f"{m} {w['runs'][m]['fps']:.0f}" for m, _, _ in WATCH_RUNS)
+                + ", ".join(f"{m} {w['runs'][m]['fps']:.0f} ({w['runs'][m]['cpu_fps']:.0f})" for m, _, _ in WATCH_RUNS)
                 + "; programs "
                 + "; ".join(w["runs"]["tracking"]["programs"])
             )
@@ -650,8 +663,8 @@ def main() -> int:
         report["pinned"] = pinned = pinned_watch(big, 1)
         print(
             f"  one core {pinned['cores']} (OpenCV {pinned['opencv_threads']} threads): decode "
-            f"{pinned['decode_fps']:.0f} fps OpenCV, {pinned['decode_fps_pyav']:.0f} PyAV; watch fps "
-            + ", ".join(f"{m} {pinned['watch'][m]['fps']:.0f}" for m, _, _ in WATCH_RUNS)
+            f"{pinned['decode_fps']} fps OpenCV, {pinned['decode_fps_pyav']} PyAV; watch fps "
+            + ", ".join(f"{m} {r['fps']:.0f} ({r['cpu_fps']:.0f})" for m, r in pinned["watch"].items())
         )  # type: ignore[index]
         scene = SceneRenderer(script, size=(1920, 1080), fps=FPS, seed=2)
         report["loopback"] = loop = loopback_watch(scene, min(scene.frames, 150 if args.quick else 300))
