@@ -434,7 +434,7 @@ def _yes(flag: object) -> str:
     return "same" if flag else "**differs**"
 
 
-def _write(report: dict[str, object], args: argparse.Namespace) -> Path:
+def _write(report: dict[str, object], args: argparse.Namespace, command: str | None = None) -> Path:
     thr = report["throughput"]
     assert isinstance(thr, dict)
     rows = [
@@ -528,7 +528,7 @@ def _write(report: dict[str, object], args: argparse.Namespace) -> Path:
         body.append(
             f"\nLoopback stream: the 1080p scene as a real RTSP/H.264 stream on 127.0.0.1, paced at 30 fps like a "
             f"camera (`robochat.vision.loopback`, libx264 `ultrafast`, zero latency), read by `watch` as a live source "
-            f"with tracking (decoded by PyAV, {loop['decoder']}): {loop['frames']} of {loop['sent']} frames received, "
+            f"with tracking (decoded by {loop['decoder']}): {loop['frames']} of {loop['sent']} frames received, "
             f"{loop['cpu_ms']:.1f} ms of the process's CPU time per frame (decoding, front end, the sender's thread), "
             f"that is {loop['capacity_fps']:.0f} fps of capacity.\n"
         )
@@ -606,7 +606,8 @@ def _write(report: dict[str, object], args: argparse.Namespace) -> Path:
         body.append("\nReal photographs (`../shared/datasets/marker-images`): markers found, of those listed.\n")
         prow = [[f"`{r['photo']}`", r["listed"], *(r[m] for m in MODES)] for r in photos]  # type: ignore[index]
         body.append(markdown_table(["photograph", "listed", *MODES], prow))
-    return write_section("vision", "Vision front end", command=invocation(), machine=machine(), body="\n".join(body))
+    command = command or invocation([a for a in sys.argv[1:] if a != "--json" and not a.endswith(".json")])
+    return write_section("vision", "Vision front end", command=command, machine=machine(), body="\n".join(body))
 
 
 def main() -> int:
@@ -615,6 +616,8 @@ def main() -> int:
     ap.add_argument("--json", metavar="OUT")
     ap.add_argument("--pinned-watch", metavar="VIDEO", help=argparse.SUPPRESS)  # the child of the one-core run
     ap.add_argument("--repeats", type=int, default=None, help=argparse.SUPPRESS)
+    ap.add_argument("--rerun", metavar="WxH", help="re-run one size's throughput rows (a busy spell of the shared "
+                    "machine) into the report --json holds, then --write; the other rows are kept")  # fmt: skip
     add_write_option(ap)
     args = ap.parse_args()
     if args.pinned_watch:
@@ -622,6 +625,19 @@ def main() -> int:
     jit.warm_up()  # time the compiled kernel, not the numpy code that serves while it compiles
     args.repeats, args.n, trials = (1, 20, 8) if args.quick else (args.repeats or 5, 60, 30)
     args.watch_repeats = 1 if args.quick else 2  # a watch of the whole scene is long: 2 runs, 1 on one core
+    if args.rerun:
+        report = json.loads(Path(args.json).read_text())
+        w, h = (int(x) for x in args.rerun.lower().split("x"))
+        report["throughput"][f"{w}x{h}"] = throughput((w, h), args.repeats, WINDOW)
+        Path(args.json).write_text(json.dumps(report, indent=2))
+        for mode, r in report["throughput"][f"{w}x{h}"].items():
+            print(f"{w}x{h} {mode:>9} front end {r['frontend_ms']:.2f} ms, x classic {r['vs_classic']}, "
+                  f"x fast {r['vs_fast']}")  # fmt: skip
+        if args.write:
+            again = f"python benchmarks/vision_bench.py --rerun {args.rerun} --json r.json --write"
+            first = "python benchmarks/vision_bench.py --write --json r.json"
+            print(f"wrote {_write(report, args, command=f'{first}`, then the {args.rerun} rows again: `{again}')}")
+        return 0
     window = (5.0, 7.0) if args.quick else WINDOW
     print(f"machine: {machine()}")
     report: dict[str, object] = {"machine": machine(), "throughput": {}, "watch": {}, "detection": {}}

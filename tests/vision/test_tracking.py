@@ -191,6 +191,20 @@ def test_an_estop_card_outside_every_region_is_found_within_the_interval(
     assert i / fps - t_shown < FULL_SEARCH_INTERVAL + 1 / fps
 
 
+def test_grey_and_colour_frames_read_the_same() -> None:
+    """PyAV hands the grey image, OpenCV BGR: the tracker downscales colour before converting
+    and converts only its regions, and must find the same cards at the same places."""
+    by_grey, by_bgr = TrackingDetector(), TrackingDetector()
+    for i in range(8):  # full searches, coarse searches, regions and unread squares
+        cards = {3: (300.0 + 9 * i, 300.0, 24), 4: (1500.0, 800.0 - 5 * i, 40), 7: (1000.0, 500.0, 200)}
+        grey = _frame(cards)
+        a, b = by_grey.detect(grey, i / FPS), by_bgr.detect(np.dstack([grey] * 3), i / FPS)
+        assert a.ids == b.ids == set(cards)
+        for m in a.markers:
+            other = b.get(m.id)
+            assert other is not None and np.allclose(m.corners, other.corners, atol=1e-3)
+
+
 def test_time_going_back_or_a_new_frame_size_starts_afresh() -> None:
     det = TrackingDetector()
     frame = _frame({2: (400.0, 400.0, 30)})
