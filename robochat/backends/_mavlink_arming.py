@@ -91,29 +91,43 @@ class Arming:
             lights.close(timeout=0.0)  # told to stop, not waited for: the disarm comes first
         failure: str | None = None
         try:
-            with self._stop_lock:
-                if self._pilot_has_it:
-                    _log.warning("the pilot (system %s, component %s) has the vehicle: RoboChat leaves it to them, "
-                                 "%s", *(link.tel.pilot or ("?", "?")),
-                                 "armed" if link.tel.armed else "disarmed")  # fmt: skip
-                else:
-                    link.neutral(hold=True)
+            try:
+                failure = self._close_locked(link)
+            except KeyboardInterrupt:
+                # A second Ctrl-C / signal anywhere on the way (waiting for the stop thread's lock,
+                # restoring parameters): stop waiting, and say so if the disarm is not confirmed.
+                report = StopReport(interrupted=True)
+                self.last_stop = report
                 if self._arm_state is not ArmState.DISARMED and not self._pilot_has_it:
-                    report = StopReport()
-                    try:
-                        self._disarm(report, self.settings.disarm_deadline)
-                    except KeyboardInterrupt:  # a second Ctrl-C / signal: stop waiting, say so
-                        report.interrupted = True
-                    self.last_stop = report
-                    if self._arm_state is not ArmState.DISARMED:
-                        failure = self._gave_up(report)
-                if self._restore:
-                    self._restore_params()
+                    failure = self._gave_up(report)
         finally:
             self._link = None
             link.close()
         if failure is not None:
             raise VehicleError(failure)
+
+    def _close_locked(self, link: Any) -> str | None:
+        """Under the stop lock: neutral, the disarm, the parameters back; the failure to report."""
+        failure: str | None = None
+        with self._stop_lock:
+            if self._pilot_has_it:
+                _log.warning("the pilot (system %s, component %s) has the vehicle: RoboChat leaves it to them, "
+                             "%s", *(link.tel.pilot or ("?", "?")),
+                             "armed" if link.tel.armed else "disarmed")  # fmt: skip
+            else:
+                link.neutral(hold=True)
+            if self._arm_state is not ArmState.DISARMED and not self._pilot_has_it:
+                report = StopReport()
+                try:
+                    self._disarm(report, self.settings.disarm_deadline)
+                except KeyboardInterrupt:  # a second Ctrl-C / signal: stop waiting, say so
+                    report.interrupted = True
+                self.last_stop = report
+                if self._arm_state is not ArmState.DISARMED:
+                    failure = self._gave_up(report)
+            if self._restore:
+                self._restore_params()
+        return failure
 
     def _restore_params(self) -> None:
         link, restore, self._restore = self._link, self._restore, {}

@@ -178,6 +178,8 @@ class MavlinkBackend(Connecting, Arming):
         self.set_thrust(0.0)
         self._resync = True
         with self._stop_lock:
+            if self._link is not link:  # closed while we waited: close() disarmed, or said it may not have
+                return
             self._arm_pending = True
             if self._arm_state is not ArmState.DISARMED or (link.tel.armed and self.settings.take_over):
                 report = StopReport()

@@ -230,17 +230,23 @@ def _run(args: argparse.Namespace) -> int:
             if not session.estop.latched:
                 raise
             gave_up = True  # the second signal (see stop_signals)
+        if not gave_up:
+            try:  # waits for the program to end and the backend to close (a vehicle: disarmed)
+                session.close()
+            except KeyboardInterrupt:  # the second signal while it waited: say so, never "interrupted" alone
+                if not session.estop.latched:
+                    raise
+                gave_up = True
         if gave_up:
             session.close(timeout=0)
             fs = getattr(backend, "failsafes", None)  # the MAVLink backend says what the vehicle will do
             then = f"; {fs.after_death()}" if fs is not None else ""
             print(
-                "error: a second Ctrl-C or signal: the backend has not returned since the emergency stop; "
-                f"no longer waiting for it (the robot may still be moving{then})",
+                "error: a second Ctrl-C or signal: the robot has not confirmed the stop since the emergency stop; "
+                f"no longer waiting for it (the robot may still be moving, a vehicle still armed{then})",
                 file=sys.stderr,
             )
             return 130
-        session.close()
         if tele is not None:
             tele.close()
     if args.plot is not None and trace is not None:

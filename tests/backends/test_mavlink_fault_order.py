@@ -20,7 +20,7 @@ from pathlib import Path
 import pytest
 
 pytest.importorskip("pymavlink")
-from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import HealthCheck, example, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
 from robochat.backends._mavlink_ids import CMD_ARM  # noqa: E402
@@ -67,6 +67,9 @@ def _fault(sim, kind: str, duration: float) -> Callable[[], None]:
 @settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture,
                                                                 HealthCheck.too_slow])  # fmt: skip
 @given(events=st.lists(EVENT, min_size=1, max_size=3))
+# The second SIGINT while `run` waited in session.close() for the frozen vehicle: it ended with
+# "interrupted" alone and the vehicle armed.
+@example(events=[("freeze", 0.8, 1.2), ("SIGINT", 1.0, 0.1), ("SIGINT", 1.2, 0.1)])
 def test_no_order_of_faults_and_signals_leaves_the_vehicle_armed(vehicle, tmp_path: Path, capsys, events) -> None:
     sim = vehicle(fs_pilot_input=0, fs_gcs_enable=0)
     prog = tmp_path / "p.rc"

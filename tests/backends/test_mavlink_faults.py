@@ -316,3 +316,33 @@ def test_the_firmware_defaults_arm_with_a_warning(vehicle, backend, caplog) -> N
         assert s.run("TAKE_PICTURE EXECUTE").ok
     assert "if RoboChat dies, the vehicle disarms 3.0 s later" in caplog.text
     assert "more than the limit of 1 s" in caplog.text and "FS_PILOT_TIMEOUT to 1" in caplog.text
+
+
+def test_a_stop_that_waited_for_close_returns_quietly(vehicle, backend) -> None:
+    """A signal's stop thread that waited for the lock while ``close()`` gave up on a frozen
+    vehicle finds the link closed and returns: it does not disarm on a closed link (it raised
+    AttributeError on its thread, a traceback on the user's terminal)."""
+    sim = vehicle(**NO_FS)
+    b = backend(sim.tcp_url, allow_no_failsafe=True, disarm_deadline=0.5, stop_timeout=0.3)
+    b.connect()
+    b._arm_state = ArmState.UNCERTAIN  # as after an ARM whose answer was lost
+    sim.freeze()
+    errors: list[BaseException] = []
+
+    def stop() -> None:
+        try:
+            b.stop()
+        except BaseException as exc:  # noqa: BLE001 - what the signal's thread would die of
+            errors.append(exc)
+
+    try:
+        with b._stop_lock:  # close() below takes it again (an RLock); stop() waits for it
+            thread = threading.Thread(target=stop)
+            thread.start()
+            time.sleep(0.2)
+            with pytest.raises(VehicleError, match="may still be armed"):
+                b.close()
+        thread.join(10.0)
+    finally:
+        sim.thaw()
+    assert not thread.is_alive() and errors == []
