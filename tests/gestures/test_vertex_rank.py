@@ -96,3 +96,14 @@ def test_a_database_refuses_an_unknown_vertex_evidence(small: tuple[GestureDatab
     (tmp_path / "bad.json").write_text(json.dumps(data))
     with pytest.raises(InputError, match="vertex_evidence"):
         GestureDatabase.load(tmp_path / "bad.json")
+
+
+@pytest.mark.slow
+def test_the_wide_trainer_sets_the_matching_on_every_database() -> None:
+    from robochat.gestures.sim.families import family_samples
+    from robochat.gestures.training.corpus import train_wide
+
+    samples = family_samples(("rhythm",), divers=1, per_gesture=2, noise=1, seed=4)
+    db = train_wide(1, matching={"vertex_weight": 2.0, "vertex_evidence": "icp"})(samples)
+    assert (db.config.vertex_weight, db.config.vertex_evidence) == (2.0, "icp")
+    assert train_wide(1)(samples).config.vertex_weight == 0.0

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import re
 import tempfile
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import replace
 from pathlib import Path
 
@@ -124,14 +124,18 @@ def _ordered(samples: Sequence[Sample]) -> list[Sample]:
 
 
 def train_wide(
-    per_gesture: int = 3, meta: dict[str, object] | None = None
+    per_gesture: int = 3, meta: dict[str, object] | None = None, *, matching: Mapping[str, object] | None = None
 ) -> Callable[[Sequence[Sample]], GestureDatabase]:
     """A trainer for :func:`held_out_scores`: the pen non-gestures are left out of training
-    (they only calibrate, which the held-out scores do), everything else trains."""
+    (they only calibrate, which the held-out scores do), everything else trains. ``matching``:
+    config fields that change only how the trained references are matched (the vertex chains,
+    ``vertex_weight`` ...), set on every database it trains, so that held-out scores and
+    calibration see that matching."""
     from robochat.gestures.training.train import train_database
 
     def train(samples: Sequence[Sample]) -> GestureDatabase:
         use = [s for s in samples if not (is_pen(s) and not s.is_gesture)]
-        return train_database(_ordered(use), per_gesture=per_gesture, meta=dict(meta or {}))
+        db = train_database(_ordered(use), per_gesture=per_gesture, meta=dict(meta or {}))
+        return replace(db, config=replace(db.config, **matching)) if matching else db  # type: ignore[arg-type]
 
     return train

@@ -2,6 +2,7 @@
 
     python -m robochat.gestures.training.default [--out gestures/default_db.json] [--per-gesture K]
                                               [--cost C] [--budget B] [--scores FILE.json]
+                                              [--vertex-weight W] [--vertex-evidence weighed|icp]
 
 It reads **real pen strokes**: the $1 unistroke logs (Wobbrock, Wilson & Li, UIST 2007),
 subjects s01-s04, from ``$ROBOCHAT_DATASETS`` or ``../shared/datasets``
@@ -27,6 +28,10 @@ whole training set). Steps, all deterministic:
    (``--budget``, :mod:`robochat.gestures.training.budget`), recorded as ``meta["calibration"]``
    ``budget`` and ``cut_offsets``, and the sidecar's ``budget_curve`` (the same at every budget of
    :data:`robochat.gestures.training.budget.BUDGETS`).
+
+With ``--vertex-weight`` every database of steps 1-2 matches with the vertex chains
+(:mod:`robochat.gestures.matching.vertex_rank`), so that everything is calibrated on that
+matching (a ``--scores`` cache is only valid for the matching it was made with).
 
 It takes about seven minutes on one core of the machine in docs/performance.md.
 """
@@ -92,11 +97,14 @@ def _meta() -> dict[str, object]:
     }
 
 
-def held_out(per_gesture: int = DEFAULT_PER_GESTURE, *, progress: bool = False) -> tuple[list, list[Scored]]:  # type: ignore[type-arg]
-    """The training samples and their held-out scores."""
+def held_out(
+    per_gesture: int = DEFAULT_PER_GESTURE, *, progress: bool = False, matching: dict[str, object] | None = None
+) -> tuple[list, list[Scored]]:  # type: ignore[type-arg]
+    """The training samples and their held-out scores (``matching``: see :func:`train_wide`)."""
     samples = sim_training_samples() + load_pen(PEN_TRAIN_SUBJECTS)
     say = (lambda f: print(f"held-out fold {f}", file=sys.stderr, flush=True)) if progress else None
-    scores = held_out_scores(samples, fold_of, train_wide(per_gesture), population=population_of, progress=say)
+    train = train_wide(per_gesture, matching=matching)
+    scores = held_out_scores(samples, fold_of, train, population=population_of, progress=say)
     return samples, scores
 
 
@@ -108,13 +116,15 @@ def build_default(
     scores: list[Scored] | None = None,
     samples: list | None = None,
     progress: bool = False,  # type: ignore[type-arg]
+    matching: dict[str, object] | None = None,
 ) -> GestureDatabase:
-    """Train and calibrate the default database (same result every run)."""
+    """Train and calibrate the default database (same result every run); ``matching``: config
+    fields for how its references are matched, calibrated with (:func:`train_wide`)."""
     if samples is None or scores is None:
-        samples, scores = held_out(per_gesture, progress=progress)
+        samples, scores = held_out(per_gesture, progress=progress, matching=matching)
     if any(math.isnan(c.rival_error) for s in scores for c in s.candidates):
         raise SourceError("the held-out scores do not record their rivals' errors (an older --scores cache?): rescore")
-    db = train_wide(per_gesture, _meta())(samples)
+    db = train_wide(per_gesture, _meta(), matching=matching)(samples)
     thr = choose_thresholds(scores, db.gestures, cost)
     curve = [p.to_json() for p in operating_curve(scores, db.gestures)]
     ratios = ratio_curve(scores, db.gestures, MODEL_RATIOS, cost)
@@ -152,7 +162,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--budget", type=float, default=BUDGET,
                     help="nested false accepts allowed per population, in [0, 1)")  # fmt: skip
     ap.add_argument("--scores", help="cache of the held-out scores (JSON; read if present, else written)")
+    ap.add_argument("--vertex-weight", type=float, default=0.0,
+                    help="match with the vertex chains at this weight (ICPConfig.vertex_weight; 0: off)")  # fmt: skip
+    ap.add_argument("--vertex-evidence", choices=("weighed", "icp"), default="weighed")  # fmt: skip
     args = ap.parse_args(argv)
+    vertex = {"vertex_weight": args.vertex_weight, "vertex_evidence": args.vertex_evidence}
+    matching: dict[str, object] | None = vertex if args.vertex_weight else None
     if not 0.0 <= args.budget < 1.0:
         ap.error(f"--budget must be in [0, 1), got {args.budget:g}")
     try:
@@ -161,7 +176,7 @@ def main(argv: list[str] | None = None) -> int:
             scores = [Scored.from_json(d) for d in json.loads(Path(args.scores).read_text())]
             samples = sim_training_samples() + load_pen(PEN_TRAIN_SUBJECTS)
         else:
-            samples, scores = held_out(args.per_gesture, progress=True)
+            samples, scores = held_out(args.per_gesture, progress=True, matching=matching)
             if args.scores:
                 Path(args.scores).write_text(json.dumps([s.to_json() for s in scores]))
     except SourceError as exc:
@@ -169,7 +184,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     try:
         db = build_default(
-            per_gesture=args.per_gesture, cost=args.cost, budget=args.budget, scores=scores, samples=samples
+            per_gesture=args.per_gesture, cost=args.cost, budget=args.budget, scores=scores, samples=samples,
+            matching=matching,
         )
     except SourceError as exc:
         print(f"error: {args.scores}: {exc}", file=sys.stderr)
