@@ -35,6 +35,16 @@ from robochat.interpreter.events import (
 )
 from robochat.interpreter.model import Pose
 from robochat.interpreter.signals import AnswerEvent, SignalEvent
+from robochat.live.live_event import LiveEvent
+from robochat.live.program_notes import (
+    ProgramAwaiting,
+    ProgramCancelled,
+    ProgramConfirmed,
+    ProgramQueued,
+    ProgramRefused,
+    program_line,
+    program_record,
+)
 
 __all__ = [
     "FeedbackEvent",
@@ -79,20 +89,6 @@ def observation_from_json(data: dict[str, Any]) -> Observation:
     pts = np.asarray(data.get("points", []), dtype=float).reshape(-1, 4)
     side = {int(k): float(v) for k, v in dict(data.get("side", {})).items()}
     return Observation(points=pts, side=side)
-
-
-@dataclass(frozen=True)
-class LiveEvent:
-    """An event of the live layer's own (see the module docstring)."""
-
-    t: float
-    kind: ClassVar[str] = "event"
-
-    def describe(self) -> str:
-        return f"{self.t:8.2f} s  {self.kind}"
-
-    def to_json(self) -> dict[str, Any]:
-        return {"type": self.kind, "t": float(self.t)}
 
 
 @dataclass(frozen=True)
@@ -240,70 +236,6 @@ class HeldEvent(LiveEvent):
         return {**super().to_json(), "token": self.token, "held": list(self.held), "reason": self.reason}
 
 
-def _program_line(t: float, status: str, program: int, text: str, message: str) -> str:
-    msg = f": {message}" if message else ""
-    num = f" {program}" if program else ""
-    return f"{t:8.2f} s  program{num} {status.upper()}{msg}  [{text}]"
-
-
-def _program_record(t: float, status: str, program: int, text: str, message: str) -> dict[str, Any]:
-    return {"type": "program", "t": float(t), "status": status, "program": program, "text": text, "message": message}
-
-
-@dataclass(frozen=True)
-class _ProgramNote(LiveEvent):
-    """What happened to a program before the session started it (so it has no number yet)."""
-
-    text: str = ""
-    message: str = ""
-    program: int = 0
-    kind: ClassVar[str] = "program"
-    status: ClassVar[str] = ""
-
-    def describe(self) -> str:
-        return _program_line(self.t, self.status, self.program, self.text, self.message)
-
-    def to_json(self) -> dict[str, Any]:
-        return _program_record(self.t, self.status, self.program, self.text, self.message)
-
-
-@dataclass(frozen=True)
-class ProgramQueued(_ProgramNote):
-    """A program shown while another runs: it waits its turn (an e-stop drops it)."""
-
-    message: str = "waits for the running program"
-    status: ClassVar[str] = "queued"
-
-
-@dataclass(frozen=True)
-class ProgramRefused(_ProgramNote):
-    """The session refused a program before anything moved (the envelope, the e-stop latch)."""
-
-    status: ClassVar[str] = "refused"
-
-
-@dataclass(frozen=True)
-class ProgramAwaiting(_ProgramNote):
-    """Read back (``--confirm``): the program waits for EXECUTE again or OK; ``message`` has its
-    summary (actions, duration)."""
-
-    status: ClassVar[str] = "awaiting"
-
-
-@dataclass(frozen=True)
-class ProgramConfirmed(_ProgramNote):
-    """The diver confirmed the program read back: it runs (or waits its turn)."""
-
-    status: ClassVar[str] = "confirmed"
-
-
-@dataclass(frozen=True)
-class ProgramCancelled(_ProgramNote):
-    """The program read back was not run: CLEAR, the e-stop, a newer program or the time ran out."""
-
-    status: ClassVar[str] = "cancelled"
-
-
 @dataclass(frozen=True)
 class EStopEvent(LiveEvent):
     reason: str = "ESTOP card"
@@ -405,7 +337,7 @@ def describe(ev: FeedbackEvent) -> str:
         x, y, _d, h = ev.pose if ev.pose is not None else (0.0, 0.0, 0.0, 0.0)
         return f"{ev.t:8.2f} s  [{ev.seq}] {ev.name} {p} -> x={x:.2f} y={y:.2f} heading={h:.0f}"
     if isinstance(ev, PROGRAM_NEWS):
-        return _program_line(ev.t, ev.status, ev.program, ev.text, _message(ev))
+        return program_line(ev.t, ev.status, ev.program, ev.text, _message(ev))
     return ev.describe()
 
 
@@ -420,7 +352,7 @@ def to_json(ev: FeedbackEvent) -> dict[str, Any]:
             "pose": _pose_json(ev.pose), "cut": False,
         }  # fmt: skip
     if isinstance(ev, PROGRAM_NEWS):
-        return _program_record(ev.t, ev.status, ev.program, ev.text, _message(ev))
+        return program_record(ev.t, ev.status, ev.program, ev.text, _message(ev))
     return {"type": ev.kind, "t": float(ev.t), "program": ev.program}
 
 
