@@ -167,6 +167,7 @@ def test_cwd_modules_are_never_imported(tmp_path: Path) -> None:
 def test_watch_and_replay_load_backends_alike(command: str, tmp_path: Path, monkeypatch, capsys) -> None:
     (tmp_path / "mybot.py").write_text(TRAP)
     monkeypatch.chdir(tmp_path)
+    monkeypatch.delitem(sys.modules, "mybot", raising=False)  # another test's mybot must not answer for it
     source = str(tmp_path / "missing.avi")
     assert main([command, source, "--backend", "mybot:Robot"]) == 2
     err = capsys.readouterr().err

@@ -75,10 +75,13 @@ def test_user_backend_from_module_and_failure_exit_code(tmp_path: Path, square: 
     """))
     monkeypatch.chdir(tmp_path)
     monkeypatch.setattr(sys, "path", [str(tmp_path), *sys.path])
-    assert main(["run", str(square), "--backend", "mybot:Robot"]) == 1
-    import mybot  # type: ignore[import-not-found]
+    try:
+        assert main(["run", str(square), "--backend", "mybot:Robot"]) == 1
+        import mybot  # type: ignore[import-not-found]
 
-    assert mybot.Robot.log == ["TURN_LEFT", "MOVE_FORWARD", "TURN_LEFT", "stop"]
+        assert mybot.Robot.log == ["TURN_LEFT", "MOVE_FORWARD", "TURN_LEFT", "stop"]
+    finally:
+        sys.modules.pop("mybot", None)  # no cached mybot for the tests after this one
     assert "serial link lost" in capsys.readouterr().err
 
 
