@@ -273,7 +273,7 @@ def _calibrated(
     cfg, gestures = data.cfg, data.gestures
     references = make_references(ref_list, allowed, tpls, cfg)
     cal = calibrate(references, cfg, gestures, handed, sel.loo, data.noise, threshold, max_ratio)
-    info: dict[str, object] = {
+    db_meta: dict[str, Any] = {
         "samples": {g: len(v) for g, v in data.by_gesture.items()},
         "noise_samples": len(data.noise),
         "rejected": data.rejected[:50],
@@ -290,5 +290,5 @@ def _calibrated(
         gestures=gestures,
         handed=frozenset(handed),
         decisions=tuple(decisions),
-        meta=info,
+        meta=db_meta,
     )
