@@ -38,7 +38,10 @@ from typing import Any
 
 import pytest
 
-PACKAGE = Path(__file__).resolve().parents[1] / "robochat"
+import robochat
+
+# The package as imported: CI installs it (site-packages), a checkout may run it from the tree.
+PACKAGE = Path(robochat.__file__).resolve().parent
 _spec = importlib.util.spec_from_file_location("_import_graph", Path(__file__).with_name("test_import_graph.py"))
 assert _spec is not None and _spec.loader is not None
 _graph = importlib.util.module_from_spec(_spec)
