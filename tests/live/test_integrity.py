@@ -364,24 +364,32 @@ def test_nothing_runs_that_the_diver_did_not_compose(plan: list[tuple[tuple[str,
 @settings(max_examples=40, deadline=None)
 @given(st.lists(st.tuples(st.sampled_from(CARDS), st.booleans()), max_size=16))
 @example([("HOVER", False), ("MOVE_FORWARD", True), ("EXECUTE", False), ("2", True), ("REPEAT", False)])
+@example([("HOVER", False), ("DURATION", True), ("DELETE", False), ("EXECUTE", False)])  # read back HOVER, meant ()
+@example([("HOVER", False), ("MOVE_FORWARD", True), ("EXECUTE", False)])  # the OK runs HOVER MOVE_FORWARD
 def test_a_diver_who_only_answers_the_read_back_never_runs_what_it_did_not_compose(
     shown: list[tuple[str, bool]],
 ) -> None:
-    # Unsure stray movements anywhere; the diver never deletes them, and shows OK whenever the
-    # robot reads back a program without its hole. What runs is what the cards alone run, or
-    # the part of it before a hole it could not leave out.
+    # Unsure stray movements anywhere. The diver answers the robot only with OK, shown when the
+    # robot reads back, without its hole, the program the diver meant (what its cards alone run;
+    # a diver reads the read-back before the OK, as the benchmark's READY-only diver does). So it
+    # shows no DELETE that would remove a hole (the answer to "not understood", docs/dialogue.md).
+    # What runs is what the cards alone run, or the part of it before a hole it could not leave
+    # out. (A read-back can differ from what was meant: a DELETE after a held card takes that
+    # card back, where the cards alone refuse it and DELETE takes back the card before.)
+    ref = TokenStream(Session())
     s = stream()
     for word, stray_before in shown:
         if stray_before:
             stray_unsure(s)
+        if word == "DELETE" and s.hole is not None and not s.held:
+            continue
         cards(s, word)
-        if s.without is not None:
+        ref.card(T[0], word)
+        meant, done = list(ref.programs), len(list(s.programs))
+        if s.without is not None and done < len(meant) and s.without == meant[done]:
             cards(s, "OK")
     got = ran(s)
-    ref = TokenStream(Session())
-    for i, (word, _) in enumerate(shown):
-        ref.card(float(i), word)
-    ref.finish(10_000.0)
+    ref.finish(T[0] + 1000.0)
     assert got == list(ref.programs)[: len(got)]
 
 
